@@ -1,0 +1,47 @@
+"""maneuver: mission and maneuver planning for autonomous ground vehicles.
+
+The core engine (this package) knows nothing of graphs, time or torch; problems
+and reusable components plug in through :mod:`maneuver.hookspecs`.
+
+Typical use::
+
+    import maneuver
+    stack = maneuver.load_stack("itinerary/dp")
+    result = stack.solve(mission, maneuver.Budget(time_limit=10))
+"""
+
+from maneuver.budget import Budget, Deadline
+from maneuver.errors import (
+    ConfigError,
+    InputError,
+    ManeuverError,
+    MissingDependencyError,
+    PluginError,
+    UnknownComponentError,
+)
+from maneuver.hookspecs import hookimpl
+from maneuver.plugin_host import BUILTIN_PLUGINS, PluginHost, build_plugin_host
+from maneuver.result import Result, Status
+from maneuver.stack import Stack, load_stack
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BUILTIN_PLUGINS",
+    "Budget",
+    "ConfigError",
+    "Deadline",
+    "InputError",
+    "ManeuverError",
+    "MissingDependencyError",
+    "PluginError",
+    "PluginHost",
+    "Result",
+    "Stack",
+    "Status",
+    "UnknownComponentError",
+    "__version__",
+    "build_plugin_host",
+    "hookimpl",
+    "load_stack",
+]

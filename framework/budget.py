@@ -1,0 +1,74 @@
+"""Budgets and deadlines shared by every solver.
+
+A :class:`Budget` is what the user asks for (seconds, search nodes); a
+:class:`Deadline` is the running clock a solver polls in its loops.  A solver that
+runs out returns its incumbent with status ``feasible`` (or ``unknown`` when it has
+none): it never raises and never hangs.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Resources granted to one solve.  ``None`` means unlimited."""
+
+    time_limit: float | None = None
+    node_limit: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.time_limit is not None and not (
+            isinstance(self.time_limit, int | float) and math.isfinite(self.time_limit)
+            and self.time_limit > 0
+        ):
+            raise ValueError(f"time_limit must be a positive number of seconds, got {self.time_limit!r}")
+        if self.node_limit is not None and not (
+            isinstance(self.node_limit, int) and self.node_limit > 0
+        ):
+            raise ValueError(f"node_limit must be a positive integer, got {self.node_limit!r}")
+
+    def start(self) -> Deadline:
+        """Start the clock for this budget."""
+        return Deadline(self)
+
+    def merged(self, other: Budget | None) -> Budget:
+        """Fields set in ``other`` override this budget's."""
+        if other is None:
+            return self
+        return Budget(
+            time_limit=other.time_limit if other.time_limit is not None else self.time_limit,
+            node_limit=other.node_limit if other.node_limit is not None else self.node_limit,
+        )
+
+
+class Deadline:
+    """A started budget: cheap to poll from a hot loop."""
+
+    __slots__ = ("budget", "started", "_end")
+
+    def __init__(self, budget: Budget | None = None) -> None:
+        self.budget = budget or Budget()
+        self.started = time.perf_counter()
+        limit = self.budget.time_limit
+        self._end = self.started + limit if limit is not None else math.inf
+
+    def expired(self) -> bool:
+        """True once the time limit has passed."""
+        return time.perf_counter() >= self._end
+
+    def remaining(self) -> float:
+        """Seconds left (``inf`` without a time limit, never negative)."""
+        return max(0.0, self._end - time.perf_counter())
+
+    def elapsed(self) -> float:
+        """Seconds since the clock started."""
+        return time.perf_counter() - self.started
+
+    def nodes_exhausted(self, nodes: int) -> bool:
+        """True when ``nodes`` reaches the node limit."""
+        limit = self.budget.node_limit
+        return limit is not None and nodes >= limit

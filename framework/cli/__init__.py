@@ -1,0 +1,1 @@
+"""The ``maneuver`` command line."""

@@ -1,0 +1,173 @@
+"""``maneuver``: solve, generate, plugins, stacks, bench, demo.
+
+Every user error (bad file, bad option, unknown plugin) is printed as one line
+``maneuver: error: ...`` with exit code 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from maneuver.budget import Budget
+from maneuver.errors import ManeuverError
+from maneuver.plugin_host import PluginHost, build_plugin_host
+from maneuver.stack import Stack, named_stacks, resolve_stack
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
+    config = resolve_stack(args.stack, host)
+    stack = Stack(config, host)
+    instance = stack.problem.load_instance(*[Path(p) for p in args.files])
+    budget = Budget(time_limit=args.time_limit, node_limit=args.node_limit)
+    result = stack.solve(instance, budget)
+    if args.json:
+        print(result.to_json(indent=2 if args.pretty else None))
+    else:
+        print(stack.problem.format_result(instance, result))
+    return 0
+
+
+def _cmd_plugins(args: argparse.Namespace, host: PluginHost) -> int:
+    registry = host.registry
+    from maneuver.specs import SPEC_KINDS
+
+    for kind in SPEC_KINDS:
+        entries = registry.entries(kind)
+        if not entries:
+            continue
+        print(f"{kind}s:")
+        for entry in entries:
+            spec = entry.spec
+            missing = spec.missing_modules()
+            state = "ok" if not missing else (
+                f"unavailable: needs {missing[0]}"
+                + (f" (pip install 'maneuver[{spec.extra}]')" if spec.extra else ""))
+            scope = f" [{', '.join(spec.applies_to)}]" if spec.applies_to else ""
+            origin = entry.distribution or "?"
+            print(f"  {spec.name:<28} {state:<12} from {entry.plugin} ({origin}){scope}"
+                  + (f" - {spec.summary}" if spec.summary and args.verbose else ""))
+    if host.errors:
+        print("plugins that failed to load:")
+        for error in host.errors:
+            print(f"  {error}")
+            if args.verbose:
+                print("    " + error.traceback.replace("\n", "\n    "))
+    return 0
+
+
+def _cmd_stacks(args: argparse.Namespace, host: PluginHost) -> int:
+    for name, (_problem, text) in sorted(named_stacks(host).items()):
+        config = resolve_stack(name, host)
+        print(f"{name:<28} solver={config.solver.name:<16} {config.description}")
+        del text
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace, host: PluginHost) -> int:
+    spec = host.registry.benchmark(args.benchmark)
+    return int(spec.run(args, host) or 0)
+
+
+def _cmd_generate(args: argparse.Namespace, host: PluginHost) -> int:
+    spec = host.registry.problem(args.problem)
+    if spec.generate is None:
+        raise ManeuverError(f"problem {spec.name!r} has no generator")
+    return int(spec.generate(args) or 0)
+
+
+def _cmd_demo(args: argparse.Namespace, host: PluginHost) -> int:
+    spec = host.registry.problem(args.problem)
+    if spec.demo is None:
+        raise ManeuverError(f"problem {spec.name!r} has no demo")
+    return int(spec.demo(args, host) or 0)
+
+
+def build_parser(host: PluginHost) -> argparse.ArgumentParser:
+    """The argument parser; problem and benchmark plugins add their own options."""
+    parser = argparse.ArgumentParser(
+        prog="maneuver",
+        description="Mission and maneuver planning for autonomous ground vehicles.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    solve = commands.add_parser("solve", help="solve an instance with a solver stack")
+    solve.add_argument("files", nargs="+",
+                       help="a mission file, or a graph file and an instance file")
+    solve.add_argument("--stack", default="itinerary",
+                       help="a shipped stack name (see 'maneuver stacks') or a TOML file")
+    solve.add_argument("--time-limit", type=_positive_float, default=None, metavar="SECONDS")
+    solve.add_argument("--node-limit", type=_positive_int, default=None, metavar="N")
+    solve.add_argument("--json", action="store_true", help="print the Result as JSON")
+    solve.add_argument("--pretty", action="store_true", help="indent the JSON")
+    solve.set_defaults(handler=_cmd_solve)
+
+    generate = commands.add_parser("generate", help="generate graphs and instances")
+    problems = generate.add_subparsers(dest="problem", required=True, metavar="PROBLEM")
+    for entry in host.registry.entries("problem"):
+        spec = entry.spec
+        if spec.add_generate_arguments is not None:
+            sub = problems.add_parser(spec.name, help=spec.summary)
+            spec.add_generate_arguments(sub)
+    generate.set_defaults(handler=_cmd_generate)
+
+    plugins = commands.add_parser("plugins", help="list registered components")
+    plugins.add_argument("-v", "--verbose", action="store_true")
+    plugins.set_defaults(handler=_cmd_plugins)
+
+    stacks = commands.add_parser("stacks", help="list the shipped solver stacks")
+    stacks.set_defaults(handler=_cmd_stacks)
+
+    bench = commands.add_parser("bench", help="run a benchmark")
+    benchmarks = bench.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
+    for entry in host.registry.entries("benchmark"):
+        sub = benchmarks.add_parser(entry.spec.name, help=entry.spec.summary)
+        entry.spec.add_arguments(sub)
+    bench.set_defaults(handler=_cmd_bench)
+
+    demo = commands.add_parser("demo", help="solve a shipped example and print it")
+    demo.add_argument("problem", nargs="?", default="itinerary")
+    demo.set_defaults(handler=_cmd_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``maneuver`` console script."""
+    try:
+        host = build_plugin_host()
+        for error in host.errors:
+            print(f"maneuver: warning: {error}", file=sys.stderr)
+        parser = build_parser(host)
+        args = parser.parse_args(argv)
+        return args.handler(args, host)
+    except ManeuverError as error:
+        print(f"maneuver: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("maneuver: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,173 @@
+"""Stack files: which problem, solver, bound, heuristics, backend, model, executor, budget.
+
+A stack is a TOML file (stdlib ``tomllib``)::
+
+    problem = "itinerary"
+    description = "Held-Karp dynamic programming"
+
+    [solver]
+    name = "dp"            # every other key is an option of the solver
+
+    [bound]                # optional
+    name = "zeta"
+
+    [[heuristics]]         # optional, ordered
+    name = "nearest_neighbour_two_opt"
+
+    [backend]              # optional
+    name = "highs"
+
+    [budget]               # optional
+    time_limit = 60.0
+    node_limit = 1_000_000
+
+Parsing checks the shape; the options of each table are checked against their
+component's config dataclass when the stack is assembled (:mod:`maneuver.stack`).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from maneuver.budget import Budget
+from maneuver.errors import ConfigError
+from maneuver.registry import suggest
+
+COMPONENT_TABLES = ("solver", "bound", "backend", "model", "executor")
+TOP_LEVEL_KEYS = ("problem", "description", *COMPONENT_TABLES, "heuristics", "budget")
+
+
+@dataclass(frozen=True)
+class ComponentChoice:
+    """A component named in a stack, with its raw options and where they came from."""
+
+    name: str
+    options: dict[str, Any] = field(default_factory=dict)
+    table: str = ""
+
+
+@dataclass(frozen=True)
+class StackConfig:
+    """A parsed stack file."""
+
+    problem: str
+    solver: ComponentChoice
+    source: str
+    description: str = ""
+    bound: ComponentChoice | None = None
+    heuristics: tuple[ComponentChoice, ...] = ()
+    backend: ComponentChoice | None = None
+    model: ComponentChoice | None = None
+    executor: ComponentChoice | None = None
+    budget: Budget = field(default_factory=Budget)
+
+    def with_budget(self, budget: Budget | None) -> StackConfig:
+        """Copy with ``budget``'s set fields overriding the file's."""
+        from dataclasses import replace
+
+        return replace(self, budget=self.budget.merged(budget))
+
+
+def _component(value: Any, table: str, source: str) -> ComponentChoice:
+    if not isinstance(value, dict):
+        raise ConfigError("expected a table", source=source, field=table, value=value)
+    options = dict(value)
+    name = options.pop("name", None)
+    if not isinstance(name, str) or not name:
+        raise ConfigError("missing or empty 'name'", source=source, field=f"{table}.name",
+                          value=name)
+    return ComponentChoice(name, options, table)
+
+
+def _budget(value: Any, source: str) -> Budget:
+    if not isinstance(value, dict):
+        raise ConfigError("expected a table", source=source, field="budget", value=value)
+    known = {"time_limit", "node_limit"}
+    for key in value:
+        if key not in known:
+            close = suggest(key, sorted(known))
+            hint = f"; did you mean {close!r}?" if close else ""
+            raise ConfigError(f"unknown key{hint} known keys: node_limit, time_limit",
+                              source=source, field=f"budget.{key}")
+    time_limit = value.get("time_limit")
+    node_limit = value.get("node_limit")
+    if time_limit is not None and (isinstance(time_limit, bool)
+                                   or not isinstance(time_limit, int | float)
+                                   or not time_limit > 0):
+        raise ConfigError("expected a positive number of seconds", source=source,
+                          field="budget.time_limit", value=time_limit)
+    if node_limit is not None and (isinstance(node_limit, bool)
+                                   or not isinstance(node_limit, int) or node_limit <= 0):
+        raise ConfigError("expected a positive integer", source=source,
+                          field="budget.node_limit", value=node_limit)
+    try:
+        return Budget(time_limit=float(time_limit) if time_limit is not None else None,
+                      node_limit=node_limit)
+    except ValueError as exc:
+        raise ConfigError(str(exc), source=source, field="budget") from exc
+
+
+def parse_stack(data: dict[str, Any], source: str) -> StackConfig:
+    """Check the shape of a stack document (already decoded from TOML)."""
+    for key in data:
+        if key not in TOP_LEVEL_KEYS:
+            close = suggest(key, list(TOP_LEVEL_KEYS))
+            hint = f"; did you mean {close!r}?" if close else ""
+            raise ConfigError(f"unknown key{hint} known keys: {', '.join(TOP_LEVEL_KEYS)}",
+                              source=source, field=key)
+    problem = data.get("problem")
+    if not isinstance(problem, str) or not problem:
+        raise ConfigError("missing or empty 'problem'", source=source, field="problem",
+                          value=problem)
+    if "solver" not in data:
+        raise ConfigError("missing [solver] table", source=source, field="solver")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError("expected a string", source=source, field="description",
+                          value=description)
+    heuristics_raw = data.get("heuristics", [])
+    if not isinstance(heuristics_raw, list):
+        raise ConfigError("expected an array of tables ([[heuristics]])", source=source,
+                          field="heuristics", value=heuristics_raw)
+    heuristics = tuple(_component(item, f"heuristics[{i}]", source)
+                       for i, item in enumerate(heuristics_raw))
+    tables = {name: _component(data[name], name, source) if name in data else None
+              for name in COMPONENT_TABLES}
+    solver = tables["solver"]
+    assert solver is not None
+    return StackConfig(
+        problem=problem,
+        solver=solver,
+        source=source,
+        description=description,
+        bound=tables["bound"],
+        heuristics=heuristics,
+        backend=tables["backend"],
+        model=tables["model"],
+        executor=tables["executor"],
+        budget=_budget(data.get("budget", {}), source),
+    )
+
+
+def parse_stack_text(text: str, source: str) -> StackConfig:
+    """Parse TOML text into a :class:`StackConfig`."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"malformed TOML: {exc}", source=source) from exc
+    return parse_stack(data, source)
+
+
+def load_stack_file(path: str | Path) -> StackConfig:
+    """Read and parse a stack file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read stack file: {exc.strerror}", source=str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError("stack file is not UTF-8 text", source=str(path)) from exc
+    return parse_stack_text(text, str(path))

@@ -1,0 +1,144 @@
+"""Building the plugin host: built-ins and third-party entry points alike.
+
+The manager is built by :func:`build_plugin_host`, never at import time.  Built-in
+plugins (``BUILTIN_PLUGINS``) register through the same hooks as third parties,
+which use the entry-point group ``maneuver``.  A broken third-party plugin is
+reported with its name and traceback and does not stop the others, unless
+``MANEUVER_STRICT_PLUGINS=1``; ``MANEUVER_DISABLE_PLUGIN_AUTOLOAD=1`` skips entry
+points altogether.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import os
+import traceback
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import pluggy
+
+from maneuver import hookspecs
+from maneuver.errors import PluginError
+from maneuver.registry import Registry
+from maneuver.specs import SPEC_KINDS, ensure_specs
+
+ENTRY_POINT_GROUP = "maneuver"
+
+#: Modules of the plugins shipped with maneuver, registered like any other plugin.
+BUILTIN_PLUGINS: tuple[str, ...] = (
+    "maneuver.plugins.executors.plugin",
+    "maneuver.plugins.backends.plugin",
+    "maneuver.problems.itinerary.plugin",
+)
+
+
+@dataclass
+class PluginLoadError:
+    """A plugin that could not be loaded or registered."""
+
+    plugin: str
+    distribution: str | None
+    error: str
+    traceback: str
+
+    def __str__(self) -> str:
+        origin = f" (from {self.distribution})" if self.distribution else ""
+        return f"plugin {self.plugin!r}{origin} failed: {self.error}"
+
+
+def _env_flag(name: str) -> bool:
+    return os.environ.get(name, "").strip().lower() in {"1", "true", "yes", "on"}
+
+
+class PluginHost:
+    """The plugin manager together with the registry it filled."""
+
+    def __init__(self, manager: pluggy.PluginManager, registry: Registry,
+                 errors: list[PluginLoadError], distributions: dict[str, str | None]):
+        self.manager = manager
+        self.registry = registry
+        self.errors = errors
+        self.distributions = distributions
+
+    @property
+    def hook(self) -> Any:
+        """The pluggy hook relay (for event hooks)."""
+        return self.manager.hook
+
+
+def _register_module(manager: pluggy.PluginManager, plugin: Any, name: str) -> None:
+    manager.register(plugin, name=name)
+
+
+def build_plugin_host(
+    *,
+    autoload: bool | None = None,
+    strict: bool | None = None,
+    extra_plugins: Iterable[tuple[str, Any]] = (),
+    builtins: bool = True,
+) -> PluginHost:
+    """Build a fresh plugin manager and collect every registered spec.
+
+    ``autoload`` defaults to the opposite of ``MANEUVER_DISABLE_PLUGIN_AUTOLOAD``;
+    ``strict`` to ``MANEUVER_STRICT_PLUGINS``.  ``extra_plugins`` are ``(name,
+    object)`` pairs registered after the built-ins (tests use them).
+    """
+    if autoload is None:
+        autoload = not _env_flag("MANEUVER_DISABLE_PLUGIN_AUTOLOAD")
+    if strict is None:
+        strict = _env_flag("MANEUVER_STRICT_PLUGINS")
+    manager = pluggy.PluginManager(hookspecs.PROJECT_NAME)
+    manager.add_hookspecs(hookspecs)
+    errors: list[PluginLoadError] = []
+    distributions: dict[str, str | None] = {}
+
+    def fail(name: str, dist: str | None, exc: BaseException) -> None:
+        record = PluginLoadError(name, dist, f"{type(exc).__name__}: {exc}",
+                                 traceback.format_exc())
+        if strict:
+            raise PluginError(str(record)) from exc
+        errors.append(record)
+
+    if builtins:
+        for module_name in BUILTIN_PLUGINS:
+            # Built-ins are part of maneuver itself: a failure here is a bug, always fatal.
+            _register_module(manager, importlib.import_module(module_name), module_name)
+            distributions[module_name] = "maneuver"
+    for name, plugin in extra_plugins:
+        try:
+            _register_module(manager, plugin, name)
+            distributions[name] = None
+        except Exception as exc:  # a broken plugin must not stop the others
+            fail(name, None, exc)
+    if autoload:
+        for entry_point in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            dist = entry_point.dist.name if entry_point.dist is not None else None
+            try:
+                plugin = entry_point.load()
+                _register_module(manager, plugin, entry_point.name)
+                distributions[entry_point.name] = dist
+            except Exception as exc:
+                fail(entry_point.name, dist, exc)
+    try:
+        manager.check_pending()
+    except pluggy.PluginValidationError as exc:
+        raise PluginError(f"misspelled hook implementation: {exc}") from exc
+
+    registry = Registry()
+    for hook_name, kind in hookspecs.REGISTRATION_HOOKS.items():
+        caller = getattr(manager.hook, hook_name)
+        for impl in caller.get_hookimpls():
+            plugin_name = manager.get_name(impl.plugin) or repr(impl.plugin)
+            try:
+                specs = ensure_specs(impl.function(), SPEC_KINDS[kind], plugin_name)
+                for spec in specs:
+                    registry.add(spec, plugin=plugin_name,
+                                 distribution=distributions.get(plugin_name))
+            except Exception as exc:
+                if plugin_name in BUILTIN_PLUGINS:
+                    raise
+                fail(plugin_name, distributions.get(plugin_name), exc)
+    return PluginHost(manager, registry, errors, distributions)

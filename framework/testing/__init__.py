@@ -1,0 +1,73 @@
+"""Conformance kit shared by every problem's tests (ARCHITECTURE: rules of the house).
+
+- :func:`plugin_host_for_tests` builds a host with entry-point autoload off, so a
+  test never depends on what else is installed.
+- :func:`assert_bound_admissible` checks that a lower bound never exceeds the
+  brute-force optimum, over cases the problem supplies.
+- :func:`assert_same_optimum` checks that several exact solvers (or backends) agree.
+- :func:`check_result_roundtrip` checks a result survives JSON.
+
+A check that cannot fail is a defect: each helper counts what it compared and
+refuses an empty set of cases.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any, TypeVar
+
+from maneuver.plugin_host import PluginHost, build_plugin_host
+from maneuver.result import Result
+
+CaseT = TypeVar("CaseT")
+
+TOLERANCE = 1e-7
+
+
+def plugin_host_for_tests(extra_plugins: Iterable[tuple[str, Any]] = ()) -> PluginHost:
+    """A fresh plugin host: built-ins plus ``extra_plugins``, entry points skipped."""
+    return build_plugin_host(autoload=False, strict=True, extra_plugins=extra_plugins)
+
+
+def _close_or_below(value: float, reference: float) -> bool:
+    return value <= reference + TOLERANCE * max(1.0, abs(reference))
+
+
+def assert_bound_admissible(bound: Callable[[CaseT], float],
+                            cases: Iterable[tuple[CaseT, float]], *, name: str = "bound") -> int:
+    """Assert ``bound(case) <= optimum`` for every ``(case, optimum)``; returns the count."""
+    checked = 0
+    for case, optimum in cases:
+        value = bound(case)
+        if isinstance(value, float) and math.isnan(value):
+            raise AssertionError(f"{name} returned NaN on {case!r}")
+        if not _close_or_below(value, optimum):
+            raise AssertionError(f"{name} = {value} exceeds the optimum {optimum} on {case!r}")
+        checked += 1
+    if checked == 0:
+        raise AssertionError(f"no cases given to check {name}")
+    return checked
+
+
+def assert_same_optimum(objectives: Mapping[str, float | None], *, context: str = "") -> float:
+    """Assert every solver reports the same optimum; returns it."""
+    if len(objectives) < 2:
+        raise AssertionError("comparing fewer than two solvers proves nothing")
+    values = {name: value for name, value in objectives.items()}
+    missing = [name for name, value in values.items() if value is None]
+    if missing:
+        raise AssertionError(f"{context}: no objective from {missing}")
+    reference = min(v for v in values.values() if v is not None)
+    for name, value in values.items():
+        assert value is not None
+        if abs(value - reference) > TOLERANCE * max(1.0, abs(reference)):
+            raise AssertionError(f"{context}: solvers disagree: {values}")
+    return reference
+
+
+def check_result_roundtrip(result: Result) -> None:
+    """Assert ``Result`` survives a JSON round trip unchanged."""
+    again = Result.from_json(result.to_json())
+    if again.to_dict() != result.to_dict():
+        raise AssertionError(f"JSON round trip changed the result: {result!r} -> {again!r}")

@@ -1,0 +1,1 @@
+"""Components reusable across problems: backends, learning, executors."""

@@ -1,0 +1,1 @@
+"""Solver backends: MILP (HiGHS), modeling layers, SAT, difference constraints."""

@@ -1,0 +1,408 @@
+"""A small MILP backend around HiGHS (``highspy``), built from numpy arrays.
+
+Why a wrapper at all: the solvers of this project (the closure MILP of thesis
+§3.3.4, the flow model of §3.2.1.2) build models in bulk, solve them under a
+:class:`~maneuver.budget.Deadline`, add rows between solves (cutting-plane loops)
+and read primal values, reduced costs and the MIP dual bound back as arrays.
+``highspy`` offers all of that, but with positional C-style signatures, options
+that answer ``(status, value)`` pairs and a copyright banner on first use.  This
+module hides those details behind :class:`HighsModel`.  It knows nothing of graphs
+or of any problem: columns and rows are plain indices.
+
+The model object is kept across solves, so HiGHS re-solves from its last basis
+(dual simplex warm start) after rows are added.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import enum
+import importlib.util
+import math
+import os
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from maneuver.budget import Deadline
+
+REQUIRED_MODULES: tuple[str, ...] = ("highspy",)
+"""Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
+
+AVAILABLE: bool = importlib.util.find_spec("highspy") is not None
+"""Whether ``highspy`` can be imported here."""
+
+EXTRA: str | None = None
+"""``highspy`` is a core dependency: no extra installs it."""
+
+INF = math.inf
+
+
+class MilpStatus(enum.Enum):
+    """What a solve established (a coarse view of ``HighsModelStatus``)."""
+
+    OPTIMAL = "optimal"
+    INFEASIBLE = "infeasible"
+    UNBOUNDED = "unbounded"
+    INFEASIBLE_OR_UNBOUNDED = "infeasible_or_unbounded"
+    TIME_LIMIT = "time_limit"
+    """Stopped by the deadline; ``values`` holds the incumbent when there is one."""
+    OBJECTIVE_BOUND = "objective_bound"
+    """No solution better than the cut-off given to :meth:`HighsModel.solve`."""
+    OTHER_LIMIT = "other_limit"
+    ERROR = "error"
+
+
+@dataclass
+class MilpSolution:
+    """The outcome of one :meth:`HighsModel.solve`.
+
+    ``objective`` is the value of ``values`` (``nan`` without a primal solution);
+    ``bound`` is a proven lower bound on the optimum of the model as solved: the
+    MIP dual bound for a MIP, the LP optimum for a relaxation solved to optimality
+    (``-inf`` when nothing is proven).  ``reduced_costs`` and ``row_duals`` are
+    set for LP solves only.
+    """
+
+    status: MilpStatus
+    objective: float
+    bound: float
+    values: np.ndarray | None
+    seconds: float
+    reduced_costs: np.ndarray | None = None
+    row_duals: np.ndarray | None = None
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def has_solution(self) -> bool:
+        """True when ``values`` holds a primal point."""
+        return self.values is not None
+
+
+def require() -> None:
+    """Raise ``ImportError`` with the install hint when ``highspy`` is missing."""
+    if not AVAILABLE:
+        raise ImportError("the HiGHS backend needs highspy: pip install highspy")
+
+
+_banner_shown = False
+
+
+@contextlib.contextmanager
+def _stdout_muted() -> Iterator[None]:
+    """Silence file descriptor 1 (HiGHS prints its banner from C++ on first use)."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as devnull:
+            os.dup2(devnull.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _new_highs() -> Any:
+    """A silent ``highspy.Highs`` (the first one is created with stdout muted)."""
+    global _banner_shown
+    require()
+    import highspy
+
+    if _banner_shown:
+        solver = highspy.Highs()
+    else:
+        with _stdout_muted():
+            solver = highspy.Highs()
+        _banner_shown = True
+    solver.setOptionValue("output_flag", False)
+    return solver
+
+
+def _as_int32(values: Sequence[int] | np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(values, dtype=np.int32)
+
+
+def _as_float(values: Sequence[float] | np.ndarray | float, size: int) -> np.ndarray:
+    array = np.asarray(values, dtype=np.float64)
+    if array.ndim == 0:
+        array = np.full(size, float(array))
+    if array.shape != (size,):
+        raise ValueError(f"expected {size} values, got shape {array.shape}")
+    return np.ascontiguousarray(array)
+
+
+class HighsModel:
+    """A minimisation MILP held by one HiGHS instance.
+
+    Columns and rows are added in bulk and addressed by integer index.  The
+    integrality of each column is remembered here and handed to HiGHS only for
+    integer solves, so the same model can be solved as an LP (with duals and a
+    warm basis) and then as a MIP.
+    """
+
+    def __init__(self, *, threads: int | None = None, options: dict[str, Any] | None = None):
+        self._highs = _new_highs()
+        self._integer = np.zeros(0, dtype=bool)
+        self._solver_integer: np.ndarray | None = None
+        self._offset = 0.0
+        if threads is not None:
+            self.set_option("threads", int(threads))
+        for name, value in (options or {}).items():
+            self.set_option(name, value)
+
+    # -- building -------------------------------------------------------------
+
+    @property
+    def num_variables(self) -> int:
+        """Number of columns."""
+        return int(self._highs.getNumCol())
+
+    @property
+    def num_rows(self) -> int:
+        """Number of rows."""
+        return int(self._highs.getNumRow())
+
+    def add_variables(
+        self,
+        count: int,
+        *,
+        cost: Sequence[float] | np.ndarray | float = 0.0,
+        lower: Sequence[float] | np.ndarray | float = 0.0,
+        upper: Sequence[float] | np.ndarray | float = INF,
+        integer: Sequence[bool] | np.ndarray | bool = False,
+    ) -> np.ndarray:
+        """Add ``count`` columns; return their indices (``int64``)."""
+        first = self.num_variables
+        if count <= 0:
+            return np.zeros(0, dtype=np.int64)
+        costs = _as_float(cost, count)
+        lowers = _as_float(lower, count)
+        uppers = _as_float(upper, count)
+        empty = np.zeros(0, dtype=np.int32)
+        self._check(
+            self._highs.addCols(count, costs, lowers, uppers, 0, empty, empty, np.zeros(0)),
+            "addCols",
+        )
+        flags = np.broadcast_to(np.asarray(integer, dtype=bool), (count,))
+        self._integer = np.concatenate([self._integer, flags])
+        return np.arange(first, first + count, dtype=np.int64)
+
+    def add_rows(
+        self,
+        lower: Sequence[float] | np.ndarray | float,
+        upper: Sequence[float] | np.ndarray | float,
+        starts: Sequence[int] | np.ndarray,
+        indices: Sequence[int] | np.ndarray,
+        values: Sequence[float] | np.ndarray,
+    ) -> np.ndarray:
+        """Add rows ``lower <= A x <= upper`` given in CSR form; return their indices.
+
+        ``starts`` has one entry per row (the offset of its first entry in
+        ``indices``/``values``), as HiGHS expects; a trailing total is accepted too.
+        """
+        starts_array = _as_int32(starts)
+        indices_array = _as_int32(indices)
+        values_array = np.ascontiguousarray(values, dtype=np.float64)
+        if starts_array.size and starts_array[-1] == indices_array.size and (
+            starts_array.size > 1 or indices_array.size == 0
+        ):
+            count = starts_array.size - 1
+            starts_array = starts_array[:-1]
+        else:
+            count = starts_array.size
+        if count == 0:
+            return np.zeros(0, dtype=np.int64)
+        if indices_array.size != values_array.size:
+            raise ValueError("indices and values must have the same length")
+        first = self.num_rows
+        self._check(
+            self._highs.addRows(
+                count,
+                _as_float(lower, count),
+                _as_float(upper, count),
+                indices_array.size,
+                starts_array,
+                indices_array,
+                values_array,
+            ),
+            "addRows",
+        )
+        return np.arange(first, first + count, dtype=np.int64)
+
+    def add_rows_from_lists(
+        self,
+        rows: Sequence[tuple[Sequence[int] | np.ndarray, Sequence[float] | np.ndarray]],
+        lower: Sequence[float] | np.ndarray | float,
+        upper: Sequence[float] | np.ndarray | float,
+    ) -> np.ndarray:
+        """Add rows given as ``(indices, values)`` pairs (a convenience over CSR)."""
+        if not rows:
+            return np.zeros(0, dtype=np.int64)
+        lengths = np.fromiter((len(index) for index, _ in rows), dtype=np.int64, count=len(rows))
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        indices = np.concatenate([np.asarray(index, dtype=np.int64) for index, _ in rows])
+        values = np.concatenate(
+            [np.broadcast_to(np.asarray(value, dtype=float), (len(index),)) for index, value in rows]
+        )
+        return self.add_rows(lower, upper, starts, indices, values)
+
+    def set_integrality(self, columns: Sequence[int] | np.ndarray, integer: bool | np.ndarray) -> None:
+        """Mark ``columns`` integer (``True``) or continuous (``False``)."""
+        columns_array = np.asarray(columns, dtype=np.int64)
+        self._integer[columns_array] = integer
+
+    def set_bounds(
+        self,
+        columns: Sequence[int] | np.ndarray,
+        lower: Sequence[float] | np.ndarray | float,
+        upper: Sequence[float] | np.ndarray | float,
+    ) -> None:
+        """Change the bounds of ``columns`` (e.g. to fix variables)."""
+        columns_array = _as_int32(columns)
+        if columns_array.size == 0:
+            return
+        size = columns_array.size
+        self._check(
+            self._highs.changeColsBounds(
+                size, columns_array, _as_float(lower, size), _as_float(upper, size)
+            ),
+            "changeColsBounds",
+        )
+
+    def set_costs(self, columns: Sequence[int] | np.ndarray, cost: Sequence[float] | np.ndarray) -> None:
+        """Change objective coefficients of ``columns``."""
+        columns_array = _as_int32(columns)
+        if columns_array.size:
+            self._check(
+                self._highs.changeColsCost(
+                    columns_array.size, columns_array, _as_float(cost, columns_array.size)
+                ),
+                "changeColsCost",
+            )
+
+    def set_objective_offset(self, offset: float) -> None:
+        """A constant added to the objective."""
+        self._offset = float(offset)
+        self._check(self._highs.changeObjectiveOffset(self._offset), "changeObjectiveOffset")
+
+    def set_option(self, name: str, value: Any) -> None:
+        """Set a HiGHS option by name (raises ``ValueError`` on an unknown one)."""
+        status = self._highs.setOptionValue(name, value)
+        if int(status) != 0:
+            raise ValueError(f"HiGHS refused option {name}={value!r}")
+
+    def set_start(self, values: np.ndarray) -> None:
+        """Offer a primal point (e.g. a heuristic solution) to the next MIP solve."""
+        values_array = np.ascontiguousarray(values, dtype=np.float64)
+        columns = np.arange(values_array.size, dtype=np.int32)
+        self._highs.setSolution(values_array.size, columns, values_array)
+
+    # -- solving --------------------------------------------------------------
+
+    def solve(
+        self,
+        deadline: Deadline | None = None,
+        relax: bool = False,
+        *,
+        gap: float | None = 0.0,
+        cutoff: float | None = None,
+    ) -> MilpSolution:
+        """Solve under ``deadline``; ``relax`` ignores integrality (an LP).
+
+        ``gap`` is HiGHS' ``mip_rel_gap`` (``0`` for proofs of optimality);
+        ``cutoff`` passes ``objective_bound``: solutions not better than it are
+        pruned, and :attr:`MilpStatus.OBJECTIVE_BOUND` (or ``INFEASIBLE``) says
+        none exists.
+        """
+        started = time.perf_counter()
+        if deadline is not None:
+            remaining = deadline.remaining()
+            if remaining <= 0:
+                return MilpSolution(MilpStatus.TIME_LIMIT, math.nan, -INF, None, 0.0)
+            self.set_option("time_limit", float(remaining) if math.isfinite(remaining) else INF)
+        else:
+            self.set_option("time_limit", INF)
+        is_mip = bool(self._integer.any()) and not relax
+        self._push_integrality(is_mip)
+        if gap is not None:
+            self.set_option("mip_rel_gap", float(gap))
+        self.set_option("objective_bound", float(cutoff) if cutoff is not None else INF)
+        self._highs.run()
+        return self._read_back(is_mip, time.perf_counter() - started)
+
+    def _push_integrality(self, is_mip: bool) -> None:
+        count = self._integer.size
+        wanted = self._integer if is_mip else np.zeros(count, dtype=bool)
+        current = self._solver_integer
+        if current is not None and current.size == count and np.array_equal(current, wanted):
+            return
+        if count:
+            self._check(
+                self._highs.changeColsIntegrality(
+                    count, np.arange(count, dtype=np.int32), wanted.astype(np.uint8)
+                ),
+                "changeColsIntegrality",
+            )
+        self._solver_integer = wanted.copy()
+
+    def _read_back(self, is_mip: bool, seconds: float) -> MilpSolution:
+        import highspy
+
+        model_status = self._highs.getModelStatus()
+        info = self._highs.getInfo()
+        status_map = {
+            highspy.HighsModelStatus.kOptimal: MilpStatus.OPTIMAL,
+            highspy.HighsModelStatus.kInfeasible: MilpStatus.INFEASIBLE,
+            highspy.HighsModelStatus.kUnbounded: MilpStatus.UNBOUNDED,
+            highspy.HighsModelStatus.kUnboundedOrInfeasible: MilpStatus.INFEASIBLE_OR_UNBOUNDED,
+            highspy.HighsModelStatus.kTimeLimit: MilpStatus.TIME_LIMIT,
+            highspy.HighsModelStatus.kObjectiveBound: MilpStatus.OBJECTIVE_BOUND,
+            highspy.HighsModelStatus.kIterationLimit: MilpStatus.OTHER_LIMIT,
+            highspy.HighsModelStatus.kSolutionLimit: MilpStatus.OTHER_LIMIT,
+            highspy.HighsModelStatus.kInterrupt: MilpStatus.OTHER_LIMIT,
+            highspy.HighsModelStatus.kMemoryLimit: MilpStatus.OTHER_LIMIT,
+            highspy.HighsModelStatus.kModelEmpty: MilpStatus.OPTIMAL,
+        }
+        status = status_map.get(model_status, MilpStatus.ERROR)
+        has_primal = int(info.primal_solution_status) == 2  # kSolutionStatusFeasible
+        if model_status == highspy.HighsModelStatus.kModelEmpty:
+            has_primal = True
+        values = None
+        reduced_costs = None
+        row_duals = None
+        objective = math.nan
+        if has_primal:
+            solution = self._highs.getSolution()
+            values = np.asarray(solution.col_value, dtype=np.float64)
+            objective = float(info.objective_function_value)
+            if not is_mip and bool(solution.dual_valid):
+                reduced_costs = np.asarray(solution.col_dual, dtype=np.float64)
+                row_duals = np.asarray(solution.row_dual, dtype=np.float64)
+        if is_mip:
+            bound = float(info.mip_dual_bound)
+            if status == MilpStatus.OPTIMAL and values is not None:
+                bound = max(bound, objective) if math.isfinite(bound) else objective
+            if not math.isfinite(bound) or status == MilpStatus.ERROR:
+                bound = -INF
+        else:
+            bound = objective if status == MilpStatus.OPTIMAL else -INF
+        if status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
+            bound = INF
+        stats = {
+            "simplex_iterations": int(info.simplex_iteration_count),
+            "mip_nodes": int(info.mip_node_count) if is_mip else 0,
+            "highs_status": self._highs.modelStatusToString(model_status),
+        }
+        return MilpSolution(status, objective, bound, values, seconds, reduced_costs, row_duals, stats)
+
+    @staticmethod
+    def _check(status: Any, operation: str) -> None:
+        if int(status) == -1:  # kError; kWarning (1) is tolerated
+            raise RuntimeError(f"HiGHS {operation} failed")

@@ -1,0 +1,1 @@
+"""Problem definitions shipped with maneuver: one subpackage per problem."""

@@ -1,0 +1,1 @@
+"""Itinerary with mandatory nodes (thesis ch. 3-4)."""

@@ -1,0 +1,351 @@
+"""``maneuver bench itinerary``: the exact solvers, measured (thesis §3.3.5).
+
+Table A reproduces the layout of thesis Table 3.5: for |M| in {5, 7, 9, 11, 12} on a
+22-node terrain graph, instances from Algorithm 1, the average node visits and
+seconds of every exact stack, with a per-instance time limit (T/O as in the
+thesis), printed beside the thesis' figures.  Table B scales the closure MILP (and
+Held-Karp while it fits) to |M| = 20, 50, 100, 200 on a 1000-node random graph
+(p = 0.1, weights 1-100) and on a 200-node terrain graph.
+
+Every row is appended to the CSV as soon as it is measured, so an interrupted run
+keeps what it did; ``--resume`` skips the rows already in the CSV.  All exact
+stacks must agree on every instance: a disagreement is reported and makes the
+command exit 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+import sys
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from maneuver.budget import Budget
+from maneuver.progress import Progress
+from maneuver.problems.itinerary import generators
+from maneuver.problems.itinerary.model import Graph, Mission
+from maneuver.problems.itinerary.shortest_paths import shortest_paths
+from maneuver.problems.itinerary.thesis_figures import (
+    MANDATORY_COUNTS,
+    SCALING_TARGETS,
+    TABLE_3_5,
+    THESIS_ROW_OF_STACK,
+)
+from maneuver.result import Status
+
+TABLE_A_STACKS = ("itinerary/dp", "itinerary/bnb", "itinerary/bnb-plain", "itinerary/astar",
+                  "itinerary/flow", "itinerary/closure_milp", "itinerary")
+#: Stacks too slow for large |M| are skipped above these sizes in Table B.
+TABLE_B_STACKS = {"itinerary/closure_milp": 10_000, "itinerary/dp": 20}
+SCALING_COUNTS = (20, 50, 100, 200)
+
+#: Which counter stands for "node visits" in each stack's stats.
+VISIT_COUNTER = ("nodes", "states", "states_expanded", "lp_solves")
+
+CSV_FIELDS = ("table", "graph", "k", "instance", "stack", "status", "objective", "bound",
+              "seconds", "visits")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One measured solve: picklable so any executor can run it."""
+
+    table: str
+    graph_name: str
+    k: int
+    instance: int
+    stack: str
+    mission: Mission
+    time_limit: float
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Solve one mission with one stack (in whatever process the executor picked)."""
+    from maneuver.stack import load_stack
+
+    stack = _stack_cache.get(job.stack)
+    if stack is None:
+        stack = _stack_cache[job.stack] = load_stack(job.stack)
+    shortest_paths(job.mission.graph)  # per-graph work stays out of the timing
+    result = stack.solve(job.mission, Budget(time_limit=job.time_limit))
+    visits = next((result.stats[c] for c in VISIT_COUNTER if c in result.stats), "")
+    return {
+        "table": job.table, "graph": job.graph_name, "k": job.k, "instance": job.instance,
+        "stack": job.stack, "status": result.status.value,
+        "objective": "" if result.objective is None else result.objective,
+        "bound": "" if result.bound is None else result.bound,
+        "seconds": result.stats["total_seconds"], "visits": visits,
+    }
+
+
+_stack_cache: dict[str, Any] = {}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``maneuver bench itinerary``."""
+    parser.add_argument("--tables", default="AB", help="which tables: A, B or AB")
+    parser.add_argument("--per-size", type=int, default=10,
+                        help="instances per |M| in table A (thesis: hundreds)")
+    parser.add_argument("--scaling-per-size", type=int, default=5,
+                        help="instances per |M| in table B")
+    parser.add_argument("--time-limit", type=float, default=30.0,
+                        help="seconds per solve; a solve that hits it counts as T/O")
+    parser.add_argument("--scaling-counts", default=",".join(map(str, SCALING_COUNTS)))
+    parser.add_argument("--stacks", default=",".join(TABLE_A_STACKS),
+                        help="stacks measured in table A")
+    parser.add_argument("--seed", type=int, default=2024)
+    parser.add_argument("--workers", type=int, default=1,
+                        help="parallel solves (1 keeps timings comparable)")
+    parser.add_argument("--out", type=Path, default=Path("bench-out/itinerary"))
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the rows already in the CSV and measure only the others")
+
+
+def table_a_graph(seed: int) -> Graph:
+    """A 22-node terrain graph standing for the thesis' AUGV crisis graph G3."""
+    return generators.terrain_graph(22, seed=seed)
+
+
+def _pick(missions: list[Mission], count: int, seed: int) -> list[Mission]:
+    import numpy as np
+
+    if len(missions) <= count:
+        return missions
+    chosen = np.random.default_rng(seed).choice(len(missions), size=count, replace=False)
+    return [missions[i] for i in sorted(chosen)]
+
+
+def table_a_jobs(args: argparse.Namespace) -> list[Job]:
+    """Algorithm 1 instances on the 22-node terrain, for every stack of table A."""
+    graph = table_a_graph(args.seed)
+    stacks = [s for s in args.stacks.split(",") if s]
+    jobs = []
+    for k in MANDATORY_COUNTS:
+        missions = generators.algorithm1_instances(graph, gamma=1, delta=k, seed=args.seed + k)
+        for number, mission in enumerate(_pick(missions, args.per_size, args.seed + k)):
+            for stack in stacks:
+                jobs.append(Job("A", "terrain-22", k, number, stack, mission, args.time_limit))
+    return jobs
+
+
+def table_b_jobs(args: argparse.Namespace) -> list[Job]:
+    """Large |M|: 1000-node random graph (p = 0.1) and 200-node terrain."""
+    counts = [int(c) for c in args.scaling_counts.split(",") if c]
+    graphs = {
+        "random-1000": generators.random_connected_graph(1000, 0.1, seed=args.seed),
+        "terrain-200": generators.terrain_graph(200, seed=args.seed),
+    }
+    jobs = []
+    for name, graph in graphs.items():
+        for k_asked in counts:
+            k = min(k_asked, graph.n - 2)
+            missions = generators.uniform_instances(graph, args.scaling_per_size, k,
+                                                    seed=args.seed + k)
+            for number, mission in enumerate(missions):
+                for stack, largest in TABLE_B_STACKS.items():
+                    if k <= largest:
+                        jobs.append(Job("B", name, k, number, stack, mission, args.time_limit))
+    return jobs
+
+
+def _key(row: dict[str, Any]) -> tuple[str, str, int, int, str]:
+    return (row["table"], row["graph"], int(row["k"]), int(row["instance"]), row["stack"])
+
+
+def _read_rows(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _number(text: Any) -> float | None:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
+def _format_count(value: float | None) -> str:
+    if value is None:
+        return "-"
+    for unit, size in (("M", 1e6), ("K", 1e3)):
+        if value >= size:
+            return f"{value / size:.3g}{unit}"
+    return f"{value:.3g}"
+
+
+def _format_seconds(value: float | None) -> str:
+    if value is None:
+        return "-"
+    return f"{value * 1000:.2f} ms" if value < 1 else f"{value:.2f} s"
+
+
+def summarize(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str, int], dict[str, Any]]:
+    """Per (table, graph, stack, k): mean visits, mean/median seconds, time-outs."""
+    groups: dict[tuple[str, str, str, int], list[dict[str, Any]]] = defaultdict(list)
+    for row in rows:
+        groups[(row["table"], row["graph"], row["stack"], int(row["k"]))].append(row)
+    summary = {}
+    for key, members in groups.items():
+        proven = [r for r in members if r["status"] == Status.OPTIMAL.value]
+        seconds = [float(r["seconds"]) for r in proven]
+        visits = [v for v in (_number(r["visits"]) for r in proven) if v is not None]
+        summary[key] = {
+            "count": len(members),
+            "timeouts": len(members) - len(proven),
+            "mean_seconds": statistics.fmean(seconds) if seconds else None,
+            "median_seconds": statistics.median(seconds) if seconds else None,
+            "mean_visits": statistics.fmean(visits) if visits else None,
+        }
+    return summary
+
+
+def disagreements(rows: list[dict[str, Any]]) -> list[str]:
+    """Instances on which two proven-optimal stacks report different costs."""
+    optimum: dict[tuple[str, str, int, int], tuple[str, float]] = {}
+    problems = []
+    for row in rows:
+        if row["status"] != Status.OPTIMAL.value:
+            continue
+        key = (row["table"], row["graph"], int(row["k"]), int(row["instance"]))
+        value = float(row["objective"])
+        if key in optimum:
+            other, reference = optimum[key]
+            if not math.isclose(value, reference, rel_tol=1e-7, abs_tol=1e-6):
+                problems.append(f"{key}: {row['stack']} says {value}, {other} says {reference}")
+        else:
+            optimum[key] = (row["stack"], value)
+    return problems
+
+
+def print_table_a(summary: dict, stacks: list[str], out: Any) -> None:
+    """Table 3.5 layout, our figures beside the thesis'."""
+    print("\nTable A - exact solvers on a 22-node terrain, Algorithm 1 instances "
+          "(thesis Table 3.5, graph G3)", file=out)
+    header = f"{'|M|':<34}" + "".join(f"{k:>22}" for k in MANDATORY_COUNTS)
+    print(header, file=out)
+    for stack in stacks:
+        cells_v, cells_t = [], []
+        for k in MANDATORY_COUNTS:
+            entry = summary.get(("A", "terrain-22", stack, k))
+            if entry is None:
+                cells_v.append("")
+                cells_t.append("")
+                continue
+            timeouts = f" ({entry['timeouts']} T/O)" if entry["timeouts"] else ""
+            cells_v.append(_format_count(entry["mean_visits"]))
+            cells_t.append(_format_seconds(entry["mean_seconds"]) + timeouts)
+        print(f"{stack}", file=out)
+        print(f"{'  avg visits (ours)':<34}" + "".join(f"{c:>22}" for c in cells_v), file=out)
+        print(f"{'  avg time (ours)':<34}" + "".join(f"{c:>22}" for c in cells_t), file=out)
+        row = THESIS_ROW_OF_STACK.get(stack)
+        if row:
+            visits, seconds = TABLE_3_5[row]
+            print(f"{'  avg visits (thesis ' + row + ')':<34}"
+                  + "".join(f"{v!s:>22}" for v in visits), file=out)
+            print(f"{'  avg time (thesis ' + row + ')':<34}"
+                  + "".join(f"{'-' if s is None else s!s:>22}" for s in seconds), file=out)
+
+
+def print_table_b(summary: dict, out: Any) -> None:
+    """Scaling to many mandatory nodes, with the targets."""
+    print("\nTable B - many mandatory nodes (median seconds of proven optima)", file=out)
+    keys = sorted({(g, s, k) for (t, g, s, k) in summary if t == "B"})
+    print(f"{'graph':<14}{'stack':<26}{'|M|':>6}{'solved':>10}{'median':>14}{'mean':>14}"
+          f"{'target':>10}", file=out)
+    for graph, stack, k in keys:
+        entry = summary[("B", graph, stack, k)]
+        target = SCALING_TARGETS.get(k)
+        solved = f"{entry['count'] - entry['timeouts']}/{entry['count']}"
+        print(f"{graph:<14}{stack:<26}{k:>6}{solved:>10}"
+              f"{_format_seconds(entry['median_seconds']):>14}"
+              f"{_format_seconds(entry['mean_seconds']):>14}"
+              f"{'' if target is None else _format_seconds(target):>10}", file=out)
+
+
+def plot(summary: dict, path_a: Path, path_b: Path) -> bool:
+    """Figure 3.7-like plot of table A, and a scaling plot of table B."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("maneuver: warning: matplotlib is missing, no PNG written: "
+              "pip install 'maneuver[bench]'", file=sys.stderr)
+        return False
+    for table, path, title in (("A", path_a, "22-node terrain (thesis Fig. 3.7 layout)"),
+                               ("B", path_b, "many mandatory nodes")):
+        series: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
+        for (t, graph, stack, k), entry in summary.items():
+            if t == table and entry["mean_seconds"] is not None:
+                series[(graph, stack)].append((k, entry["median_seconds"]))
+        if not series:
+            continue
+        figure, axes = plt.subplots(figsize=(7, 4.5))
+        for (graph, stack), points in sorted(series.items()):
+            points.sort()
+            label = stack if table == "A" else f"{stack} ({graph})"
+            axes.plot([p[0] for p in points], [p[1] for p in points], marker="o", label=label)
+        axes.set_yscale("log")
+        axes.set_xlabel("mandatory nodes |M|")
+        axes.set_ylabel("median solve time of proven optima (s)")
+        axes.set_title(title)
+        axes.grid(True, which="both", alpha=0.3)
+        axes.legend(fontsize=8)
+        figure.tight_layout()
+        figure.savefig(path, dpi=120)
+        plt.close(figure)
+    return True
+
+
+def run(args: argparse.Namespace, host: Any) -> int:
+    """Measure, print beside the thesis, write CSV and PNG."""
+    from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    csv_path = args.out / "itinerary.csv"
+    previous = _read_rows(csv_path) if args.resume else []
+    done = {_key(row) for row in previous}
+    jobs: list[Job] = []
+    if "A" in args.tables.upper():
+        jobs += table_a_jobs(args)
+    if "B" in args.tables.upper():
+        jobs += table_b_jobs(args)
+    todo = [job for job in jobs if (job.table, job.graph_name, job.k, job.instance, job.stack)
+            not in done]
+    executor = LocalExecutor(LocalExecutorConfig(workers=args.workers, progress=False))
+    progress = Progress(len(todo), "bench itinerary")
+    rows = list(previous)
+    with csv_path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        writer.writerows(previous)
+        handle.flush()
+        for _, row in executor.imap_unordered(run_job, todo):
+            writer.writerow(row)
+            handle.flush()
+            rows.append(row)
+            progress.advance(note=f"{row['stack']} |M|={row['k']}")
+    progress.close()
+    summary = summarize(rows)
+    stacks = [s for s in args.stacks.split(",") if s]
+    report_path = args.out / "itinerary.txt"
+    with report_path.open("w") as report:
+        for out in (sys.stdout, report):
+            if "A" in args.tables.upper():
+                print_table_a(summary, stacks, out)
+            if "B" in args.tables.upper():
+                print_table_b(summary, out)
+    plot(summary, args.out / "itinerary-table-a.png", args.out / "itinerary-table-b.png")
+    print(f"\nwrote {csv_path}, {report_path} and the PNG plots in {args.out}")
+    problems = disagreements(rows)
+    for problem in problems:
+        print(f"maneuver: error: exact solvers disagree: {problem}", file=sys.stderr)
+    return 1 if problems else 0

@@ -1,0 +1,97 @@
+"""Turning what a solver found into a :class:`~maneuver.result.Result`.
+
+Every itinerary result carries the full node path in the graph (``path``), its cost,
+and ``order``: the mandatory nodes in the order the path first visits them (thesis
+§3.3.4: solving the instance means finding that order).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.reduction import expand_order
+from maneuver.problems.itinerary.terminals import OrderSolution
+from maneuver.result import Result, Status
+
+
+def first_visit_order(prepared: PreparedMission, path: Sequence[int]) -> list[Any]:
+    """Mandatory node ids in the order ``path`` first reaches them."""
+    mission = prepared.mission
+    wanted = set(mission.mandatory_indices.tolist())
+    ids = mission.graph.node_ids
+    order: list[Any] = []
+    for node in path:
+        if node in wanted:
+            order.append(ids[node])
+            wanted.discard(node)
+    return order
+
+
+def path_cost(prepared: PreparedMission, path: Sequence[int]) -> float:
+    """Cost of a node path from the graph's own arc weights.
+
+    Raises ``AssertionError`` when two consecutive nodes are not linked by an arc: a
+    solver returned something that is not a walk, which is a bug, never a user error.
+    """
+    graph = prepared.mission.graph
+    indptr, heads, weights = graph.out_indptr, graph.out_indices, graph.out_weights
+    total = 0.0
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        lo, hi = indptr[a], indptr[a + 1]
+        hits = np.flatnonzero(heads[lo:hi] == b)
+        if hits.size == 0:
+            raise AssertionError(f"path steps from node {a} to {b} without an arc")
+        total += float(weights[lo + hits[0]])
+    return total
+
+
+def path_result(prepared: PreparedMission, path: Sequence[int], *, proven: bool,
+                bound: float | None, stats: dict[str, Any],
+                solver_cost: float | None = None) -> Result:
+    """A result for a full node path (``optimal`` when proven, else ``feasible``)."""
+    ids = prepared.mission.graph.node_ids
+    cost = path_cost(prepared, path)
+    if solver_cost is not None and not math.isclose(cost, solver_cost, rel_tol=1e-9,
+                                                    abs_tol=1e-6):
+        raise AssertionError(f"solver reported cost {solver_cost} but its path costs {cost}")
+    stats = {"prepare_seconds": prepared.prepare_seconds, **stats}
+    if proven:
+        bound = cost
+    return Result(
+        status=Status.OPTIMAL if proven else Status.FEASIBLE,
+        solution={
+            "path": [ids[i] for i in path],
+            "order": first_visit_order(prepared, path),
+            "cost": cost,
+        },
+        objective=cost,
+        bound=bound,
+        stats=stats,
+    )
+
+
+def order_result(prepared: PreparedMission, solution: OrderSolution,
+                 extra_stats: dict[str, Any] | None = None) -> Result:
+    """A result for an order of the terminals (the order-based solvers)."""
+    path = expand_order(prepared.mission, prepared.paths, solution.order)
+    stats = {**solution.stats, **(extra_stats or {})}
+    return path_result(prepared, path, proven=solution.proven_optimal, bound=solution.bound,
+                       stats=stats, solver_cost=solution.cost)
+
+
+def infeasible_result(prepared: PreparedMission) -> Result:
+    """No walk exists: status ``infeasible`` with the reason."""
+    return Result(status=Status.INFEASIBLE, objective=math.inf, bound=math.inf,
+                  stats={"prepare_seconds": prepared.prepare_seconds},
+                  message=prepared.infeasible_reason)
+
+
+def unknown_result(prepared: PreparedMission, stats: dict[str, Any], message: str) -> Result:
+    """The budget ran out before any solution was found."""
+    return Result(status=Status.UNKNOWN, stats={"prepare_seconds": prepared.prepare_seconds,
+                                                **stats}, message=message)

@@ -1,0 +1,107 @@
+"""Held-Karp dynamic programming over subsets of mandatory terminals.
+
+The thesis' DP baseline (thesis §3.3.5, Table 3.5) searches the mandatory search
+tree; this is the proper subset DP instead, ``O(2^k k^2)`` time and ``O(2^k k)``
+memory, with ``dp[S, j]`` the cheapest way to leave the start, visit exactly the
+set ``S`` and stand on ``j ∈ S``::
+
+    dp[S, j] = min_{i ∈ S \\ {j}} dp[S \\ {j}, i] + C[i, j]
+
+Subsets are processed by popcount layers, each layer in one numpy pass per ``j``.
+Columns of ``dp`` are stored in layer order, so a layer reads only the previous
+layer's block (a much smaller working set than the whole table).  The order is
+rebuilt by recomputing the argmin along the optimal path only (``k`` steps of
+``O(k)``): the same float operations as the forward pass, hence the same parent a
+parent table would hold, without its memory.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from maneuver.budget import Deadline
+from maneuver.problems.itinerary.solvers.bounds import zeta_remaining
+from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
+from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
+
+__all__ = ["DEFAULT_MAX_STATES", "held_karp"]
+
+#: About 2 GiB: 8 bytes per ``(S, j)`` entry plus 16 bytes of index per subset.
+DEFAULT_MAX_STATES = (2 << 30) // 10
+
+
+def _subsets_by_popcount(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Subsets sorted by size, each size's block boundaries, and each subset's position."""
+    masks = np.arange(1 << k, dtype=np.int64)
+    sizes = np.zeros(1 << k, dtype=np.int8)
+    for bit in range(k):
+        sizes += ((masks >> bit) & 1).astype(np.int8)
+    layered = np.argsort(sizes, kind="stable")
+    boundaries = np.concatenate(([0], np.cumsum(np.bincount(sizes, minlength=k + 1))))
+    position = np.empty_like(layered)
+    position[layered] = np.arange(layered.size)
+    return layered, boundaries, position
+
+
+def _fallback(costs: np.ndarray, deadline: Deadline, reason: str,
+              states: int) -> OrderSolution:
+    """Best cheap order when the DP cannot finish; the root ``zeta`` as bound."""
+    k = costs.shape[0] - 2
+    heuristic = nearest_neighbour_two_opt(costs, deadline)
+    bound = min(zeta_remaining(costs, 0, np.arange(1, k + 1)), heuristic.cost)
+    return OrderSolution(heuristic.order, heuristic.cost, False, bound,
+                         {"states": states, "skipped": reason})
+
+
+def held_karp(costs: np.ndarray, deadline: Deadline,
+              max_states: int | None = None) -> OrderSolution:
+    """Optimal order by Held-Karp DP, or the 2-opt order if memory or time runs out.
+
+    ``max_states`` caps ``2^k * k``; beyond it the DP is not started and the
+    nearest-neighbour + 2-opt order is returned unproven (``stats["skipped"] =
+    "memory"``).  The deadline is polled per ``(layer, j)`` pass; on expiry the
+    same fallback is returned with ``stats["skipped"] = "time"``.
+    ``stats["states"]`` counts the ``(S, j)`` entries computed.
+    """
+    k = costs.shape[0] - 2
+    dest = k + 1
+    if k <= 1:
+        order = tuple(range(1, k + 1))
+        cost = order_cost(costs, order)
+        return OrderSolution(order, cost, True, cost, {"states": k})
+    limit = DEFAULT_MAX_STATES if max_states is None else max_states
+    if (1 << k) * k > limit:
+        return _fallback(costs, deadline, "memory", 0)
+
+    arcs = np.array(costs[1:dest, 1:dest], dtype=np.float64)
+    np.fill_diagonal(arcs, np.inf)
+    layered, boundaries, position = _subsets_by_popcount(k)
+    dp = np.full((k, 1 << k), np.inf)
+    for j in range(k):
+        dp[j, position[1 << j]] = costs[0, j + 1]
+    states = k
+    for size in range(2, k + 1):
+        start = boundaries[size]
+        layer = layered[start:boundaries[size + 1]]
+        for j in range(k):
+            if deadline.expired():
+                return _fallback(costs, deadline, "time", states)
+            holds_j = ((layer >> j) & 1).astype(bool)
+            previous = position[layer[holds_j] ^ (1 << j)]
+            candidates = dp[:, previous]
+            candidates += arcs[:, j, None]
+            dp[j, start + np.flatnonzero(holds_j)] = candidates.min(axis=0)
+            states += previous.size
+
+    full = (1 << k) - 1
+    closing = dp[:, position[full]] + costs[1:dest, dest]
+    last = int(np.argmin(closing))
+    cost = float(closing[last])
+    reversed_order = [last]
+    mask = full
+    while mask != 1 << last:
+        previous = mask ^ (1 << last)
+        last = int(np.argmin(dp[:, position[previous]] + arcs[:, last]))
+        reversed_order.append(last)
+        mask = previous
+    order = tuple(j + 1 for j in reversed(reversed_order))
+    return OrderSolution(order, cost, True, cost, {"states": states})

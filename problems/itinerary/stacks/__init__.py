@@ -1,0 +1,1 @@
+"""Named solver stacks of the itinerary problem (``itinerary/<file stem>``)."""

@@ -1,0 +1,224 @@
+"""The plugin host: built-ins, third-party entry points, broken plugins, strict mode."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import inspect
+import json
+import sys
+import types
+
+import pytest
+
+import maneuver
+from maneuver import hookspecs
+from maneuver.errors import MissingDependencyError, PluginError, UnknownComponentError
+from maneuver.plugin_host import BUILTIN_PLUGINS, build_plugin_host
+from maneuver.specs import SPEC_KINDS, BackendSpec, ComponentSpec
+from maneuver.stack import Stack, load_stack, resolve_stack
+
+sys.path.insert(0, __file__.rsplit("/", 1)[0])
+import toy_plugin  # noqa: E402
+
+
+def fake_entry_points(monkeypatch: pytest.MonkeyPatch, modules: dict[str, types.ModuleType]):
+    """Make ``importlib.metadata.entry_points(group='maneuver')`` list ``modules``."""
+    for name, module in modules.items():
+        monkeypatch.setitem(sys.modules, f"fake_dist_{name}", module)
+    points = [importlib.metadata.EntryPoint(name=name, value=f"fake_dist_{name}",
+                                            group="maneuver") for name in modules]
+    real = importlib.metadata.entry_points
+
+    def entry_points(**params):
+        if params.get("group") == "maneuver":
+            return importlib.metadata.EntryPoints(points)
+        return real(**params)
+
+    monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
+
+
+def broken_module() -> types.ModuleType:
+    module = types.ModuleType("broken")
+
+    @maneuver.hookimpl
+    def maneuver_register_solvers():
+        raise RuntimeError("this plugin is broken")
+
+    module.maneuver_register_solvers = maneuver_register_solvers
+    return module
+
+
+def test_every_hook_is_documented_and_prefixed():
+    specs = [name for name, obj in inspect.getmembers(hookspecs, inspect.isfunction)
+             if name.startswith("maneuver_")]
+    assert set(specs) == set(hookspecs.REGISTRATION_HOOKS) | set(hookspecs.EVENT_HOOKS)
+    for name in specs:
+        assert (getattr(hookspecs, name).__doc__ or "").strip(), name
+
+
+def test_builtins_register_through_the_hooks(pm):
+    assert set(BUILTIN_PLUGINS) <= set(pm.distributions)
+    assert "local" in pm.registry.names("executor")
+    assert "itinerary" in pm.registry.names("problem")
+    assert not pm.errors
+
+
+def test_third_party_entry_point_is_selected_from_a_stack_file(monkeypatch, tmp_path):
+    fake_entry_points(monkeypatch, {"toy": toy_plugin})
+    host = build_plugin_host(autoload=True)
+    entry = host.registry.registered("solver", "toy_exhaustive")
+    assert entry.plugin == "toy"
+    stack_file = tmp_path / "toy.toml"
+    stack_file.write_text('problem = "toy"\n[solver]\nname = "toy_exhaustive"\npenalty = 1.5\n')
+    instance_file = tmp_path / "toy.json"
+    instance_file.write_text(json.dumps({"groups": [[3, 1, 2], [5, 4]]}))
+    stack = load_stack(stack_file, host=host)
+    instance = stack.problem.load_instance(instance_file)
+    result = stack.solve(instance)
+    assert result.status is maneuver.Status.OPTIMAL
+    assert result.objective == pytest.approx(1 + 4 + 1.5)
+    assert result.solver == "toy_exhaustive"
+
+
+def test_autoload_off_skips_entry_points(monkeypatch):
+    fake_entry_points(monkeypatch, {"toy": toy_plugin})
+    monkeypatch.setenv("MANEUVER_DISABLE_PLUGIN_AUTOLOAD", "1")
+    host = build_plugin_host()
+    assert "toy_exhaustive" not in host.registry.names("solver")
+
+
+def test_broken_plugin_does_not_stop_the_others(monkeypatch):
+    fake_entry_points(monkeypatch, {"broken": broken_module(), "toy": toy_plugin})
+    host = build_plugin_host(autoload=True, strict=False)
+    assert "toy_exhaustive" in host.registry.names("solver")
+    assert [e.plugin for e in host.errors] == ["broken"]
+    assert "this plugin is broken" in str(host.errors[0])
+    assert "RuntimeError" in host.errors[0].traceback
+
+
+def test_strict_mode_makes_a_broken_plugin_fatal(monkeypatch):
+    fake_entry_points(monkeypatch, {"broken": broken_module()})
+    monkeypatch.setenv("MANEUVER_STRICT_PLUGINS", "1")
+    with pytest.raises(PluginError, match="broken"):
+        build_plugin_host(autoload=True)
+
+
+def test_misspelled_hook_implementation_is_caught():
+    module = types.ModuleType("typo")
+
+    @maneuver.hookimpl
+    def maneuver_register_solver():  # missing the final s
+        return []
+
+    module.maneuver_register_solver = maneuver_register_solver
+    with pytest.raises(PluginError, match="misspelled"):
+        build_plugin_host(autoload=False, extra_plugins=[("typo", module)])
+
+
+def test_a_plugin_returning_the_wrong_spec_type_is_reported():
+    module = types.ModuleType("wrong")
+
+    @maneuver.hookimpl
+    def maneuver_register_bounds():
+        return [BackendSpec(name="oops", factory=lambda c: None)]
+
+    module.maneuver_register_bounds = maneuver_register_bounds
+    host = build_plugin_host(autoload=False, extra_plugins=[("wrong", module)])
+    assert "oops" not in host.registry.names("bound")
+    assert "expected BoundSpec" in str(host.errors[0])
+
+
+def test_duplicate_names_are_reported_with_both_plugins():
+    module = types.ModuleType("dup")
+
+    @maneuver.hookimpl
+    def maneuver_register_executors():
+        from maneuver.specs import ExecutorSpec
+
+        return [ExecutorSpec(name="local", factory=lambda c: None)]
+
+    module.maneuver_register_executors = maneuver_register_executors
+    host = build_plugin_host(autoload=False, extra_plugins=[("dup", module)])
+    assert "registered by both" in str(host.errors[0])
+    assert host.registry.registered("executor", "local").plugin != "dup"
+
+
+def test_every_registration_hook_is_collected():
+    calls = {}
+    module = types.ModuleType("everything")
+    for hook_name, kind in hookspecs.REGISTRATION_HOOKS.items():
+        spec_cls = SPEC_KINDS[kind]
+
+        def register(spec_cls=spec_cls, kind=kind):
+            calls[kind] = True
+            return [spec_cls(name=f"probe_{kind}", factory=lambda *a: None)]
+
+        setattr(module, hook_name, maneuver.hookimpl(register, specname=hook_name))
+    host = build_plugin_host(autoload=False, extra_plugins=[("everything", module)])
+    for kind in SPEC_KINDS:
+        assert f"probe_{kind}" in host.registry.names(kind), kind
+    assert set(calls) == set(SPEC_KINDS)
+
+
+def test_event_hooks_fire_once_per_solve(tmp_path):
+    events = []
+    module = types.ModuleType("listener")
+
+    @maneuver.hookimpl
+    def maneuver_solve_start(stack, instance):
+        events.append("start")
+
+    @maneuver.hookimpl
+    def maneuver_solve_finish(stack, instance, result):
+        events.append(("finish", result.status.value))
+
+    @maneuver.hookimpl
+    def maneuver_incumbent(stack, objective, source):
+        events.append(("incumbent", source))
+
+    module.maneuver_solve_start = maneuver_solve_start
+    module.maneuver_solve_finish = maneuver_solve_finish
+    module.maneuver_incumbent = maneuver_incumbent
+    host = build_plugin_host(autoload=False,
+                             extra_plugins=[("listener", module), ("toy", toy_plugin)])
+    stack_file = tmp_path / "toy.toml"
+    stack_file.write_text('problem = "toy"\n[solver]\nname = "toy_exhaustive"\n')
+    stack = load_stack(stack_file, host=host)
+    from maneuver.stack import SolveContext
+
+    SolveContext(stack, maneuver.Budget().start()).report_incumbent(3.0, "probe")
+    stack.solve(toy_plugin.ToyInstance(((1.0, 2.0),)))
+    assert events == [("incumbent", "probe"), "start", ("finish", "optimal")]
+
+
+def test_unknown_names_suggest_the_closest(pm):
+    with pytest.raises(UnknownComponentError, match=r"did you mean 'local'\? known: local"):
+        pm.registry.executor("locale")
+    with pytest.raises(UnknownComponentError, match="unknown stack"):
+        resolve_stack("itinerary/dpp", pm)
+
+
+def test_missing_module_names_the_extra():
+    spec = ComponentSpec(name="needs_missing", factory=lambda c: None,
+                         requires=("definitely_not_a_module_xyz",), extra="sat")
+    assert not spec.available
+    module = types.ModuleType("needy")
+    module.maneuver_register_backends = maneuver.hookimpl(
+        lambda: [BackendSpec(name="needy", factory=lambda c: None,
+                             requires=("definitely_not_a_module_xyz",), extra="sat")],
+        specname="maneuver_register_backends")
+    host = build_plugin_host(autoload=False, extra_plugins=[("needy", module)])
+    with pytest.raises(MissingDependencyError,
+                       match=r"needs definitely_not_a_module_xyz: pip install 'maneuver\[sat\]'"):
+        host.registry.backend("needy")
+
+
+def test_stack_rejects_unknown_option_naming_file_and_key(tmp_path):
+    host = build_plugin_host(autoload=False, extra_plugins=[("toy", toy_plugin)])
+    stack_file = tmp_path / "bad.toml"
+    stack_file.write_text('problem = "toy"\n[solver]\nname = "toy_exhaustive"\npenalt = 1\n')
+    with pytest.raises(maneuver.ConfigError) as info:
+        Stack(resolve_stack(stack_file, host), host)
+    message = str(info.value)
+    assert str(stack_file) in message and "solver.penalt" in message
+    assert "did you mean 'penalty'" in message

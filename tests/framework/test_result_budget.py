@@ -1,0 +1,50 @@
+"""Result JSON round trip, budgets and deadlines."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from maneuver.budget import Budget, Deadline
+from maneuver.result import Result, Status
+from maneuver.testing import check_result_roundtrip
+
+
+def test_result_roundtrip_keeps_everything():
+    result = Result(Status.FEASIBLE, {"path": [1, "a", 3], "order": ["a"]}, 12.5, 10.0,
+                    {"nodes": 7, "lp_seconds": 0.25, "bound_at_start": math.inf}, "bnb", "m")
+    check_result_roundtrip(result)
+    again = Result.from_json(result.to_json())
+    assert again.stats["bound_at_start"] == math.inf
+    assert again.gap == pytest.approx(2.5 / 12.5)
+    assert again.status is Status.FEASIBLE
+
+
+def test_gap_is_none_without_bound():
+    assert Result(Status.UNKNOWN).gap is None
+    assert Result(Status.OPTIMAL, objective=5.0, bound=5.0).gap == 0.0
+
+
+def test_infinite_objective_is_encoded():
+    result = Result(Status.INFEASIBLE, objective=math.inf)
+    assert '"objective": "inf"' in result.to_json()
+    assert Result.from_json(result.to_json()).objective == math.inf
+
+
+@pytest.mark.parametrize("kwargs", [{"time_limit": 0}, {"time_limit": -1},
+                                    {"time_limit": math.inf}, {"node_limit": 0},
+                                    {"node_limit": 1.5}])
+def test_bad_budgets_are_refused(kwargs):
+    with pytest.raises(ValueError):
+        Budget(**kwargs)
+
+
+def test_deadline_expires():
+    deadline = Budget(time_limit=0.01, node_limit=5).start()
+    assert not deadline.nodes_exhausted(4) and deadline.nodes_exhausted(5)
+    time.sleep(0.02)
+    assert deadline.expired() and deadline.remaining() == 0.0
+    unlimited = Deadline()
+    assert not unlimited.expired() and unlimited.remaining() == math.inf
