@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
 from maneuver.budget import Deadline
 
 REQUIRED_MODULES: tuple[str, ...] = ("highspy",)
@@ -151,6 +152,7 @@ class HighsModel:
         self._highs = _new_highs()
         self._integer = np.zeros(0, dtype=bool)
         self._solver_integer: np.ndarray | None = None
+        self._costs = np.zeros(0)
         self._offset = 0.0
         if threads is not None:
             self.set_option("threads", int(threads))
@@ -192,6 +194,7 @@ class HighsModel:
         )
         flags = np.broadcast_to(np.asarray(integer, dtype=bool), (count,))
         self._integer = np.concatenate([self._integer, flags])
+        self._costs = np.concatenate([self._costs, costs])
         return np.arange(first, first + count, dtype=np.int64)
 
     def add_rows(
@@ -249,11 +252,14 @@ class HighsModel:
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         indices = np.concatenate([np.asarray(index, dtype=np.int64) for index, _ in rows])
         values = np.concatenate(
-            [np.broadcast_to(np.asarray(value, dtype=float), (len(index),)) for index, value in rows]
+            [np.broadcast_to(np.asarray(value, dtype=float), (len(index),))
+             for index, value in rows]
         )
         return self.add_rows(lower, upper, starts, indices, values)
 
-    def set_integrality(self, columns: Sequence[int] | np.ndarray, integer: bool | np.ndarray) -> None:
+    def set_integrality(
+        self, columns: Sequence[int] | np.ndarray, integer: bool | np.ndarray
+    ) -> None:
         """Mark ``columns`` integer (``True``) or continuous (``False``)."""
         columns_array = np.asarray(columns, dtype=np.int64)
         self._integer[columns_array] = integer
@@ -276,7 +282,9 @@ class HighsModel:
             "changeColsBounds",
         )
 
-    def set_costs(self, columns: Sequence[int] | np.ndarray, cost: Sequence[float] | np.ndarray) -> None:
+    def set_costs(
+        self, columns: Sequence[int] | np.ndarray, cost: Sequence[float] | np.ndarray
+    ) -> None:
         """Change objective coefficients of ``columns``."""
         columns_array = _as_int32(columns)
         if columns_array.size:
@@ -286,6 +294,7 @@ class HighsModel:
                 ),
                 "changeColsCost",
             )
+            self._costs[columns_array] = _as_float(cost, columns_array.size)
 
     def set_objective_offset(self, offset: float) -> None:
         """A constant added to the objective."""
@@ -297,12 +306,6 @@ class HighsModel:
         status = self._highs.setOptionValue(name, value)
         if int(status) != 0:
             raise ValueError(f"HiGHS refused option {name}={value!r}")
-
-    def set_start(self, values: np.ndarray) -> None:
-        """Offer a primal point (e.g. a heuristic solution) to the next MIP solve."""
-        values_array = np.ascontiguousarray(values, dtype=np.float64)
-        columns = np.arange(values_array.size, dtype=np.int32)
-        self._highs.setSolution(values_array.size, columns, values_array)
 
     # -- solving --------------------------------------------------------------
 
@@ -381,14 +384,14 @@ class HighsModel:
         if has_primal:
             solution = self._highs.getSolution()
             values = np.asarray(solution.col_value, dtype=np.float64)
-            objective = float(info.objective_function_value)
+            # priced here: HiGHS' reported objective can disagree with the point it
+            # returns (seen with a user-supplied start in 1.16).
+            objective = float(self._costs @ values) + self._offset
             if not is_mip and bool(solution.dual_valid):
                 reduced_costs = np.asarray(solution.col_dual, dtype=np.float64)
                 row_duals = np.asarray(solution.row_dual, dtype=np.float64)
         if is_mip:
             bound = float(info.mip_dual_bound)
-            if status == MilpStatus.OPTIMAL and values is not None:
-                bound = max(bound, objective) if math.isfinite(bound) else objective
             if not math.isfinite(bound) or status == MilpStatus.ERROR:
                 bound = -INF
         else:
@@ -400,7 +403,9 @@ class HighsModel:
             "mip_nodes": int(info.mip_node_count) if is_mip else 0,
             "highs_status": self._highs.modelStatusToString(model_status),
         }
-        return MilpSolution(status, objective, bound, values, seconds, reduced_costs, row_duals, stats)
+        return MilpSolution(
+            status, objective, bound, values, seconds, reduced_costs, row_duals, stats
+        )
 
     @staticmethod
     def _check(status: Any, operation: str) -> None:

@@ -17,11 +17,12 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import Delaunay, cKDTree
+
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.reduction import check_feasible
 from maneuver.problems.itinerary.shortest_paths import ShortestPaths, shortest_paths
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import Delaunay, cKDTree
 
 Seed = int | np.random.Generator
 
@@ -67,7 +68,8 @@ def _sample_positions(total: int, p: float, rng: np.random.Generator) -> np.ndar
     position = -1
     batch = int(p * total * 1.05) + 64
     while position < total:
-        steps = np.cumsum(rng.geometric(p, size=batch)) + position
+        gaps = np.minimum(rng.geometric(p, size=batch), total + 1)  # no int64 overflow
+        steps = np.cumsum(gaps) + position
         chunks.append(steps)
         position = int(steps[-1])
     kept = np.concatenate(chunks)

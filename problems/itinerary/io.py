@@ -38,6 +38,7 @@ from typing import Any
 
 import networkx as nx
 import numpy as np
+
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.model import Graph, Mission, NodeId
 

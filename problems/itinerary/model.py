@@ -24,6 +24,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import scipy.sparse
+
 from maneuver.errors import InputError
 
 NodeId = int | str

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.shortest_paths import ShortestPaths
 from maneuver.problems.itinerary.terminals import check_order

@@ -22,8 +22,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from maneuver.problems.itinerary.model import Graph
 from scipy.sparse.csgraph import dijkstra
+
+from maneuver.problems.itinerary.model import Graph
 
 NO_PREDECESSOR = -9999
 """scipy's marker in ``pred`` for "no predecessor" (``i == j`` or unreachable)."""

@@ -14,77 +14,60 @@ symmetric there is one binary per unordered pair and every node has degree 2
 (half the variables, a much stronger LP); otherwise one binary per arc with in-
 and out-degree 1.  The solve runs in three phases:
 
-1. **LP cutting planes.**  The LP relaxation is solved and cut until no subtour
-   cut is violated: first every connected component of the fractional support,
-   then exact minimum cuts (Stoer-Wagner, every phase cut below 2 is a cut).
-2. **Reduced-cost fixing.**  With the LP bound ``LB``, its reduced costs ``r`` and
-   an upper bound ``UB`` from local search, an edge with ``LB + r_e`` above the
-   best improvement still possible cannot belong to a better solution: it is
-   fixed to 0.  This is exact and usually removes most of the edges.
+1. **LP cutting planes.**  The LP relaxation is solved and cut until no cut is
+   violated: first every connected component of the fractional support, then
+   exact minimum cuts (Stoer-Wagner: every phase cut below 2 is a violated subtour
+   cut), then, for the symmetric model, blossom cuts by the odd-component
+   heuristic (:mod:`~maneuver.problems.itinerary.solvers.closure_cuts`).
+2. **Upper bound and reduced-cost fixing.**  Nearest neighbour + 2-opt/or-opt
+   gives a first ``UB``; greedy tours keyed by the LP's reduced costs, polished
+   by the same moves, usually improve it to within a fraction of a percent.  With
+   the LP bound ``LB`` and reduced costs ``r``, an edge with ``LB + r_e`` above
+   the best improvement still possible cannot belong to a better solution: it is
+   fixed to 0.  This is exact and removes most of the edges.
 3. **Integer rounds.**  The MIP (degree constraints + cuts so far) is solved; each
    connected component of its solution gives a cut, the components are patched
-   into a tour to improve ``UB``, and the MIP is solved again until its solution
-   is a single tour.
+   into a tour to improve ``UB``, the LP is re-tightened (more cuts, a better
+   ``LB``, more fixing) and the MIP is solved again, until its solution is a
+   single tour or ``LB`` meets ``UB``.
 
-HiGHS' lazy-constraint callback is not used: the loop re-solves the same model,
-which HiGHS warm-starts.
+HiGHS' lazy-constraint callback is not used: the loop adds rows to the same
+model and re-solves it (the LP from its last basis).  With integer costs a better
+solution is at least 1 cheaper, which both the fixing and the proof use.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import csr_matrix
+
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.highs import HighsModel, MilpStatus
-from maneuver.problems.itinerary.solvers.heuristics import (
-    nearest_neighbour_two_opt,
-    or_opt,
-    two_opt,
+from maneuver.problems.itinerary.solvers.closure_cuts import (
+    TourGraph,
+    blossom_rows,
+    components,
+    stoer_wagner_cuts,
+    subtour_rows,
+    support_weights,
 )
+from maneuver.problems.itinerary.solvers.closure_tours import (
+    cycle_to_order,
+    cycles_of,
+    greedy_tour,
+    patch_cycles,
+    polish,
+)
+from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
 from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 __all__ = ["solve_closure_milp"]
 
-_SUPPORT_EPSILON = 1e-6
-_CUT_EPSILON = 1e-6
-
-
-@dataclass
-class _Tour:
-    """The working graph: ``size`` nodes, edge or arc variables, and the bookkeeping."""
-
-    costs: np.ndarray  # size x size, dummy edge priced 0
-    symmetric: bool
-    closed_by_dummy: bool  # False when start == dest (a plain tour over 0..k)
-    tails: np.ndarray = field(init=False)
-    heads: np.ndarray = field(init=False)
-    index: np.ndarray = field(init=False)  # size x size -> variable (or -1)
-
-    def __post_init__(self) -> None:
-        size = self.costs.shape[0]
-        if self.symmetric:
-            self.tails, self.heads = np.triu_indices(size, 1)
-        else:
-            grid_tails, grid_heads = np.nonzero(~np.eye(size, dtype=bool))
-            self.tails, self.heads = grid_tails, grid_heads
-        self.index = np.full((size, size), -1, dtype=np.int64)
-        variables = np.arange(self.tails.size)
-        self.index[self.tails, self.heads] = variables
-        if self.symmetric:
-            self.index[self.heads, self.tails] = variables
-
-    @property
-    def size(self) -> int:
-        return int(self.costs.shape[0])
-
-    @property
-    def dest(self) -> int:
-        return self.size - 1
+SUPPORT_EPSILON = 1e-6
+CUT_EPSILON = 1e-6
 
 
 def _trivial(costs: np.ndarray, started: float) -> OrderSolution:
@@ -106,7 +89,7 @@ def _is_round_trip(costs: np.ndarray) -> bool:
     )
 
 
-def _build_model(tour: _Tour, upper: np.ndarray) -> HighsModel:
+def _build_model(tour: TourGraph, upper: np.ndarray) -> HighsModel:
     """Degree rows over the edge/arc variables (fixings from ``upper``)."""
     model = HighsModel()
     costs = tour.costs[tour.tails, tour.heads]
@@ -115,8 +98,6 @@ def _build_model(tour: _Tour, upper: np.ndarray) -> HighsModel:
         dummy = tour.index[tour.dest, 0]
         lower[dummy] = 1.0
         upper[dummy] = 1.0
-        if not tour.symmetric:
-            upper[tour.index[0, tour.dest]] = 0.0
     model.add_variables(costs.size, cost=costs, lower=lower, upper=upper, integer=True)
     size = tour.size
     variables = np.arange(costs.size)
@@ -134,85 +115,8 @@ def _build_model(tour: _Tour, upper: np.ndarray) -> HighsModel:
     return model
 
 
-def _support_weights(tour: _Tour, values: np.ndarray) -> np.ndarray:
-    """Symmetric matrix of ``x_ij (+ x_ji)``: the graph cuts are separated on."""
-    weights = np.zeros((tour.size, tour.size))
-    np.add.at(weights, (tour.tails, tour.heads), values)
-    return weights + weights.T
-
-
-def _components(weights: np.ndarray) -> list[np.ndarray]:
-    count, labels = connected_components(csr_matrix(weights > _SUPPORT_EPSILON), directed=False)
-    return [np.flatnonzero(labels == label) for label in range(count)] if count > 1 else []
-
-
-def _stoer_wagner_cuts(weights: np.ndarray, threshold: float) -> list[np.ndarray]:
-    """Node sets whose cut weight is below ``threshold`` (every Stoer-Wagner phase cut).
-
-    Stoer-Wagner finds the global minimum cut, and each phase's cut is a genuine
-    cut of the graph, so every phase cut under the threshold is a violated subtour
-    cut: an exact separation that yields several cuts per call.
-    """
-    size = weights.shape[0]
-    work = weights.copy()
-    members: list[list[int]] = [[v] for v in range(size)]
-    alive = list(range(size))
-    found: list[np.ndarray] = []
-    while len(alive) > 1:
-        active = np.array(alive)
-        sub = work[np.ix_(active, active)]
-        connection = sub[0].copy()
-        taken = np.zeros(active.size, dtype=bool)
-        taken[0] = True
-        connection[0] = -np.inf
-        previous, last = 0, 0
-        for _ in range(active.size - 1):
-            previous = last
-            last = int(np.argmax(connection))
-            cut_value = connection[last]
-            taken[last] = True
-            connection += sub[last]
-            connection[taken] = -np.inf
-        s, t = int(active[previous]), int(active[last])
-        if cut_value < threshold - _CUT_EPSILON:
-            found.append(np.array(members[t]))
-        work[s, :] += work[t, :]
-        work[:, s] += work[:, t]
-        work[s, s] = 0.0
-        members[s].extend(members[t])
-        alive.remove(t)
-    return found
-
-
-def _subtour_rows(tour: _Tour, node_sets: list[np.ndarray], fixed_zero: np.ndarray):
-    """CSR arrays of ``x(E(S)) <= |S| - 1`` for each set (written on its smaller side)."""
-    seen: set[tuple[int, ...]] = set()
-    starts, indices, upper = [], [], []
-    count = 0
-    everything = np.arange(tour.size)
-    for nodes in node_sets:
-        if nodes.size * 2 > tour.size:
-            nodes = np.setdiff1d(everything, nodes)
-        key = tuple(int(v) for v in np.sort(nodes))
-        if len(nodes) < 2 or len(nodes) > tour.size - 2 or key in seen:
-            continue
-        seen.add(key)
-        inner = tour.index[np.ix_(nodes, nodes)].ravel()
-        inner = inner[inner >= 0]
-        if tour.symmetric:
-            inner = np.unique(inner)
-        inner = inner[~fixed_zero[inner]]
-        starts.append(count)
-        indices.append(inner)
-        upper.append(len(nodes) - 1.0)
-        count += inner.size
-    if not starts:
-        return None
-    return np.array(upper), np.array(starts), np.concatenate(indices)
-
-
-def _add_cuts(model: HighsModel, tour: _Tour, node_sets, fixed_zero) -> int:
-    rows = _subtour_rows(tour, node_sets, fixed_zero)
+def _add_cuts(model: HighsModel, tour: TourGraph, node_sets, fixed_zero) -> int:
+    rows = subtour_rows(tour, node_sets, fixed_zero)
     if rows is None:
         return 0
     upper, starts, indices = rows
@@ -220,95 +124,135 @@ def _add_cuts(model: HighsModel, tour: _Tour, node_sets, fixed_zero) -> int:
     return int(upper.size)
 
 
-def _cycles(tour: _Tour, values: np.ndarray) -> list[list[int]]:
-    """The cycles of an integer solution, each as a node list in travel order."""
-    chosen = np.flatnonzero(values > 0.5)
-    successors: list[list[int]] = [[] for _ in range(tour.size)]
-    for variable in chosen:
-        tail, head = int(tour.tails[variable]), int(tour.heads[variable])
-        successors[tail].append(head)
-        if tour.symmetric:
-            successors[head].append(tail)
-    seen = np.zeros(tour.size, dtype=bool)
-    cycles = []
-    for begin in range(tour.size):
-        if seen[begin]:
-            continue
-        cycle, previous, node = [begin], -1, begin
-        seen[begin] = True
-        while True:
-            options = [n for n in successors[node] if n != previous] or successors[node]
-            following = options[0]
-            if following == begin or seen[following]:
-                break
-            cycle.append(following)
-            seen[following] = True
-            previous, node = node, following
-        cycles.append(cycle)
-    return cycles
+class _ClosureSolver:
+    """The state of one solve: model, bounds, fixings, counters (see module docstring)."""
 
+    def __init__(self, costs: np.ndarray, tour: TourGraph, deadline: Deadline,
+                 initial: OrderSolution | None) -> None:
+        self.costs, self.tour, self.deadline = costs, tour, deadline
+        self.stats = {"lp_solves": 0, "mip_solves": 0, "cuts": 0, "rounds": 0,
+                      "fixed_by_reduced_cost": 0}
+        best = nearest_neighbour_two_opt(costs, deadline)
+        if initial is not None and order_cost(costs, initial.order) < best.cost:
+            best = initial
+        self.best_order = tuple(int(t) for t in best.order)
+        self.best_cost = order_cost(costs, self.best_order)
+        finite = np.isfinite(costs)
+        integral = bool(np.all(costs[finite] == np.round(costs[finite])))
+        # with integer costs a better solution is at least 1 cheaper.
+        self.step = 1.0 if integral else 0.0
+        self.tolerance = 1e-7 * max(1.0, abs(self.best_cost))
+        self.usable = tour.finite[tour.tails, tour.heads].copy()
+        if tour.closed_by_dummy and not tour.symmetric:
+            self.usable[tour.index[0, tour.dest]] = False  # with dest -> 0, a 2-cycle
+        self.model = _build_model(tour, self.usable.astype(np.float64))
+        self.fixed_zero = ~self.usable
+        self.fixed_one = np.zeros_like(self.fixed_zero)
+        if tour.closed_by_dummy:
+            self.fixed_one[tour.index[tour.dest, 0]] = True
+        self.lower_bound = -math.inf
+        self.random = np.random.default_rng(0)
 
-def _cycle_to_order(tour: _Tour, cycle: list[int]) -> tuple[int, ...]:
-    """Read the mandatory order off a single tour (starting after terminal 0)."""
-    position = cycle.index(0)
-    rotated = cycle[position:] + cycle[:position]
-    if tour.closed_by_dummy and rotated[1] == tour.dest:
-        rotated = [0, *rotated[1:][::-1]]
-    if tour.closed_by_dummy:
-        return tuple(rotated[1:-1])
-    return tuple(rotated[1:])
+    def proven(self) -> bool:
+        gap = self.best_cost - self.lower_bound
+        return gap <= self.tolerance or gap < self.step - self.tolerance
 
+    def offer(self, order: tuple[int, ...]) -> bool:
+        cost = order_cost(self.costs, order)
+        if cost < self.best_cost:
+            self.best_order, self.best_cost = order, cost
+            return True
+        return False
 
-def _patch(tour: _Tour, cycles: list[list[int]]) -> list[int]:
-    """Merge cycles into one tour by the cheapest 2-exchanges (never drops the dummy)."""
-    costs = tour.costs
-    pieces = [list(c) for c in cycles]
-    while len(pieces) > 1:
-        pieces.sort(key=len)
-        small = np.array(pieces[0])
-        best = (math.inf, 0, 0, 0, False)
-        for other_index in range(1, len(pieces)):
-            other = np.array(pieces[other_index])
-            small_next, other_next = np.roll(small, -1), np.roll(other, -1)
-            base = costs[small, small_next][:, None] + costs[other, other_next][None, :]
-            direct = costs[small[:, None], other_next[None, :]] + costs[other[None, :], small_next[:, None]]
-            options = [(direct - base, False)]
-            if tour.symmetric:
-                crossed = costs[small[:, None], other[None, :]] + costs[small_next[:, None], other_next[None, :]]
-                options.append((crossed - base, True))
-            for delta, reverse in options:
-                if tour.closed_by_dummy:
-                    delta = delta.copy()
-                    delta[(small == tour.dest) & (small_next == 0), :] = np.inf
-                    delta[:, (other == tour.dest) & (other_next == 0)] = np.inf
-                    if tour.symmetric:
-                        delta[(small == 0) & (small_next == tour.dest), :] = np.inf
-                        delta[:, (other == 0) & (other_next == tour.dest)] = np.inf
-                flat = int(np.argmin(delta))
-                if delta.flat[flat] < best[0]:
-                    i, j = divmod(flat, other.size)
-                    best = (float(delta.flat[flat]), other_index, i, j, reverse)
-        _, other_index, i, j, reverse = best
-        other = pieces[other_index]
-        small_list = pieces[0]
-        # small: ... a=small[i], a'=small[i+1] ...; other: b=other[j], b'=other[j+1]
-        after_a = small_list[i + 1:] + small_list[: i + 1]  # starts at a', ends at a
-        after_b = other[j + 1:] + other[: j + 1]  # starts at b', ends at b
-        # direct: a -> b' ... b -> a';  crossed (symmetric): a -> b ... b' -> a'.
-        merged = after_a + (after_b[::-1] if reverse else after_b)
-        pieces = [merged] + [p for index, p in enumerate(pieces) if index not in (0, other_index)]
-    return pieces[0]
+    def cut_loop(self) -> bool:
+        """LP rounds until no subtour cut is violated; then fix and seek a better tour."""
+        while not self.deadline.expired():
+            solution = self.model.solve(self.deadline, relax=True)
+            self.stats["lp_solves"] += 1
+            if solution.status != MilpStatus.OPTIMAL or solution.values is None:
+                return False
+            self.lower_bound = max(self.lower_bound, solution.objective)
+            weights = support_weights(self.tour, solution.values)
+            node_sets = components(weights) or stoer_wagner_cuts(weights, 2.0)
+            added = _add_cuts(self.model, self.tour, node_sets, self.fixed_zero)
+            if added == 0 and self.tour.symmetric:
+                rows = blossom_rows(self.tour, solution.values, self.fixed_zero)
+                if rows is not None:
+                    upper, starts, indices = rows
+                    self.model.add_rows(-np.inf, upper, starts, indices, np.ones(indices.size))
+                    added = int(upper.size)
+                    self.stats["blossoms"] = self.stats.get("blossoms", 0) + added
+            self.stats["cuts"] += added
+            if added == 0:
+                if solution.reduced_costs is not None:
+                    self.lp_greedy(solution.values, solution.reduced_costs)
+                    self.fix(solution.objective, solution.reduced_costs)
+                return True
+        return False
 
+    def lp_greedy(self, values: np.ndarray, reduced: np.ndarray, tries: int = 6) -> None:
+        """Upper bounds from greedy tours keyed by reduced cost (then by LP value, cost)."""
+        edge_costs = self.tour.costs[self.tour.tails, self.tour.heads]
+        scale = max(1e-9, float(np.abs(edge_costs).max()))
+        base = np.round(reduced, 9) - 1e-6 * values + 1e-9 * edge_costs / scale
+        for attempt in range(tries):
+            if self.deadline.expired():
+                return
+            noise = 0.0 if attempt == 0 else self.random.random(base.size) * 0.02 * attempt
+            key = base + noise * (edge_costs + abs(reduced))
+            cycle = greedy_tour(self.tour, key, ~self.fixed_zero | self.fixed_one)
+            if cycle is not None:
+                order = cycle_to_order(self.tour, cycle)
+                self.offer(polish(self.costs, order, self.deadline))
 
-def _polish(costs: np.ndarray, order: tuple[int, ...], deadline: Deadline) -> tuple[int, ...]:
-    best, best_cost = order, order_cost(costs, order)
-    while not deadline.expired():
-        candidate = or_opt(costs, two_opt(costs, best, deadline), deadline)
-        candidate_cost = order_cost(costs, candidate)
-        if not candidate_cost < best_cost - 1e-12 * max(1.0, abs(best_cost)):
-            break
-        best, best_cost = candidate, candidate_cost
-    return best
+    def fix(self, lp_bound: float, reduced: np.ndarray) -> None:
+        """Reduced-cost fixing: ``lp_bound + r_e`` beyond any improvement -> ``x_e = 0``."""
+        slack = self.best_cost - self.step - lp_bound + self.tolerance
+        newly = (reduced > slack) & ~self.fixed_zero & ~self.fixed_one
+        if newly.any():
+            columns = np.flatnonzero(newly)
+            self.model.set_bounds(columns, 0.0, 0.0)
+            self.fixed_zero[columns] = True
+            self.stats["fixed_by_reduced_cost"] += int(columns.size)
+
+    def integer_round(self) -> bool:
+        """One MIP solve; True when finished (a single tour, or nothing better exists)."""
+        self.stats["rounds"] += 1
+        solution = self.model.solve(self.deadline)
+        self.stats["mip_solves"] += 1
+        if solution.status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
+            # fixings only exclude solutions that are no better than the incumbent.
+            self.lower_bound = max(self.lower_bound, self.best_cost)
+            return True
+        if math.isfinite(solution.bound):
+            self.lower_bound = max(self.lower_bound, min(solution.bound, self.best_cost))
+        if solution.values is None or solution.status != MilpStatus.OPTIMAL:
+            return True
+        cycles = cycles_of(self.tour, solution.values)
+        if len(cycles) == 1:
+            self.offer(cycle_to_order(self.tour, cycles[0]))
+            self.lower_bound = max(self.lower_bound, min(solution.objective, self.best_cost))
+            return True
+        self.stats["cuts"] += _add_cuts(
+            self.model, self.tour, [np.array(c) for c in cycles], self.fixed_zero
+        )
+        patched = cycle_to_order(self.tour, patch_cycles(self.tour, cycles))
+        self.offer(polish(self.costs, patched, self.deadline))
+        return self.proven()
+
+    def run(self) -> OrderSolution:
+        started = time.perf_counter()
+        if self.cut_loop() and not self.proven():
+            while not self.deadline.expired():
+                if self.integer_round() or self.deadline.expired():
+                    break
+                # re-tighten the LP with the new cuts: a better bound, more fixing.
+                if not self.cut_loop() or self.proven():
+                    break
+        is_optimal = self.proven()
+        self.stats["seconds"] = time.perf_counter() - started
+        bound = self.best_cost if is_optimal else min(self.lower_bound, self.best_cost)
+        return OrderSolution(self.best_order, self.best_cost, is_optimal, bound, self.stats)
 
 
 def solve_closure_milp(
@@ -323,6 +267,8 @@ def solve_closure_milp(
     dest).  ``symmetric`` selects the formulation (checked with ``np.allclose``
     when ``None``).  ``initial`` seeds the upper bound.  On time-out the best order
     known is returned with ``proven_optimal=False`` and the best proven bound.
+    ``stats`` counts ``lp_solves``, ``mip_solves``, ``cuts``, ``rounds`` (integer
+    rounds) and ``fixed_by_reduced_cost``.
     """
     started = time.perf_counter()
     costs = np.asarray(C, dtype=np.float64)
@@ -337,107 +283,5 @@ def solve_closure_milp(
     if not round_trip:
         working[0, k + 1] = working[k + 1, 0] = 0.0
     finite = np.isfinite(working)
-    working = np.where(finite, working, 0.0)
-    tour = _Tour(working, symmetric, not round_trip)
-    stats = {"lp_solves": 0, "mip_solves": 0, "cuts": 0, "rounds": 0, "fixed_by_reduced_cost": 0}
-
-    # upper bound
-    best = nearest_neighbour_two_opt(costs, deadline)
-    if initial is not None and initial.cost < best.cost:
-        best = initial
-    best_order, best_cost = tuple(best.order), order_cost(costs, best.order)
-    integral = bool(np.all(np.abs(costs[np.isfinite(costs)] - np.round(costs[np.isfinite(costs)])) == 0))
-    step = 1.0 if integral else 0.0
-    tolerance = 1e-7 * max(1.0, abs(best_cost))
-
-    upper = finite[tour.tails, tour.heads].astype(np.float64)
-    model = _build_model(tour, upper)
-    fixed_zero = upper == 0.0
-    fixed_one = np.zeros_like(fixed_zero)
-    if tour.closed_by_dummy:
-        fixed_one[tour.index[tour.dest, 0]] = True
-    lower_bound = -math.inf
-
-    def proven() -> bool:
-        return lower_bound > best_cost - step + tolerance or lower_bound >= best_cost - tolerance
-
-    def finish(is_optimal: bool) -> OrderSolution:
-        stats["seconds"] = time.perf_counter() - started
-        bound = best_cost if is_optimal else min(lower_bound, best_cost)
-        return OrderSolution(best_order, best_cost, is_optimal, bound, stats)
-
-    # phase 1: LP cutting planes
-    reduced = None
-    lp_bound = -math.inf
-    while not deadline.expired():
-        solution = model.solve(deadline, relax=True)
-        stats["lp_solves"] += 1
-        if solution.status != MilpStatus.OPTIMAL or solution.values is None:
-            break
-        lower_bound = max(lower_bound, solution.objective)
-        weights = _support_weights(tour, solution.values)
-        node_sets = _components(weights) or _stoer_wagner_cuts(weights, 2.0)
-        added = _add_cuts(model, tour, node_sets, fixed_zero)
-        stats["cuts"] += added
-        if added == 0:
-            lp_bound, reduced = solution.objective, solution.reduced_costs
-            lower_bound = max(lower_bound, lp_bound)
-            break
-    if proven():
-        return finish(True)
-    if deadline.expired():
-        return finish(False)
-
-    def fix_by_reduced_cost() -> None:
-        if reduced is None:
-            return
-        slack = best_cost - step - lp_bound + tolerance
-        newly = (reduced > slack) & ~fixed_zero & ~fixed_one
-        if newly.any():
-            columns = np.flatnonzero(newly)
-            model.set_bounds(columns, 0.0, 0.0)
-            fixed_zero[columns] = True
-            stats["fixed_by_reduced_cost"] += int(columns.size)
-
-    fix_by_reduced_cost()
-
-    # phase 3: integer rounds
-    while not deadline.expired():
-        stats["rounds"] += 1
-        model.set_start(_order_values(tour, best_order))
-        solution = model.solve(deadline)
-        stats["mip_solves"] += 1
-        if solution.status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
-            lower_bound = max(lower_bound, best_cost)
-            break
-        if math.isfinite(solution.bound):
-            lower_bound = max(lower_bound, solution.bound)
-        if solution.values is None or solution.status != MilpStatus.OPTIMAL:
-            break
-        cycles = _cycles(tour, solution.values)
-        if len(cycles) == 1:
-            order = _cycle_to_order(tour, cycles[0])
-            cost = order_cost(costs, order)
-            if cost < best_cost:
-                best_order, best_cost = order, cost
-            lower_bound = max(lower_bound, min(solution.objective, best_cost))
-            break
-        stats["cuts"] += _add_cuts(model, tour, [np.array(c) for c in cycles], fixed_zero)
-        order = _polish(costs, _cycle_to_order(tour, _patch(tour, cycles)), deadline)
-        cost = order_cost(costs, order)
-        if cost < best_cost:
-            best_order, best_cost = order, cost
-            fix_by_reduced_cost()
-        if proven():
-            break
-    return finish(proven())
-
-
-def _order_values(tour: _Tour, order: tuple[int, ...]) -> np.ndarray:
-    """The 0/1 variable vector of the tour ``0, order..., (dest,) 0``."""
-    sequence = [0, *order, tour.dest] if tour.closed_by_dummy else [0, *order]
-    sequence.append(0)
-    values = np.zeros(tour.tails.size)
-    variables = tour.index[np.array(sequence[:-1]), np.array(sequence[1:])]
-    values[variables] = 1.0
-    return values
+    tour = TourGraph(np.where(finite, working, 0.0), symmetric, not round_trip, finite)
+    return _ClosureSolver(costs, tour, deadline, initial).run()

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from maneuver.problems.itinerary.generators import (
     algorithm1_instances,
     longest_pairs,
@@ -193,8 +194,10 @@ def test_algorithm1_mandatory_ratio_one_is_uniform_over_all_candidates():
     firsts = {m.mandatory[0] for m in algorithm1_instances(graph, 60, 1, 0, pair_ratio=0.1,
                                                            mandatory_ratio=1.0)}
     assert firsts == {1, 2, 3}
-    narrow = {m.mandatory[0] for m in algorithm1_instances(graph, 60, 1, 0)}
-    assert narrow == {2, 3}  # start 0 (or 4): the farther half of {1, 2, 3}
+    narrow: dict[int, set[int]] = {}
+    for mission in algorithm1_instances(graph, 60, 1, 0):
+        narrow.setdefault(mission.start, set()).add(mission.mandatory[0])
+    assert narrow == {0: {2, 3}, 4: {1, 2}}  # the farther half (ceil) of {1, 2, 3}
 
 
 def test_algorithm1_max_pairs():

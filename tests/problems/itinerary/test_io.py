@@ -7,6 +7,7 @@ import json
 import networkx as nx
 import numpy as np
 import pytest
+
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.generators import terrain_graph
 from maneuver.problems.itinerary.io import (

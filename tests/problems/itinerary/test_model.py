@@ -7,6 +7,7 @@ import pickle
 import networkx as nx
 import numpy as np
 import pytest
+
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.model import Graph, Mission
 
@@ -86,7 +87,7 @@ def test_bad_weight_names_edge_and_value(weight):
 
 
 def test_unknown_node_in_edge_and_duplicate_node_are_errors():
-    with pytest.raises(InputError, match="unknown node.*'z'"):
+    with pytest.raises(InputError, match=r"unknown node.*'z'"):
         Graph.from_edges(["a", "b"], [("a", "z", 1)])
     with pytest.raises(InputError, match="duplicate node id"):
         Graph.from_edges(["a", "a"], [])
@@ -162,7 +163,7 @@ def test_from_networkx_multigraph_keeps_minimum():
 def test_from_networkx_bad_or_missing_weight(attrs):
     source = nx.Graph()
     source.add_edge("u", "v", **attrs)
-    with pytest.raises(InputError, match="'u'-'v'|'u'.*'v'"):
+    with pytest.raises(InputError, match=r"'u'-'v'"):
         Graph.from_networkx(source, source="net")
 
 

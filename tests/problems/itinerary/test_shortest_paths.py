@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import networkx as nx
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from maneuver.problems.itinerary import shortest_paths as sp_module
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.reduction import (
@@ -38,7 +40,7 @@ def path_cost(graph: Graph, path: list[int]) -> float:
     matrix = graph.adjacency_matrix().toarray()
     present = graph.adjacency_matrix(weighted=False).toarray()
     total = 0.0
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         assert present[a, b], f"{a}->{b} is not an arc"
         total += matrix[a, b]
     return total

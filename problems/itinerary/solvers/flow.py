@@ -1,0 +1,324 @@
+"""The flow model of thesis §3.2.1.2 on the original graph, and a corrected version.
+
+The thesis plans with flow variables ``φ_e ∈ {0, 1}`` (Eq. 3.3-3.6): flow
+conservation, one unit out of ``start`` and into ``dest``, an out-flow of at
+least one at each mandatory node, and the path length as objective.  Read
+literally this is **not a valid model** of the mission:
+
+* a 0/1 flow cannot use an edge twice, yet a walk may have to (a mandatory leaf
+  is entered and left through its only edge): the model can be infeasible, or
+  too expensive when a detour replaces the second use;
+* nothing ties a cycle through a mandatory node to the start-dest path: a cheap
+  cycle far away satisfies Eq. 3.5, and the optimum can be too cheap and
+  disconnected.
+
+``formulation="thesis"`` keeps Eq. 3.3-3.6 as written, only to show the flaw; it
+never claims ``proven_optimal`` and gives no bound.  ``formulation="connected"``
+(the default) is exact:
+
+* general integer arc flows ``x_a >= 0`` (an arc may be used several times), with
+  ``x_a <= |M| + 1``: some optimal walk is the concatenation of ``|M| + 1``
+  shortest paths (start -> m_1 -> ... -> dest), each simple, so it uses an arc at
+  most ``|M| + 1`` times; the bound keeps an optimum and tightens the LP;
+* conservation ``out(v) - in(v) = [v = start] - [v = dest]`` and ``in(m) >= 1``;
+* connectivity by a single-commodity flow: ``start`` emits one unit per mandatory
+  node, each mandatory node absorbs one, and ``f_a <= |M| x_a``, so every
+  mandatory node is reachable from ``start`` along used arcs.
+
+The walk is read back by Hierholzer's algorithm over the multigraph of used
+arcs.  Balanced components not reachable from ``start`` hold no mandatory node
+(the commodity flow reaches them all from ``start``) and, at an optimum, cost 0
+(dropping them would be cheaper otherwise): they are dropped.
+
+Both backends (native HiGHS and cvxpy with the HIGHS solver) receive the same
+model, so they must agree on the optimum.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix, hstack, vstack
+
+from maneuver.budget import Deadline
+from maneuver.plugins.backends.highs import HighsModel, MilpStatus
+
+__all__ = ["FlowOutcome", "solve_flow_model"]
+
+
+@dataclass
+class FlowOutcome:
+    """A walk ``start .. dest`` (``None`` when none was read back) and what is proven."""
+
+    path: list[int] | None
+    cost: float
+    proven_optimal: bool
+    bound: float
+    stats: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class _LinearModel:
+    """``min c x`` s.t. ``row_lower <= A x <= row_upper``, bounds, integrality."""
+
+    cost: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    integer: np.ndarray
+    matrix: csr_matrix
+    row_lower: np.ndarray
+    row_upper: np.ndarray
+
+
+@dataclass
+class _Solved:
+    status: MilpStatus
+    objective: float
+    bound: float
+    values: np.ndarray | None
+
+
+def _incidence(n: int, tails: np.ndarray, heads: np.ndarray) -> csr_matrix:
+    """Node-arc matrix: +1 where the arc leaves the node, -1 where it enters."""
+    arcs = np.arange(tails.size)
+    data = np.concatenate([np.ones(tails.size), -np.ones(tails.size)])
+    rows = np.concatenate([tails, heads])
+    return coo_matrix((data, (rows, np.concatenate([arcs, arcs]))), shape=(n, tails.size)).tocsr()
+
+
+def _connected_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndarray,
+                     start: int, dest: int, mandatory: np.ndarray) -> _LinearModel:
+    """The exact model: integer flows x (first m columns), commodity flows f (next m)."""
+    m, k = tails.size, mandatory.size
+    supply = np.zeros(n)
+    supply[start] += 1.0
+    supply[dest] -= 1.0
+    incidence = _incidence(n, tails, heads)
+    zeros = csr_matrix((n, m))
+    conservation = _hstack(incidence, zeros)
+    entering = coo_matrix((np.ones(m), (heads, np.arange(m))), shape=(n, m)).tocsr()[mandatory]
+    visit = _hstack(entering, csr_matrix((k, m)))
+    commodity_supply = np.zeros(n)
+    commodity_supply[start] = k
+    commodity_supply[mandatory] -= 1.0
+    commodity = _hstack(csr_matrix((n, m)), incidence)
+    eye = csr_matrix((np.ones(m), (np.arange(m), np.arange(m))), shape=(m, m))
+    linking = _hstack(-float(k) * eye, eye)  # f_a - k x_a <= 0
+    matrix = vstack([conservation, visit, commodity, linking]).tocsr()
+    row_lower = np.concatenate([supply, np.ones(k), commodity_supply, np.full(m, -np.inf)])
+    row_upper = np.concatenate([supply, np.full(k, np.inf), commodity_supply, np.zeros(m)])
+    return _LinearModel(
+        cost=np.concatenate([weights, np.zeros(m)]),
+        lower=np.zeros(2 * m),
+        upper=np.concatenate([np.full(m, k + 1.0), np.full(m, float(k))]),
+        integer=np.concatenate([np.ones(m, bool), np.zeros(m, bool)]),
+        matrix=matrix, row_lower=row_lower, row_upper=row_upper,
+    )
+
+
+def _hstack(left: csr_matrix, right: csr_matrix) -> csr_matrix:
+    return hstack([left, right]).tocsr()
+
+
+def _undirected_pairs(
+    tails: np.ndarray, heads: np.ndarray, weights: np.ndarray
+) -> np.ndarray | None:
+    """``partner[a]`` = the reverse arc of ``a`` with the same weight, or None if absent."""
+    lookup = {(int(t), int(h)): a for a, (t, h) in enumerate(zip(tails, heads, strict=True))}
+    partner = np.empty(tails.size, dtype=np.int64)
+    for a, (t, h) in enumerate(zip(tails, heads, strict=True)):
+        b = lookup.get((int(h), int(t)))
+        if b is None or b == a or weights[b] != weights[a]:
+            return None
+        partner[a] = b
+    return partner
+
+
+def _thesis_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndarray,
+                  start: int, dest: int, mandatory: np.ndarray,
+                  undirected: bool | None) -> _LinearModel:
+    """Eq. 3.3-3.6 as written: binary flows, conservation, Eq. 3.4 ends, Eq. 3.5 visits.
+
+    For an undirected graph (every arc has a reverse of equal weight) each edge
+    carries one binary ``φ_e`` as in the thesis: its two arc directions share it,
+    ``φ_uv + φ_vu <= 1``.  Eq. 3.3 holds at every node other than start and dest
+    (``N = +inf``); with ``start == dest`` it holds there too.
+    """
+    m = tails.size
+    partner = _undirected_pairs(tails, heads, weights) if undirected is not False else None
+    incidence = _incidence(n, tails, heads)
+    inner = np.array([v for v in range(n) if v not in (start, dest) or start == dest])
+    rows = [incidence[inner]]
+    lower = [np.zeros(inner.size)]
+    upper = [np.zeros(inner.size)]
+    leaving = coo_matrix((np.ones(m), (tails, np.arange(m))), shape=(n, m)).tocsr()
+    entering = coo_matrix((np.ones(m), (heads, np.arange(m))), shape=(n, m)).tocsr()
+    rows += [leaving[[start]], entering[[dest]], leaving[mandatory]]
+    lower += [np.ones(1), np.ones(1), np.ones(mandatory.size)]
+    upper += [np.ones(1), np.ones(1), np.full(mandatory.size, np.inf)]
+    if partner is not None:
+        first = np.flatnonzero(np.arange(m) < partner)
+        pair = coo_matrix((np.ones(2 * first.size),
+                           (np.concatenate([np.arange(first.size)] * 2),
+                            np.concatenate([first, partner[first]]))),
+                          shape=(first.size, m)).tocsr()
+        rows.append(pair)
+        lower.append(np.zeros(first.size))
+        upper.append(np.ones(first.size))
+    return _LinearModel(
+        cost=weights.astype(float), lower=np.zeros(m), upper=np.ones(m),
+        integer=np.ones(m, bool), matrix=vstack(rows).tocsr(),
+        row_lower=np.concatenate(lower), row_upper=np.concatenate(upper),
+    )
+
+
+def _solve_highs(model: _LinearModel, deadline: Deadline) -> _Solved:
+    highs = HighsModel()
+    highs.add_variables(model.cost.size, cost=model.cost, lower=model.lower,
+                        upper=model.upper, integer=model.integer)
+    matrix = model.matrix
+    highs.add_rows(model.row_lower, model.row_upper, matrix.indptr[:-1], matrix.indices,
+                   matrix.data)
+    solution = highs.solve(deadline)
+    return _Solved(solution.status, solution.objective, solution.bound, solution.values)
+
+
+def _solve_cvxpy(model: _LinearModel, deadline: Deadline) -> _Solved:
+    from maneuver.plugins.backends.cvxpy_backend import require, solve_with_highs
+
+    cp = require()
+    integer = np.flatnonzero(model.integer)
+    continuous = np.flatnonzero(~model.integer)
+    parts, expression, objective, constraints = [], 0, 0, []
+    for columns, is_integer in ((integer, True), (continuous, False)):
+        if columns.size == 0:
+            continue
+        variable = cp.Variable(columns.size, integer=is_integer)
+        parts.append((columns, variable))
+        expression = expression + model.matrix[:, columns] @ variable
+        objective = objective + model.cost[columns] @ variable
+        constraints += [variable >= model.lower[columns]]
+        bounded = np.isfinite(model.upper[columns])
+        if bounded.any():
+            constraints.append(variable[np.flatnonzero(bounded)] <= model.upper[columns][bounded])
+    low, high = model.row_lower, model.row_upper
+    equal = np.flatnonzero(low == high)
+    below = np.flatnonzero(np.isfinite(high) & (low != high))
+    above = np.flatnonzero(np.isfinite(low) & (low != high))
+    if equal.size:
+        constraints.append(expression[equal] == low[equal])
+    if below.size:
+        constraints.append(expression[below] <= high[below])
+    if above.size:
+        constraints.append(expression[above] >= low[above])
+    problem = cp.Problem(cp.Minimize(objective), constraints)
+    result = solve_with_highs(problem, deadline)
+    values = None
+    if (result.status == MilpStatus.OPTIMAL or not math.isnan(result.objective)) and all(
+        variable.value is not None for _, variable in parts
+    ):
+        values = np.zeros(model.cost.size)
+        for columns, variable in parts:
+            values[columns] = variable.value
+    return _Solved(result.status, result.objective, result.bound, values)
+
+
+def _euler_walk(n: int, tails: np.ndarray, heads: np.ndarray, counts: np.ndarray,
+                start: int) -> list[int]:
+    """Hierholzer's algorithm from ``start`` over arcs used ``counts`` times."""
+    adjacency: list[list[int]] = [[] for _ in range(n)]
+    for arc in np.flatnonzero(counts > 0):
+        adjacency[int(tails[arc])].extend([int(heads[arc])] * int(counts[arc]))
+    stack, walk = [start], []
+    while stack:
+        node = stack[-1]
+        if adjacency[node]:
+            stack.append(adjacency[node].pop())
+        else:
+            walk.append(stack.pop())
+    return walk[::-1]
+
+
+def _read_walk(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndarray,
+               values: np.ndarray, start: int, dest: int,
+               mandatory: np.ndarray) -> tuple[list[int], float] | None:
+    """The walk of the used arcs reachable from ``start``, if it is a valid itinerary."""
+    counts = np.rint(values[: tails.size]).astype(np.int64)
+    walk = _euler_walk(n, tails, heads, counts, start)
+    if walk[-1] != dest or not set(mandatory.tolist()) <= set(walk):
+        return None
+    steps = list(itertools.pairwise(walk))
+    used = sum(int(counts[a]) for a in np.flatnonzero(counts > 0))
+    if len(steps) > used:
+        return None
+    # price each step at the cheapest used arc between its ends (parallel arcs).
+    best: dict[tuple[int, int], float] = {}
+    for arc in np.flatnonzero(counts > 0):
+        key = (int(tails[arc]), int(heads[arc]))
+        best[key] = min(best.get(key, math.inf), float(weights[arc]))
+    return walk, float(sum(best[step] for step in steps))
+
+
+def solve_flow_model(
+    n: int,
+    arc_tails: np.ndarray,
+    arc_heads: np.ndarray,
+    arc_weights: np.ndarray,
+    start: int,
+    dest: int,
+    mandatory: np.ndarray,
+    deadline: Deadline,
+    backend: Literal["highs", "cvxpy"] = "highs",
+    formulation: Literal["connected", "thesis"] = "connected",
+    undirected: bool | None = None,
+) -> FlowOutcome:
+    """Solve the itinerary ``start -> M -> dest`` with a flow MILP on the graph itself.
+
+    Arcs are given as arrays (an undirected graph passes both directions).
+    ``mandatory`` lists node indices other than start and dest.  ``undirected``
+    only matters for ``formulation="thesis"`` (``None``: detected from the arcs).
+    On a time-out the incumbent walk (if any) is returned, not proven.
+    """
+    started = time.perf_counter()
+    tails = np.asarray(arc_tails, dtype=np.int64)
+    heads = np.asarray(arc_heads, dtype=np.int64)
+    weights = np.asarray(arc_weights, dtype=np.float64)
+    required = np.unique(np.asarray(mandatory, dtype=np.int64))
+    required = required[(required != start) & (required != dest)]
+    if formulation == "connected":
+        model = _connected_model(n, tails, heads, weights, start, dest, required)
+    elif formulation == "thesis":
+        model = _thesis_model(n, tails, heads, weights, start, dest, required, undirected)
+    else:
+        raise ValueError(f"unknown formulation {formulation!r}: use 'connected' or 'thesis'")
+    if backend == "highs":
+        solved = _solve_highs(model, deadline)
+    elif backend == "cvxpy":
+        solved = _solve_cvxpy(model, deadline)
+    else:
+        raise ValueError(f"unknown backend {backend!r}: use 'highs' or 'cvxpy'")
+    stats: dict[str, Any] = {
+        "variables": int(model.cost.size),
+        "constraints": int(model.matrix.shape[0]),
+        "status": solved.status.value,
+        "formulation": formulation,
+        "backend": backend,
+    }
+    path, cost = None, math.inf
+    if solved.values is not None:
+        walk = _read_walk(n, tails, heads, weights, solved.values, start, dest, required)
+        if walk is not None:
+            path, cost = walk
+    stats["seconds"] = time.perf_counter() - started
+    if formulation == "thesis":
+        # not a valid model of the mission: its optimum proves nothing (see module doc).
+        stats["model_objective"] = solved.objective
+        return FlowOutcome(path, cost, False, -math.inf, stats)
+    optimal = solved.status == MilpStatus.OPTIMAL and path is not None
+    bound = cost if optimal else solved.bound
+    return FlowOutcome(path, cost, optimal, bound, stats)

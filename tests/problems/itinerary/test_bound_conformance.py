@@ -1,0 +1,59 @@
+"""Conformance: every registered itinerary bound never exceeds the brute-force optimum."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.sparse.csgraph import shortest_path
+
+from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
+from maneuver.testing import assert_bound_admissible
+
+
+def sub_problem_optimum(costs: np.ndarray, current: int, remaining: np.ndarray) -> float:
+    """Optimum from ``current`` through ``remaining`` to the destination, by brute force."""
+    dest = costs.shape[0] - 1
+    keep = [current, *remaining.tolist(), dest]
+    return brute_force_order(costs[np.ix_(keep, keep)]).cost
+
+
+def cases(seed: int, count: int):
+    rng = np.random.default_rng(seed)
+    for number in range(count):
+        k = int(rng.integers(0, 7))
+        size = k + 2
+        if number % 3 == 0:  # metric closure of a random directed graph, zeros included
+            raw = rng.integers(0, 30, size=(size, size)).astype(float)
+            raw[rng.random((size, size)) < 0.3] = 0.0
+            costs = shortest_path(raw + 1e-12 * (raw == 0), directed=True)
+        elif number % 3 == 1:  # symmetric metric
+            points = rng.random((size, 2))
+            costs = np.linalg.norm(points[:, None] - points[None], axis=2)
+        else:  # arbitrary asymmetric
+            costs = rng.integers(0, 50, size=(size, size)).astype(float)
+        np.fill_diagonal(costs, 0.0)
+        for current, chosen in itertools.islice(_states(size, rng), 6):
+            yield (costs, current, chosen), sub_problem_optimum(costs, current, chosen)
+
+
+def _states(size: int, rng: np.random.Generator):
+    mandatory = np.arange(1, size - 1)
+    while True:
+        current = int(rng.integers(0, size - 1))
+        pool = mandatory[mandatory != current]
+        chosen = rng.choice(pool, size=int(rng.integers(0, pool.size + 1)), replace=False) \
+            if pool.size else pool
+        yield current, np.sort(chosen)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_every_registered_bound_is_admissible(pm, seed):
+    names = pm.registry.names("bound", problem="itinerary")
+    assert {"zeta", "mst"} <= set(names)
+    for name in names:
+        bound = pm.registry.bound(name).factory(pm.registry.bound(name).config())
+        checked = assert_bound_admissible(
+            lambda case, bound=bound: bound.remaining(*case), cases(seed, 60), name=name)
+        assert checked >= 300

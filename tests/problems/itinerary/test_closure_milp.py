@@ -1,0 +1,108 @@
+"""The closure MILP against brute force and a Held-Karp reference (thesis §3.3.4)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from maneuver.budget import Budget
+from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
+from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
+from maneuver.problems.itinerary.terminals import OrderSolution, check_order, order_cost
+
+
+def _held_karp(costs: np.ndarray) -> float:
+    """Reference DP over subsets of 1..k (start 0, end k + 1)."""
+    k = costs.shape[0] - 2
+    if k == 0:
+        return float(costs[0, 1])
+    best = {(1 << (j - 1), j): costs[0, j] for j in range(1, k + 1)}
+    for size in range(2, k + 1):
+        for subset in itertools.combinations(range(1, k + 1), size):
+            mask = sum(1 << (j - 1) for j in subset)
+            for j in subset:
+                rest = mask ^ (1 << (j - 1))
+                best[(mask, j)] = min(best[(rest, i)] + costs[i, j] for i in subset if i != j)
+    full = (1 << k) - 1
+    return float(min(best[(full, j)] + costs[j, k + 1] for j in range(1, k + 1)))
+
+
+def _instance(rng: np.random.Generator, kind: str, k: int) -> np.ndarray:
+    size = k + 2
+    if kind == "metric":
+        points = rng.random((size, 2))
+        return np.linalg.norm(points[:, None] - points[None], axis=2)
+    if kind == "asymmetric":
+        costs = rng.integers(1, 30, (size, size)).astype(float)
+    elif kind == "zeros":
+        costs = rng.integers(0, 3, (size, size)).astype(float)
+        costs = np.minimum(costs, costs.T)
+    else:  # round trip: start == dest
+        points = rng.random((size - 1, 2))
+        points = np.vstack([points, points[:1]])
+        return np.linalg.norm(points[:, None] - points[None], axis=2)
+    np.fill_diagonal(costs, 0.0)
+    return costs
+
+
+def _check(costs: np.ndarray, solution: OrderSolution, expected: float) -> None:
+    check_order(costs, solution.order)
+    assert solution.proven_optimal
+    assert solution.cost == pytest.approx(expected, abs=1e-6)
+    assert order_cost(costs, solution.order) == pytest.approx(solution.cost)
+    assert solution.bound == pytest.approx(expected, abs=1e-6)
+    for counter in ("lp_solves", "mip_solves", "cuts", "rounds", "fixed_by_reduced_cost"):
+        assert counter in solution.stats
+
+
+@pytest.mark.parametrize("kind", ["metric", "asymmetric", "zeros", "round_trip"])
+def test_equals_brute_force(kind: str) -> None:
+    rng = np.random.default_rng(["metric", "asymmetric", "zeros", "round_trip"].index(kind))
+    for trial in range(50):
+        k = trial % 8
+        costs = _instance(rng, kind, k)
+        solution = solve_closure_milp(costs, Budget(20).start())
+        _check(costs, solution, brute_force_order(costs).cost)
+
+
+@pytest.mark.parametrize("kind", ["metric", "asymmetric", "round_trip"])
+def test_equals_held_karp_up_to_twelve(kind: str) -> None:
+    rng = np.random.default_rng(7)
+    for k in (8, 10, 11, 12, 12, 12, 12, 12, 12, 12):
+        costs = _instance(rng, kind, k)
+        solution = solve_closure_milp(costs, Budget(20).start())
+        _check(costs, solution, _held_karp(costs))
+
+
+def test_forced_formulations_agree() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(10):
+        costs = _instance(rng, "metric", 7)
+        symmetric = solve_closure_milp(costs, Budget(20).start(), symmetric=True)
+        asymmetric = solve_closure_milp(costs, Budget(20).start(), symmetric=False)
+        assert symmetric.cost == pytest.approx(asymmetric.cost)
+
+
+@pytest.mark.parametrize("k", [0, 1, 2])
+def test_tiny_instances(k: int) -> None:
+    costs = _instance(np.random.default_rng(k), "asymmetric", k)
+    _check(costs, solve_closure_milp(costs, Budget(5).start()), brute_force_order(costs).cost)
+
+
+def test_initial_solution_is_used_and_kept() -> None:
+    costs = _instance(np.random.default_rng(5), "metric", 7)
+    optimum = brute_force_order(costs)
+    solution = solve_closure_milp(costs, Budget(20).start(), initial=optimum)
+    assert solution.cost == pytest.approx(optimum.cost)
+
+
+def test_tiny_time_limit_returns_unproven_order() -> None:
+    rng = np.random.default_rng(3)
+    points = rng.random((62, 2))
+    costs = np.linalg.norm(points[:, None] - points[None], axis=2)
+    solution = solve_closure_milp(costs, Budget(1e-4).start())
+    check_order(costs, solution.order)
+    assert not solution.proven_optimal
+    assert solution.bound <= solution.cost + 1e-9
