@@ -25,7 +25,8 @@ class Budget:
             isinstance(self.time_limit, int | float) and math.isfinite(self.time_limit)
             and self.time_limit > 0
         ):
-            raise ValueError(f"time_limit must be a positive number of seconds, got {self.time_limit!r}")
+            raise ValueError(
+                f"time_limit must be a positive number of seconds, got {self.time_limit!r}")
         if self.node_limit is not None and not (
             isinstance(self.node_limit, int) and self.node_limit > 0
         ):
@@ -48,7 +49,7 @@ class Budget:
 class Deadline:
     """A started budget: cheap to poll from a hot loop."""
 
-    __slots__ = ("budget", "started", "_end")
+    __slots__ = ("_end", "budget", "started")
 
     def __init__(self, budget: Budget | None = None) -> None:
         self.budget = budget or Budget()

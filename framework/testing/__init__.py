@@ -59,7 +59,7 @@ def assert_same_optimum(objectives: Mapping[str, float | None], *, context: str 
     if missing:
         raise AssertionError(f"{context}: no objective from {missing}")
     reference = min(v for v in values.values() if v is not None)
-    for name, value in values.items():
+    for value in values.values():
         assert value is not None
         if abs(value - reference) > TOLERANCE * max(1.0, abs(reference)):
             raise AssertionError(f"{context}: solvers disagree: {values}")

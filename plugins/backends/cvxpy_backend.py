@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from maneuver.budget import Deadline
-from maneuver.plugins.backends.highs import MilpStatus
+from maneuver.plugins.backends.highs import MilpStatus, mute_banner
 
 REQUIRED_MODULES: tuple[str, ...] = ("cvxpy",)
 """Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
@@ -93,6 +93,7 @@ def solve_with_highs(
             return CvxpySolution(MilpStatus.TIME_LIMIT, math.nan, -math.inf, 0.0, "not started")
         settings["time_limit"] = float(remaining)
     settings.update(options or {})
+    mute_banner()
     started = time.perf_counter()
     try:
         problem.solve(solver=cvxpy.HIGHS, verbose=False, **settings)

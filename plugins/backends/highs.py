@@ -126,6 +126,13 @@ def _new_highs() -> Any:
     return solver
 
 
+def mute_banner() -> None:
+    """Create the process' first ``Highs`` with stdout muted, so that libraries which
+    create their own (cvxpy) print no banner either."""
+    if not _banner_shown:
+        _new_highs()
+
+
 def _as_int32(values: Sequence[int] | np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values, dtype=np.int32)
 

@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.budget import Budget
-from maneuver.progress import Progress
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.shortest_paths import shortest_paths
@@ -36,6 +35,7 @@ from maneuver.problems.itinerary.thesis_figures import (
     TABLE_3_5,
     THESIS_ROW_OF_STACK,
 )
+from maneuver.progress import Progress
 from maneuver.result import Status
 
 TABLE_A_STACKS = ("itinerary/dp", "itinerary/bnb", "itinerary/bnb-plain", "itinerary/astar",

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from maneuver.budget import Deadline
+from maneuver.budget import Budget, Deadline
 from maneuver.problems.itinerary.prepared import PreparedMission
 from maneuver.problems.itinerary.solvers.bounds import mst_remaining, zeta_remaining
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
@@ -69,9 +69,9 @@ class NearestNeighbourTwoOpt:
         """An order of the terminals, or ``None`` when the budget is already spent."""
         if deadline.expired():
             return None
-        from maneuver.budget import Budget
-
         remaining = deadline.remaining()
-        share = None if remaining == float("inf") else max(1e-3, remaining * self.options.time_share)
-        local = Budget(time_limit=share).start() if share else Budget().start()
+        if remaining == float("inf"):
+            return nearest_neighbour_two_opt(prepared.costs, Budget().start())
+        share = max(1e-3, remaining * self.options.time_share)
+        local = Budget(time_limit=share).start()
         return nearest_neighbour_two_opt(prepared.costs, local)

@@ -181,7 +181,9 @@ def graph_from_node_link(data: Any, source: str | None = None, directed: bool | 
         raise InputError("must be true or false", source=source, field=f"{prefix}directed",
                          value=file_directed)
     if "nodes" not in data:
-        raise InputError("missing field", source=source, field=f"{prefix}nodes")
+        hint = " (this looks like a mission file: read it with read_mission)" if (
+            "graph" in data and "start" in data) else ""
+        raise InputError(f"missing field{hint}", source=source, field=f"{prefix}nodes")
     if "edges" in data and "links" in data:
         raise InputError("give either 'edges' or 'links', not both", source=source,
                          field=f"{prefix}edges")

@@ -71,11 +71,6 @@ def _check_weight(weight: Any, edge: tuple[Any, Any], source: str | None) -> flo
     return value
 
 
-def describe_node(node: NodeId) -> str:
-    """``'B'`` for strings, ``3`` for ints: how messages show a node id."""
-    return repr(node)
-
-
 class Graph:
     """An immutable weighted graph, directed or undirected (thesis §3.1).
 

@@ -7,6 +7,7 @@ and ``order``: the mandatory nodes in the order the path first visits them (thes
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -41,7 +42,7 @@ def path_cost(prepared: PreparedMission, path: Sequence[int]) -> float:
     graph = prepared.mission.graph
     indptr, heads, weights = graph.out_indptr, graph.out_indices, graph.out_weights
     total = 0.0
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         lo, hi = indptr[a], indptr[a + 1]
         hits = np.flatnonzero(heads[lo:hi] == b)
         if hits.size == 0:

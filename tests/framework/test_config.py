@@ -45,7 +45,7 @@ def test_bad_stacks_name_the_field(text, field):
 def test_malformed_toml_names_the_file(tmp_path):
     path = tmp_path / "broken.toml"
     path.write_text("problem = \n")
-    with pytest.raises(ConfigError, match="broken.toml: malformed TOML"):
+    with pytest.raises(ConfigError, match=r"broken\.toml: malformed TOML"):
         load_stack_file(path)
 
 

@@ -18,7 +18,7 @@ from maneuver.specs import SPEC_KINDS, BackendSpec, ComponentSpec
 from maneuver.stack import Stack, load_stack, resolve_stack
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
-import toy_plugin  # noqa: E402
+import toy_plugin
 
 
 def fake_entry_points(monkeypatch: pytest.MonkeyPatch, modules: dict[str, types.ModuleType]):

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
 from maneuver.budget import Deadline
 from maneuver.problems.itinerary.solvers.bounds import minimum_spanning_tree_weight
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt

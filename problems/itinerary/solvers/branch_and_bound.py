@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+
 from maneuver.budget import Deadline
 from maneuver.problems.itinerary.solvers.bounds import (
     minimum_spanning_tree_weight,
@@ -225,8 +226,8 @@ def solve_branch_and_bound(costs: np.ndarray, deadline: Deadline,
 
     ``incumbent`` seeds the upper bound (``None`` = ``+inf``, the thesis' plain
     B&B); its cost is recomputed from its order.  ``bound`` names a built-in bound
-    or is a bound component with ``remaining(costs, current, remaining)``.  On budget exhaustion the best
-    order known is returned unproven, with the root bound as ``bound`` (the
+    or is a bound component with ``remaining(costs, current, remaining)``.  On budget
+    exhaustion the best order known is returned unproven, with the root bound as ``bound`` (the
     nearest-neighbour order when no leaf was reached and no incumbent given).
     """
     started = time.perf_counter()

@@ -9,6 +9,7 @@ from __future__ import annotations
 from itertools import permutations
 
 import numpy as np
+
 from maneuver.problems.itinerary.terminals import OrderSolution
 
 __all__ = ["MAX_BRUTE_FORCE_TERMINALS", "brute_force_order"]

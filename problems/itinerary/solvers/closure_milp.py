@@ -284,4 +284,6 @@ def solve_closure_milp(
         working[0, k + 1] = working[k + 1, 0] = 0.0
     finite = np.isfinite(working)
     tour = TourGraph(np.where(finite, working, 0.0), symmetric, not round_trip, finite)
-    return _ClosureSolver(costs, tour, deadline, initial).run()
+    solution = _ClosureSolver(costs, tour, deadline, initial).run()
+    solution.stats["seconds"] = time.perf_counter() - started
+    return solution

@@ -18,6 +18,7 @@ parent table would hold, without its memory.
 from __future__ import annotations
 
 import numpy as np
+
 from maneuver.budget import Deadline
 from maneuver.problems.itinerary.solvers.bounds import zeta_remaining
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt

@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+
 from maneuver.budget import Deadline
 from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from maneuver.budget import Budget
 from maneuver.problems.itinerary.solvers.astar import AStarOutcome, astar_planning_domain
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order

@@ -8,6 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+
 from maneuver.problems.itinerary.solvers.bounds import (
     minimum_spanning_tree_weight,
     mst_remaining,

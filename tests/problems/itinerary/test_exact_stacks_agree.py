@@ -7,6 +7,7 @@ real walk from start to dest through every mandatory node, costing what it claim
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -40,7 +41,7 @@ def check_walk(mission: Mission, result) -> None:
     for t, h, w in zip(graph.arc_tails, graph.arc_heads, graph.arc_weights, strict=True):
         weights[(int(t), int(h))] = float(w)
     index = graph.index
-    total = sum(weights[(index[a], index[b])] for a, b in zip(path[:-1], path[1:], strict=True))
+    total = sum(weights[(index[a], index[b])] for a, b in itertools.pairwise(path))
     assert total == pytest.approx(result.objective, rel=1e-9, abs=1e-9)
     assert sorted(result.solution["order"], key=str) == sorted(mission.mandatory, key=str)
 

@@ -64,7 +64,8 @@ def test_random_graph_seed_matters_and_generator_accepted():
     one = random_connected_graph(30, 0.2, 1)
     assert one.fingerprint() != random_connected_graph(30, 0.2, 2).fingerprint()
     rng = np.random.default_rng(1)
-    assert random_connected_graph(30, 0.2, rng).fingerprint() != one.fingerprint() or True
+    first, second = random_connected_graph(30, 0.2, rng), random_connected_graph(30, 0.2, rng)
+    assert first.fingerprint() != second.fingerprint()  # a Generator is consumed, not reset
     assert (random_connected_graph(30, 0.2, np.random.default_rng(5)).fingerprint()
             == random_connected_graph(30, 0.2, np.random.default_rng(5)).fingerprint())
 

@@ -180,6 +180,12 @@ def test_malformed_json(tmp_path, text, fragment):
     assert str(path) in str(info.value) and fragment in str(info.value)
 
 
+def test_mission_file_read_as_graph_gets_a_hint(tmp_path):
+    write_mission(Mission.create(mixed_graph(), 0, "d", []), tmp_path / "m.json")
+    with pytest.raises(InputError, match="read_mission"):
+        read_graph(tmp_path / "m.json")
+
+
 def test_not_utf8(tmp_path):
     path = tmp_path / "bad.json"
     path.write_bytes(b"\xff\xfe\x00garbage")

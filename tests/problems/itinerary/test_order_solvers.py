@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+
 from maneuver.budget import Budget, Deadline
 from maneuver.problems.itinerary.solvers.branch_and_bound import solve_branch_and_bound
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
