@@ -26,9 +26,7 @@ class HighsOptions:
 
 @dataclass(frozen=True)
 class CvxpyOptions:
-    """Options of the cvxpy modeling layer: ``solver`` is the cvxpy solver name."""
-
-    solver: str = "HIGHS"
+    """Options of the cvxpy modeling layer (none yet: models are solved by HiGHS)."""
 
 
 @dataclass(frozen=True)

@@ -45,9 +45,9 @@ TABLE_B_STACKS = {"itinerary/closure_milp": 10_000, "itinerary/dp": 20}
 SCALING_COUNTS = (20, 50, 100, 200)
 
 #: Which counter stands for "node visits" in each stack's stats.
-VISIT_COUNTER = ("nodes", "states", "states_expanded", "lp_solves")
+VISIT_COUNTER = ("nodes", "states", "states_expanded", "mip_nodes", "lp_solves")
 
-CSV_FIELDS = ("table", "graph", "k", "instance", "stack", "status", "objective", "bound",
+CSV_FIELDS = ("table", "graph", "k", "k_asked", "instance", "stack", "status", "objective", "bound",
               "seconds", "visits")
 
 
@@ -62,6 +62,7 @@ class Job:
     stack: str
     mission: Mission
     time_limit: float
+    k_asked: int
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -75,7 +76,8 @@ def run_job(job: Job) -> dict[str, Any]:
     result = stack.solve(job.mission, Budget(time_limit=job.time_limit))
     visits = next((result.stats[c] for c in VISIT_COUNTER if c in result.stats), "")
     return {
-        "table": job.table, "graph": job.graph_name, "k": job.k, "instance": job.instance,
+        "table": job.table, "graph": job.graph_name, "k": job.k, "k_asked": job.k_asked,
+        "instance": job.instance,
         "stack": job.stack, "status": result.status.value,
         "objective": "" if result.objective is None else result.objective,
         "bound": "" if result.bound is None else result.bound,
@@ -89,7 +91,7 @@ _stack_cache: dict[str, Any] = {}
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``maneuver bench itinerary``."""
     parser.add_argument("--tables", default="AB", help="which tables: A, B or AB")
-    parser.add_argument("--per-size", type=int, default=10,
+    parser.add_argument("--per-size", type=int, default=30,
                         help="instances per |M| in table A (thesis: hundreds)")
     parser.add_argument("--scaling-per-size", type=int, default=5,
                         help="instances per |M| in table B")
@@ -129,7 +131,8 @@ def table_a_jobs(args: argparse.Namespace) -> list[Job]:
         missions = generators.algorithm1_instances(graph, gamma=1, delta=k, seed=args.seed + k)
         for number, mission in enumerate(_pick(missions, args.per_size, args.seed + k)):
             for stack in stacks:
-                jobs.append(Job("A", "terrain-22", k, number, stack, mission, args.time_limit))
+                jobs.append(Job("A", "terrain-22", k, number, stack, mission, args.time_limit,
+                                k))
     return jobs
 
 
@@ -149,7 +152,8 @@ def table_b_jobs(args: argparse.Namespace) -> list[Job]:
             for number, mission in enumerate(missions):
                 for stack, largest in TABLE_B_STACKS.items():
                     if k <= largest:
-                        jobs.append(Job("B", name, k, number, stack, mission, args.time_limit))
+                        jobs.append(Job("B", name, k, number, stack, mission, args.time_limit,
+                                        k_asked))
     return jobs
 
 
@@ -187,7 +191,8 @@ def _format_seconds(value: float | None) -> str:
 
 
 def summarize(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str, int], dict[str, Any]]:
-    """Per (table, graph, stack, k): mean visits, mean/median seconds, time-outs."""
+    """Per (table, graph, stack, k): mean visits, mean/median seconds, time-outs, the |M|
+    asked for (a graph of n nodes holds at most n - 2 mandatory nodes)."""
     groups: dict[tuple[str, str, str, int], list[dict[str, Any]]] = defaultdict(list)
     for row in rows:
         groups[(row["table"], row["graph"], row["stack"], int(row["k"]))].append(row)
@@ -202,6 +207,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str, int], dic
             "mean_seconds": statistics.fmean(seconds) if seconds else None,
             "median_seconds": statistics.median(seconds) if seconds else None,
             "mean_visits": statistics.fmean(visits) if visits else None,
+            "k_asked": int(members[0].get("k_asked") or key[3]),
         }
     return summary
 
@@ -261,7 +267,7 @@ def print_table_b(summary: dict, out: Any) -> None:
           f"{'target':>10}", file=out)
     for graph, stack, k in keys:
         entry = summary[("B", graph, stack, k)]
-        target = SCALING_TARGETS.get(k)
+        target = SCALING_TARGETS.get(entry["k_asked"])
         solved = f"{entry['count'] - entry['timeouts']}/{entry['count']}"
         print(f"{graph:<14}{stack:<26}{k:>6}{solved:>10}"
               f"{_format_seconds(entry['median_seconds']):>14}"

@@ -172,7 +172,8 @@ class FlowModelSolver(_ItinerarySolver):
             solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
             mission.start_index, mission.dest_index, mission.required_indices,
             context.deadline, backend=backend.name if backend is not None else "highs",
-            formulation=self.config.formulation)
+            formulation=self.config.formulation,
+            threads=getattr(backend.options, "threads", None) if backend is not None else None)
         stats = {**outcome.stats, "search_seconds": seconds}
         if outcome.path is None:
             return unknown_result(prepared, stats, "the MILP backend returned no walk")
@@ -198,7 +199,7 @@ class AutomaticOptions:
     """``dp_up_to``: largest number of mandatory nodes solved by Held-Karp; above it the
     closure MILP runs (both exact; the switch point is where the MILP becomes faster)."""
 
-    dp_up_to: int = 13
+    dp_up_to: int = 12
 
     def __post_init__(self) -> None:
         if not 0 <= self.dp_up_to <= 25:

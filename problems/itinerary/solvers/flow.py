@@ -81,6 +81,7 @@ class _Solved:
     objective: float
     bound: float
     values: np.ndarray | None
+    mip_nodes: int | None = None
 
 
 def _incidence(n: int, tails: np.ndarray, heads: np.ndarray) -> csr_matrix:
@@ -177,15 +178,16 @@ def _thesis_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndar
     )
 
 
-def _solve_highs(model: _LinearModel, deadline: Deadline) -> _Solved:
-    highs = HighsModel()
+def _solve_highs(model: _LinearModel, deadline: Deadline, threads: int | None) -> _Solved:
+    highs = HighsModel(threads=threads)
     highs.add_variables(model.cost.size, cost=model.cost, lower=model.lower,
                         upper=model.upper, integer=model.integer)
     matrix = model.matrix
     highs.add_rows(model.row_lower, model.row_upper, matrix.indptr[:-1], matrix.indices,
                    matrix.data)
     solution = highs.solve(deadline)
-    return _Solved(solution.status, solution.objective, solution.bound, solution.values)
+    return _Solved(solution.status, solution.objective, solution.bound, solution.values,
+                   solution.stats.get("mip_nodes"))
 
 
 def _solve_cvxpy(model: _LinearModel, deadline: Deadline) -> _Solved:
@@ -276,6 +278,7 @@ def solve_flow_model(
     backend: Literal["highs", "cvxpy"] = "highs",
     formulation: Literal["connected", "thesis"] = "connected",
     undirected: bool | None = None,
+    threads: int | None = None,
 ) -> FlowOutcome:
     """Solve the itinerary ``start -> M -> dest`` with a flow MILP on the graph itself.
 
@@ -297,7 +300,7 @@ def solve_flow_model(
     else:
         raise ValueError(f"unknown formulation {formulation!r}: use 'connected' or 'thesis'")
     if backend == "highs":
-        solved = _solve_highs(model, deadline)
+        solved = _solve_highs(model, deadline, threads)
     elif backend == "cvxpy":
         solved = _solve_cvxpy(model, deadline)
     else:
@@ -309,6 +312,8 @@ def solve_flow_model(
         "formulation": formulation,
         "backend": backend,
     }
+    if solved.mip_nodes is not None:
+        stats["mip_nodes"] = solved.mip_nodes
     path, cost = None, math.inf
     if solved.values is not None:
         walk = _read_walk(n, tails, heads, weights, solved.values, start, dest, required)
