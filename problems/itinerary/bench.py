@@ -299,9 +299,16 @@ def plot(summary: dict, path_a: Path, path_b: Path) -> bool:
             points.sort()
             label = stack if table == "A" else f"{stack} ({graph})"
             axes.plot([p[0] for p in points], [p[1] for p in points], marker="o", label=label)
+        if table == "A":
+            for row, (_, seconds) in TABLE_3_5.items():
+                points = [(k, s) for k, s in zip(MANDATORY_COUNTS, seconds, strict=True)
+                          if isinstance(s, float)]
+                if points:
+                    axes.plot([p[0] for p in points], [p[1] for p in points], linestyle="--",
+                              marker="x", alpha=0.6, label=f"thesis {row} (mean, i5 laptop)")
         axes.set_yscale("log")
         axes.set_xlabel("mandatory nodes |M|")
-        axes.set_ylabel("median solve time of proven optima (s)")
+        axes.set_ylabel("solve time of proven optima (s): ours median")
         axes.set_title(title)
         axes.grid(True, which="both", alpha=0.3)
         axes.legend(fontsize=8)
