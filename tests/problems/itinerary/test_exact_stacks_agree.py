@@ -68,7 +68,7 @@ def random_missions(count: int, k_range: tuple[int, int], seed: int):
     return missions
 
 
-@pytest.mark.parametrize("chunk", range(4))
+@pytest.mark.parametrize("chunk", range(8))
 def test_exact_stacks_equal_brute_force_up_to_7(stacks, chunk):
     for mission in random_missions(40, (0, 7), seed=100 + chunk):
         prepared = prepare(mission)
@@ -84,9 +84,10 @@ def test_exact_stacks_equal_brute_force_up_to_7(stacks, chunk):
         assert_same_optimum(objectives, context=f"{mission}")
 
 
-def test_exact_stacks_agree_up_to_12(stacks):
+@pytest.mark.parametrize("chunk", range(3))
+def test_exact_stacks_agree_up_to_12(stacks, chunk):
     checked = 0
-    for mission in random_missions(12, (8, 12), seed=7):
+    for mission in random_missions(12, (8, 12), seed=7 + chunk):
         objectives = {}
         for name, stack in stacks.items():
             if name == "itinerary/bnb-plain" and mission.k > 10:
