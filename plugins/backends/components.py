@@ -12,16 +12,8 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class HighsOptions:
-    """Options of the HiGHS MILP backend.
-
-    ``threads``: HiGHS worker threads (1 keeps runs repeatable on shared machines).
-    """
-
-    threads: int = 1
-
-    def __post_init__(self) -> None:
-        if self.threads < 1:
-            raise ValueError(f"threads must be >= 1, got {self.threads}")
+    """Options of the HiGHS MILP backend (none yet: HiGHS' thread pool is global to a
+    process, so a per-stack thread count could not be honoured)."""
 
 
 @dataclass(frozen=True)

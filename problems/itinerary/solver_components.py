@@ -172,8 +172,7 @@ class FlowModelSolver(_ItinerarySolver):
             solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
             mission.start_index, mission.dest_index, mission.required_indices,
             context.deadline, backend=backend.name if backend is not None else "highs",
-            formulation=self.config.formulation,
-            threads=getattr(backend.options, "threads", None) if backend is not None else None)
+            formulation=self.config.formulation)
         stats = {**outcome.stats, "search_seconds": seconds}
         if outcome.path is None:
             return unknown_result(prepared, stats, "the MILP backend returned no walk")

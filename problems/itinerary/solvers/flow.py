@@ -178,8 +178,8 @@ def _thesis_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndar
     )
 
 
-def _solve_highs(model: _LinearModel, deadline: Deadline, threads: int | None) -> _Solved:
-    highs = HighsModel(threads=threads)
+def _solve_highs(model: _LinearModel, deadline: Deadline) -> _Solved:
+    highs = HighsModel()
     highs.add_variables(model.cost.size, cost=model.cost, lower=model.lower,
                         upper=model.upper, integer=model.integer)
     matrix = model.matrix
@@ -278,7 +278,6 @@ def solve_flow_model(
     backend: Literal["highs", "cvxpy"] = "highs",
     formulation: Literal["connected", "thesis"] = "connected",
     undirected: bool | None = None,
-    threads: int | None = None,
 ) -> FlowOutcome:
     """Solve the itinerary ``start -> M -> dest`` with a flow MILP on the graph itself.
 
@@ -300,7 +299,7 @@ def solve_flow_model(
     else:
         raise ValueError(f"unknown formulation {formulation!r}: use 'connected' or 'thesis'")
     if backend == "highs":
-        solved = _solve_highs(model, deadline, threads)
+        solved = _solve_highs(model, deadline)
     elif backend == "cvxpy":
         solved = _solve_cvxpy(model, deadline)
     else:
