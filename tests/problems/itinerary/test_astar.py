@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from maneuver.budget import Budget
 from maneuver.problems.itinerary.solvers.astar import AStarOutcome, astar_planning_domain
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
+from maneuver.problems.itinerary.testing import closure
 
 
 def random_graph(rng: np.random.Generator, n: int, directed: bool,
@@ -35,13 +36,6 @@ def out_arcs(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     arc_weights = np.concatenate([row[h] for row, h in zip(weights, heads, strict=True)])
     return indptr, indices, arc_weights
 
-
-def closure(weights: np.ndarray) -> np.ndarray:
-    dist = weights.copy()
-    np.fill_diagonal(dist, 0.0)
-    for middle in range(dist.shape[0]):
-        dist = np.minimum(dist, dist[:, middle, None] + dist[None, middle, :])
-    return dist
 
 
 def solve(weights: np.ndarray, start: int, dest: int, mandatory: np.ndarray,

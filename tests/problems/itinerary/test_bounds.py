@@ -14,47 +14,16 @@ from maneuver.problems.itinerary.solvers.bounds import (
     mst_remaining,
     zeta_remaining,
 )
-from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
+from maneuver.problems.itinerary.testing import (
+    COST_KINDS,
+    random_terminal_costs,
+    sub_problem_optimum,
+)
 
-KINDS = ("metric", "asymmetric", "zeros", "start_is_dest", "nonmetric_symmetric")
-
-
-def closure(weights: np.ndarray) -> np.ndarray:
-    """All-pairs shortest paths (Floyd-Warshall in numpy; zero weights are arcs)."""
-    dist = weights.copy()
-    np.fill_diagonal(dist, 0.0)
-    for middle in range(dist.shape[0]):
-        dist = np.minimum(dist, dist[:, middle, None] + dist[None, middle, :])
-    return dist
+KINDS = COST_KINDS
 
 
-def random_costs(rng: np.random.Generator, k: int, kind: str) -> np.ndarray:
-    """A terminal matrix of the given kind: index 0 start, 1..k mandatory, k+1 dest."""
-    size = k + 2
-    if kind in ("metric", "start_is_dest"):
-        n = size + int(rng.integers(0, 6))
-        weights = np.where(rng.random((n, n)) < 0.4, rng.integers(0, 20, (n, n)), np.inf)
-        ring = rng.permutation(n)
-        weights[ring, np.roll(ring, 1)] = rng.integers(1, 20, n)
-        weights = np.minimum(weights, weights.T).astype(float)
-        dist = closure(weights)
-        nodes = rng.choice(n, size, replace=False)
-        if kind == "start_is_dest":
-            nodes[-1] = nodes[0]
-        return dist[np.ix_(nodes, nodes)]
-    costs = rng.random((size, size)) * 10.0
-    if kind == "zeros":
-        costs = np.where(rng.random((size, size)) < 0.4, 0.0, np.round(costs))
-    if kind == "nonmetric_symmetric":
-        costs = np.minimum(costs, costs.T)
-    np.fill_diagonal(costs, 0.0)
-    return costs
 
-
-def subproblem_optimum(costs: np.ndarray, current: int, remaining: np.ndarray) -> float:
-    dest = costs.shape[0] - 1
-    terminals = np.concatenate(([current], remaining, [dest])).astype(int)
-    return brute_force_order(costs[np.ix_(terminals, terminals)]).cost
 
 
 def random_subproblem(rng: np.random.Generator, k: int) -> tuple[int, np.ndarray]:
@@ -87,9 +56,9 @@ def test_bounds_never_exceed_the_subproblem_optimum(kind: str) -> None:
     rng = np.random.default_rng(KINDS.index(kind))
     for _ in range(120):
         k = int(rng.integers(0, 7))
-        costs = random_costs(rng, k, kind)
+        costs = random_terminal_costs(rng, k, kind)
         current, remaining = random_subproblem(rng, k)
-        optimum = subproblem_optimum(costs, current, remaining)
+        optimum = sub_problem_optimum(costs, current, remaining)
         assert zeta_remaining(costs, current, remaining) <= optimum + 1e-9
         assert mst_remaining(costs, current, remaining) <= optimum + 1e-9
 
@@ -99,7 +68,7 @@ def test_zeta_is_equation_3_11_on_symmetric_costs(kind: str) -> None:
     rng = np.random.default_rng(11)
     for _ in range(100):
         k = int(rng.integers(1, 8))
-        costs = random_costs(rng, k, kind)
+        costs = random_terminal_costs(rng, k, kind)
         current, remaining = random_subproblem(rng, k)
         if remaining.size == 0:
             continue
@@ -110,7 +79,7 @@ def test_zeta_is_equation_3_11_on_symmetric_costs(kind: str) -> None:
 def test_empty_remaining_set_gives_the_last_arc_exactly() -> None:
     rng = np.random.default_rng(5)
     for kind in KINDS:
-        costs = random_costs(rng, 4, kind)
+        costs = random_terminal_costs(rng, 4, kind)
         for current in range(5):
             empty = np.array([], dtype=int)
             assert zeta_remaining(costs, current, empty) == costs[current, 5]
@@ -152,6 +121,6 @@ def test_bounds_are_admissible_on_arbitrary_integer_costs(raw: np.ndarray,
     pool = [t for t in range(1, k + 1) if t != current]
     chosen = data.draw(st.lists(st.sampled_from(pool), unique=True) if pool else st.just([]))
     remaining = np.array(sorted(chosen) if current else pool, dtype=int)
-    optimum = subproblem_optimum(costs, current, remaining)
+    optimum = sub_problem_optimum(costs, current, remaining)
     assert zeta_remaining(costs, current, remaining) <= optimum + 1e-9
     assert mst_remaining(costs, current, remaining) <= optimum + 1e-9

@@ -22,41 +22,13 @@ from maneuver.problems.itinerary.solvers.heuristics import (
     two_opt,
 )
 from maneuver.problems.itinerary.terminals import OrderSolution, check_order, order_cost
+from maneuver.problems.itinerary.testing import COST_KINDS, random_terminal_costs
 
-KINDS = ("metric", "asymmetric", "zeros", "start_is_dest", "directed_metric")
+KINDS = COST_KINDS
 VARIANTS = [(bound, dominance, seeded) for bound, dominance, seeded in
             product(("zeta", "mst", "none"), (False, True), (False, True))]
 
 
-def closure(weights: np.ndarray) -> np.ndarray:
-    """All-pairs shortest paths (Floyd-Warshall in numpy; zero weights are arcs)."""
-    dist = weights.copy()
-    np.fill_diagonal(dist, 0.0)
-    for middle in range(dist.shape[0]):
-        dist = np.minimum(dist, dist[:, middle, None] + dist[None, middle, :])
-    return dist
-
-
-def random_costs(rng: np.random.Generator, k: int, kind: str) -> np.ndarray:
-    """A terminal matrix of the given kind: index 0 start, 1..k mandatory, k+1 dest."""
-    size = k + 2
-    if kind in ("metric", "start_is_dest", "directed_metric"):
-        n = size + int(rng.integers(0, 6))
-        weights = np.where(rng.random((n, n)) < 0.35, rng.integers(0, 30, (n, n)), np.inf)
-        ring = rng.permutation(n)
-        weights[ring, np.roll(ring, 1)] = rng.integers(1, 30, n)
-        if kind != "directed_metric":
-            weights = np.minimum(weights, weights.T)
-        dist = closure(weights.astype(float))
-        nodes = rng.choice(n, size, replace=False)
-        if kind == "start_is_dest":
-            nodes[-1] = nodes[0]
-        return dist[np.ix_(nodes, nodes)]
-    costs = rng.random((size, size)) * 10.0
-    if kind == "zeros":
-        costs = np.where(rng.random((size, size)) < 0.4, 0.0, np.round(costs))
-    np.fill_diagonal(costs, 0.0)
-    return costs
 
 
 def assert_consistent(costs: np.ndarray, solution: OrderSolution) -> None:
@@ -77,7 +49,7 @@ def test_exact_solvers_equal_brute_force_on_small_instances(kind: str) -> None:
     rng = np.random.default_rng(100 + KINDS.index(kind))
     for index in range(72):
         k = index % 8
-        costs = random_costs(rng, k, kind)
+        costs = random_terminal_costs(rng, k, kind)
         reference = brute_force_order(costs)
         assert_consistent(costs, reference)
         solutions = [held_karp(costs, Deadline())]
@@ -95,7 +67,7 @@ def test_exact_solvers_equal_brute_force_on_small_instances(kind: str) -> None:
 def test_exact_solvers_agree_up_to_twelve_terminals(kind: str) -> None:
     rng = np.random.default_rng(7 + KINDS.index(kind))
     for k in (8, 9, 10, 11, 12) * 2:
-        costs = random_costs(rng, k, kind)
+        costs = random_terminal_costs(rng, k, kind)
         reference = held_karp(costs, Deadline())
         assert_consistent(costs, reference)
         variants = [("zeta", True, True), ("zeta", True, False), ("mst", True, True)]
@@ -124,7 +96,7 @@ def test_solvers_agree_on_arbitrary_integer_costs(raw: np.ndarray) -> None:
 
 def test_trivial_sizes() -> None:
     for k in (0, 1):
-        costs = random_costs(np.random.default_rng(k), k, "asymmetric")
+        costs = random_terminal_costs(np.random.default_rng(k), k, "asymmetric")
         expected = tuple(range(1, k + 1))
         for solution in (brute_force_order(costs), held_karp(costs, Deadline()),
                          solve_branch_and_bound(costs, Deadline()),
@@ -140,7 +112,7 @@ def test_brute_force_refuses_large_instances() -> None:
 
 
 def test_held_karp_states_and_memory_cap() -> None:
-    costs = random_costs(np.random.default_rng(3), 10, "asymmetric")
+    costs = random_terminal_costs(np.random.default_rng(3), 10, "asymmetric")
     solved = held_karp(costs, Deadline())
     assert solved.stats["states"] == 10 * 2**9
     capped = held_karp(costs, Deadline(), max_states=1000)
@@ -151,14 +123,14 @@ def test_held_karp_states_and_memory_cap() -> None:
 
 
 def test_held_karp_is_fast_at_twelve() -> None:
-    costs = random_costs(np.random.default_rng(4), 12, "asymmetric")
+    costs = random_terminal_costs(np.random.default_rng(4), 12, "asymmetric")
     started = time.perf_counter()
     held_karp(costs, Deadline())
     assert time.perf_counter() - started < 0.5
 
 
 def test_budgets_return_unproven_valid_orders() -> None:
-    costs = random_costs(np.random.default_rng(9), 13, "asymmetric")
+    costs = random_terminal_costs(np.random.default_rng(9), 13, "asymmetric")
     optimum = held_karp(costs, Deadline()).cost
     tiny_time = Budget(time_limit=1e-9)
     for solution in (
@@ -176,7 +148,7 @@ def test_budgets_return_unproven_valid_orders() -> None:
 
 
 def test_seeded_incumbent_is_kept_when_optimal() -> None:
-    costs = random_costs(np.random.default_rng(12), 8, "metric")
+    costs = random_terminal_costs(np.random.default_rng(12), 8, "metric")
     optimum = brute_force_order(costs)
     solution = solve_branch_and_bound(costs, Deadline(), incumbent=optimum)
     assert solution.proven_optimal
@@ -190,7 +162,7 @@ def test_unknown_bound_is_refused() -> None:
 
 
 def test_dominance_cuts_and_keeps_the_optimum() -> None:
-    costs = random_costs(np.random.default_rng(21), 9, "asymmetric")
+    costs = random_terminal_costs(np.random.default_rng(21), 9, "asymmetric")
     plain = solve_branch_and_bound(costs, Deadline())
     memo = solve_branch_and_bound(costs, Deadline(), dominance=True)
     assert memo.cost == pytest.approx(plain.cost)
@@ -225,7 +197,7 @@ def test_local_search_reaches_local_optima(kind: str) -> None:
     rng = np.random.default_rng(31 + KINDS.index(kind))
     for _ in range(25):
         k = int(rng.integers(2, 10))
-        costs = random_costs(rng, k, kind)
+        costs = random_terminal_costs(rng, k, kind)
         start = tuple(int(t) for t in rng.permutation(np.arange(1, k + 1)))
         reversed_ = two_opt(costs, start)
         check_order(costs, reversed_)
@@ -256,6 +228,6 @@ def test_local_search_scales_to_two_hundred_terminals() -> None:
 
 
 def test_local_search_respects_an_expired_deadline() -> None:
-    costs = random_costs(np.random.default_rng(1), 30, "asymmetric")
+    costs = random_terminal_costs(np.random.default_rng(1), 30, "asymmetric")
     solution = nearest_neighbour_two_opt(costs, Budget(time_limit=1e-9).start())
     assert_consistent(costs, solution)
