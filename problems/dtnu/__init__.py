@@ -1,0 +1,1 @@
+"""Disjunctive temporal networks with uncertainty: R-TDC strategies (thesis ch. 6)."""

@@ -1,0 +1,72 @@
+"""The R-TDC strategy tree (thesis Definition 4) and its plain-data form.
+
+A node ``N_i = (N_j, O_ji, E_i, <s_i, e_i, R_i>)``: at time ``start`` (``s_i``) the
+agent schedules the controllables ``schedule`` (``E_i``), then waits
+uninterruptibly until ``end`` (``e_i``); while it waits, whenever an uncontrollable
+``u`` of ``reactions`` occurs it immediately schedules ``reactions[u]`` (``R_i``).
+At ``end`` the set of uncontrollables that occurred during the wait selects the
+child (``children``, keyed by that set: the ``O`` of each child).  A leaf has no
+wait: every uncontrollable has occurred and ``leaf_schedule`` gives the absolute
+time of every controllable still unscheduled (the DTN leaf of §6.2.2.1), possibly
+empty.
+
+Time conventions (shared by the search and the executor): a wait covers the
+half-open interval ``[start, end)``; an uncontrollable occurring at exactly
+``end`` belongs to the next node.  Every child ``start`` equals its parent's
+``end``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from maneuver.problems.dtnu.time_values import Time, time_to_json, to_time
+
+
+@dataclass
+class StrategyNode:
+    """One node of an R-TDC strategy."""
+
+    start: Time
+    schedule: tuple[str, ...] = ()
+    end: Time | None = None
+    reactions: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    children: dict[frozenset[str], StrategyNode] = field(default_factory=dict)
+    leaf_schedule: dict[str, Time] | None = None
+
+    @property
+    def is_leaf(self) -> bool:
+        """A leaf schedules what remains at fixed times and waits no more."""
+        return self.end is None
+
+    def count(self) -> int:
+        """Nodes in this subtree."""
+        return 1 + sum(child.count() for child in self.children.values())
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (JSON-ready); children keyed by sorted, comma-joined names."""
+        data: dict[str, Any] = {"start": time_to_json(self.start), "schedule": list(self.schedule)}
+        if self.end is not None:
+            data["end"] = time_to_json(self.end)
+            data["reactions"] = {u: list(a) for u, a in sorted(self.reactions.items())}
+            data["children"] = [
+                {"occurred": sorted(key), "node": child.to_dict()}
+                for key, child in sorted(self.children.items(), key=lambda kv: sorted(kv[0]))
+            ]
+        if self.leaf_schedule is not None:
+            data["leaf_schedule"] = {a: time_to_json(t) for a, t in sorted(self.leaf_schedule.items())}
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> StrategyNode:
+        """Inverse of :meth:`to_dict`."""
+        node = cls(start=to_time(data["start"]), schedule=tuple(data.get("schedule", ())))
+        if "end" in data:
+            node.end = to_time(data["end"])
+            node.reactions = {u: tuple(a) for u, a in data.get("reactions", {}).items()}
+            node.children = {frozenset(item["occurred"]): cls.from_dict(item["node"])
+                             for item in data.get("children", [])}
+        if data.get("leaf_schedule") is not None:
+            node.leaf_schedule = {a: to_time(t) for a, t in data["leaf_schedule"].items()}
+        return node
