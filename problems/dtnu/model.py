@@ -22,7 +22,8 @@ from maneuver.problems.dtnu.time_values import Time
 
 @dataclass(frozen=True)
 class Conjunct:
-    """``later - earlier ∈ [lower, upper]``; ``earlier is None`` means ``later ∈ [lower, upper]``."""
+    """``later - earlier ∈ [lower, upper]``, or ``later ∈ [lower, upper]`` when ``earlier``
+    is ``None``."""
 
     later: str
     earlier: str | None

@@ -55,7 +55,8 @@ class StrategyNode:
                 for key, child in sorted(self.children.items(), key=lambda kv: sorted(kv[0]))
             ]
         if self.leaf_schedule is not None:
-            data["leaf_schedule"] = {a: time_to_json(t) for a, t in sorted(self.leaf_schedule.items())}
+            data["leaf_schedule"] = {a: time_to_json(t)
+                                     for a, t in sorted(self.leaf_schedule.items())}
         return data
 
     @classmethod
