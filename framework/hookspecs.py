@@ -59,6 +59,11 @@ def maneuver_register_benchmarks() -> Iterable[Any]:
 
 
 @hookspec
+def maneuver_register_commands() -> Iterable[Any]:
+    """Return :class:`~maneuver.specs.CommandSpec` objects (top-level ``maneuver`` commands)."""
+
+
+@hookspec
 def maneuver_solve_start(stack: Any, instance: Any) -> None:
     """Called once when ``Stack.solve`` starts, before the solver runs."""
 
@@ -84,6 +89,7 @@ REGISTRATION_HOOKS: dict[str, str] = {
     "maneuver_register_models": "model",
     "maneuver_register_executors": "executor",
     "maneuver_register_benchmarks": "benchmark",
+    "maneuver_register_commands": "command",
 }
 
 #: Event hooks, called by the stack.

@@ -15,6 +15,7 @@ from maneuver.specs import (
     BackendSpec,
     BenchmarkSpec,
     BoundSpec,
+    CommandSpec,
     ComponentSpec,
     ExecutorSpec,
     HeuristicSpec,
@@ -118,6 +119,10 @@ class Registry:
     def executor(self, name: str) -> ExecutorSpec:
         """The executor spec called ``name``."""
         return self._typed("executor", ExecutorSpec, name, None)
+
+    def command(self, name: str) -> CommandSpec:
+        """The command spec called ``name``."""
+        return self._typed("command", CommandSpec, name, None)
 
     def benchmark(self, name: str) -> BenchmarkSpec:
         """The benchmark spec called ``name``."""

@@ -123,11 +123,27 @@ class BenchmarkSpec(ComponentSpec):
 
 
 @dataclass(frozen=True, kw_only=True)
+class CommandSpec(ComponentSpec):
+    """A top-level CLI command a plugin adds (``maneuver NAME ...``).
+
+    ``factory(config)`` is unused; ``add_arguments(parser)`` declares its options and
+    ``run(args, host) -> int`` runs it and returns an exit code.
+    """
+
+    kind: ClassVar[str] = "command"
+    factory: Callable[..., Any] = lambda config: None
+    add_arguments: Callable[[Any], None] = lambda parser: None
+    run: Callable[[Any, Any], int] = lambda args, host: 0
+
+
+@dataclass(frozen=True, kw_only=True)
 class ProblemSpec(ComponentSpec):
     """A problem definition.
 
     - ``load_instance(*paths)``: parse and validate instance files (one mission file,
-      or several files the problem documents) into an instance object.
+      or several files the problem documents) into an instance object; or
+      ``load_instances(*paths)``: into a list of instances, for file formats that
+      hold many (``maneuver solve`` then prints one result per line).
     - ``stacks_package``: importable package whose ``*.toml`` files are the named
       stacks ``<problem>/<file stem>``; ``default_stack`` is the stem used for the
       bare problem name.
@@ -140,6 +156,7 @@ class ProblemSpec(ComponentSpec):
     kind: ClassVar[str] = "problem"
     factory: Callable[..., Any] = lambda config: None
     load_instance: Callable[..., Any] = lambda *paths: None
+    load_instances: Callable[..., list[Any]] | None = None
     stacks_package: str | None = None
     default_stack: str = "default"
     format_result: Callable[[Any, Any], str] = lambda instance, result: str(result)
@@ -151,7 +168,7 @@ class ProblemSpec(ComponentSpec):
 SPEC_KINDS: dict[str, type[ComponentSpec]] = {
     spec.kind: spec
     for spec in (ProblemSpec, SolverSpec, BoundSpec, HeuristicSpec, BackendSpec, ModelSpec,
-                 ExecutorSpec, BenchmarkSpec)
+                 ExecutorSpec, BenchmarkSpec, CommandSpec)
 }
 
 

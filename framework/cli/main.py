@@ -40,8 +40,18 @@ def _positive_int(text: str) -> int:
 def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
     config = resolve_stack(args.stack, host)
     stack = Stack(config, host)
-    instance = stack.problem.load_instance(*[Path(p) for p in args.files])
+    paths = [Path(p) for p in args.files]
     budget = Budget(time_limit=args.time_limit, node_limit=args.node_limit)
+    if stack.problem.load_instances is not None:
+        # files holding many instances: one result per instance, one JSON per line
+        for instance in stack.problem.load_instances(*paths):
+            result = stack.solve(instance, budget)
+            if args.json:
+                print(result.to_json(), flush=True)
+            else:
+                print(stack.problem.format_result(instance, result), flush=True)
+        return 0
+    instance = stack.problem.load_instance(*paths)
     result = stack.solve(instance, budget)
     if args.json:
         print(result.to_json(indent=2 if args.pretty else None))
@@ -145,6 +155,12 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
         sub = benchmarks.add_parser(entry.spec.name, help=entry.spec.summary)
         entry.spec.add_arguments(sub)
     bench.set_defaults(handler=_cmd_bench)
+
+    for entry in host.registry.entries("command"):
+        spec = entry.spec
+        sub = commands.add_parser(spec.name, help=spec.summary)
+        spec.add_arguments(sub)
+        sub.set_defaults(handler=lambda args, host, spec=spec: int(spec.run(args, host) or 0))
 
     demo = commands.add_parser("demo", help="solve a shipped example and print it")
     demo.add_argument("problem", nargs="?", default="itinerary")

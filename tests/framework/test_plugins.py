@@ -222,3 +222,25 @@ def test_stack_rejects_unknown_option_naming_file_and_key(tmp_path):
     message = str(info.value)
     assert str(stack_file) in message and "solver.penalt" in message
     assert "did you mean 'penalty'" in message
+
+
+def test_a_plugin_command_is_added_to_the_cli(monkeypatch, capsys):
+    from maneuver.cli.main import main
+    from maneuver.specs import CommandSpec
+
+    module = types.ModuleType("greeter")
+
+    def add_arguments(parser):
+        parser.add_argument("--name", required=True)
+
+    def run(args, host):
+        print(f"hello {args.name}")
+        return 3
+
+    module.maneuver_register_commands = maneuver.hookimpl(
+        lambda: [CommandSpec(name="hello", add_arguments=add_arguments, run=run)],
+        specname="maneuver_register_commands")
+    fake_entry_points(monkeypatch, {"greeter": module})
+    monkeypatch.delenv("MANEUVER_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+    assert main(["hello", "--name", "rover"]) == 3
+    assert capsys.readouterr().out == "hello rover\n"
