@@ -65,8 +65,12 @@ class ContingencyLink:
 
 @dataclass(frozen=True)
 class DTNU:
-    """A disjunctive temporal network with uncertainty (validated on creation by
-    :func:`maneuver.problems.dtnu.validation.validate`)."""
+    """A disjunctive temporal network with uncertainty.
+
+    File readers and :func:`maneuver.problems.dtnu.validation.build_dtnu` validate what
+    they build (:func:`~maneuver.problems.dtnu.validation.validate`); a ``DTNU(...)``
+    built by hand is not checked until it is passed to ``validate``.
+    """
 
     controllables: tuple[str, ...]
     uncontrollables: tuple[str, ...]
