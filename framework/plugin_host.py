@@ -31,6 +31,7 @@ ENTRY_POINT_GROUP = "maneuver"
 BUILTIN_PLUGINS: tuple[str, ...] = (
     "maneuver.plugins.executors.plugin",
     "maneuver.plugins.backends.plugin",
+    "maneuver.plugins.backends.temporal.plugin",
     "maneuver.problems.itinerary.plugin",
 )
 
