@@ -33,6 +33,7 @@ BUILTIN_PLUGINS: tuple[str, ...] = (
     "maneuver.plugins.backends.plugin",
     "maneuver.plugins.backends.temporal.plugin",
     "maneuver.problems.itinerary.plugin",
+    "maneuver.problems.dtnu.plugin",
 )
 
 

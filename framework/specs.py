@@ -71,6 +71,7 @@ class SolverSpec(ComponentSpec):
 
     kind: ClassVar[str] = "solver"
     uses: tuple[str, ...] = ()
+    backend_capability: str = ""
     exact: bool = True
 
 
@@ -90,9 +91,16 @@ class HeuristicSpec(ComponentSpec):
 
 @dataclass(frozen=True, kw_only=True)
 class BackendSpec(ComponentSpec):
-    """A backend for leaves or subproblems (MILP, SAT, difference constraints...)."""
+    """A backend for leaves or subproblems (MILP, SAT, difference constraints...).
+
+    ``capability`` names the interface the backend object offers (``"milp"``: a MILP
+    modeling backend; ``"dtn"``: ``solve(dtn, deadline)`` on disjunctive temporal
+    networks); a solver states the capability it needs (``SolverSpec.backend_capability``)
+    and a stack pairing it with another kind of backend is refused.
+    """
 
     kind: ClassVar[str] = "backend"
+    capability: str = ""
 
 
 @dataclass(frozen=True, kw_only=True)

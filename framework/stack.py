@@ -102,6 +102,17 @@ class Stack:
         if config.heuristics and "heuristics" not in uses:
             raise ConfigError(f"solver {solver_spec.name!r} takes no heuristics",
                               source=config.source, field="heuristics")
+        if config.backend is not None and solver_spec.backend_capability:
+            backend_spec = registry.backend(config.backend.name, problem=config.problem)
+            needed = solver_spec.backend_capability
+            if backend_spec.capability != needed:
+                fitting = [e.spec.name for e in registry.entries("backend")
+                           if getattr(e.spec, "capability", "") == needed]
+                raise ConfigError(
+                    f"solver {solver_spec.name!r} needs a {needed} backend, not a "
+                    f"{backend_spec.capability or 'other'} one; {needed} backends: "
+                    f"{', '.join(fitting)}",
+                    source=config.source, field="backend.name", value=backend_spec.name)
         self.components = SolverComponents(
             bound=self._build("bound", config.bound),
             heuristics=[self._build("heuristic", h) for h in config.heuristics],

@@ -19,8 +19,9 @@ def maneuver_register_backends() -> Iterable[BackendSpec]:
     """HiGHS (core dependency) and cvxpy (extra ``cvxpy``)."""
     return [
         BackendSpec(name="highs", factory=highs_backend, config=HighsOptions,
-                    requires=("highspy",), summary="HiGHS MILP solver through highspy"),
+                    requires=("highspy",), capability="milp",
+                    summary="HiGHS MILP solver through highspy"),
         BackendSpec(name="cvxpy", factory=cvxpy_backend, config=CvxpyOptions,
-                    requires=("cvxpy",), extra="cvxpy",
+                    requires=("cvxpy",), extra="cvxpy", capability="milp",
                     summary="cvxpy modeling layer (solved by HiGHS through cvxpy)"),
     ]

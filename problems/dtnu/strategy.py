@@ -40,12 +40,74 @@ class StrategyNode:
         """A leaf schedules what remains at fixed times and waits no more."""
         return self.end is None
 
+    def distinct_nodes(self) -> list[StrategyNode]:
+        """Every distinct node, root first (a node shared by several parents once)."""
+        seen: dict[int, StrategyNode] = {}
+        stack = [self]
+        while stack:
+            node = stack.pop()
+            if id(node) in seen:
+                continue
+            seen[id(node)] = node
+            stack.extend(reversed(list(node.children.values())))
+        return list(seen.values())
+
     def count(self) -> int:
-        """Nodes in this subtree."""
-        return 1 + sum(child.count() for child in self.children.values())
+        """Distinct nodes in this strategy (shared sub-strategies counted once)."""
+        return len(self.distinct_nodes())
+
+    def to_json_dag(self) -> dict[str, Any]:
+        """Compact plain data: ``{"root": 0, "nodes": [...]}``, children by node index.
+
+        This is the form results carry: a shared sub-strategy is written once.
+        """
+        nodes = self.distinct_nodes()
+        number = {id(node): i for i, node in enumerate(nodes)}
+        rows = []
+        for node in nodes:
+            row = node._fields()
+            if node.end is not None:
+                row["children"] = [
+                    {"occurred": sorted(key), "node": number[id(child)]}
+                    for key, child in sorted(node.children.items(), key=lambda kv: sorted(kv[0]))
+                ]
+            rows.append(row)
+        return {"root": 0, "nodes": rows}
+
+    @classmethod
+    def from_json_dag(cls, data: dict[str, Any]) -> StrategyNode:
+        """Inverse of :meth:`to_json_dag`."""
+        rows = data["nodes"]
+        nodes = [cls._from_fields(row) for row in rows]
+        for node, row in zip(nodes, rows, strict=True):
+            if node.end is not None:
+                node.children = {frozenset(item["occurred"]): nodes[item["node"]]
+                                 for item in row.get("children", [])}
+        return nodes[data.get("root", 0)]
+
+    def _fields(self) -> dict[str, Any]:
+        data: dict[str, Any] = {"start": time_to_json(self.start), "schedule": list(self.schedule)}
+        if self.end is not None:
+            data["end"] = time_to_json(self.end)
+            data["reactions"] = {u: list(a) for u, a in sorted(self.reactions.items())}
+        if self.leaf_schedule is not None:
+            data["leaf_schedule"] = {a: time_to_json(t)
+                                     for a, t in sorted(self.leaf_schedule.items())}
+        return data
+
+    @classmethod
+    def _from_fields(cls, data: dict[str, Any]) -> StrategyNode:
+        node = cls(start=to_time(data["start"]), schedule=tuple(data.get("schedule", ())))
+        if "end" in data:
+            node.end = to_time(data["end"])
+            node.reactions = {u: tuple(a) for u, a in data.get("reactions", {}).items()}
+        if data.get("leaf_schedule") is not None:
+            node.leaf_schedule = {a: to_time(t) for a, t in data["leaf_schedule"].items()}
+        return node
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data (JSON-ready); children keyed by sorted, comma-joined names."""
+        """Nested plain data (a tree: shared sub-strategies are repeated; small strategies
+        and hand-written ones only — results use :meth:`to_json_dag`)."""
         data: dict[str, Any] = {"start": time_to_json(self.start), "schedule": list(self.schedule)}
         if self.end is not None:
             data["end"] = time_to_json(self.end)

@@ -43,7 +43,9 @@ def format_amount(value: Time) -> str:
 
 
 def render_strategy(strategy: StrategyNode, dtnu: DTNU | None = None) -> str:
-    """The whole tree as indented text (no trailing newline)."""
+    """The whole tree as indented text in the form of thesis Listing 6.1 (no trailing
+    newline).  A sub-strategy shared by several outcomes is written once, under a
+    label ``N<k>:``, and referred to as ``Continue as N<k>`` afterwards."""
     index = dtnu.index if dtnu is not None else None
 
     def names(points: Sequence[str]) -> str:
@@ -56,10 +58,21 @@ def render_strategy(strategy: StrategyNode, dtnu: DTNU | None = None) -> str:
         return str(index[point]) if index is not None and point in index else point
 
     lines: list[str] = []
+    parents: dict[int, int] = {}
+    for node in strategy.distinct_nodes():
+        for child in node.children.values():
+            parents[id(child)] = parents.get(id(child), 0) + 1
+    labels: dict[int, str] = {}
 
     def visit(node: StrategyNode, depth: int) -> None:
         pad = INDENT * depth
         start = to_time(node.start)
+        if id(node) in labels:  # a shared sub-strategy is written once
+            lines.append(f"{pad}Continue as {labels[id(node)]},")
+            return
+        if parents.get(id(node), 0) > 1 and not node.is_leaf:
+            labels[id(node)] = f"N{len(labels) + 1}"
+            lines.append(f"{pad}{labels[id(node)]}:")
         if node.schedule:
             lines.append(f"{pad}Schedule {names(node.schedule)} at current time "
                          f"t = {format_instant(start)},")

@@ -74,7 +74,7 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
         SolverSpec(name="astar", factory=AStarSolver, config=AStarOptions, applies_to=ONLY,
                    summary="A* on the planning domain of Table 3.4 with the MST heuristic"),
         SolverSpec(name="flow", factory=FlowModelSolver, config=FlowOptions, applies_to=ONLY,
-                   uses=("backend",),
+                   uses=("backend",), backend_capability="milp",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),
         SolverSpec(name="closure_milp", factory=ClosureMilpSolver, config=NoOptions,
                    applies_to=ONLY, uses=("heuristics",),

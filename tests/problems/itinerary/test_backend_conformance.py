@@ -17,7 +17,7 @@ def flow_stack(pm, backend: str) -> Stack:
 
 def test_every_backend_agrees(pm):
     backends = [entry.spec.name for entry in pm.registry.entries("backend")
-                if entry.spec.available]
+                if entry.spec.available and entry.spec.capability == "milp"]
     assert "highs" in backends
     if "cvxpy" not in backends:
         pytest.skip("cvxpy is not installed: pip install 'maneuver[cvxpy]'")

@@ -216,3 +216,10 @@ def test_integer_and_string_ids_are_different_nodes(tmp_path):
              "links": [{"source": 1, "target": 2, "weight": 1}]}
     path = write(tmp_path / "m.json", {"graph": graph, "start": "1", "dest": 2, "mandatory": []})
     one_line_error(run("solve", str(path)), "start", "integer")
+
+
+def test_a_backend_of_the_wrong_kind_is_refused(tmp_path, mission_file):
+    stack = write(tmp_path / "s.toml",
+                  'problem = "itinerary"\n[solver]\nname = "flow"\n[backend]\nname = "stn"\n')
+    one_line_error(run("solve", str(mission_file), "--stack", str(stack)),
+                   "needs a milp backend", "highs")

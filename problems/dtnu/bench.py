@@ -1,0 +1,413 @@
+"""``maneuver bench dtnu``: R-TDC stacks on the thesis' benchmarks B1-B3 (thesis §6.2.6).
+
+The protocol of Figures 6.7-6.9: each of the 500 DTNUs of a benchmark is solved
+with a per-instance time-out (30 s on B1, 60 s on B2, 180 s on B3); a solve either
+finds an R-TDC strategy, proves the DTNU not R-TDC, or times out.  The figures plot,
+for every allocated time t up to the time-out, how many instances a solver decides
+within t.  We print that curve for every stack beside the numbers the thesis text
+gives (:mod:`maneuver.problems.dtnu.thesis_figures`), write ``dtnu.csv``, a text
+report and one PNG per benchmark.
+
+Before the benchmarks, the worked example of Cimatti et al. (thesis Figure 6.2) is
+solved with the first stack and its strategy printed.
+
+Every row is appended to the CSV as soon as it is measured, so an interrupted run
+keeps what it did; ``--resume`` skips the rows already in the CSV.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+from maneuver.budget import Budget
+from maneuver.errors import InputError
+from maneuver.problems.dtnu.io import EXAMPLES, read_dtnus
+from maneuver.problems.dtnu.model import DTNU
+from maneuver.problems.dtnu.thesis_figures import (
+    BENCHMARKS,
+    FIGURE_6_6,
+    TARGET_DECIDED_FRACTION,
+    TARGET_SECONDS,
+    THESIS_SOLVER_OF_STACK,
+)
+from maneuver.progress import Progress
+from maneuver.result import Status
+
+ENVIRONMENT_VARIABLE = "MANEUVER_DTNU_BENCHMARKS"
+REPOSITORY_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_DIRECTORIES = (REPOSITORY_ROOT.parent / "shared" / "benchmarks" / "dtnu-thesis",
+                       Path("/work/shared/benchmarks/dtnu-thesis"))
+CIMATTI_EXAMPLE = EXAMPLES / "cimatti-figure-6-2.json"
+DEFAULT_STACKS = ("dtnu/ts",)
+DECIDED = (Status.CONTROLLABLE.value, Status.NOT_CONTROLLABLE.value)
+#: Allocated times (s) at which the curves are printed; the time-out is always added.
+GRID_SECONDS = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 60.0, 90.0, 120.0, 180.0)
+CSV_FIELDS = ("benchmark", "file", "instance", "name", "controllables", "uncontrollables",
+              "stack", "time_limit", "seed", "status", "seconds", "nodes", "message")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One measured solve: picklable so any executor can run it."""
+
+    benchmark: str
+    file: str
+    instance: int
+    stack: str
+    dtnu: DTNU
+    time_limit: float
+    seed: int
+
+
+_stack_cache: dict[str, Any] = {}
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Solve one DTNU with one stack; a crash is recorded as status ``error``."""
+    import maneuver.stack
+
+    started = time.perf_counter()
+    status, nodes, message, seconds = "error", "", "", None
+    try:
+        stack = _stack_cache.get(job.stack)
+        if stack is None:
+            stack = _stack_cache[job.stack] = maneuver.stack.load_stack(job.stack)
+        result = stack.solve(job.dtnu, Budget(time_limit=job.time_limit))
+        status = result.status.value
+        nodes = result.stats.get("nodes", "")
+        seconds = result.stats.get("total_seconds")
+        message = result.message or ""
+    except Exception as error:  # one bad instance must not end a long run
+        message = f"{type(error).__name__}: {error}"
+    if seconds is None:
+        seconds = time.perf_counter() - started
+    return {
+        "benchmark": job.benchmark, "file": job.file, "instance": job.instance,
+        "name": job.dtnu.name, "controllables": len(job.dtnu.controllables),
+        "uncontrollables": len(job.dtnu.uncontrollables), "stack": job.stack,
+        "time_limit": job.time_limit, "seed": job.seed, "status": status,
+        "seconds": float(seconds), "nodes": nodes, "message": message.replace("\n", " "),
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``maneuver bench dtnu``."""
+    parser.add_argument("--benchmarks", default="B1,B2,B3",
+                        help="which of B1 (10-20.txt), B2 (20-25.txt), B3 (25-30.txt)")
+    parser.add_argument("--sample", type=int, default=None,
+                        help="first N instances of each benchmark (default: all 500)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="seconds per instance for every benchmark "
+                             "(default: the thesis' 30/60/180 s for B1/B2/B3)")
+    parser.add_argument("--stacks", default=",".join(DEFAULT_STACKS),
+                        help="comma-separated stacks, e.g. dtnu/ts,dtnu/ts-plain")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="parallel solves (1 keeps timings comparable)")
+    parser.add_argument("--out", type=Path, default=Path("bench-out/dtnu"))
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the rows already in the CSV and measure only the others")
+    parser.add_argument("--seed", type=int, default=2024,
+                        help="recorded with every row (the R-TDC stacks are deterministic)")
+
+
+def benchmark_directory() -> Path:
+    """The folder holding 10-20.txt, 20-25.txt and 25-30.txt.
+
+    ``$MANEUVER_DTNU_BENCHMARKS`` when set (and then only it), else
+    ``../shared/benchmarks/dtnu-thesis`` beside the repository, else
+    ``/work/shared/benchmarks/dtnu-thesis``.
+    """
+    configured = os.environ.get(ENVIRONMENT_VARIABLE)
+    if configured:
+        directory = Path(configured)
+        if not directory.is_dir():
+            raise InputError(f"the DTNU benchmark folder does not exist (set by "
+                             f"${ENVIRONMENT_VARIABLE})", source=str(directory))
+        return directory
+    for directory in DEFAULT_DIRECTORIES:
+        if directory.is_dir():
+            return directory
+    raise InputError("the thesis' DTNU benchmarks (10-20.txt, 20-25.txt, 25-30.txt) were not "
+                     f"found in {', '.join(str(d) for d in DEFAULT_DIRECTORIES)}; set "
+                     f"${ENVIRONMENT_VARIABLE} to their folder")
+
+
+def benchmark_file(name: str, directory: Path) -> Path:
+    """The file of benchmark ``name`` (``B1``, ``B2`` or ``B3``) in ``directory``."""
+    if name not in BENCHMARKS:
+        raise InputError(f"unknown DTNU benchmark; known: {', '.join(BENCHMARKS)}",
+                         field="--benchmarks", value=name)
+    path = directory / BENCHMARKS[name].file
+    if not path.is_file():
+        raise InputError(f"benchmark {name} file is missing", source=str(path))
+    return path
+
+
+def selected(args: argparse.Namespace) -> tuple[list[str], list[str]]:
+    """The benchmarks and stacks asked for, in order."""
+    names = [n.strip().upper() for n in args.benchmarks.split(",") if n.strip()]
+    stacks = [s.strip() for s in args.stacks.split(",") if s.strip()]
+    if not stacks:
+        raise InputError("no stack given", field="--stacks", value=args.stacks)
+    return names, stacks
+
+
+def time_limit_of(name: str, args: argparse.Namespace) -> float:
+    """``--time-limit`` if given, else the thesis' time-out of the benchmark."""
+    return float(args.time_limit) if args.time_limit else BENCHMARKS[name].timeout
+
+
+def make_jobs(args: argparse.Namespace) -> list[Job]:
+    """Every (benchmark, instance, stack) solve asked for, stacks interleaved."""
+    names, stacks = selected(args)
+    directory = benchmark_directory()
+    jobs = []
+    for name in names:
+        path = benchmark_file(name, directory)
+        dtnus = read_dtnus(path)
+        if args.sample is not None:
+            dtnus = dtnus[:args.sample]
+        for number, dtnu in enumerate(dtnus):
+            for stack in stacks:
+                jobs.append(Job(name, path.name, number, stack, dtnu, time_limit_of(name, args),
+                                args.seed))
+    return jobs
+
+
+def _key(row: dict[str, Any] | Job) -> tuple[str, int, str, float]:
+    """What identifies a measurement: benchmark, instance, stack, time limit."""
+    if isinstance(row, Job):
+        return (row.benchmark, row.instance, row.stack, float(row.time_limit))
+    return (row["benchmark"], int(row["instance"]), row["stack"], float(row["time_limit"]))
+
+
+def _read_rows(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as handle:
+        return list(csv.DictReader(handle))
+
+
+def curve_grid(timeout: float) -> list[float]:
+    """Allocated times of the printed curve: the grid below the time-out, then it."""
+    return [t for t in GRID_SECONDS if t < timeout] + [timeout]
+
+
+def curve(rows: Iterable[dict[str, Any]], grid: Iterable[float]) -> list[tuple[float, int, int]]:
+    """``(t, decided within t, strategy found within t)`` for every t of ``grid``.
+
+    The y-values of thesis Figures 6.6-6.9: an instance counts at t when its solve
+    ended (with a strategy or a proof of non-R-TDC) in at most t seconds.
+    """
+    finished = [(float(r["seconds"]), r["status"]) for r in rows if r["status"] in DECIDED]
+    return [(t, sum(1 for s, _ in finished if s <= t),
+             sum(1 for s, status in finished if s <= t and status == Status.CONTROLLABLE.value))
+            for t in grid]
+
+
+def outcome_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """Strategy found / proven not R-TDC / time-out / error, and decisions after the time-out."""
+    counts = {"strategy": 0, "not_rtdc": 0, "timeout": 0, "error": 0, "late": 0}
+    for row in rows:
+        status = row["status"]
+        if status == Status.CONTROLLABLE.value:
+            counts["strategy"] += 1
+        elif status == Status.NOT_CONTROLLABLE.value:
+            counts["not_rtdc"] += 1
+        elif status == "error":
+            counts["error"] += 1
+        else:
+            counts["timeout"] += 1
+        if status in DECIDED and float(row["seconds"]) > float(row["time_limit"]):
+            counts["late"] += 1
+    return counts
+
+
+def _cells(values: Iterable[object], width: int = 7) -> str:
+    return "".join(f"{'-' if v is None else v!s:>{width}}" for v in values)
+
+
+def benchmark_report(name: str, rows: list[dict[str, Any]], stacks: list[str],
+                     timeout: float) -> list[str]:
+    """The report of one benchmark: outcome counts, curves, thesis values, target."""
+    thesis = BENCHMARKS[name]
+    total = len({int(r["instance"]) for r in rows})
+    lines = [f"\n{name} ({thesis.file}: {thesis.controllables[0]}-{thesis.controllables[1]} "
+             f"controllables, {thesis.uncontrollables[0]}-{thesis.uncontrollables[1]} "
+             f"uncontrollables), {total} instances, time-out {timeout:g} s "
+             f"(thesis {thesis.figure}: {thesis.instances} instances, {thesis.timeout:g} s)",
+             f"{'stack':<40}{'strategy':>10}{'not R-TDC':>11}{'time-out':>10}{'error':>7}"
+             f"{'late':>6}"]
+    by_stack = {s: [r for r in rows if r["stack"] == s] for s in stacks}
+    for stack, members in by_stack.items():
+        c = outcome_counts(members)
+        label = f"{stack} ({THESIS_SOLVER_OF_STACK.get(stack, 'ours')})"
+        lines.append(f"{label:<40}{c['strategy']:>10}{c['not_rtdc']:>11}{c['timeout']:>10}"
+                     f"{c['error']:>7}{c['late']:>6}")
+    lines.append(f"{'thesis (all solvers)':<40}{'':>10}{thesis.not_controllable_proven:>11}")
+    grid = curve_grid(timeout)
+    lines.append(f"instances decided (solved) within allocated time t (thesis {thesis.figure})")
+    lines.append(f"{'t (s)':<40}" + _cells(f"{t:g}" for t in grid))
+    for stack, members in by_stack.items():
+        points = curve(members, grid)
+        lines.append(f"{stack + ' decided':<40}" + _cells(p[1] for p in points))
+        lines.append(f"{'  strategy found':<40}" + _cells(p[2] for p in points))
+    at_timeout = {t: None for t in grid}
+    for solver, count in thesis.solved_at_timeout().items():
+        cells = dict(at_timeout)
+        if solver == "PYDC-SMT" and count == 0:
+            cells = {t: 0 for t in grid}  # solves nothing: zero at every t
+        elif thesis.timeout in cells:
+            cells[thesis.timeout] = count
+        lines.append(f"{'thesis ' + solver:<40}" + _cells(cells.values()))
+    lines.extend(f"  thesis: {remark}" for remark in thesis.remarks)
+    baseline = by_stack.get("dtnu/ts-plain")
+    if baseline is not None:
+        base = curve(baseline, [timeout])[0][2]
+        for stack, members in by_stack.items():
+            if stack != "dtnu/ts-plain":
+                ours = curve(members, [timeout])[0][2]
+                gain = f"{(ours - base) / base * 100:+.0f}%" if base else "n/a (baseline 0)"
+                lines.append(f"  gain of {stack} over dtnu/ts-plain at the time-out: {gain} "
+                             f"(thesis MPNN-TS-{thesis.best_mpnn_depth} over TS: "
+                             f"{thesis.mpnn_gain_percent:+.0f}%)")
+    lines.extend(target_lines(name, by_stack, timeout, total))
+    return lines
+
+
+def target_lines(name: str, by_stack: dict[str, list[dict[str, Any]]], timeout: float,
+                 total: int) -> list[str]:
+    """The issue's target: decided >= 50% of B1 and >= 25% of B2 within 10 s."""
+    fraction = TARGET_DECIDED_FRACTION.get(name)
+    if fraction is None:
+        return []
+    head = f"  target: decided >= {fraction:.0%} of {name} within {TARGET_SECONDS:g} s"
+    if timeout < TARGET_SECONDS:
+        return [f"{head}: not computed (time-out {timeout:g} s < {TARGET_SECONDS:g} s)"]
+    lines = []
+    for stack, members in by_stack.items():
+        decided = curve(members, [TARGET_SECONDS])[0][1]
+        share = decided / total if total else 0.0
+        verdict = "met" if share >= fraction else "NOT met"
+        lines.append(f"{head}: {stack} {decided}/{total} = {share:.1%} -> {verdict}")
+    return lines
+
+
+def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: float,
+         path: Path) -> bool:
+    """Cumulative instances decided vs allocated time (Figures 6.7-6.9 layout)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("maneuver: warning: matplotlib is missing, no PNG written: "
+              "pip install 'maneuver[bench]'", file=sys.stderr)
+        return False
+    thesis = BENCHMARKS[name]
+    figure, axes = plt.subplots(figsize=(7, 4.5))
+    for stack in stacks:
+        seconds = sorted(float(r["seconds"]) for r in rows
+                         if r["stack"] == stack and r["status"] in DECIDED
+                         and float(r["seconds"]) <= timeout)
+        xs = [0.0, *seconds, timeout]
+        ys = [0, *range(1, len(seconds) + 1), len(seconds)]
+        axes.step(xs, ys, where="post", label=f"{stack} (ours)")
+    for solver, count in thesis.solved_at_timeout().items():
+        axes.plot([thesis.timeout], [count], marker="x", linestyle="none", markersize=9,
+                  label=f"thesis {solver} at {thesis.timeout:g} s")
+    fraction = TARGET_DECIDED_FRACTION.get(name)
+    total = len({int(r["instance"]) for r in rows})
+    if fraction is not None and timeout >= TARGET_SECONDS:
+        axes.plot([TARGET_SECONDS], [fraction * total], marker="^", linestyle="none",
+                  label=f"target: {fraction:.0%} within {TARGET_SECONDS:g} s")
+    axes.set_xlim(0, max(timeout, thesis.timeout if thesis.solved_at_timeout() else 0) * 1.02)
+    axes.set_ylim(bottom=0)
+    axes.set_xlabel("allocated time per instance (s)")
+    axes.set_ylabel("instances decided within allocated time")
+    axes.set_title(f"{name} ({thesis.file}), thesis {thesis.figure} layout")
+    axes.grid(True, alpha=0.3)
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return True
+
+
+def solve_example(stack_name: str, host: Any, out: list[TextIO]) -> bool:
+    """Solve the Cimatti et al. DTNU (thesis Figure 6.2) and print its strategy."""
+    import maneuver.stack
+
+    dtnu = read_dtnus(CIMATTI_EXAMPLE)[0]
+    stack = maneuver.stack.load_stack(stack_name, host=host)
+    result = stack.solve(dtnu, Budget(time_limit=30.0))
+    text = (result.solution or {}).get("text", "")
+    for stream in out:
+        print(f"Cimatti et al. example (thesis Figure 6.2) with {stack_name}: "
+              f"{result.status.value}", file=stream)
+        if text:
+            print(text, file=stream)
+    return result.status == Status.CONTROLLABLE
+
+
+def run(args: argparse.Namespace, host: Any) -> int:
+    """Measure, print beside the thesis, write CSV, report and PNGs."""
+    from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
+
+    names, stacks = selected(args)
+    jobs = make_jobs(args)
+    args.out.mkdir(parents=True, exist_ok=True)
+    report_path = args.out / "dtnu.txt"
+    with report_path.open("w") as report:
+        example_solved = solve_example(stacks[0], host, [sys.stdout, report])
+    csv_path = args.out / "dtnu.csv"
+    previous = _read_rows(csv_path) if args.resume else []
+    done = {_key(row) for row in previous}
+    todo = [job for job in jobs if _key(job) not in done]
+    executor = LocalExecutor(LocalExecutorConfig(workers=args.workers, progress=False))
+    progress = Progress(len(todo), "bench dtnu")
+    rows = list(previous)
+    with csv_path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
+        writer.writeheader()
+        writer.writerows(previous)
+        handle.flush()
+        for _, row in executor.imap_unordered(run_job, todo):
+            writer.writerow(row)
+            handle.flush()
+            rows.append(row)
+            progress.advance(note=f"{row['benchmark']} #{row['instance']} {row['stack']} "
+                                  f"{row['status']}")
+    progress.close()
+    wanted = {_key(job) for job in jobs}
+    current = [row for row in rows if _key(row) in wanted]
+    with report_path.open("a") as report:
+        for name in names:
+            members = [r for r in current if r["benchmark"] == name]
+            timeout = time_limit_of(name, args)
+            for line in benchmark_report(name, members, stacks, timeout):
+                print(line)
+                print(line, file=report)
+            plot(name, members, stacks, timeout, args.out / f"dtnu-{name}.png")
+        lines = ["\nthesis Figure 6.6 (Cimatti et al. 2016 benchmark, not shipped here):"]
+        for line in lines + [f"  {text}" for text in FIGURE_6_6["lines"]]:
+            print(line)
+            print(line, file=report)
+    print(f"\nwrote {csv_path}, {report_path} and the PNG plots in {args.out}")
+    if not example_solved:
+        print("maneuver: error: the Cimatti et al. example (thesis Figure 6.2) was not solved",
+              file=sys.stderr)
+    errors = [row for row in current if row["status"] == "error"]
+    for row in errors[:10]:
+        print(f"maneuver: error: {row['benchmark']} #{row['instance']} {row['stack']}: "
+              f"{row['message']}", file=sys.stderr)
+    return 0 if example_solved and not errors else 1

@@ -1,0 +1,69 @@
+"""The DTNU problem's plugin: problem spec, the R-TDC solver, child orders, commands."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from maneuver.hookspecs import hookimpl
+from maneuver.problems.dtnu import cli
+from maneuver.problems.dtnu.solver_component import (
+    TreeSearchOptions,
+    TreeSearchSolver,
+    creation_order,
+    progress_first,
+)
+from maneuver.specs import BenchmarkSpec, CommandSpec, HeuristicSpec, ProblemSpec, SolverSpec
+
+PROBLEM = "dtnu"
+ONLY = (PROBLEM,)
+
+
+@hookimpl
+def maneuver_register_problems() -> Iterable[ProblemSpec]:
+    """Reactive scheduling of DTNUs under R-TDC (thesis ch. 6)."""
+    return [ProblemSpec(
+        name=PROBLEM,
+        summary="R-TDC strategies for disjunctive temporal networks with uncertainty (ch. 6)",
+        load_instance=cli.load_instance,
+        load_instances=cli.load_instances,
+        stacks_package="maneuver.problems.dtnu.stacks",
+        default_stack="default",
+        format_result=cli.format_result,
+    )]
+
+
+@hookimpl
+def maneuver_register_solvers() -> Iterable[SolverSpec]:
+    """The R-TDC tree search."""
+    return [SolverSpec(name="rtdc", factory=TreeSearchSolver, config=TreeSearchOptions,
+                       applies_to=ONLY, uses=("backend", "heuristics"), backend_capability="dtn",
+                       summary="R-TDC tree search (Algorithm 4) with validated strategies")]
+
+
+@hookimpl
+def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
+    """Orders of the d-OR children (the MPNN of §6.2.4 is one more)."""
+    return [
+        HeuristicSpec(name="progress_first", factory=progress_first, applies_to=ONLY,
+                      summary="schedules that satisfy constraints first, then the wait"),
+        HeuristicSpec(name="creation_order", factory=creation_order, applies_to=ONLY,
+                      summary="the thesis' baseline: controllables in order, then the wait"),
+    ]
+
+
+@hookimpl
+def maneuver_register_commands() -> Iterable[CommandSpec]:
+    """``maneuver perroquet``."""
+    return [CommandSpec(name="perroquet", add_arguments=cli.add_perroquet_arguments,
+                        run=cli.run_perroquet,
+                        summary="the perroquet convoy maneuver (thesis §1.1.3, §6.3)")]
+
+
+@hookimpl
+def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
+    """``maneuver bench dtnu``: thesis benchmarks B1-B3 (Figures 6.7-6.9 layout)."""
+    from maneuver.problems.dtnu import bench
+
+    return [BenchmarkSpec(name=PROBLEM, add_arguments=bench.add_arguments, run=bench.run,
+                          factory=lambda config: None,
+                          summary="R-TDC search on the thesis' DTNU benchmarks B1-B3")]

@@ -1,0 +1,91 @@
+"""The R-TDC tree search as a stack component (thesis §6.2).
+
+Every strategy the search finds is replayed by the independent executor against
+sampled and extreme realizations of the uncontrollable timepoints
+(:mod:`maneuver.problems.dtnu.validator`) before it is reported: a strategy the
+validator rejects is never reported ``controllable``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from maneuver.problems.dtnu.model import DTNU
+from maneuver.problems.dtnu.ordering import CreationOrder, ProgressFirstOrder
+from maneuver.problems.dtnu.rtdc import solve_rtdc
+from maneuver.problems.dtnu.strategy_text import render_strategy
+from maneuver.problems.dtnu.validator import validate_strategy
+from maneuver.protocols import SolveContextLike
+from maneuver.result import Result, Status
+from maneuver.stack import SolverComponents
+
+STATUS = {"controllable": Status.CONTROLLABLE, "not_controllable": Status.NOT_CONTROLLABLE,
+          "unknown": Status.UNKNOWN}
+
+
+@dataclass(frozen=True)
+class TreeSearchOptions:
+    """``memoize``: keep the transposition table of settled sub-DTNUs; ``validation_samples``:
+    random realizations the validator replays on top of the extreme and boundary ones."""
+
+    memoize: bool = True
+    validation_samples: int = 200
+
+    def __post_init__(self) -> None:
+        if self.validation_samples < 0:
+            raise ValueError(f"validation_samples must be >= 0, got {self.validation_samples}")
+
+
+class TreeSearchSolver:
+    """Search, validate, report."""
+
+    def __init__(self, config: TreeSearchOptions, components: SolverComponents) -> None:
+        self.config = config
+        self.components = components
+        backend = components.backend
+        if backend is None:
+            from maneuver.plugins.backends.temporal.plugin import (
+                DtnAutoOptions,
+                dtn_auto_backend,
+            )
+
+            backend = dtn_auto_backend(DtnAutoOptions())
+        self.backend = backend
+        self.child_order = components.heuristics[0] if components.heuristics else None
+
+    def solve(self, dtnu: DTNU, context: SolveContextLike) -> Result:
+        if not isinstance(dtnu, DTNU):
+            raise TypeError(f"the R-TDC search takes a DTNU, not {type(dtnu).__name__}")
+        outcome = solve_rtdc(dtnu, context.deadline, leaf_solver=self.backend.solve,
+                             child_order=self.child_order, memoize=self.config.memoize)
+        stats = dict(outcome.stats)
+        stats["leaf_backend"] = self.backend.name
+        status = STATUS[outcome.status]
+        solution: dict[str, Any] | None = None
+        message = None
+        if outcome.strategy is not None:
+            report = validate_strategy(dtnu, outcome.strategy,
+                                       samples=self.config.validation_samples)
+            stats["validated_realizations"] = report.checked
+            stats["validation_exhaustive"] = report.exhaustive
+            if report.failures:
+                durations, violations = report.failures[0]
+                status = Status.UNKNOWN
+                message = (f"strategy rejected by the validator ({len(report.failures)} "
+                           f"failing realizations, first {durations}: {violations[0]})")
+            else:
+                solution = {"strategy": outcome.strategy.to_json_dag(),
+                            "text": render_strategy(outcome.strategy, dtnu)}
+        return Result(status=status, solution=solution, stats=stats, message=message,
+                      objective=None, bound=None)
+
+
+def progress_first(options: Any) -> ProgressFirstOrder:
+    """Factory of the default d-OR child order."""
+    return ProgressFirstOrder()
+
+
+def creation_order(options: Any) -> CreationOrder:
+    """Factory of the thesis' baseline child order."""
+    return CreationOrder()

@@ -1,0 +1,1 @@
+"""Named solver stacks of the DTNU problem (``dtnu/<file stem>``)."""
