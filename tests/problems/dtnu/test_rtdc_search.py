@@ -23,6 +23,7 @@ from maneuver.problems.dtnu.ordering import Action, CreationOrder, DecisionView
 from maneuver.problems.dtnu.rtdc import solve_rtdc
 from maneuver.problems.dtnu.search_state import DtnuState, compile_dtnu
 from maneuver.problems.dtnu.strategy import StrategyNode
+from maneuver.problems.dtnu.validator import validate_strategy
 from maneuver.problems.dtnu.waits import wait_duration
 
 F = Fraction
@@ -132,8 +133,11 @@ def realizations(dtnu: DTNU, sampled: int = 150, cap: int = 400,
 
 
 def assert_sound(dtnu: DTNU, strategy: StrategyNode) -> None:
+    """This file's own simulator, then the project's independent validator."""
     for durations in realizations(dtnu):
         simulate(dtnu, strategy, durations)
+    report = validate_strategy(dtnu, strategy, samples=30)
+    assert report.ok, report.failures[:1]
 
 
 def solve(dtnu: DTNU, **options: Any) -> Any:
@@ -314,6 +318,7 @@ def test_thesis_benchmark_strategies_are_sound() -> None:
             found += 1
             for durations in realizations(dtnu, sampled=60, cap=150):
                 simulate(dtnu, result.strategy, durations)
+            assert validate_strategy(dtnu, result.strategy, samples=30).ok
     assert found >= 6
 
 
