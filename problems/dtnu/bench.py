@@ -18,7 +18,6 @@ keeps what it did; ``--resume`` skips the rows already in the CSV.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 import time
@@ -27,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from maneuver.batch import read_rows, run_into_csv
 from maneuver.budget import Budget
 from maneuver.errors import InputError
 from maneuver.problems.dtnu.io import EXAMPLES, read_dtnus
@@ -38,7 +38,6 @@ from maneuver.problems.dtnu.thesis_figures import (
     TARGET_SECONDS,
     THESIS_SOLVER_OF_STACK,
 )
-from maneuver.progress import Progress
 from maneuver.result import Status
 
 ENVIRONMENT_VARIABLE = "MANEUVER_DTNU_BENCHMARKS"
@@ -188,12 +187,6 @@ def _key(row: dict[str, Any] | Job) -> tuple[str, int, str, float]:
         return (row.benchmark, row.instance, row.stack, float(row.time_limit))
     return (row["benchmark"], int(row["instance"]), row["stack"], float(row["time_limit"]))
 
-
-def _read_rows(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
 
 
 def curve_grid(timeout: float) -> list[float]:
@@ -370,24 +363,14 @@ def run(args: argparse.Namespace, host: Any) -> int:
     with report_path.open("w") as report:
         example_solved = solve_example(stacks[0], host, [sys.stdout, report])
     csv_path = args.out / "dtnu.csv"
-    previous = _read_rows(csv_path) if args.resume else []
+    previous = read_rows(csv_path) if args.resume else []
     done = {_key(row) for row in previous}
     todo = [job for job in jobs if _key(job) not in done]
     executor = LocalExecutor(LocalExecutorConfig(workers=args.workers, progress=False))
-    progress = Progress(len(todo), "bench dtnu")
-    rows = list(previous)
-    with csv_path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
-        writer.writeheader()
-        writer.writerows(previous)
-        handle.flush()
-        for _, row in executor.imap_unordered(run_job, todo):
-            writer.writerow(row)
-            handle.flush()
-            rows.append(row)
-            progress.advance(note=f"{row['benchmark']} #{row['instance']} {row['stack']} "
-                                  f"{row['status']}")
-    progress.close()
+    rows = run_into_csv(executor, run_job, todo, csv_path, CSV_FIELDS, previous=previous,
+                        label="bench dtnu",
+                        describe=lambda row: f"{row['benchmark']} #{row['instance']} "
+                                             f"{row['stack']} {row['status']}")
     wanted = {_key(job) for job in jobs}
     current = [row for row in rows if _key(row) in wanted]
     with report_path.open("a") as report:

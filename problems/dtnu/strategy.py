@@ -108,28 +108,19 @@ class StrategyNode:
     def to_dict(self) -> dict[str, Any]:
         """Nested plain data (a tree: shared sub-strategies are repeated; small strategies
         and hand-written ones only — results use :meth:`to_json_dag`)."""
-        data: dict[str, Any] = {"start": time_to_json(self.start), "schedule": list(self.schedule)}
+        data = self._fields()
         if self.end is not None:
-            data["end"] = time_to_json(self.end)
-            data["reactions"] = {u: list(a) for u, a in sorted(self.reactions.items())}
             data["children"] = [
                 {"occurred": sorted(key), "node": child.to_dict()}
                 for key, child in sorted(self.children.items(), key=lambda kv: sorted(kv[0]))
             ]
-        if self.leaf_schedule is not None:
-            data["leaf_schedule"] = {a: time_to_json(t)
-                                     for a, t in sorted(self.leaf_schedule.items())}
         return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> StrategyNode:
         """Inverse of :meth:`to_dict`."""
-        node = cls(start=to_time(data["start"]), schedule=tuple(data.get("schedule", ())))
-        if "end" in data:
-            node.end = to_time(data["end"])
-            node.reactions = {u: tuple(a) for u, a in data.get("reactions", {}).items()}
+        node = cls._from_fields(data)
+        if node.end is not None:
             node.children = {frozenset(item["occurred"]): cls.from_dict(item["node"])
                              for item in data.get("children", [])}
-        if data.get("leaf_schedule") is not None:
-            node.leaf_schedule = {a: to_time(t) for a, t in data["leaf_schedule"].items()}
         return node

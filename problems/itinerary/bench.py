@@ -16,7 +16,6 @@ command exit 1.
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import statistics
 import sys
@@ -25,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from maneuver.batch import read_rows, run_into_csv
 from maneuver.budget import Budget
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Graph, Mission
@@ -35,7 +35,6 @@ from maneuver.problems.itinerary.thesis_figures import (
     TABLE_3_5,
     THESIS_ROW_OF_STACK,
 )
-from maneuver.progress import Progress
 from maneuver.result import Status
 
 TABLE_A_STACKS = ("itinerary/dp", "itinerary/bnb", "itinerary/bnb-plain", "itinerary/astar",
@@ -160,12 +159,6 @@ def table_b_jobs(args: argparse.Namespace) -> list[Job]:
 def _key(row: dict[str, Any]) -> tuple[str, str, int, int, str]:
     return (row["table"], row["graph"], int(row["k"]), int(row["instance"]), row["stack"])
 
-
-def _read_rows(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
 
 
 def _number(text: Any) -> float | None:
@@ -324,7 +317,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
 
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / "itinerary.csv"
-    previous = _read_rows(csv_path) if args.resume else []
+    previous = read_rows(csv_path) if args.resume else []
     done = {_key(row) for row in previous}
     jobs: list[Job] = []
     if "A" in args.tables.upper():
@@ -334,19 +327,9 @@ def run(args: argparse.Namespace, host: Any) -> int:
     todo = [job for job in jobs if (job.table, job.graph_name, job.k, job.instance, job.stack)
             not in done]
     executor = LocalExecutor(LocalExecutorConfig(workers=args.workers, progress=False))
-    progress = Progress(len(todo), "bench itinerary")
-    rows = list(previous)
-    with csv_path.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=CSV_FIELDS)
-        writer.writeheader()
-        writer.writerows(previous)
-        handle.flush()
-        for _, row in executor.imap_unordered(run_job, todo):
-            writer.writerow(row)
-            handle.flush()
-            rows.append(row)
-            progress.advance(note=f"{row['stack']} |M|={row['k']}")
-    progress.close()
+    rows = run_into_csv(executor, run_job, todo, csv_path, CSV_FIELDS, previous=previous,
+                        label="bench itinerary",
+                        describe=lambda row: f"{row['stack']} |M|={row['k']}")
     summary = summarize(rows)
     stacks = [s for s in args.stacks.split(",") if s]
     report_path = args.out / "itinerary.txt"
