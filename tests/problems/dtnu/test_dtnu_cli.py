@@ -74,6 +74,7 @@ def test_perroquet_json_is_one_line_and_its_strategy_executes():
     for duration in (10, 25, 40):
         execution = execute(dtnu, strategy, {u: duration for u in dtnu.uncontrollables})
         assert not execution.violations, execution.violations
+    assert validate_strategy(dtnu, strategy, samples=50).ok
 
 
 def test_bad_perroquet_parameters_are_one_line():
