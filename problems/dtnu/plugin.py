@@ -27,7 +27,7 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         load_instance=cli.load_instance,
         load_instances=cli.load_instances,
         stacks_package="maneuver.problems.dtnu.stacks",
-        default_stack="default",
+        default_stack="ts",
         format_result=cli.format_result,
     )]
 
