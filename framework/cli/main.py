@@ -183,6 +183,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("maneuver: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (`maneuver stacks | head`): not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":
