@@ -29,6 +29,7 @@ from typing import Any, TextIO
 from maneuver.batch import read_rows, run_into_csv
 from maneuver.budget import Budget
 from maneuver.errors import InputError
+from maneuver.plotting import pyplot_or_none
 from maneuver.problems.dtnu.io import EXAMPLES, read_dtnus
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.problems.dtnu.thesis_figures import (
@@ -297,14 +298,8 @@ def target_lines(name: str, by_stack: dict[str, list[dict[str, Any]]], timeout: 
 def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: float,
          path: Path) -> bool:
     """Cumulative instances decided vs allocated time (Figures 6.7-6.9 layout)."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("maneuver: warning: matplotlib is missing, no PNG written: "
-              "pip install 'maneuver[bench]'", file=sys.stderr)
+    plt = pyplot_or_none()
+    if plt is None:
         return False
     thesis = BENCHMARKS[name]
     figure, axes = plt.subplots(figsize=(7, 4.5))

@@ -26,6 +26,7 @@ from typing import Any
 
 from maneuver.batch import read_rows, run_into_csv
 from maneuver.budget import Budget
+from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.shortest_paths import shortest_paths
@@ -270,14 +271,8 @@ def print_table_b(summary: dict, out: Any) -> None:
 
 def plot(summary: dict, path_a: Path, path_b: Path) -> bool:
     """Figure 3.7-like plot of table A, and a scaling plot of table B."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("maneuver: warning: matplotlib is missing, no PNG written: "
-              "pip install 'maneuver[bench]'", file=sys.stderr)
+    plt = pyplot_or_none()
+    if plt is None:
         return False
     for table, path, title in (("A", path_a, "22-node terrain (thesis Fig. 3.7 layout)"),
                                ("B", path_b, "many mandatory nodes")):

@@ -140,3 +140,24 @@ def tighten(prepared: PreparedDTN, stats: dict[str, Any]) -> list[int] | None:
                     return None
         if not changed:
             return potential
+
+
+def prepare_leaf(dtn: DTN, stats: dict[str, Any]
+                 ) -> tuple[PreparedDTN, list[int] | None, DTNSolution | None]:
+    """The steps both DTN backends take first: prepare, tighten, settle the easy cases.
+
+    Returns ``(prepared, potential, settled)``; ``settled`` is the answer when the DTN
+    is decided without a search (an empty disjunction, an inconsistent core, no
+    disjunction left open), else ``None``.
+    """
+    prepared = PreparedDTN.of(dtn)
+    if prepared.empty is not None:
+        stats["empty_disjunction"] = prepared.empty
+        return prepared, None, DTNSolution(False, stats=stats)
+    potential = tighten(prepared, stats)
+    if potential is None:
+        return prepared, None, DTNSolution(False, stats=stats)
+    if prepared.open_disjunctions == 0:
+        chosen = [group[0][0] for group in prepared.groups]
+        return prepared, potential, prepared.finish(chosen, potential, stats)
+    return prepared, potential, None

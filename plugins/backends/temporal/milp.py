@@ -26,7 +26,7 @@ import numpy as np
 
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.highs import HighsModel, MilpStatus
-from maneuver.plugins.backends.temporal.leaves import PreparedDTN, tighten
+from maneuver.plugins.backends.temporal.leaves import PreparedDTN, prepare_leaf
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
 
 EXACT_INTEGER_LIMIT = 2**40
@@ -43,16 +43,10 @@ def solve_dtn_milp(dtn: DTN, deadline: Deadline | None = None) -> DTNSolution:
                              "repairs": 0}
     if deadline.expired():
         return DTNSolution(None, stats=stats)
-    prepared = PreparedDTN.of(dtn)
-    if prepared.empty is not None:
-        stats["empty_disjunction"] = prepared.empty
-        return DTNSolution(False, stats=stats)
+    prepared, potential, settled = prepare_leaf(dtn, stats)
+    if settled is not None:
+        return settled
     pool = prepared.pool
-    potential = tighten(prepared, stats)
-    if potential is None:
-        return DTNSolution(False, stats=stats)
-    if prepared.open_disjunctions == 0:
-        return prepared.finish([group[0][0] for group in prepared.groups], potential, stats)
 
     model, binary_of = _build(prepared)
     while True:

@@ -17,7 +17,7 @@ import importlib.util
 from typing import Any
 
 from maneuver.budget import Deadline
-from maneuver.plugins.backends.temporal.leaves import PreparedDTN, tighten
+from maneuver.plugins.backends.temporal.leaves import prepare_leaf
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
 
 REQUIRED_MODULES: tuple[str, ...] = ("pysat",)
@@ -56,18 +56,12 @@ def solve_dtn_sat(dtn: DTN, deadline: Deadline | None = None, *,
     require()
     if deadline.expired():
         return DTNSolution(None, stats=stats)
-    prepared = PreparedDTN.of(dtn)
-    if prepared.empty is not None:
-        stats["empty_disjunction"] = prepared.empty
-        return DTNSolution(False, stats=stats)
+    prepared, potential, settled = prepare_leaf(dtn, stats)
+    if settled is not None:
+        return settled
     from pysat.solvers import Solver
 
     pool = prepared.pool
-    potential = tighten(prepared, stats)
-    if potential is None:
-        return DTNSolution(False, stats=stats)
-    if prepared.open_disjunctions == 0:
-        return prepared.finish([group[0][0] for group in prepared.groups], potential, stats)
     with Solver(name=solver) as sat:
         for group in prepared.groups:
             sat.add_clause([pool_index + 1 for pool_index, _ in group])
