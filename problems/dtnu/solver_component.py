@@ -8,9 +8,11 @@ validator rejects is never reported ``controllable``.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any
 
+from maneuver.budget import Budget, Deadline
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.problems.dtnu.ordering import CreationOrder, ProgressFirstOrder
 from maneuver.problems.dtnu.rtdc import solve_rtdc
@@ -27,14 +29,25 @@ STATUS = {"controllable": Status.CONTROLLABLE, "not_controllable": Status.NOT_CO
 @dataclass(frozen=True)
 class TreeSearchOptions:
     """``memoize``: keep the transposition table of settled sub-DTNUs; ``validation_samples``:
-    random realizations the validator replays on top of the extreme and boundary ones."""
+    random realizations the validator replays on top of the extreme and boundary ones.
+
+    With a time limit, validation gets what is left of the budget but at least
+    ``validation_grace`` seconds and ``minimum_realizations`` replays (the report says
+    whether it stopped early); without one it runs in full."""
 
     memoize: bool = True
     validation_samples: int = 200
+    minimum_realizations: int = 64
+    validation_grace: float = 0.25
 
     def __post_init__(self) -> None:
         if self.validation_samples < 0:
             raise ValueError(f"validation_samples must be >= 0, got {self.validation_samples}")
+        if self.minimum_realizations < 1:
+            raise ValueError("minimum_realizations must be >= 1, got "
+                             f"{self.minimum_realizations}")
+        if not self.validation_grace > 0:
+            raise ValueError(f"validation_grace must be > 0, got {self.validation_grace}")
 
 
 class TreeSearchSolver:
@@ -65,10 +78,15 @@ class TreeSearchSolver:
         solution: dict[str, Any] | None = None
         message = None
         if outcome.strategy is not None:
+            started = time.perf_counter()
             report = validate_strategy(dtnu, outcome.strategy,
-                                       samples=self.config.validation_samples)
+                                       samples=self.config.validation_samples,
+                                       deadline=self._validation_deadline(context.deadline),
+                                       minimum=self.config.minimum_realizations)
+            stats["validation_seconds"] = time.perf_counter() - started
             stats["validated_realizations"] = report.checked
             stats["validation_exhaustive"] = report.exhaustive
+            stats["validation_stopped_by_deadline"] = report.stopped_by_deadline
             if report.failures:
                 durations, violations = report.failures[0]
                 status = Status.UNKNOWN
@@ -79,6 +97,14 @@ class TreeSearchSolver:
                             "text": render_strategy(outcome.strategy, dtnu)}
         return Result(status=status, solution=solution, stats=stats, message=message,
                       objective=None, bound=None)
+
+    def _validation_deadline(self, deadline: Deadline) -> Deadline | None:
+        """What is left of the solve's budget, and never less than ``validation_grace``
+        seconds; no deadline (a full validation) when the solve has no time limit."""
+        if deadline.budget.time_limit is None:
+            return None
+        seconds = max(deadline.remaining(), self.config.validation_grace)
+        return Budget(time_limit=seconds).start()
 
 
 def progress_first(options: Any) -> ProgressFirstOrder:

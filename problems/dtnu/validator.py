@@ -30,6 +30,7 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
 
+from maneuver.budget import Deadline
 from maneuver.problems.dtnu.execution import in_link, simulate
 from maneuver.problems.dtnu.model import DTNU, ContingencyLink
 from maneuver.problems.dtnu.strategy import StrategyNode
@@ -52,6 +53,7 @@ class ValidationReport:
     checked: int
     failures: list[tuple[Durations, list[str]]] = field(default_factory=list)
     exhaustive: bool = False
+    stopped_by_deadline: bool = False
 
     @property
     def ok(self) -> bool:
@@ -192,10 +194,14 @@ class CriticalDurations:
 class _Validation:
     """Replays realizations, remembering those already seen and the failures."""
 
-    def __init__(self, dtnu: DTNU, strategy: StrategyNode, max_failures: int) -> None:
+    def __init__(self, dtnu: DTNU, strategy: StrategyNode, max_failures: int,
+                 deadline: Deadline | None = None, minimum: int = 0) -> None:
         self.dtnu = dtnu
         self.strategy = strategy
         self.max_failures = max_failures
+        self.deadline = deadline
+        self.minimum = minimum
+        self.stopped_by_deadline = False
         self.critical = CriticalDurations(dtnu, strategy)
         self.seen: set[tuple[Fraction, ...]] = set()
         self.checked = 0
@@ -203,7 +209,14 @@ class _Validation:
 
     @property
     def full(self) -> bool:
-        return len(self.failures) >= self.max_failures
+        """Enough failures found, or the deadline passed after the minimum of replays."""
+        if len(self.failures) >= self.max_failures:
+            return True
+        if (self.deadline is not None and self.checked >= self.minimum
+                and self.deadline.expired()):
+            self.stopped_by_deadline = True
+            return True
+        return False
 
     def replay(self, choose: Callable[[ContingencyLink, Fraction, Mapping[str, Fraction]],
                                       Fraction]) -> bool:
@@ -319,16 +332,19 @@ class _Validation:
 
 def validate_strategy(dtnu: DTNU, strategy: StrategyNode, *, samples: int = 200,
                       seed: int | None = 0, exhaustive_limit: int = 4096,
-                      max_failures: int = 20) -> ValidationReport:
+                      max_failures: int = 20, deadline: Deadline | None = None,
+                      minimum: int = 64) -> ValidationReport:
     """Replay ``strategy`` on the realizations described in the module docstring.
 
     ``samples`` random walks over critical durations and as many uniform exact
     draws complete the deterministic phases (deterministic for a given ``seed``).
     ``exhaustive_limit`` caps the interval-end product and the critical-duration
     game tree; the report says whether the latter was covered completely.  The
-    search stops early once ``max_failures`` failing realizations are found.
+    search stops early once ``max_failures`` failing realizations are found, or once
+    ``deadline`` has passed and at least ``minimum`` realizations were replayed
+    (``stopped_by_deadline`` in the report).
     """
-    validation = _Validation(dtnu, strategy, max_failures)
+    validation = _Validation(dtnu, strategy, max_failures, deadline, minimum)
     validation.interval_end_products(exhaustive_limit)
     exhaustive = validation.critical_tree(exhaustive_limit)
     rng = random.Random(seed)
@@ -337,4 +353,5 @@ def validate_strategy(dtnu: DTNU, strategy: StrategyNode, *, samples: int = 200,
     validation.random_walks(samples, rng)
     validation.random_draws(samples, rng)
     return ValidationReport(checked=validation.checked, failures=validation.failures,
-                            exhaustive=exhaustive and not validation.full)
+                            exhaustive=exhaustive and not validation.full,
+                            stopped_by_deadline=validation.stopped_by_deadline)
