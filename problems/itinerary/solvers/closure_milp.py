@@ -124,6 +124,20 @@ def _add_cuts(model: HighsModel, tour: TourGraph, node_sets, fixed_zero) -> int:
     return int(upper.size)
 
 
+def cost_granularity(values: np.ndarray, max_decimals: int = 4) -> float:
+    """The largest ``10^-d`` (``d <= max_decimals``) of which every value is a multiple,
+    up to floating-point error in sums of weights; ``0.0`` when there is none.
+
+    Every tour costs a sum of such values, so two tour costs that differ differ by at
+    least that step: the proof may stop as soon as the gap is below it.
+    """
+    for decimals in range(max_decimals + 1):
+        scaled = values * 10.0**decimals
+        if np.all(np.abs(scaled - np.round(scaled)) <= 1e-9 * np.maximum(1.0, np.abs(scaled))):
+            return 10.0**-decimals
+    return 0.0
+
+
 class _ClosureSolver:
     """The state of one solve: model, bounds, fixings, counters (see module docstring)."""
 
@@ -137,10 +151,9 @@ class _ClosureSolver:
             best = initial
         self.best_order = tuple(int(t) for t in best.order)
         self.best_cost = order_cost(costs, self.best_order)
-        finite = np.isfinite(costs)
-        integral = bool(np.all(costs[finite] == np.round(costs[finite])))
-        # with integer costs a better solution is at least 1 cheaper.
-        self.step = 1.0 if integral else 0.0
+        # costs on a grid of 10^-d (integers, or weights given to d decimals): a better
+        # solution is then at least one grid step cheaper.
+        self.step = cost_granularity(costs[np.isfinite(costs)])
         self.tolerance = 1e-7 * max(1.0, abs(self.best_cost))
         self.usable = tour.finite[tour.tails, tour.heads].copy()
         if tour.closed_by_dummy and not tour.symmetric:

@@ -106,3 +106,13 @@ def test_tiny_time_limit_returns_unproven_order() -> None:
     check_order(costs, solution.order)
     assert not solution.proven_optimal
     assert solution.bound <= solution.cost + 1e-9
+
+
+def test_cost_granularity_finds_the_decimal_grid():
+    from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
+
+    assert cost_granularity(np.array([3.0, 7.0, 120.0])) == 1.0
+    sums = np.array([40.3 + 133.6, 91.3 + 61.2 + 0.1, 26.9])  # float sums of 1-decimal weights
+    assert cost_granularity(sums) == pytest.approx(0.1)
+    assert cost_granularity(np.array([0.25, 1.5])) == pytest.approx(0.01)
+    assert cost_granularity(np.array([1 / 3, 2.0])) == 0.0
