@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import importlib.util
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 
@@ -187,7 +187,6 @@ class Registered:
     spec: ComponentSpec
     plugin: str
     distribution: str | None = None
-    extras: dict[str, Any] = field(default_factory=dict)
 
 
 def ensure_specs(value: Iterable[Any] | None, expected: type[ComponentSpec],

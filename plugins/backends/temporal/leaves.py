@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from maneuver.budget import Deadline
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
 from maneuver.plugins.backends.temporal.stn import DifferencePool
 
@@ -142,14 +143,16 @@ def tighten(prepared: PreparedDTN, stats: dict[str, Any]) -> list[int] | None:
             return potential
 
 
-def prepare_leaf(dtn: DTN, stats: dict[str, Any]
-                 ) -> tuple[PreparedDTN, list[int] | None, DTNSolution | None]:
+def prepare_leaf(dtn: DTN, stats: dict[str, Any], deadline: Deadline
+                 ) -> tuple[PreparedDTN | None, list[int] | None, DTNSolution | None]:
     """The steps both DTN backends take first: prepare, tighten, settle the easy cases.
 
     Returns ``(prepared, potential, settled)``; ``settled`` is the answer when the DTN
-    is decided without a search (an empty disjunction, an inconsistent core, no
-    disjunction left open), else ``None``.
+    is decided without a search (budget already spent, an empty disjunction, an
+    inconsistent core, no disjunction left open), else ``None``.
     """
+    if deadline.expired():
+        return None, None, DTNSolution(None, stats=stats)
     prepared = PreparedDTN.of(dtn)
     if prepared.empty is not None:
         stats["empty_disjunction"] = prepared.empty

@@ -41,11 +41,10 @@ def solve_dtn_milp(dtn: DTN, deadline: Deadline | None = None) -> DTNSolution:
     deadline = deadline or Deadline()
     stats: dict[str, Any] = {"method": "milp", "milp_solves": 0, "stn_checks": 0,
                              "repairs": 0}
-    if deadline.expired():
-        return DTNSolution(None, stats=stats)
-    prepared, potential, settled = prepare_leaf(dtn, stats)
+    prepared, potential, settled = prepare_leaf(dtn, stats, deadline)
     if settled is not None:
         return settled
+    assert prepared is not None and potential is not None
     pool = prepared.pool
 
     model, binary_of = _build(prepared)

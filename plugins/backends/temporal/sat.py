@@ -54,11 +54,10 @@ def solve_dtn_sat(dtn: DTN, deadline: Deadline | None = None, *,
     stats: dict[str, Any] = {"method": "sat", "sat_calls": 0, "stn_checks": 0,
                              "learned_clauses": 0}
     require()
-    if deadline.expired():
-        return DTNSolution(None, stats=stats)
-    prepared, potential, settled = prepare_leaf(dtn, stats)
+    prepared, potential, settled = prepare_leaf(dtn, stats, deadline)
     if settled is not None:
         return settled
+    assert prepared is not None and potential is not None
     from pysat.solvers import Solver
 
     pool = prepared.pool
