@@ -149,7 +149,7 @@ class RtdcTreeProblem:
             child, satisfied, killed = apply_schedule(compiled, self.propagator, state, a)
             options.append(ScheduleOption(Action("schedule", compiled.names[a]), a, child,
                                           satisfied, killed))
-        duration = wait_duration(state)
+        duration = wait_duration(compiled, state)
         wait = None if duration is None else Action("wait", duration=compiled.to_time(duration))
         actions = tuple(o.action for o in options) + ((wait,) if wait is not None else ())
         view = DecisionView(compiled, state, actions, tuple(options), wait)

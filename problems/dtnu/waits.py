@@ -1,7 +1,8 @@
 """The wait action of the R-TDC tree search (thesis §6.2.3.1-§6.2.3.3).
 
 - :func:`wait_duration`: eligibility and period, rules 1-3 of §6.2.3.2 (rule 3 is
-  the backward chaining of Figure 6.4).
+  the backward chaining of Figure 6.4, extended through contingency links by
+  :func:`chained_times`).
 - :func:`outcome_sets`: the sets ``H`` (certain to occur in the wait) and ``Z``
   (may occur in it or later) of §6.2.3.1; the ``2^l`` outcomes are ``H ∪ Y`` for
   every ``Y ⊆ Z``.
@@ -43,39 +44,35 @@ def _finite(value: Bound) -> bool:
     return not isinstance(value, float)
 
 
-def wait_duration(state: DtnuState) -> int | None:
+def wait_duration(compiled: CompiledDtnu, state: DtnuState) -> int | None:
     """The wait period ``Δ`` at this node, or ``None`` when no wait is eligible.
 
     Eligible (§6.2.3.2) when an uncontrollable is activated or ``C'`` holds an
     absolute conjunct ``v ∈ [x, y]``.  ``Δ`` is the smallest positive finite
     ``value - t`` over: (1) the bounds of every activation interval in ``B``;
     (2) the bounds of every ``v ∈ [x, y]`` in ``C'``; (3) the values reached by
-    chaining backwards from those bounds through ``v - v' ∈ [x', y']``, ``x' >= 0``
-    (both orientations of a stored conjunct).  Rule 1' (this implementation): an
-    uncontrollable whose current piece of ``B`` is the single instant ``t`` adds the
-    bounds ``t + x``, ``t + y`` of every conjunct ``v - u ∈ [x, y]``, as if it had
-    occurred now — the thesis' closed waits would have caught it in the previous wait
-    and decided right after.  When no candidate is positive but an uncontrollable
-    must occur exactly now, any period catches it: one unit.
+    chaining backwards in time from those bounds (:func:`chained_times`).
+    Rule 1' (this implementation): an uncontrollable whose current piece of ``B`` is
+    the single instant ``t`` adds the bounds ``t + x``, ``t + y`` of every conjunct
+    ``v - u ∈ [x, y]``, as if it had occurred now — the thesis' closed waits would
+    have caught it in the previous wait and decided right after.  When no candidate
+    is positive but an uncontrollable must occur exactly now, any period catches it:
+    one unit.
     """
     t = state.time
     assert state.constraints is not None
     values: list[Bound] = []
-    for _, pieces in state.activated:
+    window_ends: list[tuple[int, Bound, Bound]] = []
+    for u, pieces in state.activated:
         for low, high in pieces:
             values += (low, high)
+        window_ends.append((u, pieces[0][0], pieces[-1][1]))
     unary: list[tuple[int, Bound, Bound]] = []
-    backward: dict[int, list[tuple[int, Bound, Bound]]] = {}
     for constraint in state.constraints:
         for later, earlier, lower, upper in constraint:
             if earlier == UNARY:
                 unary.append((later, lower, upper))
                 values += (lower, upper)
-            else:
-                if lower >= 0:
-                    backward.setdefault(later, []).append((earlier, lower, upper))
-                if upper <= 0:
-                    backward.setdefault(earlier, []).append((later, -upper, -lower))
     if not state.activated and not unary:
         return None
     # Rule 1': an uncontrollable that can occur exactly now and only now in its
@@ -89,22 +86,7 @@ def wait_duration(state: DtnuState) -> int | None:
                     values += (t + lower, t + upper)
                 elif later in now and earlier != UNARY:
                     values += (t - upper, t - lower)
-    # Rule 3: chain backwards from (v, x) and (v, y).
-    seen: set[tuple[int, Bound]] = set()
-    todo = [(v, bound) for v, lower, upper in unary for bound in (lower, upper)
-            if _finite(bound) and bound > t]
-    steps = 0
-    while todo and steps < _CHAIN_STEPS:
-        v, value = todo.pop()
-        if (v, value) in seen:
-            continue
-        seen.add((v, value))
-        for previous, lower, upper in backward.get(v, ()):
-            steps += 1
-            for reached in (value - lower, value - upper):
-                if _finite(reached) and reached > t:
-                    values.append(reached)
-                    todo.append((previous, reached))
+    values += chained_times(compiled, state, unary, window_ends)
     best: Bound = INF
     for value in values:
         if _finite(value) and t < value < best:
@@ -114,6 +96,85 @@ def wait_duration(state: DtnuState) -> int | None:
     if any(pieces[-1][1] <= t for _, pieces in state.activated):
         return 1
     return None
+
+
+def chained_times(compiled: CompiledDtnu, state: DtnuState,
+                  unary: list[tuple[int, Bound, Bound]],
+                  window_ends: list[tuple[int, Bound, Bound]]) -> list[Bound]:
+    """Rule 3 of §6.2.3.2, extended to the times a fixed schedule needs.
+
+    The thesis chains backwards from each bound ``(v, x)`` of a conjunct
+    ``v ∈ [x, y]`` of ``C'`` through every conjunct ``v - v' ∈ [x', y']`` with
+    ``x' >= 0`` (``v'`` no later than ``v``; both orientations of a stored conjunct
+    are read) to ``(v', x - x')`` and ``(v', x - y')``, and so on.  Two more steps
+    reach the times implied through contingency links:
+
+    - **link, backwards**: a time ``x`` on an uncontrollable ``u`` not activated yet
+      gives its unscheduled activator ``a`` the times ``x - d`` for each end ``d``
+      of a piece of the link (``u ∈ [10, 10]`` with the link ``[5, 5]``: ``a = 5``);
+    - **activation windows**: an activated ``u`` known to occur in ``[l, h]`` gives
+      a timepoint ``v`` with ``u - v ∈ [x', y']`` the times ``h - y'`` and ``l - x'``
+      (the interval where ``v`` satisfies the conjunct for every occurrence of
+      ``u``), from which the chaining goes on.
+
+    Times implied *forwards* through a link (a bound on ``a`` making ``u`` occur
+    ``d`` later, which a third timepoint must precede) are not generated: on the
+    thesis benchmarks they multiply short waits (10-20#29: decided in 2 s without
+    them, undecided in 10 s with them).  A fixed schedule that needs them is found
+    by the strong-controllability check (:mod:`~maneuver.problems.dtnu.strong`)
+    that runs before the search.
+    """
+    t = state.time
+    assert state.constraints is not None
+    backward: dict[int, list[tuple[int, Bound, Bound]]] = {}
+    for constraint in state.constraints:
+        for later, earlier, lower, upper in constraint:
+            if earlier == UNARY:
+                continue
+            if lower >= 0:
+                backward.setdefault(later, []).append((earlier, lower, upper))
+            if upper <= 0:
+                backward.setdefault(earlier, []).append((later, -upper, -lower))
+    link_back: dict[int, list[tuple[int, Bound]]] = {}
+    activated = {u for u, _ in state.activated}
+    for u in state.waiting - activated:
+        a = compiled.link_activator[u]
+        if a not in state.unscheduled:
+            continue
+        ends = {end for piece in compiled.link_intervals[u] for end in piece if _finite(end)}
+        for end in sorted(ends):
+            link_back.setdefault(u, []).append((a, end))
+    reached: list[Bound] = []
+    todo: list[tuple[int, Bound]] = []
+
+    def reach(v: int, value: Bound) -> None:
+        if _finite(value) and t < value:
+            reached.append(value)
+            todo.append((v, value))
+
+    for v, lower, upper in unary:
+        for bound in (lower, upper):
+            if _finite(bound) and bound > t:
+                todo.append((v, bound))
+    for u, low, high in window_ends:
+        for v, lower, upper in backward.get(u, ()):
+            reach(v, high - upper)
+            reach(v, low - lower)
+    seen: set[tuple[int, Bound]] = set()
+    steps = 0
+    while todo and steps < _CHAIN_STEPS:
+        v, value = todo.pop()
+        if (v, value) in seen:
+            continue
+        seen.add((v, value))
+        for previous, lower, upper in backward.get(v, ()):
+            steps += 1
+            reach(previous, value - lower)
+            reach(previous, value - upper)
+        for activator, duration in link_back.get(v, ()):
+            steps += 1
+            reach(activator, value - duration)
+    return reached
 
 
 def outcome_sets(state: DtnuState, end: int) -> tuple[frozenset[int], frozenset[int]]:

@@ -239,7 +239,7 @@ def test_wait_period_rule_3_of_figure_6_4() -> None:
                                  [conj("v3", None, 9, 10)]], [])
     compiled = compile_dtnu(dtnu)
     state = DtnuState(0, frozenset({0, 1, 2}), frozenset(), (), compiled.constraints)
-    assert wait_duration(state) == 2
+    assert wait_duration(compiled, state) == 2
 
 
 def test_child_order_must_be_a_permutation() -> None:
