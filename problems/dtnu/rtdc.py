@@ -6,32 +6,65 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
 
-from maneuver.budget import Deadline
+from maneuver.budget import Budget, Deadline
 from maneuver.problems.dtnu.extract import extract_strategy
+from maneuver.problems.dtnu.fixed_schedule import fixed_schedule_strategy
 from maneuver.problems.dtnu.leaf import LeafSolver
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.problems.dtnu.ordering import ChildOrder
-from maneuver.problems.dtnu.search_state import compile_dtnu
+from maneuver.problems.dtnu.search_state import CompiledDtnu, compile_dtnu
 from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.time_values import Time
-from maneuver.problems.dtnu.tree_search import RtdcTreeProblem
-from maneuver.search.and_or import AndOrSearch, Truth
+from maneuver.problems.dtnu.strong import StrongOutcome, check_strong
+from maneuver.problems.dtnu.time_values import Time, time_to_json
+from maneuver.problems.dtnu.tree_search import RtdcNode, RtdcTreeProblem
+from maneuver.search.and_or import AndOrOutcome, AndOrSearch, Truth
 
 
 @dataclass
 class RtdcOutcome:
     """``status``: ``controllable`` (with the strategy), ``not_controllable`` (the whole
     R-TDC search space holds no strategy) or ``unknown`` (budget spent, or a leaf left
-    undecided)."""
+    undecided).  ``stats["proof"]`` says in words what the status rests on."""
 
     status: str
     strategy: StrategyNode | None
     stats: dict[str, Any] = field(default_factory=dict)
 
 
+#: What ``not_controllable`` proves, in the words of docs/problems/dtnu.md.
+NOT_RTDC_PROOF = (
+    "no R-TDC strategy: every strategy of the class the search explores fails for "
+    "some realization (at each node: execute one unscheduled controllable now, or "
+    "wait uninterruptibly for {waits}, with reactions to uncontrollables through "
+    "conjuncts whose interval holds 0, each constraint satisfied by one disjunct for "
+    "all realizations consistent with what was observed); this does not prove that "
+    "the DTNU is not dynamically controllable")
+RULE_WAITS = "the period of the wait rules"
+UNIT_WAITS = "at most one time unit ({unit}) and at most the period of the wait rules"
+
+#: Nodes the unit-wait search may expand (within what is left of the time limit).
+WIDENED_NODE_LIMIT = 200_000
+
+
+def _strong_stats(outcome: StrongOutcome, seconds: float) -> dict[str, Any]:
+    return {"strong_controllability": outcome.status, "strong_check_seconds": seconds,
+            "strong_check_rounds": outcome.rounds,
+            "strong_check_realizations": outcome.realizations,
+            **({"strong_check_note": outcome.reason} if outcome.reason else {})}
+
+
+def _run_search(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
+                child_order: ChildOrder | None, enumeration_limit: int, memoize: bool,
+                longest_wait: int | None) -> tuple[AndOrOutcome[RtdcNode], RtdcTreeProblem]:
+    problem = RtdcTreeProblem(compiled, leaf_solver, deadline, child_order, enumeration_limit,
+                              longest_wait=longest_wait)
+    return AndOrSearch(problem, memoize=memoize).run(deadline), problem
+
+
 def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
                child_order: ChildOrder | None = None, start_time: Time = Fraction(0),
-               memoize: bool = True, enumeration_limit: int = 64) -> RtdcOutcome:
+               memoize: bool = True, enumeration_limit: int = 64,
+               strong_check: bool = True, widen: bool = True) -> RtdcOutcome:
     """Search an R-TDC strategy for ``dtnu`` (thesis Algorithm 4).
 
     ``leaf_solver(dtn, deadline)`` solves the DTN leaves that are neither STNs nor
@@ -39,18 +72,66 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
     orders d-OR children (default :class:`~maneuver.problems.dtnu.ordering.
     ProgressFirstOrder`); ``memoize`` keeps the transposition table of settled
     sub-DTNUs.  Execution starts at ``start_time``.
+
+    ``strong_check`` first asks whether one fixed schedule works for every
+    realization (:func:`~maneuver.problems.dtnu.strong.check_strong`): if so, that
+    schedule is the strategy and the search does not run.  ``widen``: when the
+    search proves that no strategy of the wait rules exists, search again with every
+    wait cut to one time unit (a larger class: a long wait is a run of unit waits
+    that observe more), within what is left of the time limit and at most
+    :data:`WIDENED_NODE_LIMIT` nodes; a strategy found there is reported, a complete
+    failure there is the stronger proof (it also contains every fixed schedule on
+    the time grid).
     """
     compiled = compile_dtnu(dtnu, start_time)
-    problem = RtdcTreeProblem(compiled, leaf_solver, deadline, child_order, enumeration_limit)
-    outcome = AndOrSearch(problem, memoize=memoize).run(deadline)
+    strong_stats: dict[str, Any] = {}
+    strong = None
+    if strong_check:
+        begun = deadline.elapsed()
+        strong = check_strong(compiled, leaf_solver, deadline,
+                              enumeration_limit=enumeration_limit)
+        strong_stats = _strong_stats(strong, deadline.elapsed() - begun)
+        if strong.status == "strong" and strong.schedule is not None:
+            fixed = fixed_schedule_strategy(compiled, strong.schedule)
+            if fixed is not None:
+                stats = {"nodes": 0, "complete": True, "seconds": deadline.elapsed(),
+                         "time_scale": compiled.scale, "strategy_nodes": fixed.count(),
+                         "leaf_methods": dict(strong.leaf_methods), **strong_stats,
+                         "proof": "strongly controllable: one fixed schedule satisfies "
+                                  "every constraint for every realization (checked "
+                                  "exactly), executed as an R-TDC strategy"}
+                return RtdcOutcome("controllable", fixed, stats)
+    search = (compiled, leaf_solver, deadline, child_order, enumeration_limit, memoize)
+    outcome, problem = _run_search(*search, longest_wait=None)
+    widened: dict[str, Any] = {}
+    waits = RULE_WAITS
+    remaining = None if deadline.budget.time_limit is None else deadline.remaining()
+    if outcome.proven and widen and (remaining is None or remaining > 0):
+        unit = compiled.to_time(1)
+        nodes = min(WIDENED_NODE_LIMIT, deadline.budget.node_limit or WIDENED_NODE_LIMIT)
+        budget = Budget(time_limit=remaining, node_limit=nodes).start()
+        wide, wide_problem = _run_search(compiled, leaf_solver, budget, child_order,
+                                         enumeration_limit, memoize, longest_wait=1)
+        widened = {"widened_search": {"unit": time_to_json(unit), "nodes": wide.nodes,
+                                      "complete": wide.complete,
+                                      "truth": wide.truth.name.lower()}}
+        if wide.truth is Truth.TRUE or wide.proven:
+            outcome, problem = wide, wide_problem
+            waits = UNIT_WAITS.format(unit=time_to_json(unit))
     strategy = None
     if outcome.truth is Truth.TRUE:
         status = "controllable"
         strategy = extract_strategy(outcome.root, compiled)
+        proof = "R-TDC strategy found by the tree search"
     elif outcome.proven:
         status = "not_controllable"
+        proof = NOT_RTDC_PROOF.format(waits=waits)
+        if strong is not None and strong.status == "not_strong":
+            proof += "; not strongly controllable either (exact check)"
     else:
         status = "unknown"
+        proof = "undecided: " + ("time or node budget spent" if not outcome.complete
+                                 else "a leaf was left undecided by its backend")
     stats = {
         "nodes": outcome.nodes,
         "nodes_by_type": dict(outcome.nodes_by_label),
@@ -62,6 +143,9 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
         "complete": outcome.complete,
         "seconds": deadline.elapsed(),
         "time_scale": compiled.scale,
+        **strong_stats,
+        **widened,
+        "proof": proof,
     }
     if strategy is not None:
         stats["strategy_nodes"] = strategy.count()

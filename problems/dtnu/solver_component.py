@@ -28,7 +28,11 @@ STATUS = {"controllable": Status.CONTROLLABLE, "not_controllable": Status.NOT_CO
 
 @dataclass(frozen=True)
 class TreeSearchOptions:
-    """``memoize``: keep the transposition table of settled sub-DTNUs; ``validation_samples``:
+    """``memoize``: keep the transposition table of settled sub-DTNUs; ``strong_check``:
+    first check strong controllability exactly (one fixed schedule for every
+    realization) and answer with that schedule when it exists; ``widen``: when no
+    strategy of the wait rules exists, search again with waits of one time unit;
+    ``validation_samples``:
     random realizations the validator replays on top of the extreme and boundary ones.
 
     With a time limit, validation gets what is left of the budget but at least
@@ -36,6 +40,8 @@ class TreeSearchOptions:
     whether it stopped early); without one it runs in full."""
 
     memoize: bool = True
+    strong_check: bool = True
+    widen: bool = True
     validation_samples: int = 200
     minimum_realizations: int = 64
     validation_grace: float = 0.25
@@ -71,7 +77,9 @@ class TreeSearchSolver:
         if not isinstance(dtnu, DTNU):
             raise TypeError(f"the R-TDC search takes a DTNU, not {type(dtnu).__name__}")
         outcome = solve_rtdc(dtnu, context.deadline, leaf_solver=self.backend.solve,
-                             child_order=self.child_order, memoize=self.config.memoize)
+                             child_order=self.child_order, memoize=self.config.memoize,
+                             strong_check=self.config.strong_check,
+                             widen=self.config.widen)
         stats = dict(outcome.stats)
         stats["leaf_backend"] = self.backend.name
         status = STATUS[outcome.status]

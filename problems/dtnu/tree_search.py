@@ -83,13 +83,17 @@ class RtdcTreeProblem:
     """The R-TDC search tree, as an :class:`~maneuver.search.and_or.AndOrProblem`."""
 
     def __init__(self, compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
-                 child_order: ChildOrder | None = None, enumeration_limit: int = 64) -> None:
+                 child_order: ChildOrder | None = None, enumeration_limit: int = 64,
+                 longest_wait: int | None = None) -> None:
         self.compiled = compiled
         self.propagator = Propagator(compiled)
         self.leaf_solver = leaf_solver
         self.deadline = deadline
         self.child_order = child_order if child_order is not None else ProgressFirstOrder()
         self.enumeration_limit = enumeration_limit
+        #: Waits no longer than this many internal units (the unit grid of the
+        #: widened search); ``None``: the period of the wait rules.
+        self.longest_wait = longest_wait
         self.leaf_methods: dict[str, int] = {}
 
     def root(self) -> RtdcNode:
@@ -150,6 +154,8 @@ class RtdcTreeProblem:
             options.append(ScheduleOption(Action("schedule", compiled.names[a]), a, child,
                                           satisfied, killed))
         duration = wait_duration(compiled, state)
+        if duration is not None and self.longest_wait is not None:
+            duration = min(duration, self.longest_wait)
         wait = None if duration is None else Action("wait", duration=compiled.to_time(duration))
         actions = tuple(o.action for o in options) + ((wait,) if wait is not None else ())
         view = DecisionView(compiled, state, actions, tuple(options), wait)

@@ -27,7 +27,8 @@ from maneuver.problems.dtnu.validator import validate_strategy
 from maneuver.problems.dtnu.waits import wait_duration
 
 F = Fraction
-BENCHMARK = Path("/work/shared/benchmarks/dtnu-thesis/10-20.txt")
+BENCHMARK = (Path(__file__).resolve().parents[3].parent / "shared" / "benchmarks"
+             / "dtnu-thesis" / "10-20.txt")
 
 
 # -- a private brute-force DTN solver -------------------------------------------------
@@ -249,7 +250,7 @@ def test_child_order_must_be_a_permutation() -> None:
     def drops_the_wait(view: DecisionView) -> list[Action]:
         return [a for a in view.actions if a.kind != "wait"]
     with pytest.raises(ValueError, match="permutation"):
-        solve(dtnu, child_order=drops_the_wait)
+        solve(dtnu, child_order=drops_the_wait, strong_check=False)
 
 
 def test_budget_gives_unknown() -> None:
