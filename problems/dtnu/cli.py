@@ -31,10 +31,14 @@ def load_instance(*paths: Path) -> DTNU:
 
 
 def format_result(dtnu: DTNU, result: Result) -> str:
-    """Status, the strategy in the text form of Listing 6.1, and the counters."""
+    """Status, the strategy in the text form of Listing 6.1 (or, without one, what
+    the verdict proves), and the counters."""
     lines = [f"{dtnu.name or 'DTNU'}: {result.status.value}"]
     if result.message:
         lines.append(f"  {result.message}")
+    proof = result.stats.get("proof")
+    if proof and result.solution is None:
+        lines.append(f"  {proof}")
     if result.solution is not None:
         lines.append(result.solution["text"])
     seconds = result.stats.get("total_seconds")

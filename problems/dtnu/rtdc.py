@@ -43,7 +43,7 @@ RULE_WAITS = "the period of the wait rules"
 UNIT_WAITS = "at most one time unit ({unit}) and at most the period of the wait rules"
 
 #: Nodes the unit-wait search may expand (within what is left of the time limit).
-WIDENED_NODE_LIMIT = 200_000
+WIDENED_NODE_LIMIT = 50_000
 
 
 def _strong_stats(outcome: StrongOutcome, seconds: float) -> dict[str, Any]:
@@ -106,7 +106,8 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
     widened: dict[str, Any] = {}
     waits = RULE_WAITS
     remaining = None if deadline.budget.time_limit is None else deadline.remaining()
-    if outcome.proven and widen and (remaining is None or remaining > 0):
+    disproven = outcome.truth is Truth.FALSE and outcome.proven
+    if disproven and widen and (remaining is None or remaining > 0):
         unit = compiled.to_time(1)
         nodes = min(WIDENED_NODE_LIMIT, deadline.budget.node_limit or WIDENED_NODE_LIMIT)
         budget = Budget(time_limit=remaining, node_limit=nodes).start()
@@ -115,7 +116,7 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
         widened = {"widened_search": {"unit": time_to_json(unit), "nodes": wide.nodes,
                                       "complete": wide.complete,
                                       "truth": wide.truth.name.lower()}}
-        if wide.truth is Truth.TRUE or wide.proven:
+        if wide.proven:
             outcome, problem = wide, wide_problem
             waits = UNIT_WAITS.format(unit=time_to_json(unit))
     strategy = None
@@ -123,7 +124,7 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
         status = "controllable"
         strategy = extract_strategy(outcome.root, compiled)
         proof = "R-TDC strategy found by the tree search"
-    elif outcome.proven:
+    elif outcome.truth is Truth.FALSE and outcome.proven:
         status = "not_controllable"
         proof = NOT_RTDC_PROOF.format(waits=waits)
         if strong is not None and strong.status == "not_strong":

@@ -22,7 +22,7 @@ METHODS = ["milp", "sat", "auto"]
 def solve(dtnu, method: str, enumeration_limit: int):
     return solve_rtdc(dtnu, Budget(time_limit=5).start(),
                       leaf_solver=lambda dtn, deadline: solve_dtn(dtn, deadline, method),
-                      enumeration_limit=enumeration_limit)
+                      enumeration_limit=enumeration_limit, widen=False)
 
 
 @pytest.mark.parametrize("chunk", range(4))

@@ -142,7 +142,10 @@ def assert_sound(dtnu: DTNU, strategy: StrategyNode) -> None:
 
 
 def solve(dtnu: DTNU, **options: Any) -> Any:
+    """The search under test (the strong-controllability check, tested in its own
+    file, would hand this file's exponential brute-force DTN solver big DTNs)."""
     options.setdefault("leaf_solver", brute_force_dtn)
+    options.setdefault("strong_check", False)
     return solve_rtdc(dtnu, Budget(time_limit=10).start(), **options)
 
 
@@ -258,7 +261,8 @@ def test_budget_gives_unknown() -> None:
                 [[conj("a1", "a0", 1, 6)], [conj("a2", "a0", 7, 10)],
                  [conj("u3", "a1", 0, 2), conj("u3", "a2", 0, 10)]],
                 [("a0", [(5, 20)], "u3")])
-    result = solve_rtdc(dtnu, Budget(node_limit=3).start(), leaf_solver=brute_force_dtn)
+    result = solve_rtdc(dtnu, Budget(node_limit=3).start(), leaf_solver=brute_force_dtn,
+                        strong_check=False)
     assert result.status == "unknown" and result.strategy is None
 
 
@@ -299,7 +303,7 @@ def test_random_dtnus_give_sound_strategies() -> None:
     for seed in range(150):
         dtnu = random_dtnu(seed)
         result = solve_rtdc(dtnu, Budget(time_limit=2).start(), leaf_solver=brute_force_dtn,
-                            enumeration_limit=seed % 3 * 8)
+                            enumeration_limit=seed % 3 * 8, strong_check=False)
         if result.status == "controllable":
             found += 1
             assert_sound(dtnu, result.strategy)
@@ -359,7 +363,8 @@ def test_answer_does_not_depend_on_order_or_transpositions() -> None:
         answers = set()
         for order, memoize in ((None, True), (CreationOrder(), False)):
             result = solve_rtdc(dtnu, Budget(time_limit=2).start(), leaf_solver=brute_force_dtn,
-                                child_order=order, memoize=memoize)
+                                child_order=order, memoize=memoize, widen=False,
+                                strong_check=False)
             if result.status != "unknown":
                 answers.add(result.status)
         assert len(answers) <= 1, seed
