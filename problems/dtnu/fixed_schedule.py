@@ -12,10 +12,12 @@ for the "free" leaves of the search.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from fractions import Fraction
 
 from maneuver.problems.dtnu.search_state import Bound, CompiledDtnu
 from maneuver.problems.dtnu.strategy import StrategyNode
+from maneuver.problems.dtnu.time_values import Time
 
 #: Uncontrollables that may occur in one wait, past which the strategy is not
 #: written (``2^k`` child entries); the caller then falls back to the search.
@@ -76,7 +78,7 @@ def fixed_schedule_strategy(compiled: CompiledDtnu,
     return nodes[0]
 
 
-def _exact(to_time, value: Bound) -> Fraction:  # type: ignore[no-untyped-def]
+def _exact(to_time: Callable[[Bound], Time], value: Bound) -> Fraction:
     """Internal units (an int or, after counterexamples, a Fraction) to a time."""
     time = to_time(value)
     assert isinstance(time, Fraction)
