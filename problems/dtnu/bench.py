@@ -44,7 +44,7 @@ from maneuver.result import Status
 ENVIRONMENT_VARIABLE = "MANEUVER_DTNU_BENCHMARKS"
 REPOSITORY_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_DIRECTORIES = (REPOSITORY_ROOT.parent / "shared" / "benchmarks" / "dtnu-thesis",
-                       Path("/work/shared/benchmarks/dtnu-thesis"))
+                       Path("..") / "shared" / "benchmarks" / "dtnu-thesis")
 CIMATTI_EXAMPLE = EXAMPLES / "cimatti-figure-6-2.json"
 DEFAULT_STACKS = ("dtnu/ts",)
 DECIDED = (Status.CONTROLLABLE.value, Status.NOT_CONTROLLABLE.value)
@@ -122,8 +122,8 @@ def benchmark_directory() -> Path:
     """The folder holding 10-20.txt, 20-25.txt and 25-30.txt.
 
     ``$MANEUVER_DTNU_BENCHMARKS`` when set (and then only it), else
-    ``../shared/benchmarks/dtnu-thesis`` beside the repository, else
-    ``/work/shared/benchmarks/dtnu-thesis``.
+    ``../shared/benchmarks/dtnu-thesis`` beside the repository, else the same path
+    relative to the working directory (an installed copy run from a checkout's root).
     """
     configured = os.environ.get(ENVIRONMENT_VARIABLE)
     if configured:
