@@ -122,7 +122,8 @@ def chained_times(compiled: CompiledDtnu, state: DtnuState,
     thesis benchmarks they multiply short waits (10-20#29: decided in 2 s without
     them, undecided in 10 s with them).  A fixed schedule that needs them is found
     by the strong-controllability check (:mod:`~maneuver.problems.dtnu.strong`)
-    that runs before the search.
+    that runs before the search, and on the time grid by the unit-wait widening
+    (:func:`~maneuver.problems.dtnu.rtdc.solve_rtdc`) before any negative verdict.
     """
     t = state.time
     assert state.constraints is not None
