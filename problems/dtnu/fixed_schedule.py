@@ -15,7 +15,7 @@ import itertools
 from collections.abc import Callable
 from fractions import Fraction
 
-from maneuver.problems.dtnu.search_state import Bound, CompiledDtnu
+from maneuver.problems.dtnu.search_state import Bound, CompiledDtnu, finite
 from maneuver.problems.dtnu.strategy import StrategyNode
 from maneuver.problems.dtnu.time_values import Time
 
@@ -23,9 +23,6 @@ from maneuver.problems.dtnu.time_values import Time
 #: written (``2^k`` child entries); the caller then falls back to the search.
 MAX_OUTCOME_SET = 12
 
-
-def _finite(value: Bound) -> bool:
-    return not isinstance(value, float)
 
 
 def fixed_schedule_strategy(compiled: CompiledDtnu,
@@ -44,7 +41,7 @@ def fixed_schedule_strategy(compiled: CompiledDtnu,
         times = [start, *times]
     latest = max((high for _, high in windows.values()), default=start)
     # A last wait for what may still occur after the last time, when that is bounded.
-    finite_end = _finite(latest) and latest >= times[-1]
+    finite_end = finite(latest) and latest >= times[-1]
     ends: list[Bound | None] = [*times[1:], (latest + 1) if finite_end else None]
 
     def possible(begin: Bound, end: Bound) -> list[int]:
@@ -53,6 +50,7 @@ def fixed_schedule_strategy(compiled: CompiledDtnu,
                       and low < end and high >= begin)
 
     nodes: list[StrategyNode] = []
+    seen_in_wait: list[list[int]] = []
     for begin, end in zip(times, ends, strict=True):
         at = tuple(names[a] for a in sorted(schedule) if schedule[a] == begin)
         if end is None:
@@ -61,17 +59,12 @@ def fixed_schedule_strategy(compiled: CompiledDtnu,
             continue
         nodes.append(StrategyNode(start=_exact(to_time, begin), schedule=at,
                                   end=_exact(to_time, end)))
-        if len(possible(begin, end)) > MAX_OUTCOME_SET:
+        seen_in_wait.append(possible(begin, end))
+        if len(seen_in_wait[-1]) > MAX_OUTCOME_SET:
             return None
     if finite_end:
         nodes.append(StrategyNode(start=_exact(to_time, ends[-1]), leaf_schedule={}))
-    for index, node in enumerate(nodes):
-        if node.end is None:
-            continue
-        begin, end = times[index], ends[index]
-        assert end is not None
-        seen = possible(begin, end)
-        nxt = nodes[index + 1]
+    for node, nxt, seen in zip(nodes, nodes[1:], seen_in_wait, strict=False):
         for size in range(len(seen) + 1):
             for subset in itertools.combinations(seen, size):
                 node.children[frozenset(names[u] for u in subset)] = nxt

@@ -101,8 +101,8 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
                                   "every constraint for every realization (checked "
                                   "exactly), executed as an R-TDC strategy"}
                 return RtdcOutcome("controllable", fixed, stats)
-    search = (compiled, leaf_solver, deadline, child_order, enumeration_limit, memoize)
-    outcome, problem = _run_search(*search, longest_wait=None)
+    outcome, problem = _run_search(compiled, leaf_solver, deadline, child_order,
+                                   enumeration_limit, memoize, longest_wait=None)
     widened: dict[str, Any] = {}
     waits = RULE_WAITS
     remaining = None if deadline.budget.time_limit is None else deadline.remaining()

@@ -37,6 +37,11 @@ Intervals = tuple[tuple[Bound, Bound], ...]  # sorted, disjoint, closed
 Constraints = frozenset[frozenset[Conjunct]]
 
 
+def finite(value: Bound) -> bool:
+    """True for a finite bound (``±inf`` are the only floats)."""
+    return not isinstance(value, float)
+
+
 def normalized(later: int, earlier: int, lower: Bound, upper: Bound) -> Conjunct:
     """A binary conjunct with ``later > earlier`` (the same relation, flipped)."""
     if earlier != UNARY and later < earlier:

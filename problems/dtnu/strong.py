@@ -38,7 +38,7 @@ from fractions import Fraction
 
 from maneuver.budget import Deadline
 from maneuver.problems.dtnu.leaf import Edge, LeafProblem, LeafSolver, solve_leaf
-from maneuver.problems.dtnu.search_state import UNARY, Bound, CompiledDtnu, Conjunct
+from maneuver.problems.dtnu.search_state import UNARY, Bound, CompiledDtnu, Conjunct, finite
 
 INF = float("inf")
 
@@ -65,9 +65,6 @@ class StrongOutcome:
     reason: str = ""
     leaf_methods: dict[str, int] = field(default_factory=dict)
 
-
-def _finite(value: Bound) -> bool:
-    return not isinstance(value, float)
 
 
 @dataclass(frozen=True)
@@ -104,13 +101,12 @@ class _ConstraintModel:
     def _initial(self) -> list[Realization]:
         if not self.uncontrollables:
             return [()]
-        ends = [sorted({b for piece in pieces for b in piece if _finite(b)})
+        ends = [sorted({b for piece in pieces for b in piece if finite(b)})
                 for pieces in self.pieces]
         if len(self.conjuncts) == 1 or math.prod(len(e) for e in ends) > _INITIAL_CAP:
             # A single conjunct is linear in the durations: the hull ends suffice.
-            ends = [sorted({b for b in (pieces[0][0], pieces[-1][1]) if _finite(b)})
+            ends = [sorted({b for b in (pieces[0][0], pieces[-1][1]) if finite(b)})
                     for pieces in self.pieces]
-        ends = [e or [0] for e in ends]
         return [tuple(r) for r in itertools.product(*ends)]
 
     def rows(self) -> list[tuple[Edge, ...] | None]:
@@ -187,17 +183,17 @@ def uncovered_point(count: int, pieces: Sequence[Sequence[tuple[Bound, Bound]]],
         choice = []
         for low, high in intervals:
             arcs: list[_Arc] = []
-            if _finite(high):
+            if finite(high):
                 arcs.append((0, i + 1, high, False))   # d_i - 0 <= high
-            if _finite(low):
+            if finite(low):
                 arcs.append((i + 1, 0, -low, False))   # 0 - d_i <= -low
             choice.append(arcs)
         options.append(choice)
     for later, earlier, low, high in conditions:
         choice = []
-        if _finite(low):
+        if finite(low):
             choice.append([(earlier, later, low, True)])    # d_l - d_e < low
-        if _finite(high):
+        if finite(high):
             choice.append([(later, earlier, -high, True)])  # d_e - d_l < -high
         if not choice:
             return None  # a conjunct true everywhere

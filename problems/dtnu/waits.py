@@ -30,6 +30,7 @@ from maneuver.problems.dtnu.search_state import (
     DtnuState,
     Intervals,
     clip_from,
+    finite,
     merge_intervals,
 )
 
@@ -39,9 +40,6 @@ _CHAIN_STEPS = 5000
 
 INF = float("inf")
 
-
-def _finite(value: Bound) -> bool:
-    return not isinstance(value, float)
 
 
 def wait_duration(compiled: CompiledDtnu, state: DtnuState) -> int | None:
@@ -89,9 +87,9 @@ def wait_duration(compiled: CompiledDtnu, state: DtnuState) -> int | None:
     values += chained_times(compiled, state, unary, window_ends)
     best: Bound = INF
     for value in values:
-        if _finite(value) and t < value < best:
+        if finite(value) and t < value < best:
             best = value
-    if _finite(best):
+    if finite(best):
         return int(best - t)
     if any(pieces[-1][1] <= t for _, pieces in state.activated):
         return 1
@@ -142,20 +140,20 @@ def chained_times(compiled: CompiledDtnu, state: DtnuState,
         a = compiled.link_activator[u]
         if a not in state.unscheduled:
             continue
-        ends = {end for piece in compiled.link_intervals[u] for end in piece if _finite(end)}
+        ends = {end for piece in compiled.link_intervals[u] for end in piece if finite(end)}
         for end in sorted(ends):
             link_back.setdefault(u, []).append((a, end))
     reached: list[Bound] = []
     todo: list[tuple[int, Bound]] = []
 
     def reach(v: int, value: Bound) -> None:
-        if _finite(value) and t < value:
+        if finite(value) and t < value:
             reached.append(value)
             todo.append((v, value))
 
     for v, lower, upper in unary:
         for bound in (lower, upper):
-            if _finite(bound) and bound > t:
+            if finite(bound) and bound > t:
                 todo.append((v, bound))
     for u, low, high in window_ends:
         for v, lower, upper in backward.get(u, ()):

@@ -25,6 +25,7 @@ from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnus
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 from maneuver.problems.dtnu.rtdc import solve_rtdc
 from maneuver.problems.dtnu.search_state import compile_dtnu
+from maneuver.problems.dtnu.strategy import StrategyNode
 from maneuver.problems.dtnu.strong import (
     check_strong,
     strict_difference_solution,
@@ -102,8 +103,6 @@ def test_fixed_schedule_dtnus_are_controllable(stack: str, name: str) -> None:
     dtnu, _ = FIXED_SCHEDULE_DTNUS[name]
     result = maneuver.load_stack(stack).solve(dtnu, maneuver.Budget(time_limit=30))
     assert result.status == "controllable", result.stats
-    from maneuver.problems.dtnu.strategy import StrategyNode
-
     strategy = StrategyNode.from_json_dag(result.solution["strategy"])
     assert_validated(dtnu, strategy)
 
