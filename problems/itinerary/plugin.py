@@ -10,24 +10,25 @@ from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
 from maneuver.problems.itinerary import cli
-from maneuver.problems.itinerary.components import (
+from maneuver.problems.itinerary.components.bounds import MinimumSpanningTreeBound, ZetaBound
+from maneuver.problems.itinerary.components.heuristics import (
     LocalSearchOptions,
-    MinimumSpanningTreeBound,
     NearestNeighbourTwoOpt,
-    ZetaBound,
 )
-from maneuver.problems.itinerary.solver_components import (
-    AStarOptions,
-    AStarSolver,
+from maneuver.problems.itinerary.components.milp_solvers import (
     AutomaticOptions,
     AutomaticSolver,
-    BranchAndBoundOptions,
-    BranchAndBoundSolver,
     ClosureMilpSolver,
-    DynamicProgrammingOptions,
-    DynamicProgrammingSolver,
     FlowModelSolver,
     FlowOptions,
+)
+from maneuver.problems.itinerary.components.solvers import (
+    AStarOptions,
+    AStarSolver,
+    BranchAndBoundOptions,
+    BranchAndBoundSolver,
+    DynamicProgrammingOptions,
+    DynamicProgrammingSolver,
 )
 from maneuver.specs import (
     BenchmarkSpec,
