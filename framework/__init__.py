@@ -1,7 +1,9 @@
 """maneuver: mission and maneuver planning for autonomous ground vehicles.
 
 The core engine (this package) knows nothing of graphs, time or torch; problems
-and reusable components plug in through :mod:`maneuver.hookspecs`.
+and reusable components plug in through :mod:`maneuver.hookspecs`.  "thesis §..."
+in this package refers to K. Osanlou, *Learning off-road maneuver plans for autonomous vehicles*,
+PhD thesis, Université PSL (Paris-Dauphine), 2021.
 
 Typical use::
 
@@ -20,20 +22,20 @@ from maneuver.errors import (
     UnknownComponentError,
 )
 from maneuver.hookspecs import hookimpl
-from maneuver.plugin_host import BUILTIN_PLUGINS, PluginHost, build_plugin_host
-from maneuver.result import Result, Status
+from maneuver.plugin_host import PluginHost, build_plugin_host, builtin_plugins
+from maneuver.result import ParetoPoint, Result, Status
 from maneuver.stack import Stack, load_stack
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "BUILTIN_PLUGINS",
     "Budget",
     "ConfigError",
     "Deadline",
     "InputError",
     "ManeuverError",
     "MissingDependencyError",
+    "ParetoPoint",
     "PluginError",
     "PluginHost",
     "Result",
@@ -42,6 +44,7 @@ __all__ = [
     "UnknownComponentError",
     "__version__",
     "build_plugin_host",
+    "builtin_plugins",
     "hookimpl",
     "load_stack",
 ]

@@ -28,16 +28,25 @@ component's config dataclass when the stack is assembled (:mod:`maneuver.stack`)
 from __future__ import annotations
 
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError
 from maneuver.registry import suggest
+from maneuver.specs import stack_tables
 
-COMPONENT_TABLES = ("solver", "bound", "backend", "model", "executor")
-TOP_LEVEL_KEYS = ("problem", "description", *COMPONENT_TABLES, "heuristics", "budget")
+
+def component_tables() -> dict[str, bool]:
+    """``TOML key -> is an array of tables``, for every kind a stack selects
+    (derived from the kinds declared in :mod:`maneuver.specs`)."""
+    return {table: cls.stack_many for table, cls in stack_tables().items()}
+
+
+def top_level_keys() -> tuple[str, ...]:
+    """Every key a stack file may hold at its top level."""
+    return ("problem", "description", *component_tables(), "budget")
 
 
 @dataclass(frozen=True)
@@ -51,24 +60,39 @@ class ComponentChoice:
 
 @dataclass(frozen=True)
 class StackConfig:
-    """A parsed stack file."""
+    """A parsed stack file: the problem, the components chosen per table, the budget.
+
+    ``choices`` maps each table present in the file to its choices (one, or several
+    in order for an array of tables such as ``[[heuristics]]``).
+    """
 
     problem: str
-    solver: ComponentChoice
     source: str
+    choices: dict[str, tuple[ComponentChoice, ...]]
     description: str = ""
-    bound: ComponentChoice | None = None
-    heuristics: tuple[ComponentChoice, ...] = ()
-    backend: ComponentChoice | None = None
-    model: ComponentChoice | None = None
-    executor: ComponentChoice | None = None
     budget: Budget = field(default_factory=Budget)
+
+    @property
+    def solver(self) -> ComponentChoice:
+        """The ``[solver]`` table (always present)."""
+        return self.choices["solver"][0]
+
+    def one(self, table: str) -> ComponentChoice | None:
+        """The choice of a single-table kind (``bound``, ``backend``...), or ``None``."""
+        chosen = self.choices.get(table, ())
+        return chosen[0] if chosen else None
+
+    def many(self, table: str) -> tuple[ComponentChoice, ...]:
+        """The choices of a table (in order; empty when the file has none)."""
+        return self.choices.get(table, ())
 
     def with_budget(self, budget: Budget | None) -> StackConfig:
         """Copy with ``budget``'s set fields overriding the file's."""
-        from dataclasses import replace
-
         return replace(self, budget=self.budget.merged(budget))
+
+    def with_choice(self, choice: ComponentChoice) -> StackConfig:
+        """Copy with ``choice`` replacing the table ``choice.table`` (e.g. a CLI override)."""
+        return replace(self, choices={**self.choices, choice.table: (choice,)})
 
 
 def _component(value: Any, table: str, source: str) -> ComponentChoice:
@@ -112,11 +136,12 @@ def _budget(value: Any, source: str) -> Budget:
 
 def parse_stack(data: dict[str, Any], source: str) -> StackConfig:
     """Check the shape of a stack document (already decoded from TOML)."""
+    known = top_level_keys()
     for key in data:
-        if key not in TOP_LEVEL_KEYS:
-            close = suggest(key, list(TOP_LEVEL_KEYS))
+        if key not in known:
+            close = suggest(key, list(known))
             hint = f"; did you mean {close!r}?" if close else ""
-            raise ConfigError(f"unknown key{hint} known keys: {', '.join(TOP_LEVEL_KEYS)}",
+            raise ConfigError(f"unknown key{hint} known keys: {', '.join(known)}",
                               source=source, field=key)
     problem = data.get("problem")
     if not isinstance(problem, str) or not problem:
@@ -128,28 +153,22 @@ def parse_stack(data: dict[str, Any], source: str) -> StackConfig:
     if not isinstance(description, str):
         raise ConfigError("expected a string", source=source, field="description",
                           value=description)
-    heuristics_raw = data.get("heuristics", [])
-    if not isinstance(heuristics_raw, list):
-        raise ConfigError("expected an array of tables ([[heuristics]])", source=source,
-                          field="heuristics", value=heuristics_raw)
-    heuristics = tuple(_component(item, f"heuristics[{i}]", source)
-                       for i, item in enumerate(heuristics_raw))
-    tables = {name: _component(data[name], name, source) if name in data else None
-              for name in COMPONENT_TABLES}
-    solver = tables["solver"]
-    assert solver is not None
-    return StackConfig(
-        problem=problem,
-        solver=solver,
-        source=source,
-        description=description,
-        bound=tables["bound"],
-        heuristics=heuristics,
-        backend=tables["backend"],
-        model=tables["model"],
-        executor=tables["executor"],
-        budget=_budget(data.get("budget", {}), source),
-    )
+    choices: dict[str, tuple[ComponentChoice, ...]] = {}
+    for table, is_array in component_tables().items():
+        if table not in data:
+            continue
+        raw = data[table]
+        if is_array:
+            if not isinstance(raw, list):
+                raise ConfigError(f"expected an array of tables ([[{table}]])", source=source,
+                                  field=table, value=raw)
+            choices[table] = tuple(_component(item, f"{table}[{i}]", source)
+                                   for i, item in enumerate(raw))
+        else:
+            choices[table] = (_component(raw, table, source),)
+    return StackConfig(problem=problem, source=source, choices=choices,
+                       description=description,
+                       budget=_budget(data.get("budget", {}), source))
 
 
 def parse_stack_text(text: str, source: str) -> StackConfig:

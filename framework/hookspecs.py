@@ -1,16 +1,22 @@
 """Every hook of maneuver, one documented spec per hook (pytest's hookspec.py style).
 
 Registration hooks return iterables of specs that the host collects into its
-registry; event hooks are called at coarse points of a solve, never inside a
-search loop.  Plugins implement them with ``@maneuver.hookimpl``.
+registry; there is one per component kind declared in :mod:`maneuver.specs`
+(``maneuver_register_problems``, ``..._solvers``, ``..._bounds``, ``..._heuristics``,
+``..._backends``, ``..._models``, ``..._executors``, ``..._benchmarks``,
+``..._commands``), generated from the kind's declaration; event hooks are called
+at coarse points of a solve, never inside a search loop.  Plugins implement them
+with ``@maneuver.hookimpl``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import pluggy
+
+from maneuver.specs import SPEC_KINDS, ComponentSpec
 
 PROJECT_NAME = "maneuver"
 
@@ -18,49 +24,24 @@ hookspec = pluggy.HookspecMarker(PROJECT_NAME)
 hookimpl = pluggy.HookimplMarker(PROJECT_NAME)
 
 
-@hookspec
-def maneuver_register_problems() -> Iterable[Any]:
-    """Return the :class:`~maneuver.specs.ProblemSpec` objects this plugin provides."""
+def _registration_hookspec(spec_class: type[ComponentSpec]) -> Callable[[], Iterable[Any]]:
+    """The registration hook of one component kind, documented by its spec class."""
+
+    def register() -> Iterable[Any]:
+        raise NotImplementedError  # a hook specification is never called itself
+
+    register.__name__ = register.__qualname__ = spec_class.hook_name()
+    summary = (spec_class.__doc__ or "").strip().split("\n\n")[0]
+    register.__doc__ = (f"Return the :class:`~maneuver.specs.{spec_class.__name__}` objects "
+                        f"this plugin provides.\n\n{spec_class.__name__}: {summary}")
+    return hookspec(register)
 
 
-@hookspec
-def maneuver_register_solvers() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.SolverSpec` objects (solvers and engines)."""
+#: Registration hook name -> spec kind it returns (one hook per declared kind).
+REGISTRATION_HOOKS: dict[str, str] = {cls.hook_name(): kind for kind, cls in SPEC_KINDS.items()}
 
-
-@hookspec
-def maneuver_register_bounds() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.BoundSpec` objects (admissible lower bounds)."""
-
-
-@hookspec
-def maneuver_register_heuristics() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.HeuristicSpec` objects (initial incumbents)."""
-
-
-@hookspec
-def maneuver_register_backends() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.BackendSpec` objects (MILP, SAT, STN...)."""
-
-
-@hookspec
-def maneuver_register_models() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.ModelSpec` objects (learned guidance)."""
-
-
-@hookspec
-def maneuver_register_executors() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.ExecutorSpec` objects (batch job runners)."""
-
-
-@hookspec
-def maneuver_register_benchmarks() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.BenchmarkSpec` objects (``maneuver bench NAME``)."""
-
-
-@hookspec
-def maneuver_register_commands() -> Iterable[Any]:
-    """Return :class:`~maneuver.specs.CommandSpec` objects (top-level ``maneuver`` commands)."""
+for _kind, _spec_class in SPEC_KINDS.items():
+    globals()[_spec_class.hook_name()] = _registration_hookspec(_spec_class)
 
 
 @hookspec
@@ -78,19 +59,6 @@ def maneuver_incumbent(stack: Any, objective: float, source: str) -> None:
 def maneuver_solve_finish(stack: Any, instance: Any, result: Any) -> None:
     """Called once when ``Stack.solve`` returns, with the final result."""
 
-
-#: Registration hook name -> spec kind it returns.
-REGISTRATION_HOOKS: dict[str, str] = {
-    "maneuver_register_problems": "problem",
-    "maneuver_register_solvers": "solver",
-    "maneuver_register_bounds": "bound",
-    "maneuver_register_heuristics": "heuristic",
-    "maneuver_register_backends": "backend",
-    "maneuver_register_models": "model",
-    "maneuver_register_executors": "executor",
-    "maneuver_register_benchmarks": "benchmark",
-    "maneuver_register_commands": "command",
-}
 
 #: Event hooks, called by the stack.
 EVENT_HOOKS: tuple[str, ...] = (

@@ -91,8 +91,3 @@ def build_options(config_cls: type, options: dict[str, Any], *, source: str,
         return config_cls(**values)
     except (TypeError, ValueError) as exc:
         raise ConfigError(str(exc), source=source, field=table) from exc
-
-
-def options_of(config: Any) -> dict[str, Any]:
-    """The options of a config dataclass instance, as plain data."""
-    return dataclasses.asdict(config)

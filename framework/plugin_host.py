@@ -1,8 +1,10 @@
 """Building the plugin host: built-ins and third-party entry points alike.
 
 The manager is built by :func:`build_plugin_host`, never at import time.  Built-in
-plugins (``BUILTIN_PLUGINS``) register through the same hooks as third parties,
-which use the entry-point group ``maneuver``.  A broken third-party plugin is
+plugins register through the same hooks and the same mechanism as third parties:
+entry points, of the group ``maneuver.builtins`` (declared by the maneuver
+distribution itself, in ``pyproject.toml``) where third parties use ``maneuver``.
+The framework holds no list of them.  A broken third-party plugin is
 reported with its name and traceback and does not stop the others, unless
 ``MANEUVER_STRICT_PLUGINS=1``; ``MANEUVER_DISABLE_PLUGIN_AUTOLOAD=1`` skips entry
 points altogether.
@@ -26,15 +28,13 @@ from maneuver.registry import Registry
 from maneuver.specs import SPEC_KINDS, ensure_specs
 
 ENTRY_POINT_GROUP = "maneuver"
+BUILTIN_ENTRY_POINT_GROUP = "maneuver.builtins"
 
-#: Modules of the plugins shipped with maneuver, registered like any other plugin.
-BUILTIN_PLUGINS: tuple[str, ...] = (
-    "maneuver.plugins.executors.plugin",
-    "maneuver.plugins.backends.plugin",
-    "maneuver.plugins.backends.temporal.plugin",
-    "maneuver.problems.itinerary.plugin",
-    "maneuver.problems.dtnu.plugin",
-)
+
+def builtin_plugins() -> dict[str, str]:
+    """``entry-point name -> module`` of the plugins shipped with maneuver."""
+    points = importlib.metadata.entry_points(group=BUILTIN_ENTRY_POINT_GROUP)
+    return {point.name: point.value for point in sorted(points, key=lambda p: p.name)}
 
 
 @dataclass
@@ -104,11 +104,17 @@ def build_plugin_host(
             raise PluginError(str(record)) from exc
         errors.append(record)
 
+    builtin_names: set[str] = set()
     if builtins:
-        for module_name in BUILTIN_PLUGINS:
+        found = builtin_plugins()
+        if not found:
+            raise PluginError("no built-in plugins found: maneuver is not installed (run "
+                              "pip install -e . in the repository)")
+        for module_name in found.values():
             # Built-ins are part of maneuver itself: a failure here is a bug, always fatal.
             _register_module(manager, importlib.import_module(module_name), module_name)
             distributions[module_name] = "maneuver"
+            builtin_names.add(module_name)
     for name, plugin in extra_plugins:
         try:
             _register_module(manager, plugin, name)
@@ -140,7 +146,7 @@ def build_plugin_host(
                     registry.add(spec, plugin=plugin_name,
                                  distribution=distributions.get(plugin_name))
             except Exception as exc:
-                if plugin_name in BUILTIN_PLUGINS:
+                if plugin_name in builtin_names:
                     raise
                 fail(plugin_name, distributions.get(plugin_name), exc)
     return PluginHost(manager, registry, errors, distributions)

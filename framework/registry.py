@@ -10,20 +10,7 @@ import difflib
 from typing import TypeVar
 
 from maneuver.errors import MissingDependencyError, PluginError, UnknownComponentError
-from maneuver.specs import (
-    SPEC_KINDS,
-    BackendSpec,
-    BenchmarkSpec,
-    BoundSpec,
-    CommandSpec,
-    ComponentSpec,
-    ExecutorSpec,
-    HeuristicSpec,
-    ModelSpec,
-    ProblemSpec,
-    Registered,
-    SolverSpec,
-)
+from maneuver.specs import SPEC_KINDS, ComponentSpec, Registered
 
 SpecT = TypeVar("SpecT", bound=ComponentSpec)
 
@@ -87,43 +74,11 @@ class Registry:
 
     # Typed access -----------------------------------------------------------------
 
-    def _typed(self, kind: str, cls: type[SpecT], name: str, problem: str | None) -> SpecT:
-        spec = self.lookup(kind, name, problem=problem)
-        assert isinstance(spec, cls)
+    def get(self, spec_class: type[SpecT], name: str, problem: str | None = None) -> SpecT:
+        """The spec of kind ``spec_class.kind`` called ``name`` (typed), checked like
+        :meth:`lookup`: ``registry.get(BoundSpec, "zeta", problem="itinerary")``."""
+        spec = self.lookup(spec_class.kind, name, problem=problem)
+        if not isinstance(spec, spec_class):
+            raise PluginError(f"{spec_class.kind} {name!r} was registered as a "
+                              f"{type(spec).__name__}, not a {spec_class.__name__}")
         return spec
-
-    def problem(self, name: str) -> ProblemSpec:
-        """The problem spec called ``name``."""
-        return self._typed("problem", ProblemSpec, name, None)
-
-    def solver(self, name: str, problem: str | None = None) -> SolverSpec:
-        """The solver spec called ``name``."""
-        return self._typed("solver", SolverSpec, name, problem)
-
-    def bound(self, name: str, problem: str | None = None) -> BoundSpec:
-        """The bound spec called ``name``."""
-        return self._typed("bound", BoundSpec, name, problem)
-
-    def heuristic(self, name: str, problem: str | None = None) -> HeuristicSpec:
-        """The heuristic spec called ``name``."""
-        return self._typed("heuristic", HeuristicSpec, name, problem)
-
-    def backend(self, name: str, problem: str | None = None) -> BackendSpec:
-        """The backend spec called ``name``."""
-        return self._typed("backend", BackendSpec, name, problem)
-
-    def model(self, name: str, problem: str | None = None) -> ModelSpec:
-        """The model spec called ``name``."""
-        return self._typed("model", ModelSpec, name, problem)
-
-    def executor(self, name: str) -> ExecutorSpec:
-        """The executor spec called ``name``."""
-        return self._typed("executor", ExecutorSpec, name, None)
-
-    def command(self, name: str) -> CommandSpec:
-        """The command spec called ``name``."""
-        return self._typed("command", CommandSpec, name, None)
-
-    def benchmark(self, name: str) -> BenchmarkSpec:
-        """The benchmark spec called ``name``."""
-        return self._typed("benchmark", BenchmarkSpec, name, None)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib.util
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 
 @dataclass(frozen=True)
@@ -20,15 +20,39 @@ class NoOptions:
     """Config of a component that takes no options."""
 
 
+#: Every component kind, in declaration order: ``kind -> spec class`` (filled by
+#: :func:`component_kind`; the registry, the registration hooks and the stack tables
+#: are all derived from it).
+SPEC_KINDS: dict[str, type[ComponentSpec]] = {}
+
+SpecClass = TypeVar("SpecClass", bound="type[ComponentSpec]")
+
+
+def component_kind(cls: SpecClass) -> SpecClass:
+    """Declare a component kind: its spec class is the only place to write.
+
+    The class states ``kind`` (singular name), ``plural`` (the registration hook is
+    ``maneuver_register_<plural>``, documented by the class docstring) and, for kinds
+    a stack file selects, ``stack_table`` (the TOML key) and ``stack_many`` (an
+    array of tables, in order, such as ``[[heuristics]]``).
+    """
+    SPEC_KINDS[cls.kind] = cls
+    return cls
+
+
 @dataclass(frozen=True, kw_only=True)
 class ComponentSpec:
     """Common part of every registrable component.
 
     ``factory`` is called as ``factory(config)`` for bounds, heuristics, backends,
-    models and executors, and as ``factory(config, components)`` for solvers.
+    models and executors (``factory(config, model)`` when ``uses_model``), and as
+    ``factory(config, components)`` for solvers.
     """
 
     kind: ClassVar[str] = "component"
+    plural: ClassVar[str] = "components"
+    stack_table: ClassVar[str | None] = None
+    stack_many: ClassVar[bool] = False
 
     name: str
     factory: Callable[..., Any]
@@ -37,6 +61,11 @@ class ComponentSpec:
     requires: tuple[str, ...] = ()
     extra: str | None = None
     summary: str = ""
+
+    @classmethod
+    def hook_name(cls) -> str:
+        """The registration hook that returns specs of this kind."""
+        return f"maneuver_register_{cls.plural}"
 
     def missing_modules(self) -> list[str]:
         """Required modules that cannot be imported here (cvxpy's REQUIRED_MODULES idea)."""
@@ -61,62 +90,147 @@ class ComponentSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
+class GuidanceSpec(ComponentSpec):
+    """A component that may be guided by a learned model (bounds, heuristics).
+
+    ``uses_model``: the stack must name a ``[model]`` and hands the loaded model to
+    ``factory(config, model)``; ``model_architectures`` (optional) lists the model
+    architectures the component accepts.
+    """
+
+    uses_model: bool = False
+    model_architectures: tuple[str, ...] = ()
+
+
+@component_kind
+@dataclass(frozen=True, kw_only=True)
+class ProblemSpec(ComponentSpec):
+    """A problem definition.
+
+    - ``load_instance(*paths)``: parse and validate instance files (one mission file,
+      or several files the problem documents) into an instance object; or
+      ``load_instances(*paths)``: into a list of instances, for file formats that
+      hold many (``maneuver solve`` then prints one result per line).
+    - ``recognizes(*paths) -> bool``: whether the files look like this problem's
+      (read cheaply; ``maneuver solve`` without ``--stack`` uses the default stack of
+      the one problem that recognizes them).
+    - ``statuses``: every status its results may carry (checked by ``Stack.solve``).
+    - ``stacks_package``: importable package whose ``*.toml`` files are the named
+      stacks ``<problem>/<file stem>``; ``default_stack`` is the stem used for the
+      bare problem name.
+    - ``depends_on``: problems whose public modules (their ``public_modules``) this
+      one imports; any other import of a problem package is refused by the tests.
+    - ``format_result(instance, result) -> str``: the human-readable answer.
+    - ``add_generate_arguments(parser)`` / ``generate(args, host) -> int``: ``maneuver
+      generate <problem>``.
+    - ``demo(args, host) -> int``: ``maneuver demo <problem>``.
+    """
+
+    kind: ClassVar[str] = "problem"
+    plural: ClassVar[str] = "problems"
+    factory: Callable[..., Any] = lambda config: None
+    load_instance: Callable[..., Any] = lambda *paths: None
+    load_instances: Callable[..., list[Any]] | None = None
+    recognizes: Callable[..., bool] = lambda *paths: False
+    statuses: tuple[str, ...] = ("optimal", "feasible", "infeasible", "unknown")
+    stacks_package: str | None = None
+    default_stack: str = "default"
+    depends_on: tuple[str, ...] = ()
+    public_modules: tuple[str, ...] = ()
+    format_result: Callable[[Any, Any], str] = lambda instance, result: str(result)
+    add_generate_arguments: Callable[[Any], None] | None = None
+    generate: Callable[[Any, Any], int] | None = None
+    demo: Callable[[Any, Any], int] | None = None
+
+
+@component_kind
+@dataclass(frozen=True, kw_only=True)
 class SolverSpec(ComponentSpec):
     """A solver or engine: builds an object with ``solve(instance, context) -> Result``.
 
-    ``uses`` lists the component kinds the solver accepts from a stack
-    (``"bound"``, ``"heuristics"``, ``"backend"``, ``"model"``); a stack naming any
-    other kind for this solver is an error rather than a silently ignored table.
+    ``uses`` lists the stack tables the solver accepts (``"bound"``,
+    ``"heuristics"``, ``"backend"``, ``"model"``); a stack naming any other for this
+    solver is an error rather than a silently ignored table.  ``backend_capabilities``
+    lists what the solver needs of its backend (``"milp"``, ``"lp_duals"``,
+    ``"dtn"``...): a backend lacking one is refused when the stack is built.
+    ``default_backend`` is the backend built when the stack names none.  ``exact``:
+    the solver proves optimality (the test matrix of exact stacks reads it).
     """
 
     kind: ClassVar[str] = "solver"
+    plural: ClassVar[str] = "solvers"
+    stack_table: ClassVar[str | None] = "solver"
     uses: tuple[str, ...] = ()
-    backend_capability: str = ""
+    backend_capabilities: tuple[str, ...] = ()
+    default_backend: str | None = None
     exact: bool = True
 
 
+@component_kind
 @dataclass(frozen=True, kw_only=True)
-class BoundSpec(ComponentSpec):
-    """An admissible lower bound (never above the optimum: see maneuver.testing)."""
+class BoundSpec(GuidanceSpec):
+    """A bound: ``prepare(prepared_instance)`` gives a per-node admissible lower bound
+    (never above the optimum: see maneuver.testing; interface
+    :class:`maneuver.protocols.Bound`)."""
 
     kind: ClassVar[str] = "bound"
+    plural: ClassVar[str] = "bounds"
+    stack_table: ClassVar[str | None] = "bound"
 
 
+@component_kind
 @dataclass(frozen=True, kw_only=True)
-class HeuristicSpec(ComponentSpec):
-    """A primal heuristic giving initial incumbents (upper bounds)."""
+class HeuristicSpec(GuidanceSpec):
+    """A heuristic: initial incumbents of exact searches, or child orders of tree
+    searches (interface :class:`maneuver.protocols.Heuristic` or the problem's own)."""
 
     kind: ClassVar[str] = "heuristic"
+    plural: ClassVar[str] = "heuristics"
+    stack_table: ClassVar[str | None] = "heuristics"
+    stack_many: ClassVar[bool] = True
 
 
+@component_kind
 @dataclass(frozen=True, kw_only=True)
 class BackendSpec(ComponentSpec):
     """A backend for leaves or subproblems (MILP, SAT, difference constraints...).
 
-    ``capability`` names the interface the backend object offers (``"milp"``: a MILP
-    modeling backend; ``"dtn"``: ``solve(dtn, deadline)`` on disjunctive temporal
-    networks); a solver states the capability it needs (``SolverSpec.backend_capability``)
-    and a stack pairing it with another kind of backend is refused.
+    ``capabilities`` names the interfaces the backend object offers (``"milp"``: a
+    MILP modeling backend; ``"lp_duals"``: it also returns LP duals and reduced
+    costs; ``"dtn"``: ``solve(dtn, deadline)`` on disjunctive temporal networks).
     """
 
     kind: ClassVar[str] = "backend"
-    capability: str = ""
+    plural: ClassVar[str] = "backends"
+    stack_table: ClassVar[str | None] = "backend"
+    capabilities: tuple[str, ...] = ()
 
 
+@component_kind
 @dataclass(frozen=True, kw_only=True)
 class ModelSpec(ComponentSpec):
-    """A learned model (GCN, MPNN...) loaded from a checkpoint."""
+    """A learned model (GCN, MPNN...): ``factory(config)`` loads its checkpoint once
+    per stack; components with ``uses_model`` receive the loaded object.
+    ``architecture`` names the network family (checked against checkpoints and
+    against the components' ``model_architectures``)."""
 
     kind: ClassVar[str] = "model"
+    plural: ClassVar[str] = "models"
+    stack_table: ClassVar[str | None] = "model"
+    architecture: str = ""
 
 
+@component_kind
 @dataclass(frozen=True, kw_only=True)
 class ExecutorSpec(ComponentSpec):
-    """Where batches of independent jobs run (:mod:`maneuver.executor`)."""
+    """Where batches of independent jobs run (:mod:`maneuver.executors`)."""
 
     kind: ClassVar[str] = "executor"
+    plural: ClassVar[str] = "executors"
+    stack_table: ClassVar[str | None] = "executor"
 
 
+@component_kind
 @dataclass(frozen=True, kw_only=True)
 class BenchmarkSpec(ComponentSpec):
     """A benchmark behind ``maneuver bench NAME``.
@@ -126,10 +240,13 @@ class BenchmarkSpec(ComponentSpec):
     """
 
     kind: ClassVar[str] = "benchmark"
+    plural: ClassVar[str] = "benchmarks"
+    factory: Callable[..., Any] = lambda config: None
     add_arguments: Callable[[Any], None] = lambda parser: None
     run: Callable[[Any, Any], int] = lambda args, host: 0
 
 
+@component_kind
 @dataclass(frozen=True, kw_only=True)
 class CommandSpec(ComponentSpec):
     """A top-level CLI command a plugin adds (``maneuver NAME ...``).
@@ -139,45 +256,15 @@ class CommandSpec(ComponentSpec):
     """
 
     kind: ClassVar[str] = "command"
+    plural: ClassVar[str] = "commands"
     factory: Callable[..., Any] = lambda config: None
     add_arguments: Callable[[Any], None] = lambda parser: None
     run: Callable[[Any, Any], int] = lambda args, host: 0
 
 
-@dataclass(frozen=True, kw_only=True)
-class ProblemSpec(ComponentSpec):
-    """A problem definition.
-
-    - ``load_instance(*paths)``: parse and validate instance files (one mission file,
-      or several files the problem documents) into an instance object; or
-      ``load_instances(*paths)``: into a list of instances, for file formats that
-      hold many (``maneuver solve`` then prints one result per line).
-    - ``stacks_package``: importable package whose ``*.toml`` files are the named
-      stacks ``<problem>/<file stem>``; ``default_stack`` is the stem used for the
-      bare problem name.
-    - ``format_result(instance, result) -> str``: the human-readable answer.
-    - ``add_generate_arguments(parser)`` / ``generate(args) -> int``: ``maneuver
-      generate <problem>``.
-    - ``demo(args, host) -> int``: ``maneuver demo <problem>``.
-    """
-
-    kind: ClassVar[str] = "problem"
-    factory: Callable[..., Any] = lambda config: None
-    load_instance: Callable[..., Any] = lambda *paths: None
-    load_instances: Callable[..., list[Any]] | None = None
-    stacks_package: str | None = None
-    default_stack: str = "default"
-    format_result: Callable[[Any, Any], str] = lambda instance, result: str(result)
-    add_generate_arguments: Callable[[Any], None] | None = None
-    generate: Callable[[Any], int] | None = None
-    demo: Callable[[Any, Any], int] | None = None
-
-
-SPEC_KINDS: dict[str, type[ComponentSpec]] = {
-    spec.kind: spec
-    for spec in (ProblemSpec, SolverSpec, BoundSpec, HeuristicSpec, BackendSpec, ModelSpec,
-                 ExecutorSpec, BenchmarkSpec, CommandSpec)
-}
+def stack_tables() -> dict[str, type[ComponentSpec]]:
+    """``TOML key -> spec class`` of every kind a stack file selects."""
+    return {cls.stack_table: cls for cls in SPEC_KINDS.values() if cls.stack_table}
 
 
 @dataclass

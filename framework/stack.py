@@ -8,28 +8,46 @@ from __future__ import annotations
 
 import importlib.resources
 import time
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 from maneuver.budget import Budget, Deadline
-from maneuver.config import ComponentChoice, StackConfig, load_stack_file, parse_stack_text
-from maneuver.errors import ConfigError, UnknownComponentError
+from maneuver.config import (
+    ComponentChoice,
+    StackConfig,
+    component_tables,
+    load_stack_file,
+    parse_stack_text,
+)
+from maneuver.errors import ConfigError, PluginError, UnknownComponentError
 from maneuver.options import build_options
 from maneuver.plugin_host import PluginHost, build_plugin_host
+from maneuver.protocols import Executor
 from maneuver.registry import suggest
 from maneuver.result import Result
+from maneuver.specs import BackendSpec, ComponentSpec, ProblemSpec, SolverSpec, stack_tables
 
 
-@dataclass
 class SolverComponents:
-    """The components a stack hands its solver (engines hold direct references)."""
+    """The components a stack hands its solver (engines hold direct references).
 
-    bound: Any = None
-    heuristics: list[Any] = field(default_factory=list)
-    backend: Any = None
-    model: Any = None
-    executor: Any = None
+    One attribute per stack table a solver may use (``bound``, ``heuristics``,
+    ``backend``, ``model``, and any kind declared later in :mod:`maneuver.specs`):
+    the built object, ``None`` when the stack names none, or a list for an array of
+    tables such as ``[[heuristics]]``.
+    """
+
+    def __init__(self, built: dict[str, Any] | None = None, **by_table: Any) -> None:
+        self._built = {**(built or {}), **by_table}
+
+    def __getattr__(self, table: str) -> Any:
+        if table.startswith("_"):
+            raise AttributeError(table)
+        tables = component_tables()
+        if table not in tables:
+            raise AttributeError(f"no component table {table!r}; tables: {', '.join(tables)}")
+        return self._built.get(table, [] if tables[table] else None)
 
 
 class SolveContext:
@@ -81,57 +99,149 @@ def resolve_stack(name_or_path: str | Path, host: PluginHost) -> StackConfig:
     raise UnknownComponentError("stack", text, known, suggestion=suggest(text, known))
 
 
+#: Tables a stack holds that are not solver components: the solver itself, and the
+#: executor that runs batches of solves (:meth:`Stack.solve_many`).
+_NOT_SOLVER_COMPONENTS = ("solver", "executor")
+
+
 class Stack:
-    """An assembled solver stack, ready to solve instances of its problem."""
+    """An assembled solver stack, ready to solve instances of its problem.
+
+    Assembly checks everything a stack file can get wrong before any solve: unknown
+    names and options, tables the solver does not use, a backend lacking a
+    capability the solver needs, a model-guided component without a ``[model]`` (or
+    with a model of another architecture), an unknown executor.
+    """
 
     def __init__(self, config: StackConfig, host: PluginHost) -> None:
         self.config = config
         self.host = host
         registry = host.registry
-        self.problem = registry.problem(config.problem)
-        solver_spec = registry.solver(config.solver.name, problem=config.problem)
-        self.solver_spec = solver_spec
-        uses = set(solver_spec.uses)
-        for kind, choice in (("bound", config.bound), ("backend", config.backend),
-                             ("model", config.model)):
-            if choice is not None and kind not in uses:
-                raise ConfigError(
-                    f"solver {solver_spec.name!r} takes no {kind} (it uses: "
-                    f"{', '.join(sorted(uses)) or 'nothing'})",
-                    source=config.source, field=kind)
-        if config.heuristics and "heuristics" not in uses:
-            raise ConfigError(f"solver {solver_spec.name!r} takes no heuristics",
-                              source=config.source, field="heuristics")
-        if config.backend is not None and solver_spec.backend_capability:
-            backend_spec = registry.backend(config.backend.name, problem=config.problem)
-            needed = solver_spec.backend_capability
-            if backend_spec.capability != needed:
-                fitting = [e.spec.name for e in registry.entries("backend")
-                           if getattr(e.spec, "capability", "") == needed]
-                raise ConfigError(
-                    f"solver {solver_spec.name!r} needs a {needed} backend, not a "
-                    f"{backend_spec.capability or 'other'} one; {needed} backends: "
-                    f"{', '.join(fitting)}",
-                    source=config.source, field="backend.name", value=backend_spec.name)
-        self.components = SolverComponents(
-            bound=self._build("bound", config.bound),
-            heuristics=[self._build("heuristic", h) for h in config.heuristics],
-            backend=self._build("backend", config.backend),
-            model=self._build("model", config.model),
-            executor=self._build("executor", config.executor),
-        )
-        solver_config = build_options(solver_spec.config, config.solver.options,
+        self.problem = registry.get(ProblemSpec, config.problem)
+        self.solver_spec = registry.get(SolverSpec, config.solver.name, problem=config.problem)
+        self._check_tables()
+        backend_choice = self._backend_choice()
+        model = self._build_model()
+        built: dict[str, Any] = {}
+        for table, is_array in component_tables().items():
+            if table in (*_NOT_SOLVER_COMPONENTS, "model"):
+                continue
+            chosen = [backend_choice] if table == "backend" and backend_choice else \
+                list(self.config.many(table))
+            objects = [self._build(table, choice, model) for choice in chosen]
+            built[table] = objects if is_array else (objects[0] if objects else None)
+        built["model"] = model
+        self.components = SolverComponents(built)
+        self.executor_spec = self._executor_spec()
+        solver_config = build_options(self.solver_spec.config, config.solver.options,
                                       source=config.source, table="solver")
-        self.solver = solver_spec.factory(solver_config, self.components)
+        self.solver = self.solver_spec.factory(solver_config, self.components)
 
-    def _build(self, kind: str, choice: ComponentChoice | None) -> Any:
+    # -- assembly checks ------------------------------------------------------
+
+    def _check_tables(self) -> None:
+        """Every table names a component the solver (or a component) takes."""
+        uses = set(self.solver_spec.uses)
+        for table in self.config.choices:
+            if table in _NOT_SOLVER_COMPONENTS or table in uses:
+                continue
+            if table == "model" and self._model_users():
+                continue
+            raise ConfigError(
+                f"solver {self.solver_spec.name!r} takes no {table} (it uses: "
+                f"{', '.join(sorted(uses)) or 'nothing'})",
+                source=self.config.source, field=table)
+
+    def _spec_of(self, table: str, choice: ComponentChoice) -> ComponentSpec:
+        problem = None if table == "executor" else self.config.problem
+        return self.host.registry.lookup(stack_tables()[table].kind, choice.name,
+                                         problem=problem)
+
+    def _model_users(self) -> list[tuple[ComponentChoice, ComponentSpec]]:
+        """The chosen components whose spec says they are guided by a model."""
+        users = []
+        for table, choices in self.config.choices.items():
+            if table in (*_NOT_SOLVER_COMPONENTS, "model"):
+                continue
+            for choice in choices:
+                spec = self._spec_of(table, choice)
+                if getattr(spec, "uses_model", False):
+                    users.append((choice, spec))
+        return users
+
+    def _backend_choice(self) -> ComponentChoice | None:
+        """The stack's backend, or the solver's default one; refused when it lacks a
+        capability the solver needs."""
+        needed = self.solver_spec.backend_capabilities
+        choice = self.config.one("backend")
+        if choice is None and self.solver_spec.default_backend:
+            choice = ComponentChoice(self.solver_spec.default_backend, {}, "backend")
         if choice is None:
+            if needed:
+                raise ConfigError(
+                    f"solver {self.solver_spec.name!r} needs a backend with "
+                    f"{', '.join(needed)}; name one in [backend]",
+                    source=self.config.source, field="backend")
             return None
-        problem = None if kind == "executor" else self.config.problem
-        spec = self.host.registry.lookup(kind, choice.name, problem=problem)
+        spec = self._spec_of("backend", choice)
+        assert isinstance(spec, BackendSpec)
+        missing = [c for c in needed if c not in spec.capabilities]
+        if missing:
+            fitting = [e.spec.name for e in self.host.registry.entries("backend")
+                       if set(needed) <= set(getattr(e.spec, "capabilities", ()))
+                       and e.spec.applies(self.config.problem)]
+            raise ConfigError(
+                f"solver {self.solver_spec.name!r} needs a backend with "
+                f"{', '.join(needed)}; {spec.name!r} lacks {', '.join(missing)} "
+                f"(it offers: {', '.join(spec.capabilities) or 'nothing'}); backends that "
+                f"fit: {', '.join(fitting) or 'none registered'}",
+                source=self.config.source, field="backend.name", value=spec.name)
+        return choice
+
+    def _build_model(self) -> Any:
+        """Load the ``[model]`` once (``None`` without one), after checking that every
+        model-guided component has one of an architecture it accepts."""
+        choice = self.config.one("model")
+        users = self._model_users()
+        if choice is None:
+            if users:
+                user = users[0][0]
+                raise ConfigError(
+                    f"{user.table} {user.name!r} is guided by a learned model; name one in "
+                    "[model] (see 'maneuver plugins' for the models)",
+                    source=self.config.source, field="model")
+            return None
+        spec = self._spec_of("model", choice)
+        architecture = getattr(spec, "architecture", "")
+        for user, user_spec in users:
+            accepted = getattr(user_spec, "model_architectures", ())
+            if accepted and architecture not in accepted:
+                raise ConfigError(
+                    f"{user.table} {user.name!r} takes a model of architecture "
+                    f"{', '.join(accepted)}, not {architecture or 'unknown'!r}",
+                    source=self.config.source, field="model.name", value=choice.name)
         options = build_options(spec.config, choice.options, source=self.config.source,
                                 table=choice.table)
         return spec.factory(options)
+
+    def _executor_spec(self) -> ComponentSpec | None:
+        choice = self.config.one("executor")
+        if choice is None:
+            return None
+        spec = self._spec_of("executor", choice)
+        build_options(spec.config, choice.options, source=self.config.source,
+                      table=choice.table)
+        return spec
+
+    def _build(self, table: str, choice: ComponentChoice, model: Any) -> Any:
+        spec = self._spec_of(table, choice)
+        options = build_options(spec.config, choice.options, source=self.config.source,
+                                table=choice.table)
+        if getattr(spec, "uses_model", False):
+            return spec.factory(options, model)
+        return spec.factory(options)
+
+    # -- solving --------------------------------------------------------------
 
     @property
     def name(self) -> str:
@@ -149,11 +259,53 @@ class Stack:
         result.stats.setdefault("total_seconds", time.perf_counter() - started)
         if result.solver is None:
             result.solver = self.name
+        if result.status not in self.problem.statuses:
+            raise PluginError(
+                f"solver {self.name!r} returned status {str(result.status)!r}, which problem "
+                f"{self.problem.name!r} does not declare ({', '.join(self.problem.statuses)})")
         self.host.hook.maneuver_solve_finish(stack=self, instance=instance, result=result)
         return result
 
+    def executor(self) -> Executor | None:
+        """The stack's ``[executor]`` (``None`` without one), built from the registry."""
+        choice = self.config.one("executor")
+        if choice is None or self.executor_spec is None:
+            return None
+        options = build_options(self.executor_spec.config, choice.options,
+                                source=self.config.source, table=choice.table)
+        return self.executor_spec.factory(options)
 
-def load_stack(name_or_path: str | Path = "itinerary", host: PluginHost | None = None,
+    def solve_many(self, instances: Sequence[Any], budget: Budget | None = None,
+                   executor: Executor | None = None) -> Iterator[tuple[int, Result]]:
+        """Solve independent instances, yielding ``(index, result)`` as each finishes.
+
+        They run on ``executor``, else on the stack's ``[executor]``, else one after
+        the other in this process.  On an executor each job rebuilds this stack from
+        its configuration in the worker (once per worker process).
+        """
+        executor = executor or self.executor()
+        if executor is None:
+            for index, instance in enumerate(instances):
+                yield index, self.solve(instance, budget)
+            return
+        jobs = [(self.config, instance, budget) for instance in instances]
+        _worker_stack[:] = [self]  # in-process and forked workers reuse this assembly
+        yield from executor.imap_unordered(solve_job, jobs, label="solve")
+
+
+_worker_stack: list[Stack] = []
+
+
+def solve_job(job: tuple[StackConfig, Any, Budget | None]) -> Result:
+    """One solve of :meth:`Stack.solve_many`, in whatever process the executor picked
+    (the stack is assembled once per process and reused)."""
+    config, instance, budget = job
+    if not _worker_stack or _worker_stack[0].config != config:
+        _worker_stack[:] = [Stack(config, build_plugin_host())]
+    return _worker_stack[0].solve(instance, budget)
+
+
+def load_stack(name_or_path: str | Path, host: PluginHost | None = None,
                budget: Budget | None = None) -> Stack:
     """Resolve and assemble a stack (a fresh plugin host when none is given)."""
     host = host or build_plugin_host()

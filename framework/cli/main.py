@@ -14,6 +14,8 @@ from pathlib import Path
 from maneuver.budget import Budget
 from maneuver.errors import ManeuverError
 from maneuver.plugin_host import PluginHost, build_plugin_host
+from maneuver.result import Result
+from maneuver.specs import BenchmarkSpec, ProblemSpec
 from maneuver.stack import Stack, named_stacks, resolve_stack
 
 
@@ -37,19 +39,41 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _default_stack(paths: list[Path], host: PluginHost) -> str:
+    """The default stack of the one problem that recognizes ``paths``."""
+    claimed = [entry.spec for entry in host.registry.entries("problem")
+               if entry.spec.recognizes(*paths)]
+    if len(claimed) == 1:
+        return claimed[0].name
+    names = ", ".join(str(p) for p in paths)
+    if not claimed:
+        problems = ", ".join(host.registry.names("problem"))
+        raise ManeuverError(f"{names}: not a file of any known problem ({problems}); "
+                            "name a stack with --stack (see 'maneuver stacks')")
+    raise ManeuverError(f"{names}: read by several problems "
+                        f"({', '.join(s.name for s in claimed)}); choose one with --stack")
+
+
 def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
-    config = resolve_stack(args.stack, host)
-    stack = Stack(config, host)
     paths = [Path(p) for p in args.files]
+    config = resolve_stack(args.stack or _default_stack(paths, host), host)
+    stack = Stack(config, host)
     budget = Budget(time_limit=args.time_limit, node_limit=args.node_limit)
     if stack.problem.load_instances is not None:
-        # files holding many instances: one result per instance, one JSON per line
-        for instance in stack.problem.load_instances(*paths):
-            result = stack.solve(instance, budget)
-            if args.json:
-                print(result.to_json(), flush=True)
-            else:
-                print(stack.problem.format_result(instance, result), flush=True)
+        # files holding many instances: one result per instance, one JSON per line, in
+        # file order, each printed as soon as it and those before it are done
+        instances = stack.problem.load_instances(*paths)
+        done: dict[int, Result] = {}
+        printed = 0
+        for index, result in stack.solve_many(instances, budget):
+            done[index] = result
+            while printed in done:
+                ready = done.pop(printed)
+                if args.json:
+                    print(ready.to_json(), flush=True)
+                else:
+                    print(stack.problem.format_result(instances[printed], ready), flush=True)
+                printed += 1
         return 0
     instance = stack.problem.load_instance(*paths)
     result = stack.solve(instance, budget)
@@ -97,19 +121,24 @@ def _cmd_stacks(args: argparse.Namespace, host: PluginHost) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace, host: PluginHost) -> int:
-    spec = host.registry.benchmark(args.benchmark)
+    spec = host.registry.get(BenchmarkSpec, args.benchmark)
     return int(spec.run(args, host) or 0)
 
 
 def _cmd_generate(args: argparse.Namespace, host: PluginHost) -> int:
-    spec = host.registry.problem(args.problem)
+    spec = host.registry.get(ProblemSpec, args.problem)
     if spec.generate is None:
         raise ManeuverError(f"problem {spec.name!r} has no generator")
-    return int(spec.generate(args) or 0)
+    return int(spec.generate(args, host) or 0)
 
 
 def _cmd_demo(args: argparse.Namespace, host: PluginHost) -> int:
-    spec = host.registry.problem(args.problem)
+    if args.problem is None:  # every problem's demo, in name order
+        specs = [e.spec for e in host.registry.entries("problem") if e.spec.demo is not None]
+        if not specs:
+            raise ManeuverError("no registered problem has a demo")
+        return max(int(spec.demo(args, host) or 0) for spec in specs)
+    spec = host.registry.get(ProblemSpec, args.problem)
     if spec.demo is None:
         raise ManeuverError(f"problem {spec.name!r} has no demo")
     return int(spec.demo(args, host) or 0)
@@ -125,8 +154,9 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
     solve = commands.add_parser("solve", help="solve an instance with a solver stack")
     solve.add_argument("files", nargs="+",
                        help="a mission file, or a graph file and an instance file")
-    solve.add_argument("--stack", default="itinerary",
-                       help="a shipped stack name (see 'maneuver stacks') or a TOML file")
+    solve.add_argument("--stack", default=None,
+                       help="a shipped stack name (see 'maneuver stacks') or a TOML file "
+                            "(default: the default stack of the problem the files belong to)")
     solve.add_argument("--time-limit", type=_positive_float, default=None, metavar="SECONDS")
     solve.add_argument("--node-limit", type=_positive_int, default=None, metavar="N")
     solve.add_argument("--json", action="store_true", help="print the Result as JSON")
@@ -163,7 +193,9 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
         sub.set_defaults(handler=lambda args, host, spec=spec: int(spec.run(args, host) or 0))
 
     demo = commands.add_parser("demo", help="solve a shipped example and print it")
-    demo.add_argument("problem", nargs="?", default="itinerary")
+    demo.add_argument("problem", nargs="?", default=None,
+                      help="the problem whose example to solve (default: every problem "
+                           "that ships a demo)")
     demo.set_defaults(handler=_cmd_demo)
     return parser
 

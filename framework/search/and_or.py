@@ -96,7 +96,6 @@ class SearchRecord(Generic[NodeT]):
     payload: Any = None
     witnesses: list[SearchRecord[NodeT]] = field(default_factory=list)
     shared: SearchRecord[NodeT] | None = None
-    children_seen: int = 0
     key: Hashable | None = None
     iterator: Iterator[NodeT] | None = None
 
@@ -231,7 +230,6 @@ class AndOrSearch(Generic[NodeT]):
                     stats["nodes"] % check_every == 0 and deadline.expired()):
                 complete = False
                 break
-            record.children_seen += 1
             opened = open_node(child, record)
             if opened.truth is Truth.UNKNOWN:
                 stack.append(opened)

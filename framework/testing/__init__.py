@@ -2,6 +2,8 @@
 
 - :func:`plugin_host_for_tests` builds a host with entry-point autoload off, so a
   test never depends on what else is installed.
+- :func:`shipped_stacks` / :func:`exact_stacks` derive test matrices from the
+  registry; :func:`stack_or_skip` skips a stack whose extra is not installed.
 - :func:`assert_bound_admissible` checks that a lower bound never exceeds the
   brute-force optimum, over cases the problem supplies.
 - :func:`assert_same_optimum` checks that several exact solvers (or backends) agree.
@@ -17,8 +19,11 @@ import math
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any, TypeVar
 
+from maneuver.errors import MissingDependencyError
 from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.result import Result
+from maneuver.specs import SolverSpec
+from maneuver.stack import Stack, load_stack, named_stacks, resolve_stack
 
 CaseT = TypeVar("CaseT")
 
@@ -28,6 +33,35 @@ TOLERANCE = 1e-7
 def plugin_host_for_tests(extra_plugins: Iterable[tuple[str, Any]] = ()) -> PluginHost:
     """A fresh plugin host: built-ins plus ``extra_plugins``, entry points skipped."""
     return build_plugin_host(autoload=False, strict=True, extra_plugins=extra_plugins)
+
+
+def shipped_stacks(host: PluginHost, problem: str) -> list[str]:
+    """Every named stack a problem ships (``problem/stem``), from the registry: a new
+    stack file joins every test matrix built on this without editing a list."""
+    return sorted(name for name, (owner, _) in named_stacks(host).items()
+                  if owner == problem and "/" in name)
+
+
+def exact_stacks(host: PluginHost, problem: str) -> list[str]:
+    """The shipped stacks of ``problem`` whose solver claims optimality
+    (``SolverSpec.exact``): the matrix of the cross-checks against brute force."""
+    exact = []
+    for name in shipped_stacks(host, problem):
+        config = resolve_stack(name, host)
+        if host.registry.get(SolverSpec, config.solver.name, problem=problem).exact:
+            exact.append(name)
+    return exact
+
+
+def stack_or_skip(name: str, host: PluginHost) -> Stack:
+    """Assemble a shipped stack, skipping the test (naming the extra) when a component
+    needs a module that is not installed here."""
+    import pytest
+
+    try:
+        return load_stack(name, host=host)
+    except MissingDependencyError as error:
+        pytest.skip(str(error))
 
 
 def _close_or_below(value: float, reference: float) -> bool:

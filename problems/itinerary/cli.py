@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.resources
+import json
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,26 @@ def load_instance(*paths: Path) -> Mission:
                      field="files", value=[str(p) for p in paths])
 
 
+def _json_object(path: Path) -> dict[str, Any] | None:
+    """The JSON object in ``path``, or ``None`` when it is not one (never raises)."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def recognizes(*paths: Path) -> bool:
+    """A mission file (a JSON object with ``graph`` and ``start``), or a graph file and
+    an instance file (a JSON object with ``start``): what :func:`load_instance` reads."""
+    if len(paths) not in (1, 2):
+        return False
+    last = _json_object(Path(paths[-1]))
+    if last is None or "start" not in last:
+        return False
+    return len(paths) == 2 or "graph" in last
+
+
 def _seconds(value: Any) -> str:
     if not isinstance(value, int | float):
         return "?"
@@ -49,7 +70,7 @@ def format_result(mission: Mission, result: Result) -> str:
         bound = result.bound
         gap = result.gap
         extra = ""
-        if result.status is Status.FEASIBLE and bound is not None:
+        if result.status == Status.FEASIBLE and bound is not None:
             extra = f"   (proven lower bound {bound:g}, gap {100 * (gap or 0):.2f}%)"
         lines.append(f"cost:    {cost:g}{extra}")
         order = result.solution["order"]
@@ -92,7 +113,7 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     instances.add_argument("-o", "--output", type=Path, required=True, help="folder")
 
 
-def generate(args: argparse.Namespace) -> int:
+def generate(args: argparse.Namespace, host: Any = None) -> int:
     """Run ``maneuver generate itinerary ...``."""
     if args.what == "graph":
         if args.nodes < 2:

@@ -42,6 +42,22 @@ from maneuver.specs import (
 PROBLEM = "itinerary"
 ONLY = (PROBLEM,)
 
+#: What a problem building on this one may import (docs/architecture.md, "Problems that
+#: build on problems"): the graph and mission model, their files, the per-graph
+#: shortest paths, the per-mission preparation, and the solver cores.
+PUBLIC_MODULES = (
+    "model",
+    "io",
+    "graph_formats",
+    "generators",
+    "shortest_paths",
+    "prepared",
+    "terminals",
+    "results",
+    "solvers",
+    "components",
+)
+
 
 @hookimpl
 def maneuver_register_problems() -> Iterable[ProblemSpec]:
@@ -50,6 +66,9 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         name=PROBLEM,
         summary="shortest walk from start to dest through every mandatory node (thesis ch. 3)",
         load_instance=cli.load_instance,
+        recognizes=cli.recognizes,
+        statuses=("optimal", "feasible", "infeasible", "unknown"),
+        public_modules=PUBLIC_MODULES,
         stacks_package="maneuver.problems.itinerary.stacks",
         default_stack="default",
         format_result=cli.format_result,
@@ -64,7 +83,8 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """Exact itinerary solvers."""
     return [
         SolverSpec(name="auto", factory=AutomaticSolver, config=AutomaticOptions,
-                   applies_to=ONLY,
+                   applies_to=ONLY, uses=("backend",),
+                   backend_capabilities=("milp", "lp_duals"), default_backend="highs",
                    summary="Held-Karp for few mandatory nodes, closure MILP for many"),
         SolverSpec(name="dp", factory=DynamicProgrammingSolver,
                    config=DynamicProgrammingOptions, applies_to=ONLY,
@@ -75,11 +95,13 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
         SolverSpec(name="astar", factory=AStarSolver, config=AStarOptions, applies_to=ONLY,
                    summary="A* on the planning domain of Table 3.4 with the MST heuristic"),
         SolverSpec(name="flow", factory=FlowModelSolver, config=FlowOptions, applies_to=ONLY,
-                   uses=("backend",), backend_capability="milp",
+                   uses=("backend",), backend_capabilities=("milp",),
+                   default_backend="highs",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),
         SolverSpec(name="closure_milp", factory=ClosureMilpSolver, config=NoOptions,
-                   applies_to=ONLY, uses=("heuristics",),
-                   summary="subtour-cut MILP on the metric closure of the terminals (HiGHS)"),
+                   applies_to=ONLY, uses=("backend", "heuristics"),
+                   backend_capabilities=("milp", "lp_duals"), default_backend="highs",
+                   summary="subtour-cut MILP on the metric closure of the terminals"),
     ]
 
 

@@ -24,10 +24,17 @@ CACHE_DIR_VARIABLE = "MANEUVER_CACHE_DIR"
 
 @dataclass
 class PreparedMission:
-    """A mission with its shortest paths, terminals and terminal cost matrix."""
+    """A mission with its shortest paths, terminals and terminal cost matrix.
 
-    mission: Mission
-    paths: ShortestPaths
+    What bounds and heuristics receive in ``prepare`` (thesis §3.3.4: the search runs
+    on the terminal matrix ``C``).  :meth:`of_terminal_costs` builds one from a
+    matrix alone (``mission`` and ``paths`` are then ``None``): for components that
+    read only ``C``, their conformance tests, and problems that reuse the ordering
+    solvers on matrices of their own; a component that needs the graph refuses it.
+    """
+
+    mission: Mission | None
+    paths: ShortestPaths | None
     terminals: np.ndarray
     costs: np.ndarray
     infeasible_reason: str | None
@@ -37,6 +44,15 @@ class PreparedMission:
     def k(self) -> int:
         """Number of required mandatory nodes."""
         return int(self.terminals.size - 2)
+
+    @classmethod
+    def of_terminal_costs(cls, costs: np.ndarray) -> PreparedMission:
+        """A preparation given by its terminal matrix only (start 0, mandatory terminals
+        ``1..k``, destination ``k + 1``)."""
+        matrix = np.asarray(costs, dtype=np.float64)
+        if matrix.ndim != 2 or matrix.shape[0] != matrix.shape[1] or matrix.shape[0] < 2:
+            raise ValueError(f"expected a square matrix of side >= 2, got {matrix.shape}")
+        return cls(None, None, np.arange(matrix.shape[0]), matrix, None, 0.0)
 
 
 def prepare(mission: Mission) -> PreparedMission:

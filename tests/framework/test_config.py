@@ -19,8 +19,8 @@ def test_full_stack_parses():
         '[bound]\nname = "zeta"\n[[heuristics]]\nname = "h1"\n[[heuristics]]\nname = "h2"\n'
         '[backend]\nname = "highs"\n[budget]\ntime_limit = 2\nnode_limit = 10\n', "s.toml")
     assert config.solver.name == "bnb" and config.solver.options == {"x": 1}
-    assert config.bound.name == "zeta"
-    assert [h.name for h in config.heuristics] == ["h1", "h2"]
+    assert config.one("bound").name == "zeta"
+    assert [h.name for h in config.many("heuristics")] == ["h1", "h2"]
     assert config.budget == Budget(time_limit=2.0, node_limit=10)
     assert config.with_budget(Budget(time_limit=5)).budget == Budget(time_limit=5, node_limit=10)
 

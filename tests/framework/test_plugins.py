@@ -13,8 +13,8 @@ import pytest
 import maneuver
 from maneuver import hookspecs
 from maneuver.errors import MissingDependencyError, PluginError, UnknownComponentError
-from maneuver.plugin_host import BUILTIN_PLUGINS, build_plugin_host
-from maneuver.specs import SPEC_KINDS, BackendSpec, ComponentSpec
+from maneuver.plugin_host import build_plugin_host, builtin_plugins
+from maneuver.specs import SPEC_KINDS, BackendSpec, ComponentSpec, ExecutorSpec
 from maneuver.stack import Stack, load_stack, resolve_stack
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
@@ -57,7 +57,10 @@ def test_every_hook_is_documented_and_prefixed():
 
 
 def test_builtins_register_through_the_hooks(pm):
-    assert set(BUILTIN_PLUGINS) <= set(pm.distributions)
+    builtins = builtin_plugins()
+    assert {"itinerary", "dtnu", "executors", "backends"} <= set(builtins)
+    assert set(builtins.values()) <= set(pm.distributions)
+    assert all(pm.distributions[module] == "maneuver" for module in builtins.values())
     assert "local" in pm.registry.names("executor")
     assert "itinerary" in pm.registry.names("problem")
     assert not pm.errors
@@ -170,7 +173,7 @@ def test_event_hooks_fire_once_per_solve(tmp_path):
 
     @maneuver.hookimpl
     def maneuver_solve_finish(stack, instance, result):
-        events.append(("finish", result.status.value))
+        events.append(("finish", str(result.status)))
 
     @maneuver.hookimpl
     def maneuver_incumbent(stack, objective, source):
@@ -193,7 +196,7 @@ def test_event_hooks_fire_once_per_solve(tmp_path):
 
 def test_unknown_names_suggest_the_closest(pm):
     with pytest.raises(UnknownComponentError, match=r"did you mean 'local'\? known: local"):
-        pm.registry.executor("locale")
+        pm.registry.get(ExecutorSpec, "locale")
     with pytest.raises(UnknownComponentError, match="unknown stack"):
         resolve_stack("itinerary/dpp", pm)
 
@@ -210,7 +213,7 @@ def test_missing_module_names_the_extra():
     host = build_plugin_host(autoload=False, extra_plugins=[("needy", module)])
     with pytest.raises(MissingDependencyError,
                        match=r"needs definitely_not_a_module_xyz: pip install 'maneuver\[sat\]'"):
-        host.registry.backend("needy")
+        host.registry.get(BackendSpec, "needy")
 
 
 def test_stack_rejects_unknown_option_naming_file_and_key(tmp_path):

@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import shortest_path
 
+from maneuver.problems.itinerary.prepared import PreparedMission
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
+from maneuver.protocols import Bound, NodeBound
+from maneuver.specs import BoundSpec
 from maneuver.testing import assert_bound_admissible
 
 
@@ -48,12 +51,34 @@ def _states(size: int, rng: np.random.Generator):
         yield current, np.sort(chosen)
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_every_registered_bound_is_admissible(pm, seed):
+def node_of(costs: np.ndarray, current: int, remaining: np.ndarray) -> tuple:
+    """The search-tree node standing on ``current`` with exactly ``remaining`` left."""
+    k = costs.shape[0] - 2
+    visited = ((1 << k) - 1) & ~sum(1 << (int(t) - 1) for t in remaining)
+    if current:
+        visited |= 1 << (current - 1)
+    return (current, visited, 0.0, None)
+
+
+def registered_bounds(pm):
     names = pm.registry.names("bound", problem="itinerary")
     assert {"zeta", "mst"} <= set(names)
     for name in names:
-        bound = pm.registry.bound(name).factory(pm.registry.bound(name).config())
-        checked = assert_bound_admissible(
-            lambda case, bound=bound: bound.remaining(*case), cases(seed, 60), name=name)
+        spec = pm.registry.get(BoundSpec, name, problem="itinerary")
+        if not spec.uses_model:  # model-guided bounds run this check with their model
+            yield name, spec.factory(spec.config())
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_every_registered_bound_is_admissible(pm, seed):
+    for name, component in registered_bounds(pm):
+        assert isinstance(component, Bound)
+
+        def bound_of(case, component=component):
+            costs, current, remaining = case
+            node_bound = component.prepare(PreparedMission.of_terminal_costs(costs))
+            assert isinstance(node_bound, NodeBound)
+            return node_bound.remaining(node_of(costs, current, remaining))
+
+        checked = assert_bound_admissible(bound_of, cases(seed, 60), name=name)
         assert checked >= 300

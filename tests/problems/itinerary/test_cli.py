@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.result import Result, Status
+from maneuver.testing import plugin_host_for_tests, shipped_stacks, stack_or_skip
 
 
 def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
@@ -56,10 +57,9 @@ def test_solve_json_has_the_result_fields(mission_file):
     assert "total_seconds" in result.stats
 
 
-@pytest.mark.parametrize("stack", ["itinerary/dp", "itinerary/bnb", "itinerary/astar",
-                                   "itinerary/flow", "itinerary/closure_milp",
-                                   "itinerary/flow-cvxpy", "itinerary/bnb-plain"])
-def test_every_shipped_stack_solves(mission_file, stack):
+@pytest.mark.parametrize("stack", shipped_stacks(plugin_host_for_tests(), "itinerary"))
+def test_every_shipped_stack_solves(pm, mission_file, stack):
+    stack_or_skip(stack, pm)  # skipped, naming the extra, when one is missing
     done = run("solve", str(mission_file), "--stack", stack, "--json", "--time-limit", "30")
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["objective"] == 8.0

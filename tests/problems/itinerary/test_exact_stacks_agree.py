@@ -14,21 +14,29 @@ import numpy as np
 import pytest
 
 from maneuver.budget import Budget
+from maneuver.errors import MissingDependencyError
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.prepared import prepare
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.result import Status
 from maneuver.stack import load_stack
-from maneuver.testing import assert_same_optimum
-
-EXACT_STACKS = ("itinerary", "itinerary/dp", "itinerary/bnb", "itinerary/bnb-plain",
-                "itinerary/astar", "itinerary/flow", "itinerary/closure_milp")
+from maneuver.testing import assert_same_optimum, exact_stacks
 
 
 @pytest.fixture(scope="module")
 def stacks(pm):
-    return {name: load_stack(name, host=pm) for name in EXACT_STACKS}
+    """Every exact shipped stack (from the registry) that can run here, and the default."""
+    names = exact_stacks(pm, "itinerary")
+    assert {"itinerary/dp", "itinerary/bnb", "itinerary/astar", "itinerary/flow",
+            "itinerary/closure_milp"} <= set(names)
+    assembled = {"itinerary": load_stack("itinerary", host=pm)}
+    for name in names:
+        try:
+            assembled[name] = load_stack(name, host=pm)
+        except MissingDependencyError:  # e.g. flow-cvxpy without the cvxpy extra
+            continue
+    return assembled
 
 
 def check_walk(mission: Mission, result) -> None:
@@ -138,9 +146,8 @@ def test_unreachable_mandatory_node_is_infeasible_not_a_crash(stacks):
 def test_time_limit_returns_an_incumbent_or_unknown_never_raises(stacks):
     graph = generators.random_connected_graph(300, 0.05, seed=1)
     mission = generators.uniform_instances(graph, 1, 40, seed=2)[0]
-    for name in ("itinerary/bnb", "itinerary/bnb-plain", "itinerary/astar", "itinerary/dp",
-                 "itinerary/closure_milp"):
-        result = stacks[name].solve(mission, Budget(time_limit=0.05))
+    for name, stack in stacks.items():
+        result = stack.solve(mission, Budget(time_limit=0.05))
         assert result.status in (Status.FEASIBLE, Status.UNKNOWN, Status.OPTIMAL), name
         if result.status is Status.FEASIBLE:
             check_walk(mission, result)

@@ -21,12 +21,24 @@ from maneuver.problems.itinerary.solvers.heuristics import (
     or_opt,
     two_opt,
 )
+from maneuver.problems.itinerary.solvers.node_bounds import (
+    MinimumSpanningTreeNodeBound,
+    ZetaNodeBound,
+)
 from maneuver.problems.itinerary.terminals import OrderSolution, check_order, order_cost
 from maneuver.problems.itinerary.testing import COST_KINDS, random_terminal_costs
 
 KINDS = COST_KINDS
 VARIANTS = [(bound, dominance, seeded) for bound, dominance, seeded in
             product(("zeta", "mst", "none"), (False, True), (False, True))]
+NODE_BOUNDS = {"zeta": ZetaNodeBound, "mst": MinimumSpanningTreeNodeBound}
+
+
+def branch_and_bound(costs: np.ndarray, deadline: Deadline, bound: str = "zeta",
+                     **options) -> OrderSolution:
+    """The B&B core with a per-node bound by name (``"none"``: cost so far only)."""
+    node_bound = NODE_BOUNDS[bound](costs) if bound in NODE_BOUNDS else None
+    return solve_branch_and_bound(costs, deadline, bound=node_bound, **options)
 
 
 
@@ -40,7 +52,7 @@ def assert_consistent(costs: np.ndarray, solution: OrderSolution) -> None:
 def solve_variant(costs: np.ndarray, bound: str, dominance: bool, seeded: bool,
                   deadline: Deadline | None = None) -> OrderSolution:
     seed = nearest_neighbour_two_opt(costs) if seeded else None
-    return solve_branch_and_bound(costs, deadline or Deadline(), incumbent=seed, bound=bound,
+    return branch_and_bound(costs, deadline or Deadline(), incumbent=seed, bound=bound,
                                   dominance=dominance)
 
 
@@ -89,7 +101,7 @@ def test_solvers_agree_on_arbitrary_integer_costs(raw: np.ndarray) -> None:
     assert held_karp(costs, Deadline()).cost == optimum
     for bound in ("zeta", "mst"):
         for dominance in (False, True):
-            solution = solve_branch_and_bound(costs, Deadline(), bound=bound,
+            solution = branch_and_bound(costs, Deadline(), bound=bound,
                                               dominance=dominance)
             assert solution.cost == optimum
 
@@ -99,7 +111,7 @@ def test_trivial_sizes() -> None:
         costs = random_terminal_costs(np.random.default_rng(k), k, "asymmetric")
         expected = tuple(range(1, k + 1))
         for solution in (brute_force_order(costs), held_karp(costs, Deadline()),
-                         solve_branch_and_bound(costs, Deadline()),
+                         branch_and_bound(costs, Deadline()),
                          nearest_neighbour_two_opt(costs)):
             assert solution.order == expected
             assert solution.proven_optimal
@@ -135,10 +147,10 @@ def test_budgets_return_unproven_valid_orders() -> None:
     tiny_time = Budget(time_limit=1e-9)
     for solution in (
         held_karp(costs, tiny_time.start()),
-        solve_branch_and_bound(costs, Budget(node_limit=1).start()),
-        solve_branch_and_bound(costs, Budget(node_limit=300).start(), bound="none"),
-        solve_branch_and_bound(costs, tiny_time.start(), dominance=True),
-        solve_branch_and_bound(costs, Budget(node_limit=1).start(),
+        branch_and_bound(costs, Budget(node_limit=1).start()),
+        branch_and_bound(costs, Budget(node_limit=300).start(), bound="none"),
+        branch_and_bound(costs, tiny_time.start(), dominance=True),
+        branch_and_bound(costs, Budget(node_limit=1).start(),
                                incumbent=nearest_neighbour_two_opt(costs)),
     ):
         assert not solution.proven_optimal
@@ -150,21 +162,16 @@ def test_budgets_return_unproven_valid_orders() -> None:
 def test_seeded_incumbent_is_kept_when_optimal() -> None:
     costs = random_terminal_costs(np.random.default_rng(12), 8, "metric")
     optimum = brute_force_order(costs)
-    solution = solve_branch_and_bound(costs, Deadline(), incumbent=optimum)
+    solution = branch_and_bound(costs, Deadline(), incumbent=optimum)
     assert solution.proven_optimal
     assert solution.cost == pytest.approx(optimum.cost)
     assert solution.stats["incumbent_updates"] == 0
 
 
-def test_unknown_bound_is_refused() -> None:
-    with pytest.raises(ValueError, match="known"):
-        solve_branch_and_bound(np.zeros((3, 3)), Deadline(), bound="magic")
-
-
 def test_dominance_cuts_and_keeps_the_optimum() -> None:
     costs = random_terminal_costs(np.random.default_rng(21), 9, "asymmetric")
-    plain = solve_branch_and_bound(costs, Deadline())
-    memo = solve_branch_and_bound(costs, Deadline(), dominance=True)
+    plain = branch_and_bound(costs, Deadline())
+    memo = branch_and_bound(costs, Deadline(), dominance=True)
     assert memo.cost == pytest.approx(plain.cost)
     assert memo.stats["dominance_pruned"] > 0
     assert memo.stats["nodes"] < plain.stats["nodes"]
