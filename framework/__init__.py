@@ -18,6 +18,7 @@ from maneuver.errors import (
     InputError,
     ManeuverError,
     MissingDependencyError,
+    ModelError,
     PluginError,
     UnknownComponentError,
 )
@@ -35,6 +36,7 @@ __all__ = [
     "InputError",
     "ManeuverError",
     "MissingDependencyError",
+    "ModelError",
     "ParetoPoint",
     "PluginError",
     "PluginHost",
