@@ -1,1 +1,2 @@
-"""The ``maneuver`` command line."""
+"""The ``maneuver`` command line: solve, generate, plugins, stacks, bench, demo, and the
+commands plugins add (no thesis method lives here)."""
