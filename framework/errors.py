@@ -62,3 +62,24 @@ class MissingDependencyError(ManeuverError):
         self.extra = extra
         install = f": pip install 'maneuver[{extra}]'" if extra else ""
         super().__init__(f"{component} needs {module}{install}")
+
+
+class ModelError(ManeuverError):
+    """A learned model that cannot be used: a checkpoint that is missing, unreadable,
+    of another format version, architecture, problem or graph, weights that do not
+    fit the network, or a device this torch cannot reach.
+
+    The message names the checkpoint (``source``) and the field at fault, as
+    :class:`InputError` does for instance files.
+    """
+
+    def __init__(self, message: str, *, source: str | None = None, field: str | None = None,
+                 value: object = None) -> None:
+        self.source = source
+        self.field = field
+        self.value = value
+        parts = [str(part) for part in (source, f"field '{field}'" if field else None) if part]
+        text = f"{': '.join(parts)}: {message}" if parts else message
+        if value is not None:
+            text += f" (got {value!r})"
+        super().__init__(text)
