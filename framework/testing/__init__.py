@@ -3,7 +3,8 @@
 - :func:`plugin_host_for_tests` builds a host with entry-point autoload off, so a
   test never depends on what else is installed.
 - :func:`shipped_stacks` / :func:`exact_stacks` derive test matrices from the
-  registry; :func:`stack_or_skip` skips a stack whose extra is not installed.
+  registry; :func:`stack_or_skip` skips a stack whose extra is not installed and
+  :func:`needs_extra` a test whose optional module is missing, naming the extra.
 - :func:`assert_bound_admissible` checks that a lower bound never exceeds the
   brute-force optimum, over cases the problem supplies.
 - :func:`assert_same_optimum` checks that several exact solvers (or backends) agree.
@@ -51,6 +52,16 @@ def exact_stacks(host: PluginHost, problem: str) -> list[str]:
         if host.registry.get(SolverSpec, config.solver.name, problem=problem).exact:
             exact.append(name)
     return exact
+
+
+def needs_extra(module: str, extra: str) -> Any:
+    """Import ``module`` or skip the test, naming the extra that installs it
+    (``needs_extra("pysat", "sat")`` -> "needs the 'sat' extra: pip install
+    'maneuver[sat]'")."""
+    import pytest
+
+    return pytest.importorskip(
+        module, reason=f"needs the {extra!r} extra: pip install 'maneuver[{extra}]'")
 
 
 def stack_or_skip(name: str, host: PluginHost) -> Stack:

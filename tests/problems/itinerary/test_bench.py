@@ -6,7 +6,7 @@ import csv
 import subprocess
 import sys
 
-import pytest
+from maneuver.testing import needs_extra
 
 
 def bench(out, *extra: str) -> subprocess.CompletedProcess[str]:
@@ -21,7 +21,7 @@ def rows(path):
 
 
 def test_table_a_writes_csv_report_and_plot_and_resumes(tmp_path):
-    pytest.importorskip("matplotlib")
+    needs_extra("matplotlib", "bench")
     out = tmp_path / "bench"
     done = bench(out, "--tables", "A", "--per-size", "1",
                  "--stacks", "itinerary/dp,itinerary/bnb,itinerary/astar")
