@@ -1,39 +1,26 @@
 """Backend components as a stack selects them (``[backend] name = "highs"``).
 
-A backend component carries the backend's name and options; solvers that build
-models (the flow model, the closure MILP) read them to choose and tune the
-library that solves the model.
+A MILP backend component is an object of the
+:class:`~maneuver.plugins.backends.milp.MilpBackend` interface: its name, its
+capabilities and ``new_model()``.  Solvers that build models (the flow model, the
+closure MILP) hold it and never name a library; these factories are what the
+``highs`` and ``cvxpy`` :class:`~maneuver.specs.BackendSpec` entries build.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from maneuver.plugins.backends.cvxpy_backend import CvxpyBackend, CvxpyOptions
+from maneuver.plugins.backends.highs import HighsBackend, HighsOptions
+
+__all__ = ["CvxpyBackend", "CvxpyOptions", "HighsBackend", "HighsOptions", "cvxpy_backend",
+           "highs_backend"]
 
 
-@dataclass(frozen=True)
-class HighsOptions:
-    """Options of the HiGHS MILP backend (none yet: HiGHS' thread pool is global to a
-    process, so a per-stack thread count could not be honoured)."""
-
-
-@dataclass(frozen=True)
-class CvxpyOptions:
-    """Options of the cvxpy modeling layer (none yet: models are solved by HiGHS)."""
-
-
-@dataclass(frozen=True)
-class MilpBackend:
-    """A chosen MILP backend: its name and options."""
-
-    name: str
-    options: HighsOptions | CvxpyOptions
-
-
-def highs_backend(options: HighsOptions) -> MilpBackend:
+def highs_backend(options: HighsOptions) -> HighsBackend:
     """Factory of the ``highs`` backend component."""
-    return MilpBackend("highs", options)
+    return HighsBackend(options)
 
 
-def cvxpy_backend(options: CvxpyOptions) -> MilpBackend:
-    """Factory of the ``cvxpy`` backend component."""
-    return MilpBackend("cvxpy", options)
+def cvxpy_backend(options: CvxpyOptions) -> CvxpyBackend:
+    """Factory of the ``cvxpy`` backend component (cvxpy is imported at the first solve)."""
+    return CvxpyBackend(options)

@@ -1,11 +1,25 @@
-"""cvxpy as a modeling layer, solved by HiGHS (architecture: ``plugins/backends``).
+"""cvxpy as a MILP backend, solved by HiGHS (architecture: ``plugins/backends``).
+
+Why a second backend: it proves the MILP interface
+(:mod:`maneuver.plugins.backends.milp`) is not HiGHS' API in disguise, and it is
+the modeling layer a user of cvxpy already trusts.  :class:`CvxpyModel` accumulates
+the same arrays as :class:`~maneuver.plugins.backends.highs.HighsModel` (costs,
+bounds, integrality, CSR rows) and builds a fresh cvxpy ``Problem`` from them on
+each :meth:`~CvxpyModel.solve`, so rows added between solves (cutting-plane loops)
+simply take part in the next one.  There is no warm start: every solve compiles
+and solves from scratch, which is slower than the native backend but exact.
+
+Capabilities: ``milp`` and ``lp_duals``.  On an LP solve cvxpy returns the dual
+value of each constraint (through HiGHS); they are mapped onto the interface's
+convention: a row dual ``y_i`` is ``-λ`` of an equality, ``-μ`` of an upper side,
+``+ν`` of a lower side (cvxpy's multipliers of ``==``, ``<=`` and ``>=``), and the
+reduced costs are ``c - A^T y`` (column bounds are cvxpy variable bounds, whose
+multipliers are exactly those reduced costs).  The tests check both against HiGHS.
 
 cvxpy is an optional extra (``pip install 'maneuver[cvxpy]'``): it is imported
 inside the functions, never at module import, so the rest of the package works
 without it.  The module is named ``cvxpy_backend`` so that it never shadows the
-``cvxpy`` package itself.  Statuses are mapped onto the same
-:class:`~maneuver.plugins.backends.highs.MilpStatus` as the native backend, so
-callers treat both backends alike (the conformance rule of the architecture).
+``cvxpy`` package itself.
 """
 
 from __future__ import annotations
@@ -13,17 +27,49 @@ from __future__ import annotations
 import importlib.util
 import math
 import time
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+from scipy.sparse import csr_matrix
+
 from maneuver.budget import Deadline
-from maneuver.plugins.backends.highs import MilpStatus, mute_banner
+from maneuver.plugins.backends.highs import mute_banner
+from maneuver.plugins.backends.milp import (
+    LP_DUALS,
+    MILP,
+    MilpSolution,
+    MilpStatus,
+    as_float_array,
+    csr_row_arrays,
+    list_rows_to_csr,
+)
+
+__all__ = ["CvxpyBackend", "CvxpyModel", "CvxpyOptions", "available", "require"]
 
 REQUIRED_MODULES: tuple[str, ...] = ("cvxpy",)
 """Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
 
 EXTRA = "cvxpy"
 """The extra that installs :data:`REQUIRED_MODULES`."""
+
+INF = math.inf
+_PRIMAL_FEASIBLE = 2
+"""HiGHS' ``kSolutionStatusFeasible`` in ``HighsInfo.primal_solution_status``."""
+
+_STATUSES: dict[str, MilpStatus] = {
+    "optimal": MilpStatus.OPTIMAL,
+    "optimal_inaccurate": MilpStatus.OPTIMAL,
+    "infeasible": MilpStatus.INFEASIBLE,
+    "infeasible_inaccurate": MilpStatus.INFEASIBLE,
+    "unbounded": MilpStatus.UNBOUNDED,
+    "unbounded_inaccurate": MilpStatus.UNBOUNDED,
+    "infeasible_or_unbounded": MilpStatus.INFEASIBLE_OR_UNBOUNDED,
+    "user_limit": MilpStatus.TIME_LIMIT,
+}
+"""cvxpy's status strings (``cvxpy.settings``); any other one is an error."""
 
 
 def available() -> bool:
@@ -46,68 +92,258 @@ def require() -> Any:
     return cvxpy
 
 
-@dataclass
-class CvxpySolution:
-    """Outcome of :func:`solve_with_highs`: status, objective and the cvxpy bound."""
-
-    status: MilpStatus
-    objective: float
-    bound: float
-    seconds: float
-    raw_status: str
+@dataclass(frozen=True)
+class CvxpyOptions:
+    """Options of the cvxpy backend (none yet: models are solved by HiGHS, the one
+    solver whose duals are mapped and checked)."""
 
 
-def _map_status(raw: str | None) -> MilpStatus:
-    import cvxpy
+class CvxpyBackend:
+    """The ``cvxpy`` backend component: a factory of :class:`CvxpyModel` objects."""
 
-    if raw == cvxpy.OPTIMAL:
-        return MilpStatus.OPTIMAL
-    if raw in (cvxpy.INFEASIBLE, cvxpy.INFEASIBLE_INACCURATE):
-        return MilpStatus.INFEASIBLE
-    if raw in (cvxpy.UNBOUNDED, cvxpy.UNBOUNDED_INACCURATE):
-        return MilpStatus.UNBOUNDED
-    if raw in (cvxpy.USER_LIMIT, cvxpy.OPTIMAL_INACCURATE):
-        return MilpStatus.TIME_LIMIT
-    return MilpStatus.ERROR
+    name = "cvxpy"
+    capabilities: tuple[str, ...] = (MILP, LP_DUALS)
+
+    def __init__(self, options: CvxpyOptions | None = None) -> None:
+        self.options = options or CvxpyOptions()
+
+    def new_model(self) -> CvxpyModel:
+        """An empty model (cvxpy itself is imported at the first solve)."""
+        return CvxpyModel()
+
+    def __repr__(self) -> str:
+        return f"CvxpyBackend({self.options!r})"
 
 
-def solve_with_highs(
-    problem: Any,
-    deadline: Deadline | None = None,
-    *,
-    gap: float = 0.0,
-    options: dict[str, Any] | None = None,
-) -> CvxpySolution:
-    """Solve a cvxpy ``Problem`` (minimisation) with HiGHS under ``deadline``.
+class CvxpyModel:
+    """A minimisation MILP kept as arrays and solved through a cvxpy ``Problem``."""
 
-    ``gap`` is HiGHS' ``mip_rel_gap`` (0 for proofs).  A time-out or a solver
-    error never raises: it comes back as a status.  ``bound`` is the optimum for
-    an optimal solve and ``-inf`` otherwise (cvxpy does not expose the MIP dual
-    bound of an interrupted solve).
-    """
-    cvxpy = require()
-    settings: dict[str, Any] = {"mip_rel_gap": float(gap), "output_flag": False}
-    if deadline is not None and math.isfinite(deadline.remaining()):
-        remaining = deadline.remaining()
-        if remaining <= 0:
-            return CvxpySolution(MilpStatus.TIME_LIMIT, math.nan, -math.inf, 0.0, "not started")
-        settings["time_limit"] = float(remaining)
-    settings.update(options or {})
-    mute_banner()
-    started = time.perf_counter()
-    try:
-        problem.solve(solver=cvxpy.HIGHS, verbose=False, **settings)
-    except cvxpy.error.SolverError as error:
-        return CvxpySolution(MilpStatus.ERROR, math.nan, -math.inf,
-                             time.perf_counter() - started, str(error))
-    seconds = time.perf_counter() - started
-    status = _map_status(problem.status)
-    value = problem.value
-    objective = float(value) if value is not None and math.isfinite(float(value)) else math.nan
-    if status == MilpStatus.OPTIMAL:
-        bound = objective
-    elif status == MilpStatus.INFEASIBLE:
-        bound = math.inf
-    else:
-        bound = -math.inf
-    return CvxpySolution(status, objective, bound, seconds, str(problem.status))
+    def __init__(self) -> None:
+        self._cost = np.zeros(0)
+        self._lower = np.zeros(0)
+        self._upper = np.zeros(0)
+        self._integer = np.zeros(0, dtype=bool)
+        self._row_lower: list[np.ndarray] = []
+        self._row_upper: list[np.ndarray] = []
+        self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._num_rows = 0
+        self._matrix: csr_matrix | None = None
+
+    # -- building -------------------------------------------------------------
+
+    @property
+    def num_variables(self) -> int:
+        """Number of columns."""
+        return int(self._cost.size)
+
+    @property
+    def num_rows(self) -> int:
+        """Number of rows."""
+        return self._num_rows
+
+    def add_variables(
+        self,
+        count: int,
+        *,
+        cost: Sequence[float] | np.ndarray | float = 0.0,
+        lower: Sequence[float] | np.ndarray | float = 0.0,
+        upper: Sequence[float] | np.ndarray | float = INF,
+        integer: Sequence[bool] | np.ndarray | bool = False,
+    ) -> np.ndarray:
+        """Add ``count`` columns; return their indices (``int64``)."""
+        first = self.num_variables
+        if count <= 0:
+            return np.zeros(0, dtype=np.int64)
+        self._cost = np.concatenate([self._cost, as_float_array(cost, count)])
+        self._lower = np.concatenate([self._lower, as_float_array(lower, count)])
+        self._upper = np.concatenate([self._upper, as_float_array(upper, count)])
+        flags = np.broadcast_to(np.asarray(integer, dtype=bool), (count,))
+        self._integer = np.concatenate([self._integer, flags])
+        self._matrix = None
+        return np.arange(first, first + count, dtype=np.int64)
+
+    def add_rows(
+        self,
+        lower: Sequence[float] | np.ndarray | float,
+        upper: Sequence[float] | np.ndarray | float,
+        starts: Sequence[int] | np.ndarray,
+        indices: Sequence[int] | np.ndarray,
+        values: Sequence[float] | np.ndarray,
+    ) -> np.ndarray:
+        """Add rows ``lower <= A x <= upper`` in CSR form; return their indices."""
+        count, starts_array, indices_array, values_array = csr_row_arrays(
+            starts, indices, values)
+        if count == 0:
+            return np.zeros(0, dtype=np.int64)
+        if indices_array.size and (indices_array.min() < 0
+                                   or indices_array.max() >= self.num_variables):
+            raise ValueError(f"row entries must index columns 0..{self.num_variables - 1}")
+        first = self._num_rows
+        self._row_lower.append(as_float_array(lower, count))
+        self._row_upper.append(as_float_array(upper, count))
+        self._chunks.append((starts_array.copy(), indices_array.copy(), values_array.copy()))
+        self._num_rows += count
+        self._matrix = None
+        return np.arange(first, first + count, dtype=np.int64)
+
+    def add_rows_from_lists(
+        self,
+        rows: Sequence[tuple[Sequence[int] | np.ndarray, Sequence[float] | np.ndarray]],
+        lower: Sequence[float] | np.ndarray | float,
+        upper: Sequence[float] | np.ndarray | float,
+    ) -> np.ndarray:
+        """Add rows given as ``(indices, values)`` pairs (a convenience over CSR)."""
+        if not rows:
+            return np.zeros(0, dtype=np.int64)
+        starts, indices, values = list_rows_to_csr(rows)
+        return self.add_rows(lower, upper, starts, indices, values)
+
+    def set_bounds(
+        self,
+        columns: Sequence[int] | np.ndarray,
+        lower: Sequence[float] | np.ndarray | float,
+        upper: Sequence[float] | np.ndarray | float,
+    ) -> None:
+        """Change the bounds of ``columns`` (e.g. to fix variables)."""
+        columns_array = np.asarray(columns, dtype=np.int64)
+        if columns_array.size == 0:
+            return
+        self._lower[columns_array] = as_float_array(lower, columns_array.size)
+        self._upper[columns_array] = as_float_array(upper, columns_array.size)
+
+    def _assembled(self) -> csr_matrix:
+        """All rows as one CSR matrix (rebuilt only after rows or columns change)."""
+        if self._matrix is None:
+            pointers, offset = [], 0
+            for starts, indices, _ in self._chunks:
+                pointers.append(starts.astype(np.int64) + offset)
+                offset += indices.size
+            indptr = np.concatenate([*pointers, [offset]]).astype(np.int64)
+            indices = np.concatenate([np.zeros(0, np.int32)] + [c[1] for c in self._chunks])
+            data = np.concatenate([np.zeros(0)] + [c[2] for c in self._chunks])
+            self._matrix = csr_matrix((data, indices, indptr),
+                                      shape=(self._num_rows, self.num_variables))
+        return self._matrix
+
+    # -- solving --------------------------------------------------------------
+
+    def solve(
+        self,
+        deadline: Deadline | None = None,
+        relax: bool = False,
+        *,
+        gap: float | None = 0.0,
+        cutoff: float | None = None,
+    ) -> MilpSolution:
+        """Build the cvxpy problem and solve it with HiGHS under ``deadline``.
+
+        Same contract as :meth:`~maneuver.plugins.backends.milp.MilpModel.solve`: a
+        time-out or a solver error comes back as a status, never as an exception.
+        """
+        settings: dict[str, Any] = {"output_flag": False}
+        if deadline is not None:
+            remaining = deadline.remaining()
+            if remaining <= 0:
+                return MilpSolution(MilpStatus.TIME_LIMIT, math.nan, -INF, None, 0.0)
+            if math.isfinite(remaining):
+                settings["time_limit"] = float(remaining)
+        if gap is not None:
+            settings["mip_rel_gap"] = float(gap)
+        if cutoff is not None:
+            settings["objective_bound"] = float(cutoff)
+        started = time.perf_counter()
+        if self.num_variables == 0:
+            return MilpSolution(MilpStatus.OPTIMAL, 0.0, 0.0, np.zeros(0), 0.0,
+                                np.zeros(0), np.zeros(self._num_rows))
+        cp = require()
+        mute_banner()
+        is_mip = bool(self._integer.any()) and not relax
+        problem, parts, sides = self._problem(cp, is_mip)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "solution may be inaccurate" on limits
+                problem.solve(solver=cp.HIGHS, verbose=False, **settings)
+        except cp.error.SolverError as error:
+            return MilpSolution(MilpStatus.ERROR, math.nan, -INF, None,
+                                time.perf_counter() - started, stats={"cvxpy_status": str(error)})
+        seconds = time.perf_counter() - started
+        return self._read_back(cp, problem, parts, sides, is_mip, deadline, cutoff, seconds)
+
+    def _problem(self, cp: Any, is_mip: bool) -> tuple[Any, list, list]:
+        """The cvxpy problem: one variable per kind of column, rows split by side."""
+        matrix = self._assembled()
+        groups = [np.flatnonzero(self._integer), np.flatnonzero(~self._integer)] if is_mip \
+            else [np.arange(self.num_variables)]
+        parts: list[tuple[np.ndarray, Any]] = []
+        objective: Any = 0
+        product: Any = 0
+        for columns, is_integer in zip(groups, (True, False) if is_mip else (False,),
+                                       strict=True):
+            if columns.size == 0:
+                continue
+            variable = cp.Variable(columns.size, integer=is_integer,
+                                   bounds=[self._lower[columns], self._upper[columns]])
+            parts.append((columns, variable))
+            objective = objective + self._cost[columns] @ variable
+            if matrix.shape[0]:
+                product = product + matrix[:, columns] @ variable
+        lower = np.concatenate([np.zeros(0), *self._row_lower])
+        upper = np.concatenate([np.zeros(0), *self._row_upper])
+        equal = lower == upper
+        constraints, sides = [], []
+        for rows, sign, make in (
+            (np.flatnonzero(equal), -1.0, lambda e, r: e == lower[r]),
+            (np.flatnonzero(~equal & np.isfinite(upper)), -1.0, lambda e, r: e <= upper[r]),
+            (np.flatnonzero(~equal & np.isfinite(lower)), 1.0, lambda e, r: e >= lower[r]),
+        ):
+            if rows.size:
+                constraint = make(product[rows], rows)
+                constraints.append(constraint)
+                sides.append((rows, sign, constraint))
+        return cp.Problem(cp.Minimize(objective), constraints), parts, sides
+
+    def _read_back(self, cp: Any, problem: Any, parts: list, sides: list, is_mip: bool,
+                   deadline: Deadline | None, cutoff: float | None,
+                   seconds: float) -> MilpSolution:
+        info = problem.solver_stats.extra_stats if problem.solver_stats is not None else None
+        raw = problem.status
+        has_primal = info is not None and int(info.primal_solution_status) == _PRIMAL_FEASIBLE \
+            and all(variable.value is not None for _, variable in parts)
+        status = _STATUSES.get(str(raw), MilpStatus.ERROR)
+        if status is MilpStatus.TIME_LIMIT:
+            # cvxpy folds HiGHS' time and objective-bound stops into one status.
+            stopped_by_cutoff = cutoff is not None and not has_primal and (
+                deadline is None or not deadline.expired())
+            if stopped_by_cutoff:
+                status = MilpStatus.OBJECTIVE_BOUND
+        values = None
+        objective = math.nan
+        reduced_costs = row_duals = None
+        if has_primal:
+            values = np.zeros(self.num_variables)
+            for columns, variable in parts:
+                values[columns] = np.asarray(variable.value, dtype=np.float64).reshape(-1)
+            objective = float(self._cost @ values)
+            if not is_mip and status == MilpStatus.OPTIMAL:
+                row_duals = np.zeros(self._num_rows)
+                for rows, sign, constraint in sides:
+                    if constraint.dual_value is None:
+                        row_duals = None
+                        break
+                    row_duals[rows] += sign * np.asarray(constraint.dual_value).reshape(-1)
+                if row_duals is not None:
+                    reduced_costs = self._cost - self._assembled().T @ row_duals
+        if is_mip:
+            bound = float(info.mip_dual_bound) if info is not None else -INF
+            if not math.isfinite(bound) or status == MilpStatus.ERROR:
+                bound = -INF
+        else:
+            bound = objective if status == MilpStatus.OPTIMAL else -INF
+        if status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
+            bound = INF
+        stats: dict[str, Any] = {"cvxpy_status": str(raw)}
+        if info is not None:
+            stats["simplex_iterations"] = int(info.simplex_iteration_count)
+            stats["mip_nodes"] = int(info.mip_node_count) if is_mip else 0
+        return MilpSolution(status, objective, bound, values, seconds, reduced_costs,
+                            row_duals, stats)

@@ -6,8 +6,12 @@ Why a wrapper at all: the solvers of this project (the closure MILP of thesis
 and read primal values, reduced costs and the MIP dual bound back as arrays.
 ``highspy`` offers all of that, but with positional C-style signatures, options
 that answer ``(status, value)`` pairs and a copyright banner on first use.  This
-module hides those details behind :class:`HighsModel`.  It knows nothing of graphs
-or of any problem: columns and rows are plain indices.
+module hides those details behind :class:`HighsModel`, an implementation of the
+backend-neutral :class:`~maneuver.plugins.backends.milp.MilpModel` interface, and
+:class:`HighsBackend`, the ``highs`` backend component (capabilities ``milp`` and
+``lp_duals``).  It knows nothing of graphs or of any problem: columns and rows are
+plain indices.  :class:`MilpStatus` and :class:`MilpSolution` live in
+:mod:`~maneuver.plugins.backends.milp` and are re-exported here.
 
 The model object is kept across solves, so HiGHS re-solves from its last basis
 (dual simplex warm start) after rows are added.
@@ -16,19 +20,30 @@ The model object is kept across solves, so HiGHS re-solves from its last basis
 from __future__ import annotations
 
 import contextlib
-import enum
 import importlib.util
 import math
 import os
 import sys
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from maneuver.budget import Deadline
+from maneuver.plugins.backends.milp import (
+    LP_DUALS,
+    MILP,
+    MilpSolution,
+    MilpStatus,
+    as_float_array,
+    csr_row_arrays,
+    list_rows_to_csr,
+)
+
+__all__ = ["HighsBackend", "HighsModel", "HighsOptions", "MilpSolution", "MilpStatus",
+           "mute_banner", "require"]
 
 REQUIRED_MODULES: tuple[str, ...] = ("highspy",)
 """Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
@@ -40,47 +55,6 @@ EXTRA: str | None = None
 """``highspy`` is a core dependency: no extra installs it."""
 
 INF = math.inf
-
-
-class MilpStatus(enum.Enum):
-    """What a solve established (a coarse view of ``HighsModelStatus``)."""
-
-    OPTIMAL = "optimal"
-    INFEASIBLE = "infeasible"
-    UNBOUNDED = "unbounded"
-    INFEASIBLE_OR_UNBOUNDED = "infeasible_or_unbounded"
-    TIME_LIMIT = "time_limit"
-    """Stopped by the deadline; ``values`` holds the incumbent when there is one."""
-    OBJECTIVE_BOUND = "objective_bound"
-    """No solution better than the cut-off given to :meth:`HighsModel.solve`."""
-    OTHER_LIMIT = "other_limit"
-    ERROR = "error"
-
-
-@dataclass
-class MilpSolution:
-    """The outcome of one :meth:`HighsModel.solve`.
-
-    ``objective`` is the value of ``values`` (``nan`` without a primal solution);
-    ``bound`` is a proven lower bound on the optimum of the model as solved: the
-    MIP dual bound for a MIP, the LP optimum for a relaxation solved to optimality
-    (``-inf`` when nothing is proven).  ``reduced_costs`` and ``row_duals`` are
-    set for LP solves only.
-    """
-
-    status: MilpStatus
-    objective: float
-    bound: float
-    values: np.ndarray | None
-    seconds: float
-    reduced_costs: np.ndarray | None = None
-    row_duals: np.ndarray | None = None
-    stats: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def has_solution(self) -> bool:
-        """True when ``values`` holds a primal point."""
-        return self.values is not None
 
 
 def require() -> None:
@@ -133,17 +107,32 @@ def mute_banner() -> None:
         _new_highs()
 
 
-def _as_int32(values: Sequence[int] | np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(values, dtype=np.int32)
+@dataclass(frozen=True)
+class HighsOptions:
+    """Options of the HiGHS MILP backend (none yet: HiGHS' thread pool is global to a
+    process, so a per-stack thread count could not be honoured)."""
 
 
-def _as_float(values: Sequence[float] | np.ndarray | float, size: int) -> np.ndarray:
-    array = np.asarray(values, dtype=np.float64)
-    if array.ndim == 0:
-        array = np.full(size, float(array))
-    if array.shape != (size,):
-        raise ValueError(f"expected {size} values, got shape {array.shape}")
-    return np.ascontiguousarray(array)
+class HighsBackend:
+    """The ``highs`` backend component: a factory of :class:`HighsModel` objects.
+
+    It offers :data:`~maneuver.plugins.backends.milp.MILP` and
+    :data:`~maneuver.plugins.backends.milp.LP_DUALS` (HiGHS' simplex returns both
+    duals, already in the interface's sign convention).
+    """
+
+    name = "highs"
+    capabilities: tuple[str, ...] = (MILP, LP_DUALS)
+
+    def __init__(self, options: HighsOptions | None = None) -> None:
+        self.options = options or HighsOptions()
+
+    def new_model(self) -> HighsModel:
+        """An empty HiGHS model."""
+        return HighsModel()
+
+    def __repr__(self) -> str:
+        return f"HighsBackend({self.options!r})"
 
 
 class HighsModel:
@@ -160,7 +149,6 @@ class HighsModel:
         self._integer = np.zeros(0, dtype=bool)
         self._solver_integer: np.ndarray | None = None
         self._costs = np.zeros(0)
-        self._offset = 0.0
         if threads is not None:
             self.set_option("threads", int(threads))
         for name, value in (options or {}).items():
@@ -191,9 +179,9 @@ class HighsModel:
         first = self.num_variables
         if count <= 0:
             return np.zeros(0, dtype=np.int64)
-        costs = _as_float(cost, count)
-        lowers = _as_float(lower, count)
-        uppers = _as_float(upper, count)
+        costs = as_float_array(cost, count)
+        lowers = as_float_array(lower, count)
+        uppers = as_float_array(upper, count)
         empty = np.zeros(0, dtype=np.int32)
         self._check(
             self._highs.addCols(count, costs, lowers, uppers, 0, empty, empty, np.zeros(0)),
@@ -217,26 +205,16 @@ class HighsModel:
         ``starts`` has one entry per row (the offset of its first entry in
         ``indices``/``values``), as HiGHS expects; a trailing total is accepted too.
         """
-        starts_array = _as_int32(starts)
-        indices_array = _as_int32(indices)
-        values_array = np.ascontiguousarray(values, dtype=np.float64)
-        if starts_array.size and starts_array[-1] == indices_array.size and (
-            starts_array.size > 1 or indices_array.size == 0
-        ):
-            count = starts_array.size - 1
-            starts_array = starts_array[:-1]
-        else:
-            count = starts_array.size
+        count, starts_array, indices_array, values_array = csr_row_arrays(
+            starts, indices, values)
         if count == 0:
             return np.zeros(0, dtype=np.int64)
-        if indices_array.size != values_array.size:
-            raise ValueError("indices and values must have the same length")
         first = self.num_rows
         self._check(
             self._highs.addRows(
                 count,
-                _as_float(lower, count),
-                _as_float(upper, count),
+                as_float_array(lower, count),
+                as_float_array(upper, count),
                 indices_array.size,
                 starts_array,
                 indices_array,
@@ -255,21 +233,8 @@ class HighsModel:
         """Add rows given as ``(indices, values)`` pairs (a convenience over CSR)."""
         if not rows:
             return np.zeros(0, dtype=np.int64)
-        lengths = np.fromiter((len(index) for index, _ in rows), dtype=np.int64, count=len(rows))
-        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-        indices = np.concatenate([np.asarray(index, dtype=np.int64) for index, _ in rows])
-        values = np.concatenate(
-            [np.broadcast_to(np.asarray(value, dtype=float), (len(index),))
-             for index, value in rows]
-        )
+        starts, indices, values = list_rows_to_csr(rows)
         return self.add_rows(lower, upper, starts, indices, values)
-
-    def set_integrality(
-        self, columns: Sequence[int] | np.ndarray, integer: bool | np.ndarray
-    ) -> None:
-        """Mark ``columns`` integer (``True``) or continuous (``False``)."""
-        columns_array = np.asarray(columns, dtype=np.int64)
-        self._integer[columns_array] = integer
 
     def set_bounds(
         self,
@@ -278,35 +243,16 @@ class HighsModel:
         upper: Sequence[float] | np.ndarray | float,
     ) -> None:
         """Change the bounds of ``columns`` (e.g. to fix variables)."""
-        columns_array = _as_int32(columns)
+        columns_array = np.ascontiguousarray(columns, dtype=np.int32)
         if columns_array.size == 0:
             return
         size = columns_array.size
         self._check(
             self._highs.changeColsBounds(
-                size, columns_array, _as_float(lower, size), _as_float(upper, size)
+                size, columns_array, as_float_array(lower, size), as_float_array(upper, size)
             ),
             "changeColsBounds",
         )
-
-    def set_costs(
-        self, columns: Sequence[int] | np.ndarray, cost: Sequence[float] | np.ndarray
-    ) -> None:
-        """Change objective coefficients of ``columns``."""
-        columns_array = _as_int32(columns)
-        if columns_array.size:
-            self._check(
-                self._highs.changeColsCost(
-                    columns_array.size, columns_array, _as_float(cost, columns_array.size)
-                ),
-                "changeColsCost",
-            )
-            self._costs[columns_array] = _as_float(cost, columns_array.size)
-
-    def set_objective_offset(self, offset: float) -> None:
-        """A constant added to the objective."""
-        self._offset = float(offset)
-        self._check(self._highs.changeObjectiveOffset(self._offset), "changeObjectiveOffset")
 
     def set_option(self, name: str, value: Any) -> None:
         """Set a HiGHS option by name (raises ``ValueError`` on an unknown one)."""
@@ -393,7 +339,7 @@ class HighsModel:
             values = np.asarray(solution.col_value, dtype=np.float64)
             # priced here: HiGHS' reported objective can disagree with the point it
             # returns (seen with a user-supplied start in 1.16).
-            objective = float(self._costs @ values) + self._offset
+            objective = float(self._costs @ values)
             if not is_mip and bool(solution.dual_valid):
                 reduced_costs = np.asarray(solution.col_dual, dtype=np.float64)
                 row_duals = np.asarray(solution.row_dual, dtype=np.float64)

@@ -4,7 +4,7 @@ The closure MILP (:mod:`maneuver.problems.itinerary.solvers.closure_milp`) adds
 cuts only when violated; this module finds them on an LP or MIP solution: the
 connected components of the support, exact minimum cuts (Stoer-Wagner), and
 2-matching (blossom) cuts by the odd-component heuristic.  Rows are returned as
-CSR arrays for :class:`~maneuver.plugins.backends.highs.HighsModel`.
+CSR arrays for any :class:`~maneuver.plugins.backends.milp.MilpModel`.
 """
 
 from __future__ import annotations

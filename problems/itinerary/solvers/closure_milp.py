@@ -1,4 +1,4 @@
-"""An exact MILP on the metric closure of the terminals, with subtour cuts on HiGHS.
+"""An exact MILP on the metric closure of the terminals, with subtour cuts.
 
 Thesis §3.3.4 reduces a mission ``(start, dest, M)`` to ordering ``M`` on the
 terminal cost matrix ``C`` (see :mod:`maneuver.problems.itinerary.terminals`): a
@@ -31,9 +31,13 @@ and out-degree 1.  The solve runs in three phases:
    ``LB``, more fixing) and the MIP is solved again, until its solution is a
    single tour or ``LB`` meets ``UB``.
 
-HiGHS' lazy-constraint callback is not used: the loop adds rows to the same
-model and re-solves it (the LP from its last basis).  With integer costs a better
-solution is at least 1 cheaper, which both the fixing and the proof use.
+The model lives on the MILP backend the stack names (the
+:class:`~maneuver.plugins.backends.milp.MilpBackend` interface; HiGHS by default).
+Phase 2 needs the backend's ``lp_duals`` capability (reduced costs); without them
+the solve stays exact, only slower (no fixing, no LP-guided tours).  No lazy-
+constraint callback is used: the loop adds rows to the same model and re-solves it
+(on HiGHS, the LP from its last basis).  With integer costs a better solution is at
+least 1 cheaper, which both the fixing and the proof use.
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 
 from maneuver.budget import Deadline
-from maneuver.plugins.backends.highs import HighsModel, MilpStatus
+from maneuver.plugins.backends.milp import MilpBackend, MilpModel, MilpStatus
 from maneuver.problems.itinerary.solvers.closure_cuts import (
     TourGraph,
     blossom_rows,
@@ -89,9 +93,9 @@ def _is_round_trip(costs: np.ndarray) -> bool:
     )
 
 
-def _build_model(tour: TourGraph, upper: np.ndarray) -> HighsModel:
+def _build_model(backend: MilpBackend, tour: TourGraph, upper: np.ndarray) -> MilpModel:
     """Degree rows over the edge/arc variables (fixings from ``upper``)."""
-    model = HighsModel()
+    model = backend.new_model()
     costs = tour.costs[tour.tails, tour.heads]
     lower = np.zeros(costs.size)
     if tour.closed_by_dummy:
@@ -115,7 +119,7 @@ def _build_model(tour: TourGraph, upper: np.ndarray) -> HighsModel:
     return model
 
 
-def _add_cuts(model: HighsModel, tour: TourGraph, node_sets, fixed_zero) -> int:
+def _add_cuts(model: MilpModel, tour: TourGraph, node_sets, fixed_zero) -> int:
     rows = subtour_rows(tour, node_sets, fixed_zero)
     if rows is None:
         return 0
@@ -142,7 +146,7 @@ class _ClosureSolver:
     """The state of one solve: model, bounds, fixings, counters (see module docstring)."""
 
     def __init__(self, costs: np.ndarray, tour: TourGraph, deadline: Deadline,
-                 initial: OrderSolution | None) -> None:
+                 initial: OrderSolution | None, backend: MilpBackend) -> None:
         self.costs, self.tour, self.deadline = costs, tour, deadline
         self.stats = {"lp_solves": 0, "mip_solves": 0, "cuts": 0, "rounds": 0,
                       "fixed_by_reduced_cost": 0}
@@ -158,7 +162,7 @@ class _ClosureSolver:
         self.usable = tour.finite[tour.tails, tour.heads].copy()
         if tour.closed_by_dummy and not tour.symmetric:
             self.usable[tour.index[0, tour.dest]] = False  # with dest -> 0, a 2-cycle
-        self.model = _build_model(tour, self.usable.astype(np.float64))
+        self.model = _build_model(backend, tour, self.usable.astype(np.float64))
         self.fixed_zero = ~self.usable
         self.fixed_one = np.zeros_like(self.fixed_zero)
         if tour.closed_by_dummy:
@@ -271,13 +275,15 @@ class _ClosureSolver:
 def solve_closure_milp(
     C: np.ndarray,
     deadline: Deadline,
+    backend: MilpBackend,
     symmetric: bool | None = None,
     initial: OrderSolution | None = None,
 ) -> OrderSolution:
     """Optimal order of the mandatory terminals of ``C`` by MILP with subtour cuts.
 
     ``C`` is the ``(k + 2) x (k + 2)`` terminal matrix (0 = start, ``k + 1`` =
-    dest).  ``symmetric`` selects the formulation (checked with ``np.allclose``
+    dest).  ``backend`` builds the model (capability ``milp``; ``lp_duals`` for
+    reduced-cost fixing).  ``symmetric`` selects the formulation (checked with ``np.allclose``
     when ``None``).  ``initial`` seeds the upper bound.  On time-out the best order
     known is returned with ``proven_optimal=False`` and the best proven bound.
     ``stats`` counts ``lp_solves``, ``mip_solves``, ``cuts``, ``rounds`` (integer
@@ -297,6 +303,6 @@ def solve_closure_milp(
         working[0, k + 1] = working[k + 1, 0] = 0.0
     finite = np.isfinite(working)
     tour = TourGraph(np.where(finite, working, 0.0), symmetric, not round_trip, finite)
-    solution = _ClosureSolver(costs, tour, deadline, initial).run()
+    solution = _ClosureSolver(costs, tour, deadline, initial, backend).run()
     solution.stats["seconds"] = time.perf_counter() - started
     return solution

@@ -30,8 +30,10 @@ arcs.  Balanced components not reachable from ``start`` hold no mandatory node
 (the commodity flow reaches them all from ``start``) and, at an optimum, cost 0
 (dropping them would be cheaper otherwise): they are dropped.
 
-Both backends (native HiGHS and cvxpy with the HIGHS solver) receive the same
-model, so they must agree on the optimum.
+The model is built on whatever MILP backend the stack names (an object of the
+:class:`~maneuver.plugins.backends.milp.MilpBackend` interface: HiGHS, cvxpy, a
+third party's); every backend receives the same arrays, so all must agree on the
+optimum.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix, hstack, vstack
 
 from maneuver.budget import Deadline
-from maneuver.plugins.backends.highs import HighsModel, MilpStatus
+from maneuver.plugins.backends.milp import MilpBackend, MilpSolution, MilpStatus
 
 __all__ = ["FlowOutcome", "solve_flow_model"]
 
@@ -73,15 +75,6 @@ class _LinearModel:
     matrix: csr_matrix
     row_lower: np.ndarray
     row_upper: np.ndarray
-
-
-@dataclass
-class _Solved:
-    status: MilpStatus
-    objective: float
-    bound: float
-    values: np.ndarray | None
-    mip_nodes: int | None = None
 
 
 def _incidence(n: int, tails: np.ndarray, heads: np.ndarray) -> csr_matrix:
@@ -178,56 +171,15 @@ def _thesis_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndar
     )
 
 
-def _solve_highs(model: _LinearModel, deadline: Deadline) -> _Solved:
-    highs = HighsModel()
-    highs.add_variables(model.cost.size, cost=model.cost, lower=model.lower,
-                        upper=model.upper, integer=model.integer)
+def _solve(model: _LinearModel, backend: MilpBackend, deadline: Deadline) -> MilpSolution:
+    """Hand the arrays to a fresh model of ``backend`` and solve it under ``deadline``."""
+    milp = backend.new_model()
+    milp.add_variables(model.cost.size, cost=model.cost, lower=model.lower,
+                       upper=model.upper, integer=model.integer)
     matrix = model.matrix
-    highs.add_rows(model.row_lower, model.row_upper, matrix.indptr[:-1], matrix.indices,
-                   matrix.data)
-    solution = highs.solve(deadline)
-    return _Solved(solution.status, solution.objective, solution.bound, solution.values,
-                   solution.stats.get("mip_nodes"))
-
-
-def _solve_cvxpy(model: _LinearModel, deadline: Deadline) -> _Solved:
-    from maneuver.plugins.backends.cvxpy_backend import require, solve_with_highs
-
-    cp = require()
-    integer = np.flatnonzero(model.integer)
-    continuous = np.flatnonzero(~model.integer)
-    parts, expression, objective, constraints = [], 0, 0, []
-    for columns, is_integer in ((integer, True), (continuous, False)):
-        if columns.size == 0:
-            continue
-        variable = cp.Variable(columns.size, integer=is_integer)
-        parts.append((columns, variable))
-        expression = expression + model.matrix[:, columns] @ variable
-        objective = objective + model.cost[columns] @ variable
-        constraints += [variable >= model.lower[columns]]
-        bounded = np.isfinite(model.upper[columns])
-        if bounded.any():
-            constraints.append(variable[np.flatnonzero(bounded)] <= model.upper[columns][bounded])
-    low, high = model.row_lower, model.row_upper
-    equal = np.flatnonzero(low == high)
-    below = np.flatnonzero(np.isfinite(high) & (low != high))
-    above = np.flatnonzero(np.isfinite(low) & (low != high))
-    if equal.size:
-        constraints.append(expression[equal] == low[equal])
-    if below.size:
-        constraints.append(expression[below] <= high[below])
-    if above.size:
-        constraints.append(expression[above] >= low[above])
-    problem = cp.Problem(cp.Minimize(objective), constraints)
-    result = solve_with_highs(problem, deadline)
-    values = None
-    if (result.status == MilpStatus.OPTIMAL or not math.isnan(result.objective)) and all(
-        variable.value is not None for _, variable in parts
-    ):
-        values = np.zeros(model.cost.size)
-        for columns, variable in parts:
-            values[columns] = variable.value
-    return _Solved(result.status, result.objective, result.bound, values)
+    milp.add_rows(model.row_lower, model.row_upper, matrix.indptr[:-1], matrix.indices,
+                  matrix.data)
+    return milp.solve(deadline)
 
 
 def _euler_walk(n: int, tails: np.ndarray, heads: np.ndarray, counts: np.ndarray,
@@ -275,14 +227,15 @@ def solve_flow_model(
     dest: int,
     mandatory: np.ndarray,
     deadline: Deadline,
-    backend: Literal["highs", "cvxpy"] = "highs",
+    backend: MilpBackend,
     formulation: Literal["connected", "thesis"] = "connected",
     undirected: bool | None = None,
 ) -> FlowOutcome:
     """Solve the itinerary ``start -> M -> dest`` with a flow MILP on the graph itself.
 
     Arcs are given as arrays (an undirected graph passes both directions).
-    ``mandatory`` lists node indices other than start and dest.  ``undirected``
+    ``mandatory`` lists node indices other than start and dest.  ``backend`` is the
+    MILP backend the model is built on (capability ``milp``).  ``undirected``
     only matters for ``formulation="thesis"`` (``None``: detected from the arcs).
     On a time-out the incumbent walk (if any) is returned, not proven.
     """
@@ -298,21 +251,16 @@ def solve_flow_model(
         model = _thesis_model(n, tails, heads, weights, start, dest, required, undirected)
     else:
         raise ValueError(f"unknown formulation {formulation!r}: use 'connected' or 'thesis'")
-    if backend == "highs":
-        solved = _solve_highs(model, deadline)
-    elif backend == "cvxpy":
-        solved = _solve_cvxpy(model, deadline)
-    else:
-        raise ValueError(f"unknown backend {backend!r}: use 'highs' or 'cvxpy'")
+    solved = _solve(model, backend, deadline)
     stats: dict[str, Any] = {
         "variables": int(model.cost.size),
         "constraints": int(model.matrix.shape[0]),
         "status": solved.status.value,
         "formulation": formulation,
-        "backend": backend,
+        "backend": backend.name,
     }
-    if solved.mip_nodes is not None:
-        stats["mip_nodes"] = solved.mip_nodes
+    if "mip_nodes" in solved.stats:
+        stats["mip_nodes"] = solved.stats["mip_nodes"]
     path, cost = None, math.inf
     if solved.values is not None:
         walk = _read_walk(n, tails, heads, weights, solved.values, start, dest, required)

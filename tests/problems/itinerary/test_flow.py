@@ -10,8 +10,19 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import shortest_path
 
 from maneuver.budget import Budget
+from maneuver.plugins.backends.highs import HighsBackend
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.flow import solve_flow_model
+from maneuver.testing import needs_extra
+
+HIGHS = HighsBackend()
+
+
+def _cvxpy_backend():
+    needs_extra("cvxpy", "cvxpy")
+    from maneuver.plugins.backends.cvxpy_backend import CvxpyBackend
+
+    return CvxpyBackend()
 
 
 def _random_graph(rng: np.random.Generator, n: int, directed: bool):
@@ -45,43 +56,42 @@ def _check_walk(path, tails, heads, weights, start, dest, mandatory, cost) -> No
 @pytest.mark.parametrize("directed", [False, True])
 def test_connected_equals_closure_optimum(directed: bool) -> None:
     rng = np.random.default_rng(int(directed))
-    cvxpy_present = True
-    try:
-        import cvxpy  # noqa: F401
-    except ImportError:
-        cvxpy_present = False
-    for trial in range(12):
+    for _ in range(12):
         n = int(rng.integers(5, 11))
         tails, heads, weights, distances = _random_graph(rng, n, directed)
         start, dest = int(rng.integers(n)), int(rng.integers(n))
         others = [v for v in range(n) if v not in (start, dest)]
         mandatory = rng.choice(others, int(rng.integers(0, min(4, len(others)) + 1)), replace=False)
         terminals = [start, *mandatory.tolist(), dest]
-        expected = solve_closure_milp(distances[np.ix_(terminals, terminals)], Budget(10).start())
+        expected = solve_closure_milp(distances[np.ix_(terminals, terminals)], Budget(10).start(),
+                                      HIGHS)
         outcome = solve_flow_model(n, tails, heads, weights, start, dest, mandatory,
-                                   Budget(10).start())
+                                   Budget(10).start(), HIGHS)
         assert outcome.proven_optimal
         assert outcome.cost == pytest.approx(expected.cost)
         assert outcome.bound == pytest.approx(expected.cost)
         _check_walk(outcome.path, tails, heads, weights, start, dest, mandatory, outcome.cost)
         assert {"variables", "constraints", "seconds", "status"} <= set(outcome.stats)
-        if cvxpy_present and trial % 3 == 0:
-            through_cvxpy = solve_flow_model(n, tails, heads, weights, start, dest, mandatory,
-                                             Budget(10).start(), backend="cvxpy")
-            assert through_cvxpy.cost == pytest.approx(expected.cost)
-            assert through_cvxpy.proven_optimal
+        assert outcome.stats["backend"] == "highs"
 
 
-def test_cvxpy_backend_equals_highs() -> None:
-    pytest.importorskip("cvxpy")
-    rng = np.random.default_rng(9)
-    tails, heads, weights, _ = _random_graph(rng, 9, directed=True)
-    mandatory = np.array([2, 4, 6])
-    native = solve_flow_model(9, tails, heads, weights, 0, 8, mandatory, Budget(10).start())
-    modelled = solve_flow_model(9, tails, heads, weights, 0, 8, mandatory, Budget(10).start(),
-                                backend="cvxpy")
-    assert modelled.cost == pytest.approx(native.cost)
-    assert modelled.stats["backend"] == "cvxpy"
+@pytest.mark.parametrize("directed", [False, True])
+def test_cvxpy_backend_equals_highs(directed: bool) -> None:
+    cvxpy_backend = _cvxpy_backend()
+    rng = np.random.default_rng(9 + int(directed))
+    for _ in range(4):
+        n = int(rng.integers(6, 10))
+        tails, heads, weights, _ = _random_graph(rng, n, directed)
+        mandatory = rng.choice(np.arange(1, n - 1), 3, replace=False)
+        native = solve_flow_model(n, tails, heads, weights, 0, n - 1, mandatory,
+                                  Budget(10).start(), HIGHS)
+        modelled = solve_flow_model(n, tails, heads, weights, 0, n - 1, mandatory,
+                                    Budget(10).start(), cvxpy_backend)
+        assert native.proven_optimal and modelled.proven_optimal
+        assert modelled.cost == pytest.approx(native.cost)
+        assert modelled.bound == pytest.approx(native.bound)
+        _check_walk(modelled.path, tails, heads, weights, 0, n - 1, mandatory, modelled.cost)
+        assert modelled.stats["backend"] == "cvxpy"
 
 
 def _both_directions(edges):
@@ -95,11 +105,11 @@ def test_thesis_formulation_cannot_reenter_a_leaf() -> None:
     # path 0 - 1 - 2 with a mandatory leaf 3 hanging off 1: the walk uses 1-3 twice.
     tails, heads, weights = _both_directions([(0, 1, 1), (1, 2, 1), (1, 3, 5)])
     connected = solve_flow_model(4, tails, heads, weights, 0, 2, np.array([3]),
-                                 Budget(10).start())
+                                 Budget(10).start(), HIGHS)
     assert connected.proven_optimal and connected.cost == pytest.approx(12.0)
     assert connected.path == [0, 1, 3, 1, 2]
     thesis = solve_flow_model(4, tails, heads, weights, 0, 2, np.array([3]), Budget(10).start(),
-                              formulation="thesis")
+                              HIGHS, formulation="thesis")
     assert thesis.stats["status"] == "infeasible"
     assert thesis.path is None and not thesis.proven_optimal
 
@@ -109,12 +119,13 @@ def test_thesis_formulation_accepts_a_disconnected_triangle() -> None:
     edges = [(0, 1, 1), (1, 2, 50), (2, 3, 1), (3, 4, 1), (4, 5, 1), (5, 3, 1)]
     tails, heads, weights = _both_directions(edges)
     mandatory = np.array([3, 4, 5])
-    connected = solve_flow_model(6, tails, heads, weights, 0, 1, mandatory, Budget(10).start())
+    connected = solve_flow_model(6, tails, heads, weights, 0, 1, mandatory, Budget(10).start(),
+                                 HIGHS)
     assert connected.proven_optimal
     _check_walk(connected.path, tails, heads, weights, 0, 1, mandatory, connected.cost)
     assert connected.cost == pytest.approx(1 + 50 + 1 + 3 + 1 + 50)
     thesis = solve_flow_model(6, tails, heads, weights, 0, 1, mandatory, Budget(10).start(),
-                              formulation="thesis")
+                              HIGHS, formulation="thesis")
     assert thesis.stats["model_objective"] == pytest.approx(4.0)  # far too cheap
     assert thesis.stats["model_objective"] < connected.cost
     assert thesis.path is None and not thesis.proven_optimal
@@ -123,10 +134,10 @@ def test_thesis_formulation_accepts_a_disconnected_triangle() -> None:
 def test_start_equals_dest_and_no_mandatory() -> None:
     tails, heads, weights = _both_directions([(0, 1, 2), (1, 2, 3)])
     round_trip = solve_flow_model(3, tails, heads, weights, 0, 0, np.array([2]),
-                                  Budget(10).start())
+                                  Budget(10).start(), HIGHS)
     assert round_trip.cost == pytest.approx(10.0) and round_trip.path == [0, 1, 2, 1, 0]
     direct = solve_flow_model(3, tails, heads, weights, 0, 2, np.array([], dtype=int),
-                              Budget(10).start())
+                              Budget(10).start(), HIGHS)
     assert direct.cost == pytest.approx(5.0) and direct.path == [0, 1, 2]
 
 
@@ -134,15 +145,12 @@ def test_tiny_time_limit_is_not_proven_and_does_not_raise() -> None:
     rng = np.random.default_rng(4)
     tails, heads, weights, _ = _random_graph(rng, 10, directed=False)
     outcome = solve_flow_model(10, tails, heads, weights, 0, 9, np.arange(1, 9),
-                               Budget(1e-9).start())
+                               Budget(1e-9).start(), HIGHS)
     assert not outcome.proven_optimal
 
 
-def test_unknown_names_are_errors() -> None:
+def test_unknown_formulation_is_an_error() -> None:
     tails, heads, weights = _both_directions([(0, 1, 1)])
     with pytest.raises(ValueError, match="formulation"):
         solve_flow_model(2, tails, heads, weights, 0, 1, np.array([], dtype=int),
-                         Budget(1).start(), formulation="other")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="backend"):
-        solve_flow_model(2, tails, heads, weights, 0, 1, np.array([], dtype=int),
-                         Budget(1).start(), backend="other")  # type: ignore[arg-type]
+                         Budget(1).start(), HIGHS, formulation="other")  # type: ignore[arg-type]
