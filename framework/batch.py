@@ -2,7 +2,9 @@
 
 Benchmarks and data generation share this: rows already in the file (``previous``,
 from a ``--resume``) are kept, every new row is flushed as soon as its job returns,
-so an interrupted batch loses nothing it finished; progress is shown meanwhile.
+so an interrupted batch loses nothing it finished; progress is shown meanwhile.  On
+interruption (``KeyboardInterrupt``, an error in ``describe``) the executor's
+generator is closed at once, which cancels the jobs in flight and stops its workers.
 """
 
 from __future__ import annotations
@@ -37,10 +39,17 @@ def run_into_csv(executor: Executor, job: Callable[[Any], dict[str, Any]], jobs:
         writer.writeheader()
         writer.writerows(previous)
         handle.flush()
-        for _, row in executor.imap_unordered(job, todo):
-            writer.writerow(row)
-            handle.flush()
-            rows.append(row)
-            progress.advance(note=describe(row))
-    progress.close()
+        outputs = executor.imap_unordered(job, todo)
+        try:
+            for _, row in outputs:
+                writer.writerow(row)
+                handle.flush()
+                rows.append(row)
+                progress.advance(note=describe(row))
+        finally:
+            # stop the executor's workers now, not when the generator is collected
+            close = getattr(outputs, "close", None)
+            if close is not None:
+                close()
+            progress.close()
     return rows

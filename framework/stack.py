@@ -21,6 +21,7 @@ from maneuver.config import (
     parse_stack_text,
 )
 from maneuver.errors import ConfigError, PluginError, UnknownComponentError
+from maneuver.executors import build_executor
 from maneuver.options import build_options
 from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.protocols import Executor
@@ -269,11 +270,10 @@ class Stack:
     def executor(self) -> Executor | None:
         """The stack's ``[executor]`` (``None`` without one), built from the registry."""
         choice = self.config.one("executor")
-        if choice is None or self.executor_spec is None:
+        if choice is None:
             return None
-        options = build_options(self.executor_spec.config, choice.options,
-                                source=self.config.source, table=choice.table)
-        return self.executor_spec.factory(options)
+        return build_executor(self.host, choice.name, choice.options,
+                              source=self.config.source)
 
     def solve_many(self, instances: Sequence[Any], budget: Budget | None = None,
                    executor: Executor | None = None) -> Iterator[tuple[int, Result]]:

@@ -4,25 +4,39 @@ Jobs are plain picklable functions of their inputs, so the same batch runs on
 :class:`LocalExecutor` or on a Dask cluster without changing callers.  Results
 arrive as jobs finish (``imap_unordered``): a caller that saves each one at once
 keeps everything done so far if the batch is interrupted.
+
+A worker process that dies (a crash, ``os._exit``, the out-of-memory killer)
+breaks the whole ``ProcessPoolExecutor``: every job in flight in it fails with
+``BrokenProcessPool``, though only one caused it.  Those jobs, and only those, are
+retried once, each in a fresh pool of its own (``workers`` of them at a time), so
+the retry tells the culprit apart: a job that breaks its own pool as well raises
+:class:`~maneuver.executors.JobLostError`, once the other retries are done.  The
+batch then goes on in a fresh shared pool.  Outputs finished before a break are
+kept.  With one worker, jobs run in this process, unprotected.
+
+No thesis section: infrastructure.
 """
 
 from __future__ import annotations
 
 import os
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+from maneuver.executors import JobLostError
 from maneuver.progress import Progress
 
 JobT = TypeVar("JobT")
 OutT = TypeVar("OutT")
 
-
 @dataclass(frozen=True)
 class LocalExecutorConfig:
-    """``workers``: processes to use (0 = one per CPU; 1 = run in this process)."""
+    """``workers``: processes to use (0 = one per CPU; 1 = run in this process);
+    ``max_pending``: jobs handed to the pool at once (0 = four per worker)."""
 
     workers: int = 0
     progress: bool = True
@@ -31,6 +45,14 @@ class LocalExecutorConfig:
     def __post_init__(self) -> None:
         if self.workers < 0:
             raise ValueError(f"workers must be >= 0, got {self.workers}")
+        if self.max_pending < 0:
+            raise ValueError(f"max_pending must be >= 0, got {self.max_pending}")
+
+
+def _broke(future: Future[Any]) -> bool:
+    """True when ``future`` failed because its pool broke (not by its job's error)."""
+    return (future.done() and not future.cancelled()
+            and isinstance(future.exception(), BrokenProcessPool))
 
 
 class LocalExecutor:
@@ -56,31 +78,12 @@ class LocalExecutor:
                     progress.advance()
                     yield index, output
                 return
-            yield from self._pool(fn, job_list, progress)
+            for index, output in _PoolRun(fn, job_list, self.workers,
+                                          self.config.max_pending).outputs():
+                progress.advance()
+                yield index, output
         finally:
             progress.close()
-
-    def _pool(self, fn: Callable[[JobT], OutT], job_list: list[JobT],
-              progress: Progress) -> Iterator[tuple[int, OutT]]:
-        window = self.config.max_pending or 4 * self.workers
-        pool = ProcessPoolExecutor(max_workers=self.workers)
-        pending: dict[Future[Any], int] = {}
-        next_job = 0
-        try:
-            while next_job < len(job_list) or pending:
-                while next_job < len(job_list) and len(pending) < window:
-                    pending[pool.submit(fn, job_list[next_job])] = next_job
-                    next_job += 1
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    index = pending.pop(future)
-                    output = future.result()
-                    progress.advance()
-                    yield index, output
-        finally:
-            for future in pending:
-                future.cancel()
-            pool.shutdown(wait=True, cancel_futures=True)
 
     def map(self, fn: Callable[[JobT], OutT], jobs: Iterable[JobT], *,
             label: str = "") -> list[OutT]:
@@ -90,3 +93,105 @@ class LocalExecutor:
         for index, output in self.imap_unordered(fn, job_list, label=label):
             outputs[index] = output
         return outputs
+
+
+class _PoolRun:
+    """One batch on a process pool: a window of jobs in flight, recovery after a break."""
+
+    def __init__(self, fn: Callable[[Any], Any], job_list: list[Any], workers: int,
+                 max_pending: int) -> None:
+        self.fn = fn
+        self.job_list = job_list
+        self.workers = workers
+        self.window = max_pending or 4 * workers
+        self.queue: deque[int] = deque(range(len(job_list)))
+        self.pending: dict[Future[Any], int] = {}
+        self.pool: ProcessPoolExecutor | None = None
+        self.empty_breaks = 0  # breaks in a row with no job in flight
+
+    def outputs(self) -> Iterator[tuple[int, Any]]:
+        """``(index, output)`` as jobs finish; every pool is shut down however this ends."""
+        try:
+            while self.queue or self.pending:
+                if self.pool is None:
+                    self.pool = ProcessPoolExecutor(max_workers=self.workers)
+                if self._fill():
+                    finished, _ = wait(self.pending, return_when=FIRST_COMPLETED)
+                    if not any(_broke(future) for future in finished):
+                        for future in finished:
+                            index = self.pending.pop(future)
+                            yield index, future.result()
+                        continue
+                yield from self._recover()
+        finally:
+            self._shutdown()
+
+    def _fill(self) -> bool:
+        """Hand queued jobs to the pool up to the window; False if the pool broke."""
+        assert self.pool is not None
+        while self.queue and len(self.pending) < self.window:
+            index = self.queue.popleft()
+            try:
+                future = self.pool.submit(self.fn, self.job_list[index])
+            except BrokenProcessPool:
+                self.queue.appendleft(index)  # never in flight
+                return False
+            self.pending[future] = index
+        return True
+
+    def _recover(self) -> Iterator[tuple[int, Any]]:
+        """After a break: keep what finished, retry once, in isolation, what was in flight."""
+        self._shutdown()
+        finished, in_flight = [], []
+        for future, index in sorted(self.pending.items(), key=lambda item: item[1]):
+            if future.cancelled():
+                self.queue.appendleft(index)  # never started
+            elif _broke(future):
+                in_flight.append(index)
+            else:
+                finished.append((index, future))
+        self.pending.clear()
+        self.empty_breaks = 0 if in_flight or finished else self.empty_breaks + 1
+        if self.empty_breaks > 2:
+            raise JobLostError("the process pool broke three times before running any job")
+        for index, future in finished:
+            yield index, future.result()  # a job's own error propagates as before
+        yield from self._isolated(in_flight)
+
+    def _isolated(self, indices: list[int]) -> Iterator[tuple[int, Any]]:
+        """Run each job in a pool of its own (``workers`` at a time): a job whose pool
+        breaks is the one that kills its process, and is lost."""
+        queue = deque(indices)
+        running: dict[Future[Any], tuple[int, ProcessPoolExecutor]] = {}
+        lost: list[int] = []
+        try:
+            while queue or running:
+                while queue and len(running) < self.workers:
+                    index = queue.popleft()
+                    pool = ProcessPoolExecutor(max_workers=1)
+                    running[pool.submit(self.fn, self.job_list[index])] = (index, pool)
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in sorted(finished, key=lambda f: running[f][0]):
+                    index, pool = running.pop(future)
+                    pool.shutdown(wait=True)
+                    if _broke(future):
+                        lost.append(index)
+                    else:
+                        yield index, future.result()
+        finally:
+            for future, (_, pool) in running.items():
+                future.cancel()
+                pool.shutdown(wait=True, cancel_futures=True)
+        if lost:
+            raise JobLostError(
+                f"job(s) {', '.join(map(str, sorted(lost)))} of {len(self.job_list)} killed "
+                "their worker process twice (a crash, os._exit or the out-of-memory "
+                "killer): in flight when a pool broke, then alone in a fresh one")
+
+    def _shutdown(self) -> None:
+        if self.pool is None:
+            return
+        for future in self.pending:
+            future.cancel()
+        self.pool.shutdown(wait=True, cancel_futures=True)
+        self.pool = None

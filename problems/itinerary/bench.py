@@ -26,6 +26,7 @@ from typing import Any
 
 from maneuver.batch import read_rows, run_into_csv
 from maneuver.budget import Budget
+from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Graph, Mission
@@ -101,8 +102,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stacks", default=",".join(TABLE_A_STACKS),
                         help="stacks measured in table A")
     parser.add_argument("--seed", type=int, default=2024)
-    parser.add_argument("--workers", type=int, default=1,
-                        help="parallel solves (1 keeps timings comparable)")
+    add_executor_arguments(parser, default_workers=1)
     parser.add_argument("--out", type=Path, default=Path("bench-out/itinerary"))
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
@@ -308,8 +308,7 @@ def plot(summary: dict, path_a: Path, path_b: Path) -> bool:
 
 def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, print beside the thesis, write CSV and PNG."""
-    from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
-
+    executor = executor_from_args(args, host, defaults={"progress": False})
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / "itinerary.csv"
     previous = read_rows(csv_path) if args.resume else []
@@ -321,7 +320,6 @@ def run(args: argparse.Namespace, host: Any) -> int:
         jobs += table_b_jobs(args)
     todo = [job for job in jobs if (job.table, job.graph_name, job.k, job.instance, job.stack)
             not in done]
-    executor = LocalExecutor(LocalExecutorConfig(workers=args.workers, progress=False))
     rows = run_into_csv(executor, run_job, todo, csv_path, CSV_FIELDS, previous=previous,
                         label="bench itinerary",
                         describe=lambda row: f"{row['stack']} |M|={row['k']}")

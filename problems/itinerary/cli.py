@@ -44,14 +44,18 @@ def _json_object(path: Path) -> dict[str, Any] | None:
 
 
 def recognizes(*paths: Path) -> bool:
-    """A mission file (a JSON object with ``graph`` and ``start``), or a graph file and
-    an instance file (a JSON object with ``start``): what :func:`load_instance` reads."""
+    """A mission file (a JSON object with a ``graph``), or a graph file and an instance
+    file (a JSON object with ``start``, ``dest`` or ``mandatory``): what
+    :func:`load_instance` reads.  Lenient on purpose: the loader then names the field
+    that is wrong."""
     if len(paths) not in (1, 2):
         return False
     last = _json_object(Path(paths[-1]))
-    if last is None or "start" not in last:
+    if last is None:
         return False
-    return len(paths) == 2 or "graph" in last
+    if len(paths) == 1:
+        return "graph" in last
+    return any(key in last for key in ("start", "dest", "mandatory"))
 
 
 def _seconds(value: Any) -> str:

@@ -195,7 +195,7 @@ def test_event_hooks_fire_once_per_solve(tmp_path):
 
 
 def test_unknown_names_suggest_the_closest(pm):
-    with pytest.raises(UnknownComponentError, match=r"did you mean 'local'\? known: local"):
+    with pytest.raises(UnknownComponentError, match=r"did you mean 'local'\? known: .*local"):
         pm.registry.get(ExecutorSpec, "locale")
     with pytest.raises(UnknownComponentError, match="unknown stack"):
         resolve_stack("itinerary/dpp", pm)

@@ -1,11 +1,17 @@
-"""The local executor: order, pool, interruption, progress."""
+"""The local executor: order, pool, dying workers, interruption, progress."""
 
 from __future__ import annotations
 
 import io
+import multiprocessing
+import os
+import time
+from pathlib import Path
 
 import pytest
 
+from maneuver.batch import read_rows, run_into_csv
+from maneuver.executors import JobLostError
 from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
 from maneuver.progress import Progress
 
@@ -50,3 +56,77 @@ def test_progress_prints_counts_to_a_log():
     lines = stream.getvalue().splitlines()
     assert lines[-1].startswith("gen: 4/4")
     assert len(lines) <= 5
+
+
+# -- worker processes that die -------------------------------------------------------------
+
+def die_once(job: tuple[int, str]) -> int:
+    """Job 3 kills its process on its first attempt (a marker file says it was tried)."""
+    number, marker = job
+    if number == 3 and not os.path.exists(marker):
+        Path(marker).touch()
+        os._exit(1)
+    return number * number
+
+
+def always_die(number: int) -> int:
+    if number == 3:
+        os._exit(1)
+    return number
+
+
+def test_a_dying_worker_loses_only_its_jobs_which_are_retried(tmp_path):
+    executor = LocalExecutor(LocalExecutorConfig(workers=2, progress=False))
+    marker = str(tmp_path / "tried")
+    assert executor.map(die_once, [(i, marker) for i in range(12)]) == [i * i for i in range(12)]
+    assert os.path.exists(marker)
+    assert multiprocessing.active_children() == []
+
+
+def test_a_job_that_kills_its_worker_twice_is_named(tmp_path):
+    executor = LocalExecutor(LocalExecutorConfig(workers=2, progress=False))
+    done = {}
+    with pytest.raises(JobLostError, match=r"job\(s\) 3 of 10 killed their worker process"):
+        for index, output in executor.imap_unordered(always_die, range(10)):
+            done[index] = output
+    assert all(done[i] == i for i in done) and 3 not in done
+    assert multiprocessing.active_children() == []
+
+
+def slow_square(x: int) -> int:
+    time.sleep(0.05)
+    return x * x
+
+
+def test_closing_the_generator_stops_every_worker():
+    executor = LocalExecutor(LocalExecutorConfig(workers=2, progress=False))
+    outputs = executor.imap_unordered(slow_square, range(40))
+    first = [next(outputs), next(outputs)]
+    outputs.close()
+    assert all(out == i * i for i, out in first)
+    assert multiprocessing.active_children() == []
+
+
+def row_of(number: int) -> dict[str, int]:
+    time.sleep(0.05)
+    return {"job": number, "square": number * number}
+
+
+def test_an_interrupted_batch_keeps_its_finished_rows(tmp_path):
+    executor = LocalExecutor(LocalExecutorConfig(workers=2, progress=False))
+    path = tmp_path / "out.csv"
+    seen = []
+
+    def interrupt_after_two(row):
+        seen.append(row)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+        return ""
+
+    with pytest.raises(KeyboardInterrupt):
+        run_into_csv(executor, row_of, range(40), path, ("job", "square"),
+                     describe=interrupt_after_two)
+    kept = read_rows(path)
+    assert [int(r["job"]) for r in kept] == [r["job"] for r in seen]
+    assert all(int(r["square"]) == int(r["job"]) ** 2 for r in kept)
+    assert multiprocessing.active_children() == []

@@ -85,8 +85,20 @@ class ZetaNodeBound(PerSetNodeBound):
             vector[terminals[0]] = sub[0, 1]
             return vector.tolist()
         pairs = pair_in_out_minimum(sub)[:-1]
-        vector[terminals[:-1]] = 0.5 * (exits + entry_dest + pairs.sum() - pairs)
+        vector[terminals[:-1]] = 0.5 * (exits + entry_dest + _sum_of_others(pairs))
         return vector.tolist()
+
+
+def _sum_of_others(values: np.ndarray) -> np.ndarray:
+    """``sum(values) - values[i]`` for every ``i``, exact when some values are ``inf``
+    (a terminal that cannot be entered and left within ``D``: no finite completion;
+    ``inf - inf`` would give ``nan``, which prunes nothing)."""
+    finite = np.isfinite(values)
+    finite_sum = float(values[finite].sum())
+    infinite = int((~finite).sum())
+    others = np.where(finite, finite_sum - np.where(finite, values, 0.0), finite_sum)
+    others[(infinite - (~finite)) > 0] = np.inf
+    return others
 
 
 class MinimumSpanningTreeNodeBound(PerSetNodeBound):

@@ -17,10 +17,10 @@ def flow_stack(pm, backend: str) -> Stack:
 
 def test_every_backend_agrees(pm):
     backends = [entry.spec.name for entry in pm.registry.entries("backend")
-                if entry.spec.available and entry.spec.capability == "milp"]
+                if entry.spec.available and "milp" in entry.spec.capabilities]
     assert "highs" in backends
     if "cvxpy" not in backends:
-        pytest.skip("cvxpy is not installed: pip install 'maneuver[cvxpy]'")
+        pytest.skip("needs the 'cvxpy' extra: pip install 'maneuver[cvxpy]'")
     stacks = {name: flow_stack(pm, name) for name in backends}
     reference = load_stack("itinerary/dp", host=pm)
     checked = 0

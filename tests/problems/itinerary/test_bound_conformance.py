@@ -42,9 +42,14 @@ def cases(seed: int, count: int):
 
 
 def _states(size: int, rng: np.random.Generator):
+    """``(current, remaining)`` pairs a search-tree node can stand for: the start only
+    at the root (nothing visited), a mandatory terminal with any set left."""
     mandatory = np.arange(1, size - 1)
     while True:
         current = int(rng.integers(0, size - 1))
+        if current == 0:
+            yield 0, mandatory
+            continue
         pool = mandatory[mandatory != current]
         chosen = rng.choice(pool, size=int(rng.integers(0, pool.size + 1)), replace=False) \
             if pool.size else pool

@@ -222,4 +222,4 @@ def test_a_backend_of_the_wrong_kind_is_refused(tmp_path, mission_file):
     stack = write(tmp_path / "s.toml",
                   'problem = "itinerary"\n[solver]\nname = "flow"\n[backend]\nname = "stn"\n')
     one_line_error(run("solve", str(mission_file), "--stack", str(stack)),
-                   "needs a milp backend", "highs")
+                   "needs a backend with milp", "'stn' lacks", "highs")

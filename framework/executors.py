@@ -1,0 +1,140 @@
+"""Choosing the executor that runs a batch of independent jobs.
+
+Batch work (benchmarks, data generation) never names an executor class: it asks
+the registry for the one the user chose, by name, with options checked against
+the executor's config dataclass like any stack table.  On the command line that is
+``--executor NAME`` (default ``local``) and ``--executor-option KEY=VALUE``
+(repeatable; the value is read as a TOML value, so ``workers=4`` is an integer and
+``address=tcp://host:8786`` a string); ``--workers N`` stays as a shortcut for
+``--executor-option workers=N``.
+
+No thesis section: executors are infrastructure, not part of the methods.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tomllib
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+from maneuver.errors import ConfigError, ManeuverError
+from maneuver.options import build_options
+from maneuver.protocols import Executor
+
+DEFAULT_EXECUTOR = "local"
+OPTION_FLAG = "--executor-option"
+#: The ``args`` attribute where :func:`add_executor_arguments` keeps the caller's
+#: default worker count (applied when neither ``--workers`` nor an option gives one).
+_DEFAULT_WORKERS = "executor_default_workers"
+#: A value starting with one of these is meant as TOML and must parse as TOML.
+_TOML_OPENERS = ('"', "'", "[", "{")
+
+
+class JobLostError(ManeuverError):
+    """A job whose worker process died on every attempt (a crash, ``os._exit``, the
+    out-of-memory killer): the batch stops, with every finished output kept."""
+
+
+def build_executor(host: Any, name: str, options: Mapping[str, Any], *, source: str,
+                   defaults: Mapping[str, Any] | None = None) -> Executor:
+    """The executor ``name`` of the registry, configured by ``options``.
+
+    ``options`` are checked against the executor's config dataclass (unknown key or
+    wrong type: a :class:`~maneuver.errors.ConfigError` naming ``source`` and the
+    key).  ``defaults`` are the caller's preferences (``progress=False`` where the
+    caller shows its own progress): each applies only where the executor's config
+    has that field and ``options`` do not set it, so any executor accepts them.
+    """
+    spec = host.registry.lookup("executor", name)
+    fields = {field.name for field in dataclasses.fields(spec.config)} \
+        if dataclasses.is_dataclass(spec.config) else set()
+    merged = {key: value for key, value in (defaults or {}).items()
+              if key in fields and key not in options}
+    merged.update(options)
+    config = build_options(spec.config, merged, source=source, table="executor")
+    return spec.factory(config)
+
+
+def parse_option(text: str, *, source: str = OPTION_FLAG) -> tuple[str, Any]:
+    """``KEY=VALUE`` -> ``(key, value)``, the value read as a TOML value.
+
+    A value that is not TOML is taken as a bare string (``address=tcp://h:8786``),
+    unless it opens like TOML (a quote, ``[`` or ``{``): then it must parse.
+    """
+    key, sep, raw = text.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not sep or not key.isidentifier() or not raw:
+        raise ConfigError("expected KEY=VALUE, e.g. workers=4", source=source, value=text)
+    try:
+        document = tomllib.loads(f"value = {raw}")
+    except tomllib.TOMLDecodeError:
+        if raw.startswith(_TOML_OPENERS) or "\n" in raw:
+            raise ConfigError("the value is not a TOML value", source=source,
+                              field=f"executor.{key}", value=raw) from None
+        return key, raw
+    if set(document) != {"value"}:
+        raise ConfigError("the value is not one TOML value", source=source,
+                          field=f"executor.{key}", value=raw)
+    return key, document["value"]
+
+
+def parse_options(texts: Iterable[str], *, source: str = OPTION_FLAG) -> dict[str, Any]:
+    """Every ``KEY=VALUE`` of ``texts``; a key given twice is refused."""
+    options: dict[str, Any] = {}
+    for text in texts:
+        key, value = parse_option(text, source=source)
+        if key in options:
+            raise ConfigError("option given twice", source=source, field=f"executor.{key}",
+                              value=text)
+        options[key] = value
+    return options
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser, *,
+                           default_workers: int | None = None) -> None:
+    """``--executor``, ``--executor-option`` and the ``--workers`` shortcut.
+
+    ``default_workers`` is the worker count used when neither ``--workers`` nor
+    ``--executor-option workers=N`` is given (``None``: the executor's own default).
+    """
+    parser.add_argument("--executor", default=DEFAULT_EXECUTOR, metavar="NAME",
+                        help="where the jobs run (see 'maneuver plugins'): "
+                             f"default {DEFAULT_EXECUTOR!r}; 'dask' for a Dask cluster")
+    parser.add_argument(OPTION_FLAG, dest="executor_option", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="an option of the executor, value in TOML "
+                             "(repeatable), e.g. workers=4 or address=tcp://host:8786")
+    default = "the executor's default" if default_workers is None else default_workers
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help=f"parallel jobs (default {default}; 1 keeps timings "
+                             f"comparable): short for {OPTION_FLAG} workers=N")
+    parser.set_defaults(**{_DEFAULT_WORKERS: default_workers})
+
+
+def executor_from_args(args: argparse.Namespace, host: Any = None, *,
+                       defaults: Mapping[str, Any] | None = None) -> Executor:
+    """The executor chosen by the options of :func:`add_executor_arguments`.
+
+    ``host`` defaults to a fresh plugin host; ``defaults`` as in
+    :func:`build_executor` (the ``--workers`` default joins them).
+    """
+    options = parse_options(getattr(args, "executor_option", None) or [])
+    workers = getattr(args, "workers", None)
+    if workers is not None:
+        if "workers" in options and options["workers"] != workers:
+            raise ConfigError(f"--workers {workers} and {OPTION_FLAG} "
+                              f"workers={options['workers']!r} disagree; give one",
+                              source=OPTION_FLAG, field="executor.workers")
+        options["workers"] = workers
+    preferred = dict(defaults or {})
+    default_workers = getattr(args, _DEFAULT_WORKERS, None)
+    if default_workers is not None:
+        preferred.setdefault("workers", default_workers)
+    if host is None:
+        from maneuver.plugin_host import build_plugin_host
+
+        host = build_plugin_host()
+    name = getattr(args, "executor", None) or DEFAULT_EXECUTOR
+    return build_executor(host, name, options, source=OPTION_FLAG, defaults=preferred)
