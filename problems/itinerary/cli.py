@@ -9,14 +9,18 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
+from maneuver.problems.itinerary.instance_batches import (
+    InstanceJob,
+    generate_for_graph,
+    output_folders,
+)
 from maneuver.problems.itinerary.io import (
     read_graph,
     read_instance,
     read_mission,
     write_graph,
-    write_instance,
-    write_mission,
 )
 from maneuver.problems.itinerary.model import Mission
 from maneuver.result import Result, Status
@@ -104,7 +108,9 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     graph.add_argument("-o", "--output", type=Path, required=True,
                        help="graph file (.json node-link, .graphml or .edgelist)")
     instances = what.add_parser("instances", help="missions on a graph")
-    instances.add_argument("--graph", type=Path, required=True)
+    instances.add_argument("--graph", type=Path, required=True, nargs="+",
+                           help="graph file(s); with several, one folder per graph under "
+                                "--output, generated in parallel on the executor")
     instances.add_argument("--method", choices=["algorithm1", "uniform"], default="algorithm1")
     instances.add_argument("--gamma", type=int, default=1,
                            help="Algorithm 1: instances per start-destination pair")
@@ -115,6 +121,7 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     instances.add_argument("--missions", action="store_true",
                            help="write self-contained mission files (graph included)")
     instances.add_argument("-o", "--output", type=Path, required=True, help="folder")
+    add_executor_arguments(instances)
 
 
 def generate(args: argparse.Namespace, host: Any = None) -> int:
@@ -133,25 +140,16 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
         write_graph(graph, args.output)
         print(f"wrote {args.output}: {graph.n} nodes, {graph.m} edges")
         return 0
-    graph = read_graph(args.graph)
-    try:
-        if args.method == "algorithm1":
-            missions = generators.algorithm1_instances(graph, args.gamma, args.mandatory,
-                                                       seed=args.seed)
-        else:
-            missions = generators.uniform_instances(graph, args.count, args.mandatory,
-                                                    seed=args.seed)
-    except ValueError as exc:
-        raise InputError(str(exc), field="--mandatory", value=args.mandatory) from exc
-    args.output.mkdir(parents=True, exist_ok=True)
-    for number, mission in enumerate(missions):
-        path = args.output / f"{'mission' if args.missions else 'instance'}-{number:05d}.json"
-        if args.missions:
-            write_mission(mission, path)
-        else:
-            write_instance(mission, path)
-    print(f"wrote {len(missions)} {'missions' if args.missions else 'instances'} "
-          f"to {args.output}")
+    graphs = [Path(path) for path in args.graph]
+    folders = output_folders(graphs, args.output)
+    executor = executor_from_args(args, host, defaults={"progress": len(graphs) > 1})
+    jobs = [InstanceJob(read_graph(path), str(path), args.method, args.gamma, args.count,
+                        args.mandatory, args.seed, args.missions, folder)
+            for path, folder in zip(graphs, folders, strict=True)]
+    kind = "missions" if args.missions else "instances"
+    for _, (folder, written) in executor.imap_unordered(generate_for_graph, jobs,
+                                                         label="generate"):
+        print(f"wrote {written} {kind} to {folder}", flush=True)
     return 0
 
 
