@@ -1,1 +1,21 @@
-"""Disjunctive temporal networks with uncertainty: R-TDC strategies (thesis ch. 6)."""
+"""Disjunctive temporal networks with uncertainty: R-TDC strategies (thesis ch. 6).
+
+"Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
+autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+Its sections, definitions, algorithms, figures and listings are what every "§",
+"Definition", "Algorithm", "Figure" and "Listing" of this package refers to.
+
+The folder by role:
+
+- :mod:`.model` (the DTNU of Definition 1), :mod:`.instance_checks` (is a DTNU well
+  formed), :mod:`.status` (the statuses of a DTNU result), :mod:`.generator` (the
+  random DTNUs of §6.2.5);
+- :mod:`.formats`: reading and writing DTNU files;
+- :mod:`.search`: the R-TDC tree search and the strong-controllability check;
+- :mod:`.strategies`: the strategy of Definition 4 and its text form (Listing 6.1);
+- :mod:`.execution`: the independent controller that executes a strategy, and the
+  strategy validator built on it;
+- :mod:`.scenarios`: the perroquet maneuver (§1.1.3, §6.3);
+- :mod:`.solver` (the search as a stack component), :mod:`.plugin`, :mod:`.cli`,
+  :mod:`.bench` and :mod:`.thesis_figures`: the framework side.
+"""

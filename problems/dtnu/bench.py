@@ -29,9 +29,11 @@ from typing import Any, TextIO
 from maneuver.batch import read_rows, run_into_csv
 from maneuver.budget import Budget
 from maneuver.errors import InputError
+from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
-from maneuver.problems.dtnu.io import EXAMPLES, read_dtnus
+from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnus
 from maneuver.problems.dtnu.model import DTNU
+from maneuver.problems.dtnu.status import DtnuStatus as Status
 from maneuver.problems.dtnu.thesis_figures import (
     BENCHMARKS,
     FIGURE_6_6,
@@ -39,7 +41,6 @@ from maneuver.problems.dtnu.thesis_figures import (
     TARGET_SECONDS,
     THESIS_SOLVER_OF_STACK,
 )
-from maneuver.result import Status
 
 ENVIRONMENT_VARIABLE = "MANEUVER_DTNU_BENCHMARKS"
 REPOSITORY_ROOT = Path(__file__).resolve().parents[2]
@@ -109,8 +110,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(default: the thesis' 30/60/180 s for B1/B2/B3)")
     parser.add_argument("--stacks", default=",".join(DEFAULT_STACKS),
                         help="comma-separated stacks, e.g. dtnu/ts,dtnu/ts-plain")
-    parser.add_argument("--workers", type=int, default=1,
-                        help="parallel solves (1 keeps timings comparable)")
+    add_executor_arguments(parser, default_workers=1)
     parser.add_argument("--out", type=Path, default=Path("bench-out/dtnu"))
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
@@ -349,8 +349,7 @@ def solve_example(stack_name: str, host: Any, out: list[TextIO]) -> bool:
 
 def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, print beside the thesis, write CSV, report and PNGs."""
-    from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
-
+    executor = executor_from_args(args, host, defaults={"progress": False})
     names, stacks = selected(args)
     jobs = make_jobs(args)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -361,7 +360,6 @@ def run(args: argparse.Namespace, host: Any) -> int:
     previous = read_rows(csv_path) if args.resume else []
     done = {_key(row) for row in previous}
     todo = [job for job in jobs if _key(job) not in done]
-    executor = LocalExecutor(LocalExecutorConfig(workers=args.workers, progress=False))
     rows = run_into_csv(executor, run_job, todo, csv_path, CSV_FIELDS, previous=previous,
                         label="bench dtnu",
                         describe=lambda row: f"{row['benchmark']} #{row['instance']} "

@@ -8,7 +8,7 @@ from typing import Any
 
 from maneuver.budget import Budget
 from maneuver.errors import InputError
-from maneuver.problems.dtnu.io import read_dtnus
+from maneuver.problems.dtnu.formats.io import read_dtnus
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.result import Result
 

@@ -28,8 +28,8 @@ from fractions import Fraction
 
 import numpy as np
 
+from maneuver.problems.dtnu.instance_checks import validate
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.validation import validate
 
 __all__ = ["GeneratorConfig", "generate_dtnu", "generate_dtnus"]
 

@@ -25,8 +25,8 @@ from collections.abc import Container, Iterable, Sequence
 from fractions import Fraction
 
 from maneuver.errors import InputError
+from maneuver.plugins.backends.temporal.time_values import Time, time_to_json, to_time
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.time_values import Time, time_to_json, to_time
 
 __all__ = [
     "build_dtnu",
@@ -57,7 +57,8 @@ def _describe_item(kind: str, index: int, label: str) -> str:
 
 
 def _is_exact_time(value: object) -> bool:
-    """A Fraction, or one of the float infinities (the :mod:`time_values` contract)."""
+    """A Fraction, or one of the float infinities (the contract of
+    :mod:`~maneuver.plugins.backends.temporal.time_values`)."""
     if isinstance(value, Fraction):
         return True
     return isinstance(value, float) and math.isinf(value)

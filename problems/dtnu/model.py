@@ -7,7 +7,7 @@ its own ``d`` after ``a`` is scheduled, ``d`` in one of the intervals).
 
 A conjunct is ``v_j - v_i ∈ [x, y]`` (a *difference* conjunct) or ``v ∈ [x, y]``
 (a *unary* conjunct, absolute time, ``i`` is ``None``).  Bounds are exact
-:mod:`~maneuver.problems.dtnu.time_values` times, ``-inf``/``+inf`` allowed.
+:mod:`~maneuver.plugins.backends.temporal.time_values` times, ``-inf``/``+inf`` allowed.
 Timepoints are named by strings; a DTNU keeps them in a fixed order
 (``timepoints`` = controllables then uncontrollables) so that indices are stable.
 """
@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from maneuver.problems.dtnu.time_values import Time
+from maneuver.plugins.backends.temporal.time_values import Time
 
 
 @dataclass(frozen=True)
@@ -67,8 +67,8 @@ class ContingencyLink:
 class DTNU:
     """A disjunctive temporal network with uncertainty.
 
-    File readers and :func:`maneuver.problems.dtnu.validation.build_dtnu` validate what
-    they build (:func:`~maneuver.problems.dtnu.validation.validate`); a ``DTNU(...)``
+    File readers and :func:`maneuver.problems.dtnu.instance_checks.build_dtnu` validate what
+    they build (:func:`~maneuver.problems.dtnu.instance_checks.validate`); a ``DTNU(...)``
     built by hand is not checked until it is passed to ``validate``.
     """
 

@@ -6,12 +6,13 @@ from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
 from maneuver.problems.dtnu import cli
-from maneuver.problems.dtnu.solver_component import (
+from maneuver.problems.dtnu.solver import (
     TreeSearchOptions,
     TreeSearchSolver,
     creation_order,
     progress_first,
 )
+from maneuver.problems.dtnu.status import STATUSES
 from maneuver.specs import BenchmarkSpec, CommandSpec, HeuristicSpec, ProblemSpec, SolverSpec
 
 PROBLEM = "dtnu"
@@ -29,6 +30,7 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         stacks_package="maneuver.problems.dtnu.stacks",
         default_stack="ts",
         format_result=cli.format_result,
+        statuses=STATUSES,
     )]
 
 
@@ -36,13 +38,15 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
 def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """The R-TDC tree search."""
     return [SolverSpec(name="rtdc", factory=TreeSearchSolver, config=TreeSearchOptions,
-                       applies_to=ONLY, uses=("backend", "heuristics"), backend_capability="dtn",
+                       applies_to=ONLY, uses=("backend", "heuristics"),
+                       backend_capabilities=("dtn",), default_backend="dtn_auto",
                        summary="R-TDC tree search (Algorithm 4) with validated strategies")]
 
 
 @hookimpl
 def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
-    """Orders of the d-OR children (the MPNN of §6.2.4 is one more)."""
+    """Orders of the d-OR children (the MPNN of §6.2.4 is one more): components with
+    ``prepare(compiled_dtnu)`` (:class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`)."""
     return [
         HeuristicSpec(name="progress_first", factory=progress_first, applies_to=ONLY,
                       summary="schedules that satisfy constraints first, then the wait"),

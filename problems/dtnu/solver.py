@@ -1,9 +1,15 @@
-"""The R-TDC tree search as a stack component (thesis §6.2).
+"""The R-TDC tree search as a stack component (thesis §6.2), and the factories of
+its d-OR child orders (the ``[[heuristics]]`` of a DTNU stack).
+
+The leaf backend is ``components.backend``: the solver's spec declares
+``default_backend = "dtn_auto"``, so the stack builds that one when the stack file
+names none, and ``backend_capabilities = ("dtn",)``, so it refuses a backend that
+cannot solve DTN leaves.
 
 Every strategy the search finds is replayed by the independent executor against
 sampled and extreme realizations of the uncontrollable timepoints
-(:mod:`maneuver.problems.dtnu.validator`) before it is reported: a strategy the
-validator rejects is never reported ``controllable``.
+(:mod:`maneuver.problems.dtnu.execution.strategy_validator`) before it is reported:
+a strategy the validator rejects is never reported ``controllable``.
 """
 
 from __future__ import annotations
@@ -13,17 +19,16 @@ from dataclasses import dataclass
 from typing import Any
 
 from maneuver.budget import Budget, Deadline
+from maneuver.errors import ConfigError
+from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.ordering import CreationOrder, ProgressFirstOrder
-from maneuver.problems.dtnu.rtdc import solve_rtdc
-from maneuver.problems.dtnu.strategy_text import render_strategy
-from maneuver.problems.dtnu.validator import validate_strategy
+from maneuver.problems.dtnu.search.ordering import CreationOrder, ProgressFirstOrder
+from maneuver.problems.dtnu.search.rtdc import solve_rtdc
+from maneuver.problems.dtnu.status import DtnuStatus
+from maneuver.problems.dtnu.strategies.text import render_strategy
 from maneuver.protocols import SolveContextLike
-from maneuver.result import Result, Status
+from maneuver.result import Result
 from maneuver.stack import SolverComponents
-
-STATUS = {"controllable": Status.CONTROLLABLE, "not_controllable": Status.NOT_CONTROLLABLE,
-          "unknown": Status.UNKNOWN}
 
 
 @dataclass(frozen=True)
@@ -57,20 +62,20 @@ class TreeSearchOptions:
 
 
 class TreeSearchSolver:
-    """Search, validate, report."""
+    """Search, validate, report.
+
+    ``components.backend`` solves the DTN leaves (``solve(dtn, deadline)``, the
+    ``dtn`` capability); the first of ``components.heuristics``, if any, orders the
+    d-OR children (a :class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`)."""
 
     def __init__(self, config: TreeSearchOptions, components: SolverComponents) -> None:
+        if components.backend is None:
+            raise ConfigError("the R-TDC search needs a backend with the 'dtn' capability "
+                              "(a stack builds the spec's default_backend, dtn_auto, when "
+                              "its file names none)", field="backend.name")
         self.config = config
         self.components = components
-        backend = components.backend
-        if backend is None:
-            from maneuver.plugins.backends.temporal.plugin import (
-                DtnAutoOptions,
-                dtn_auto_backend,
-            )
-
-            backend = dtn_auto_backend(DtnAutoOptions())
-        self.backend = backend
+        self.backend = components.backend
         self.child_order = components.heuristics[0] if components.heuristics else None
 
     def solve(self, dtnu: DTNU, context: SolveContextLike) -> Result:
@@ -82,7 +87,7 @@ class TreeSearchSolver:
                              widen=self.config.widen)
         stats = dict(outcome.stats)
         stats["leaf_backend"] = self.backend.name
-        status = STATUS[outcome.status]
+        status = DtnuStatus(outcome.status)
         solution: dict[str, Any] | None = None
         message = None
         if outcome.strategy is not None:
@@ -97,7 +102,7 @@ class TreeSearchSolver:
             stats["validation_stopped_by_deadline"] = report.stopped_by_deadline
             if report.failures:
                 durations, violations = report.failures[0]
-                status = Status.UNKNOWN
+                status = DtnuStatus.UNKNOWN
                 message = (f"strategy rejected by the validator ({len(report.failures)} "
                            f"failing realizations, first {durations}: {violations[0]})")
             else:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import math
 import random
+from decimal import Decimal
 from fractions import Fraction
 
 import numpy as np
@@ -17,13 +18,14 @@ from maneuver.plugins.backends.temporal import (
     DTN,
     Difference,
     DTNSolution,
-    as_time,
     minimal_network,
     solve_dtn,
     solve_stn,
+    to_time,
 )
 from maneuver.plugins.backends.temporal.milp import solve_dtn_milp
 from maneuver.plugins.backends.temporal.stn import DifferencePool
+from maneuver.plugins.backends.temporal.time_values import Time, is_finite, time_to_json
 
 
 def _random_bound(rng: random.Random, denominators: tuple[int, ...]) -> Fraction:
@@ -79,15 +81,46 @@ def _holds_exactly(schedule: tuple[Fraction, ...], differences: list[Difference]
     return all(d.holds(schedule) for d in differences)
 
 
+# -- time values: one converter, one rule ----------------------------------------------
+
+
+@pytest.mark.parametrize(("value", "expected"), [
+    (3, Fraction(3)), (Fraction(7, 3), Fraction(7, 3)), (Decimal("2.50"), Fraction(5, 2)),
+    ("3/2", Fraction(3, 2)), (" 0.1 ", Fraction(1, 10)), ("-4", Fraction(-4)),
+    (0.1, Fraction(1, 10)), (20.5, Fraction(41, 2)), (1e-3, Fraction(1, 1000)),
+    ("inf", math.inf), ("+Infinity", math.inf), ("-inf", -math.inf),
+    (math.inf, math.inf), (-math.inf, -math.inf), (Decimal("-Infinity"), -math.inf),
+])
+def test_to_time_reads_every_exact_form(value: object, expected: Time) -> None:
+    """Finite floats are read through their shortest decimal text (``0.1`` is
+    ``1/10``, not its binary expansion); a finite result is always a Fraction."""
+    converted = to_time(value)
+    assert converted == expected
+    assert isinstance(converted, Fraction) == math.isfinite(expected)
+
+
+@pytest.mark.parametrize("value", [True, False, math.nan, Decimal("NaN"), "nan", "1/0",
+                                   "ten", None, [1], object()])
+def test_to_time_refuses_what_is_no_time(value: object) -> None:
+    with pytest.raises(ValueError, match="time value"):
+        to_time(value)
+
+
+def test_time_json_form_round_trips() -> None:
+    for value in (Fraction(3), Fraction(-7, 4), math.inf, -math.inf):
+        assert to_time(time_to_json(value)) == value
+    assert time_to_json(Fraction(6, 2)) == 3 and time_to_json(Fraction(1, 3)) == "1/3"
+    assert is_finite(Fraction(0)) and not is_finite(math.inf)
+
+
 # -- model -------------------------------------------------------------------------
 
 
 def test_times_are_exact() -> None:
-    assert as_time(3) == Fraction(3) and isinstance(as_time(3), Fraction)
-    assert as_time("0.1") == Fraction(1, 10)
-    assert as_time("-inf") == -math.inf and as_time(math.inf) == math.inf
-    with pytest.raises(TypeError, match="exact"):
-        as_time(0.5)
+    assert to_time(3) == Fraction(3) and isinstance(to_time(3), Fraction)
+    assert to_time("0.1") == Fraction(1, 10)
+    assert to_time("-inf") == -math.inf and to_time(math.inf) == math.inf
+    assert Difference(1, 0, 0.1, "3/2").lower == Fraction(1, 10)  # the same rule
     with pytest.raises(ValueError):
         Difference(1, 0, math.inf, math.inf)
     with pytest.raises(ValueError):
@@ -306,6 +339,7 @@ def test_backend_components() -> None:
 
     specs = {spec.name: spec for spec in plugin.maneuver_register_backends()}
     assert set(specs) == {"stn", "dtn_milp", "dtn_sat", "dtn_auto"}
+    assert all(spec.capabilities == ("dtn",) for spec in specs.values())
     assert specs["dtn_sat"].requires == ("pysat",) and specs["dtn_sat"].extra == "sat"
     dtn = DTN(3, ((Difference(1, 0, 1, 2),),
                   (Difference(2, 1, 5, 6), Difference(1, 2, 1, 1))))

@@ -5,10 +5,11 @@ a Simple Temporal Network; a Disjunctive Temporal Network (DTN) is a conjunction
 disjunctions of differences, the form of the leaves of the R-TDC tree search once
 every uncontrollable timepoint has occurred (thesis §6.2.2.1).
 
-Times are exact: a finite time is a :class:`fractions.Fraction`, an absent bound is
-the float ``math.inf`` or ``-math.inf``, and a finite float is refused (it would
-carry a binary rounding nobody asked for; write ``Fraction("0.1")``).  Variable 0 is
-the reference timepoint "zero": an absolute time is a difference from it.
+Times are exact (:mod:`~maneuver.plugins.backends.temporal.time_values`): a finite
+time is a :class:`fractions.Fraction`, an absent bound is the float ``math.inf`` or
+``-math.inf``; bounds given otherwise are converted by its one rule,
+:func:`~maneuver.plugins.backends.temporal.time_values.to_time`.  Variable 0 is the
+reference timepoint "zero": an absolute time is a difference from it.
 """
 
 from __future__ import annotations
@@ -17,35 +18,9 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Union
+from typing import Any
 
-Time = Union[Fraction, float]  # noqa: UP007 (a runtime alias, readable in docs)
-"""A finite :class:`~fractions.Fraction`, or ``math.inf`` / ``-math.inf``."""
-
-
-def as_time(value: Any) -> Time:
-    """Normalise ``value`` to a :data:`Time`: ints, Fractions and decimal strings become
-    Fractions; ``±inf`` (float or string) stays a float; a finite float is refused."""
-    if isinstance(value, bool):
-        raise TypeError(f"a time cannot be a bool: {value!r}")
-    if isinstance(value, Fraction):
-        return value
-    if isinstance(value, int):
-        return Fraction(value)
-    if isinstance(value, float):
-        if math.isinf(value):
-            return value
-        raise TypeError(
-            f"finite float time {value!r}: pass an int, a Fraction or a string such as "
-            f"Fraction({str(value)!r}) so the value is exact")
-    if isinstance(value, str):
-        text = value.strip().lower()
-        if text in ("inf", "+inf", "infinity", "+infinity"):
-            return math.inf
-        if text in ("-inf", "-infinity"):
-            return -math.inf
-        return Fraction(value)
-    raise TypeError(f"not a time: {value!r} ({type(value).__name__})")
+from maneuver.plugins.backends.temporal.time_values import Time, to_time
 
 
 @dataclass(frozen=True)
@@ -67,7 +42,7 @@ class Difference:
             index = getattr(self, name)
             if isinstance(index, bool) or not isinstance(index, int) or index < 0:
                 raise ValueError(f"{name} must be a variable index >= 0, got {index!r}")
-        lower, upper = as_time(self.lower), as_time(self.upper)
+        lower, upper = to_time(self.lower), to_time(self.upper)
         if lower == math.inf:
             raise ValueError("lower bound cannot be +inf")
         if upper == -math.inf:
@@ -129,11 +104,6 @@ class DTN:
     def from_stn(cls, n_variables: int, differences: Iterable[Difference]) -> DTN:
         """A DTN whose disjunctions all have length 1."""
         return cls(n_variables, tuple((difference,) for difference in differences))
-
-    @property
-    def is_simple(self) -> bool:
-        """True when no disjunction has more than one disjunct (an STN)."""
-        return all(len(group) <= 1 for group in self.disjunctions)
 
     def chosen_differences(self, chosen: Sequence[int]) -> list[Difference]:
         """The STN made of disjunct ``chosen[i]`` of each disjunction ``i``."""

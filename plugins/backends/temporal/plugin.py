@@ -93,20 +93,20 @@ def dtn_auto_backend(options: DtnAutoOptions) -> TemporalBackend:
 def maneuver_register_backends() -> Iterable[BackendSpec]:
     """The exact STN backend and the three DTN backends (thesis §2.6, §6.2.2.1)."""
     return [
-        BackendSpec(name="stn", capability="dtn",
+        BackendSpec(name="stn", capabilities=("dtn",),
                     factory=stn_backend, config=StnOptions,
                     summary="simple temporal networks, exactly (Bellman-Ford on integers)"),
-        BackendSpec(name="dtn_milp", capability="dtn",
+        BackendSpec(name="dtn_milp", capabilities=("dtn",),
                     factory=dtn_milp_backend, config=DtnMilpOptions,
                     requires=("highspy",),
                     summary="disjunctive temporal networks by big-M MILP on HiGHS, "
                             "verified exactly"),
-        BackendSpec(name="dtn_sat", capability="dtn",
+        BackendSpec(name="dtn_sat", capabilities=("dtn",),
                     factory=dtn_sat_backend, config=DtnSatOptions,
                     requires=sat.REQUIRED_MODULES, extra=sat.EXTRA,
                     summary="disjunctive temporal networks by lazy SAT modulo difference "
                             "logic (python-sat)"),
-        BackendSpec(name="dtn_auto", capability="dtn",
+        BackendSpec(name="dtn_auto", capabilities=("dtn",),
                     factory=dtn_auto_backend, config=DtnAutoOptions,
                     requires=("highspy",),
                     summary="STN fast path, else the faster DTN backend available"),

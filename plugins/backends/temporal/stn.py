@@ -22,7 +22,8 @@ from collections import deque
 from collections.abc import Sequence
 from fractions import Fraction
 
-from maneuver.plugins.backends.temporal.model import Difference, Time
+from maneuver.plugins.backends.temporal.model import Difference
+from maneuver.plugins.backends.temporal.time_values import Time
 
 
 class DifferencePool:

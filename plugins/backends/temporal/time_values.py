@@ -1,9 +1,12 @@
-"""Exact time values: integers and fractions, plus the two infinities.
+"""Exact time values: integers and fractions, plus the two infinities (thesis §2.6).
 
 Propagation adds and compares bounds many times; binary floating point would drift
 (the thesis used ``Decimal`` for the same reason).  A finite time is always a
 :class:`fractions.Fraction`; only ``-inf`` and ``+inf`` are floats, and they never
 mix with a finite value in arithmetic except to absorb it.
+
+This is the one converter of the project (the temporal backends and the DTNU
+problem both use it), with one rule, :func:`to_time`.
 """
 
 from __future__ import annotations
@@ -13,7 +16,8 @@ from decimal import Decimal
 from fractions import Fraction
 from typing import Union
 
-Time = Union[Fraction, float]  # noqa: UP007 - a float here is only ever +-inf
+Time = Union[Fraction, float]  # noqa: UP007 - a runtime alias; a float is only ever +-inf
+"""A finite :class:`~fractions.Fraction`, or ``math.inf`` / ``-math.inf``."""
 
 INF: float = math.inf
 NEG_INF: float = -math.inf
@@ -22,9 +26,11 @@ NEG_INF: float = -math.inf
 def to_time(value: object) -> Time:
     """Convert ints, fractions, decimals, decimal strings and finite floats exactly.
 
-    ``"inf"``, ``"+inf"``, ``"-inf"`` and float infinities give the infinities.  A
-    finite float is read through its shortest decimal text (``0.1`` -> ``1/10``), the
-    way a user meant it.  NaN, booleans and anything else raise ``ValueError``.
+    ``"inf"``, ``"+inf"``, ``"-inf"`` (any case, or ``infinity``) and float or
+    decimal infinities give the infinities.  A finite float is read through its
+    shortest decimal text (``0.1`` -> ``1/10``, ``20.5`` -> ``41/2``), the way a
+    user meant it, never through its binary expansion.  NaN, booleans, malformed
+    strings and any other type raise ``ValueError`` naming the value.
     """
     if isinstance(value, bool):
         raise ValueError(f"not a time value: {value!r}")

@@ -9,9 +9,9 @@ occurs at ``time(a) + d`` once its activator ``a`` is executed.
 
 The executor is deliberately independent of the strategy search and its
 propagation: it only replays the tree on exact times
-(:mod:`~maneuver.problems.dtnu.time_values`) and then checks every free constraint
+(:mod:`~maneuver.plugins.backends.temporal.time_values`) and then checks every free constraint
 and contingency link of the DTNU (Definition 1).  Time conventions are those of
-:mod:`~maneuver.problems.dtnu.strategy`: a wait covers ``[start, end)``, an
+:mod:`~maneuver.problems.dtnu.strategies.tree`: a wait covers ``[start, end)``, an
 occurrence at exactly ``end`` belongs to the next node.
 """
 
@@ -22,9 +22,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
 
+from maneuver.plugins.backends.temporal.time_values import Time, time_to_json, to_time
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.time_values import Time, time_to_json, to_time
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 DurationChooser = Callable[[ContingencyLink, Fraction, Mapping[str, Fraction]], Fraction]
 """``(link, activation_time, known_times) -> duration``: nature's choice for one link,

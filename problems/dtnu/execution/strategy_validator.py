@@ -17,9 +17,9 @@ points where a strategy can break:
    others at random); then random walks over critical durations and random exact
    draws (fractions) inside the intervals, all from a seeded generator.
 
-Every realization is replayed by :func:`~maneuver.problems.dtnu.execution.simulate`,
+Every realization is replayed by :func:`~maneuver.problems.dtnu.execution.controller.simulate`,
 which knows nothing of the search; a failure is returned with the durations that
-reproduce it through :func:`~maneuver.problems.dtnu.execution.execute`.
+reproduce it through :func:`~maneuver.problems.dtnu.execution.controller.execute`.
 """
 
 from __future__ import annotations
@@ -31,10 +31,10 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from maneuver.budget import Deadline
-from maneuver.problems.dtnu.execution import in_link, simulate
+from maneuver.plugins.backends.temporal.time_values import Time, is_finite
+from maneuver.problems.dtnu.execution.controller import in_link, simulate
 from maneuver.problems.dtnu.model import DTNU, ContingencyLink
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.time_values import Time, is_finite
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 Durations = dict[str, Time]
 
@@ -44,7 +44,7 @@ class ValidationReport:
     """How many distinct realizations were replayed and those that broke the strategy.
 
     ``failures`` pairs each failing realization (a duration for every link; replay it
-    with :func:`~maneuver.problems.dtnu.execution.execute`) with its violations.
+    with :func:`~maneuver.problems.dtnu.execution.controller.execute`) with its violations.
     ``exhaustive`` says the critical-duration game tree was enumerated completely:
     every critical duration of every link in every reachable combination.  It is
     the strongest evidence this module gives, not a proof over the continuum.

@@ -23,14 +23,14 @@ no unary conjunct ``v in [x, y]``.  Errors give the line number.
 from __future__ import annotations
 
 from maneuver.errors import InputError
-from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.time_values import Time, to_time
-from maneuver.problems.dtnu.validation import (
+from maneuver.plugins.backends.temporal.time_values import Time, to_time
+from maneuver.problems.dtnu.instance_checks import (
     check_conjunct,
     check_link_intervals,
     describe_dtnu,
     validate,
 )
+from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 
 __all__ = ["loads_cimatti", "looks_like_cimatti_format"]
 

@@ -11,7 +11,7 @@ Format detection by :func:`read_dtnus`, first rule that applies:
    non-negative integers ``N M`` -> the Cimatti et al. format; the text starts with
    ``{`` -> JSON.  Anything else is an error that lists the formats.
 
-Every DTNU read is validated (:func:`maneuver.problems.dtnu.validation.validate`);
+Every DTNU read is validated (:func:`maneuver.problems.dtnu.instance_checks.validate`);
 every error is an :class:`~maneuver.errors.InputError` naming the file, the DTNU
 (index or line number) and the field.
 """
@@ -31,7 +31,7 @@ __all__ = ["EXAMPLES", "FORMATS", "detect_format", "read_dtnu", "read_dtnus", "w
 
 FORMATS = ("json", "thesis", "cimatti")
 
-EXAMPLES = Path(__file__).parent / "examples"
+EXAMPLES = Path(__file__).parent.parent / "examples"
 """Shipped example DTNUs (e.g. ``cimatti-figure-6-2.json``, the DTNU of thesis Figure 6.2)."""
 
 

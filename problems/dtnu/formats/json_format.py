@@ -28,9 +28,9 @@ from decimal import Decimal
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.plugins.backends.temporal.time_values import Time, time_to_json, to_time
+from maneuver.problems.dtnu.instance_checks import describe_dtnu, validate
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.time_values import Time, time_to_json, to_time
-from maneuver.problems.dtnu.validation import describe_dtnu, validate
 
 __all__ = ["dtnu_from_dict", "dtnu_to_dict", "dumps_dtnus", "loads_dtnus"]
 

@@ -23,9 +23,9 @@ import ast
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.plugins.backends.temporal.time_values import Time, to_time
+from maneuver.problems.dtnu.instance_checks import describe_dtnu, validate
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.time_values import Time, to_time
-from maneuver.problems.dtnu.validation import describe_dtnu, validate
 
 __all__ = ["HEADERS", "loads_thesis", "looks_like_thesis_format"]
 

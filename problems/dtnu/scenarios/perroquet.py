@@ -22,9 +22,9 @@ an R-TDC strategy that executes ``a_1`` at ``t = 15``.
 
 from __future__ import annotations
 
+from maneuver.plugins.backends.temporal.time_values import INF, Time, is_finite, to_time
+from maneuver.problems.dtnu.instance_checks import build_dtnu
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.time_values import INF, Time, is_finite, to_time
-from maneuver.problems.dtnu.validation import build_dtnu
 
 THESIS_PARAMETERS: dict[str, int] = {
     "pairs": 3, "delta": 10, "delta1": 25, "delta2": 65, "dmax": 40, "hmax": 40,

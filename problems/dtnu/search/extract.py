@@ -9,9 +9,9 @@ wait ``[t, t + Δ)`` and reactions ``R``; each outcome ``Λ`` of the AND node is
 
 from __future__ import annotations
 
-from maneuver.problems.dtnu.search_state import CompiledDtnu, DtnuState
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.tree_search import DTNU_NODE, LeafPayload, RtdcNode
+from maneuver.problems.dtnu.search.state import CompiledDtnu, DtnuState
+from maneuver.problems.dtnu.search.tree_search import DTNU_NODE, LeafPayload, RtdcNode
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.search.and_or import Kind, SearchRecord, Truth
 
 Record = SearchRecord[RtdcNode]

@@ -21,8 +21,8 @@ from typing import Any
 
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.temporal.model import DTN, Difference
-from maneuver.problems.dtnu.search_state import UNARY, Bound, CompiledDtnu, DtnuState
-from maneuver.problems.dtnu.time_values import to_time
+from maneuver.plugins.backends.temporal.time_values import to_time
+from maneuver.problems.dtnu.search.state import UNARY, Bound, CompiledDtnu, DtnuState
 
 #: ``x_later - x_earlier ∈ [lower, upper]`` over leaf variables (0 = zero reference).
 Edge = tuple[int, int, Bound, Bound]

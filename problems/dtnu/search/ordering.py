@@ -1,22 +1,25 @@
 """Order of the children of a d-OR node: a pluggable component (thesis §6.2.4).
 
 At a d-OR node the search may schedule any unscheduled controllable now or wait
-(§6.2.2.1).  A *child order* receives a :class:`DecisionView` of the node and
-returns its actions in the order to explore them; the learned MPNN of §6.2.4 is
-one such order.  The order never changes what is proved (every child is explored
-unless a truth check cuts it), only how fast: it must return a permutation of
-``view.actions``.
+(§6.2.2.1).  A child order has two steps, as bounds and heuristics do
+(:mod:`maneuver.protocols`): a :class:`ChildOrder` component is *prepared* once
+per solve on the compiled DTNU (:meth:`ChildOrder.prepare`: where the learned
+MPNN of §6.2.4 will encode the instance once and cache what every node reads),
+giving a :class:`NodeOrder`; the search calls that on a :class:`DecisionView` of
+each d-OR node, and it returns the node's actions in the order to explore them.
+The order never changes what is proved (every child is explored unless a truth
+check cuts it), only how fast: it must return a permutation of ``view.actions``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
+from maneuver.plugins.backends.temporal.time_values import Time
 from maneuver.problems.dtnu.model import Conjunct as NamedConjunct
-from maneuver.problems.dtnu.search_state import UNARY, CompiledDtnu, DtnuState
-from maneuver.problems.dtnu.time_values import Time
+from maneuver.problems.dtnu.search.state import UNARY, CompiledDtnu, DtnuState
 
 
 @dataclass(frozen=True)
@@ -63,37 +66,60 @@ class DecisionView:
                 for constraint in sorted(self.state.constraints, key=sorted)]
 
 
-class ChildOrder(Protocol):
-    """Returns ``view.actions`` in the order to explore them."""
+@runtime_checkable
+class NodeOrder(Protocol):
+    """A child order prepared for one DTNU: ``view.actions`` in the order to explore."""
 
     def __call__(self, view: DecisionView) -> Sequence[Action]: ...
 
 
-class ProgressFirstOrder:
-    """Default order: schedules that satisfy constraints and falsify nothing first
-    (most satisfied first), then the wait, then neutral schedules, then schedules
-    that falsify conjuncts (fewest first; a violated constraint last)."""
+@runtime_checkable
+class ChildOrder(Protocol):
+    """A child-order component (``[[heuristics]]`` of a DTNU stack).
 
-    def __call__(self, view: DecisionView) -> Sequence[Action]:
-        ranked: list[tuple[tuple[int, int, int], Action]] = []
-        for position, option in enumerate(view.options):
-            if option.child.dead:
-                rank = (4, option.killed, position)
-            elif option.killed:
-                rank = (3, option.killed - option.satisfied, position)
-            elif option.satisfied:
-                rank = (0, -option.satisfied, position)
-            else:
-                rank = (2, 0, position)
-            ranked.append((rank, option.action))
-        if view.wait is not None:
-            ranked.append(((1, 0, 0), view.wait))
-        ranked.sort(key=lambda item: item[0])
-        return [action for _, action in ranked]
+    ``prepare(compiled)`` is called once per solve, before the tree search (the
+    widened search of :func:`~maneuver.problems.dtnu.search.rtdc.solve_rtdc` reuses
+    what it returns); ``compiled.dtnu`` is the instance as read."""
+
+    def prepare(self, compiled: CompiledDtnu) -> NodeOrder: ...
+
+
+def order_progress_first(view: DecisionView) -> Sequence[Action]:
+    """Schedules that satisfy constraints and falsify nothing first (most satisfied
+    first), then the wait, then neutral schedules, then schedules that falsify
+    conjuncts (fewest first; a violated constraint last)."""
+    ranked: list[tuple[tuple[int, int, int], Action]] = []
+    for position, option in enumerate(view.options):
+        if option.child.dead:
+            rank = (4, option.killed, position)
+        elif option.killed:
+            rank = (3, option.killed - option.satisfied, position)
+        elif option.satisfied:
+            rank = (0, -option.satisfied, position)
+        else:
+            rank = (2, 0, position)
+        ranked.append((rank, option.action))
+    if view.wait is not None:
+        ranked.append(((1, 0, 0), view.wait))
+    ranked.sort(key=lambda item: item[0])
+    return [action for _, action in ranked]
+
+
+def order_by_creation(view: DecisionView) -> Sequence[Action]:
+    """Controllables in index order, then the wait (the order the search creates)."""
+    return list(view.actions)
+
+
+class ProgressFirstOrder:
+    """The default child order, :func:`order_progress_first` (it reads only the node,
+    so preparing it computes nothing)."""
+
+    def prepare(self, compiled: CompiledDtnu) -> NodeOrder:
+        return order_progress_first
 
 
 class CreationOrder:
-    """The thesis' baseline: controllables in index order, then the wait."""
+    """The thesis' baseline child order, :func:`order_by_creation`."""
 
-    def __call__(self, view: DecisionView) -> Sequence[Action]:
-        return list(view.actions)
+    def prepare(self, compiled: CompiledDtnu) -> NodeOrder:
+        return order_by_creation

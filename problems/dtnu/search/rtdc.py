@@ -7,16 +7,17 @@ from fractions import Fraction
 from typing import Any
 
 from maneuver.budget import Budget, Deadline
-from maneuver.problems.dtnu.extract import extract_strategy
-from maneuver.problems.dtnu.fixed_schedule import fixed_schedule_strategy
-from maneuver.problems.dtnu.leaf import LeafSolver
+from maneuver.plugins.backends.temporal.time_values import Time, time_to_json
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.ordering import ChildOrder
-from maneuver.problems.dtnu.search_state import CompiledDtnu, compile_dtnu
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.strong import StrongOutcome, check_strong
-from maneuver.problems.dtnu.time_values import Time, time_to_json
-from maneuver.problems.dtnu.tree_search import RtdcNode, RtdcTreeProblem
+from maneuver.problems.dtnu.search.extract import extract_strategy
+from maneuver.problems.dtnu.search.fixed_schedule import fixed_schedule_strategy
+from maneuver.problems.dtnu.search.leaf import LeafSolver
+from maneuver.problems.dtnu.search.ordering import ChildOrder, NodeOrder, ProgressFirstOrder
+from maneuver.problems.dtnu.search.state import CompiledDtnu, compile_dtnu
+from maneuver.problems.dtnu.search.strong import StrongOutcome, check_strong
+from maneuver.problems.dtnu.search.tree_search import RtdcNode, RtdcTreeProblem
+from maneuver.problems.dtnu.status import DtnuStatus
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.search.and_or import AndOrOutcome, AndOrSearch, Truth
 
 
@@ -26,7 +27,7 @@ class RtdcOutcome:
     R-TDC search space holds no strategy) or ``unknown`` (budget spent, or a leaf left
     undecided).  ``stats["proof"]`` says in words what the status rests on."""
 
-    status: str
+    status: DtnuStatus
     strategy: StrategyNode | None
     stats: dict[str, Any] = field(default_factory=dict)
 
@@ -54,9 +55,9 @@ def _strong_stats(outcome: StrongOutcome, seconds: float) -> dict[str, Any]:
 
 
 def _run_search(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
-                child_order: ChildOrder | None, enumeration_limit: int, memoize: bool,
+                node_order: NodeOrder, enumeration_limit: int, memoize: bool,
                 longest_wait: int | None) -> tuple[AndOrOutcome[RtdcNode], RtdcTreeProblem]:
-    problem = RtdcTreeProblem(compiled, leaf_solver, deadline, child_order, enumeration_limit,
+    problem = RtdcTreeProblem(compiled, leaf_solver, deadline, node_order, enumeration_limit,
                               longest_wait=longest_wait)
     return AndOrSearch(problem, memoize=memoize).run(deadline), problem
 
@@ -69,12 +70,14 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
 
     ``leaf_solver(dtn, deadline)`` solves the DTN leaves that are neither STNs nor
     small enough to enumerate (``enumeration_limit`` STN checks); ``child_order``
-    orders d-OR children (default :class:`~maneuver.problems.dtnu.ordering.
-    ProgressFirstOrder`); ``memoize`` keeps the transposition table of settled
+    orders d-OR children (default :class:`~maneuver.problems.dtnu.search.ordering.
+    ProgressFirstOrder`), prepared once on the compiled DTNU when the tree search
+    first runs (never when the strong check settles the DTNU, and not again for the
+    widened search); ``memoize`` keeps the transposition table of settled
     sub-DTNUs.  Execution starts at ``start_time``.
 
     ``strong_check`` first asks whether one fixed schedule works for every
-    realization (:func:`~maneuver.problems.dtnu.strong.check_strong`): if so, that
+    realization (:func:`~maneuver.problems.dtnu.search.strong.check_strong`): if so, that
     schedule is the strategy and the search does not run.  ``widen``: when the
     search proves that no strategy of the wait rules exists, search again with every
     wait cut to one time unit (a larger class: a long wait is a run of unit waits
@@ -100,8 +103,10 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
                          "proof": "strongly controllable: one fixed schedule satisfies "
                                   "every constraint for every realization (checked "
                                   "exactly), executed as an R-TDC strategy"}
-                return RtdcOutcome("controllable", fixed, stats)
-    outcome, problem = _run_search(compiled, leaf_solver, deadline, child_order,
+                return RtdcOutcome(DtnuStatus.CONTROLLABLE, fixed, stats)
+    order = child_order if child_order is not None else ProgressFirstOrder()
+    node_order = order.prepare(compiled)
+    outcome, problem = _run_search(compiled, leaf_solver, deadline, node_order,
                                    enumeration_limit, memoize, longest_wait=None)
     widened: dict[str, Any] = {}
     waits = RULE_WAITS
@@ -111,7 +116,7 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
         unit = compiled.to_time(1)
         nodes = min(WIDENED_NODE_LIMIT, deadline.budget.node_limit or WIDENED_NODE_LIMIT)
         budget = Budget(time_limit=remaining, node_limit=nodes).start()
-        wide, wide_problem = _run_search(compiled, leaf_solver, budget, child_order,
+        wide, wide_problem = _run_search(compiled, leaf_solver, budget, node_order,
                                          enumeration_limit, memoize, longest_wait=1)
         widened = {"widened_search": {"unit": time_to_json(unit), "nodes": wide.nodes,
                                       "complete": wide.complete,
@@ -121,16 +126,16 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
             waits = UNIT_WAITS.format(unit=time_to_json(unit))
     strategy = None
     if outcome.truth is Truth.TRUE:
-        status = "controllable"
+        status = DtnuStatus.CONTROLLABLE
         strategy = extract_strategy(outcome.root, compiled)
         proof = "R-TDC strategy found by the tree search"
     elif outcome.truth is Truth.FALSE and outcome.proven:
-        status = "not_controllable"
+        status = DtnuStatus.NOT_CONTROLLABLE
         proof = NOT_RTDC_PROOF.format(waits=waits)
         if strong is not None and strong.status == "not_strong":
             proof += "; not strongly controllable either (exact check)"
     else:
-        status = "unknown"
+        status = DtnuStatus.UNKNOWN
         proof = "undecided: " + ("time or node budget spent" if not outcome.complete
                                  else "a leaf was left undecided by its backend")
     stats = {

@@ -25,8 +25,8 @@ import math
 from dataclasses import dataclass
 from fractions import Fraction
 
+from maneuver.plugins.backends.temporal.time_values import INF, Time
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.time_values import INF, Time
 
 #: ``earlier`` of an absolute-time conjunct ``v ∈ [x, y]``.
 UNARY = -1
@@ -84,9 +84,6 @@ class CompiledDtnu:
     @property
     def n_timepoints(self) -> int:
         return len(self.names)
-
-    def is_controllable(self, index: int) -> bool:
-        return index < self.n_controllables
 
     def to_time(self, value: Bound) -> Time:
         """Internal units back to an exact time."""

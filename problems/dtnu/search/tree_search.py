@@ -10,7 +10,7 @@ their only child's truth (PASS nodes of the generic engine).
 Leaves (§6.2.2.1, ``isLeaf`` of Algorithm 4): a DTNU node whose ``C'`` holds a
 violated constraint is false (constraint check, §6.2.3.6); one whose ``C'`` is
 empty is true (every constraint is satisfied whatever happens next); one where every
-uncontrollable has occurred is a DTN solved by :mod:`~maneuver.problems.dtnu.leaf`.
+uncontrollable has occurred is a DTN solved by :mod:`~maneuver.problems.dtnu.search.leaf`.
 
 Symmetrical subtrees (§6.2.3.6): the DTNU state after scheduling a set of
 controllables at ``t`` does not depend on their order, so DTNU nodes are keyed by
@@ -27,17 +27,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from maneuver.budget import Deadline
-from maneuver.problems.dtnu.leaf import LeafSolver, leaf_problem, solve_leaf
-from maneuver.problems.dtnu.ordering import (
+from maneuver.problems.dtnu.search.leaf import LeafSolver, leaf_problem, solve_leaf
+from maneuver.problems.dtnu.search.ordering import (
     Action,
-    ChildOrder,
     DecisionView,
-    ProgressFirstOrder,
+    NodeOrder,
     ScheduleOption,
+    order_progress_first,
 )
-from maneuver.problems.dtnu.propagation import Propagator
-from maneuver.problems.dtnu.search_state import CompiledDtnu, DtnuState
-from maneuver.problems.dtnu.waits import (
+from maneuver.problems.dtnu.search.propagation import Propagator
+from maneuver.problems.dtnu.search.state import CompiledDtnu, DtnuState
+from maneuver.problems.dtnu.search.waits import (
     apply_schedule,
     apply_wait,
     outcome_sets,
@@ -83,13 +83,15 @@ class RtdcTreeProblem:
     """The R-TDC search tree, as an :class:`~maneuver.search.and_or.AndOrProblem`."""
 
     def __init__(self, compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
-                 child_order: ChildOrder | None = None, enumeration_limit: int = 64,
+                 node_order: NodeOrder | None = None, enumeration_limit: int = 64,
                  longest_wait: int | None = None) -> None:
         self.compiled = compiled
         self.propagator = Propagator(compiled)
         self.leaf_solver = leaf_solver
         self.deadline = deadline
-        self.child_order = child_order if child_order is not None else ProgressFirstOrder()
+        #: The d-OR child order, already prepared for this DTNU
+        #: (:meth:`~maneuver.problems.dtnu.search.ordering.ChildOrder.prepare`).
+        self.node_order = node_order if node_order is not None else order_progress_first
         self.enumeration_limit = enumeration_limit
         #: Waits no longer than this many internal units (the unit grid of the
         #: widened search); ``None``: the period of the wait rules.
@@ -159,7 +161,7 @@ class RtdcTreeProblem:
         wait = None if duration is None else Action("wait", duration=compiled.to_time(duration))
         actions = tuple(o.action for o in options) + ((wait,) if wait is not None else ())
         view = DecisionView(compiled, state, actions, tuple(options), wait)
-        ordered = list(self.child_order(view))
+        ordered = list(self.node_order(view))
         same_objects = (len(ordered) == len(actions)
                         and {id(a) for a in ordered} == {id(a) for a in actions})
         if not same_objects and Counter(ordered) != Counter(actions):

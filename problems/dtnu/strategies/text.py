@@ -15,9 +15,9 @@ from collections.abc import Sequence
 from decimal import Decimal
 from fractions import Fraction
 
+from maneuver.plugins.backends.temporal.time_values import Time, time_to_json, to_time
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.time_values import Time, time_to_json, to_time
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 INDENT = " "
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from maneuver.problems.dtnu.time_values import Time, time_to_json, to_time
+from maneuver.plugins.backends.temporal.time_values import Time, time_to_json, to_time
 
 
 @dataclass

@@ -11,7 +11,8 @@ import pytest
 import maneuver.stack
 from maneuver.errors import InputError
 from maneuver.problems.dtnu import bench
-from maneuver.result import Result, Status
+from maneuver.problems.dtnu.status import DtnuStatus
+from maneuver.result import Result
 
 DTNU_TEXT = (
     "Set of controllables = [0, 1, 2]\n"
@@ -33,11 +34,12 @@ class FakeStack:
     def solve(self, dtnu, budget) -> Result:
         self.calls.append(dtnu.name)
         if "#" not in dtnu.name:  # the Cimatti et al. example
-            return Result(Status.CONTROLLABLE, solution={"text": "STRATEGY-TEXT"},
+            return Result(DtnuStatus.CONTROLLABLE, solution={"text": "STRATEGY-TEXT"},
                           stats={"nodes": 3, "total_seconds": 0.01})
         index = int(dtnu.name.rsplit("#", 1)[1])
-        status = (Status.CONTROLLABLE, Status.NOT_CONTROLLABLE, Status.UNKNOWN)[index % 3]
-        seconds = budget.time_limit if status is Status.UNKNOWN else index + 0.5
+        status = (DtnuStatus.CONTROLLABLE, DtnuStatus.NOT_CONTROLLABLE,
+                  DtnuStatus.UNKNOWN)[index % 3]
+        seconds = budget.time_limit if status is DtnuStatus.UNKNOWN else index + 0.5
         return Result(status, stats={"nodes": 10 * index, "total_seconds": seconds})
 
 
@@ -164,7 +166,7 @@ def test_crashing_solve_is_recorded_as_error(benchmarks, monkeypatch, tmp_path):
     class Broken:
         def solve(self, dtnu, budget):
             if "#" not in dtnu.name:
-                return Result(Status.CONTROLLABLE, solution={"text": "S"})
+                return Result(DtnuStatus.CONTROLLABLE, solution={"text": "S"})
             raise RuntimeError("boom")
 
     monkeypatch.setattr(bench, "_stack_cache", {})

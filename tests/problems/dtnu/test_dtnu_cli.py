@@ -8,11 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-from maneuver.problems.dtnu.execution import execute
-from maneuver.problems.dtnu.io import read_dtnus
+from maneuver.problems.dtnu.execution.controller import execute
+from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
+from maneuver.problems.dtnu.formats.io import read_dtnus
 from maneuver.problems.dtnu.scenarios.perroquet import perroquet
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.validator import validate_strategy
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 EXAMPLE = Path(__file__).resolve().parents[3] / "problems/dtnu/examples/cimatti-figure-6-2.json"
 
@@ -33,7 +33,7 @@ def one_line_error(done, *fragments: str) -> None:
 
 def test_every_dtnu_of_a_file_gets_one_json_line(tmp_path):
     source = read_dtnus(EXAMPLE)[0]
-    from maneuver.problems.dtnu.io import write_dtnus
+    from maneuver.problems.dtnu.formats.io import write_dtnus
 
     both = tmp_path / "two.json"
     write_dtnus([source, source], both)

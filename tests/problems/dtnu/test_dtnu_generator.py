@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from maneuver.problems.dtnu.formats.io import read_dtnus, write_dtnus
 from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnu, generate_dtnus
-from maneuver.problems.dtnu.io import read_dtnus, write_dtnus
-from maneuver.problems.dtnu.validation import validate
+from maneuver.problems.dtnu.instance_checks import validate
 
 
 def test_same_seed_same_dtnu_and_different_seeds_differ() -> None:

@@ -13,17 +13,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from maneuver.errors import InputError
-from maneuver.problems.dtnu.generator import generate_dtnu
-from maneuver.problems.dtnu.io import (
+from maneuver.plugins.backends.temporal.time_values import INF, NEG_INF
+from maneuver.problems.dtnu.formats.io import (
     EXAMPLES,
     detect_format,
     read_dtnu,
     read_dtnus,
     write_dtnus,
 )
+from maneuver.problems.dtnu.generator import generate_dtnu
+from maneuver.problems.dtnu.instance_checks import build_dtnu
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.time_values import INF, NEG_INF
-from maneuver.problems.dtnu.validation import build_dtnu
 
 F = Fraction
 

@@ -6,9 +6,9 @@ from fractions import Fraction
 
 import pytest
 
-from maneuver.problems.dtnu.execution import execute
+from maneuver.problems.dtnu.execution.controller import execute
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.strategy import StrategyNode
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 F = Fraction
 U: frozenset[str] = frozenset({"u"})

@@ -8,9 +8,9 @@ from fractions import Fraction
 import pytest
 
 from maneuver.errors import InputError
+from maneuver.plugins.backends.temporal.time_values import INF, NEG_INF
+from maneuver.problems.dtnu.instance_checks import build_dtnu, describe_dtnu, validate
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.time_values import INF, NEG_INF
-from maneuver.problems.dtnu.validation import build_dtnu, describe_dtnu, validate
 
 F = Fraction
 

@@ -6,13 +6,13 @@ from fractions import Fraction
 
 import pytest
 
-from maneuver.problems.dtnu.execution import execute
+from maneuver.plugins.backends.temporal.time_values import INF
+from maneuver.problems.dtnu.execution.controller import execute
+from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.model import Conjunct, Constraint, ContingencyLink
 from maneuver.problems.dtnu.scenarios import THESIS_PARAMETERS, perroquet
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.strategy_text import render_strategy
-from maneuver.problems.dtnu.time_values import INF
-from maneuver.problems.dtnu.validator import validate_strategy
+from maneuver.problems.dtnu.strategies.text import render_strategy
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 F = Fraction
 U1, U2 = frozenset({"u1"}), frozenset({"u2"})

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import maneuver
 import maneuver.problems.dtnu as dtnu_package
-from maneuver.problems.dtnu.io import read_dtnus
+from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
+from maneuver.problems.dtnu.formats.io import read_dtnus
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.validator import validate_strategy
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 F = Fraction
 

@@ -18,13 +18,18 @@ import pytest
 
 from maneuver.budget import Budget
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
+from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.ordering import Action, CreationOrder, DecisionView
-from maneuver.problems.dtnu.rtdc import solve_rtdc
-from maneuver.problems.dtnu.search_state import DtnuState, compile_dtnu
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.validator import validate_strategy
-from maneuver.problems.dtnu.waits import wait_duration
+from maneuver.problems.dtnu.search.ordering import (
+    Action,
+    CreationOrder,
+    DecisionView,
+    NodeOrder,
+)
+from maneuver.problems.dtnu.search.rtdc import solve_rtdc
+from maneuver.problems.dtnu.search.state import CompiledDtnu, DtnuState, compile_dtnu
+from maneuver.problems.dtnu.search.waits import wait_duration
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 F = Fraction
 BENCHMARK = (Path(__file__).resolve().parents[3].parent / "shared" / "benchmarks"
@@ -250,10 +255,44 @@ def test_child_order_must_be_a_permutation() -> None:
     dtnu = make("a b", "u", [[conj("a", None, 1, 3)], [conj("b", "u", 2, 5)]],
                 [("a", [(1, 2)], "u")])
 
-    def drops_the_wait(view: DecisionView) -> list[Action]:
-        return [a for a in view.actions if a.kind != "wait"]
+    class DropsTheWait:
+        def prepare(self, compiled: CompiledDtnu) -> NodeOrder:
+            def order(view: DecisionView) -> list[Action]:
+                return [a for a in view.actions if a.kind != "wait"]
+            return order
     with pytest.raises(ValueError, match="permutation"):
-        solve(dtnu, child_order=drops_the_wait, strong_check=False)
+        solve(dtnu, child_order=DropsTheWait(), strong_check=False)
+
+
+def test_child_order_is_prepared_once_per_solve() -> None:
+    """``prepare`` runs once, on the compiled DTNU, before the tree search; the widened
+    search reuses the prepared order; a strongly controllable DTNU never prepares it."""
+    prepared: list[CompiledDtnu] = []
+    nodes: list[int] = []
+
+    class Counting:
+        def prepare(self, compiled: CompiledDtnu) -> NodeOrder:
+            prepared.append(compiled)
+            base = CreationOrder().prepare(compiled)
+
+            def order(view: DecisionView) -> list[Action]:
+                assert view.compiled is compiled
+                nodes.append(1)
+                return list(base(view))
+            return order
+
+    # ``a`` within [1, 2] after ``u``: the rules' waits fail, the widened search finds it
+    follow = make("c a", "u", [[conj("c", None, 0, 0)], [conj("a", "u", 1, 2)]],
+                  [("c", [(0, 10)], "u")])
+    outcome = solve(follow, child_order=Counting(), widen=True)
+    assert outcome.status == "controllable"
+    assert outcome.stats["widened_search"]["truth"] == "true"
+    assert len(prepared) == 1 and prepared[0].dtnu is follow and len(nodes) > 1
+    strong = make("a", "u", [[conj("a", None, 0, 3)]], [("a", [(1, 5)], "u")])
+    prepared.clear()
+    assert solve(strong, child_order=Counting(), strong_check=True,
+                 leaf_solver=solve_dtn).status == "controllable"
+    assert prepared == []
 
 
 def test_budget_gives_unknown() -> None:
@@ -312,7 +351,7 @@ def test_random_dtnus_give_sound_strategies() -> None:
 
 @pytest.mark.skipif(not BENCHMARK.exists(), reason="thesis benchmark not available")
 def test_thesis_benchmark_strategies_are_sound() -> None:
-    from maneuver.problems.dtnu.io import read_dtnus
+    from maneuver.problems.dtnu.formats.io import read_dtnus
 
     dtnus = read_dtnus(BENCHMARK)[:12]
     found = 0

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 from maneuver.budget import Budget
+from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.scenarios.perroquet import perroquet
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.validator import validate_strategy
-from maneuver.result import Status
+from maneuver.problems.dtnu.status import DtnuStatus
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.stack import load_stack
 
 
@@ -14,7 +14,7 @@ def test_a_tight_budget_stops_validation_after_the_minimum(pm):
     dtnu = perroquet(20, 10, 25, 65, 40, 40)
     stack = load_stack("dtnu/ts", host=pm)
     result = stack.solve(dtnu, Budget(time_limit=1.0))
-    assert result.status is Status.CONTROLLABLE
+    assert result.status == DtnuStatus.CONTROLLABLE
     stats = result.stats
     assert stats["validation_stopped_by_deadline"] is True
     assert stats["validated_realizations"] >= 64

@@ -7,10 +7,10 @@ from fractions import Fraction
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from maneuver.problems.dtnu.execution import execute
+from maneuver.problems.dtnu.execution.controller import execute
+from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.strategy import StrategyNode
-from maneuver.problems.dtnu.validator import validate_strategy
+from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 F = Fraction
 U: frozenset[str] = frozenset({"u"})

@@ -1,0 +1,14 @@
+"""Executing and validating R-TDC strategies, independently of the search (thesis §6.2.1).
+
+"Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
+autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+
+- :mod:`.controller`: the controller agent of §6.2.1.0.1, which executes a
+  strategy against one realization of the uncontrollables and checks every
+  constraint exactly;
+- :mod:`.strategy_validator`: replays a strategy on many adversarial realizations
+  (Definition 2: valid for *every* occurrence of the uncontrollables).
+
+Neither shares code with :mod:`maneuver.problems.dtnu.search`: a verdict of the
+search is checked by code that could not share its bugs.
+"""
