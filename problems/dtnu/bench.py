@@ -33,7 +33,7 @@ from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnus
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.status import DtnuStatus as Status
+from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.problems.dtnu.thesis_figures import (
     BENCHMARKS,
     FIGURE_6_6,
@@ -48,7 +48,7 @@ DEFAULT_DIRECTORIES = (REPOSITORY_ROOT.parent / "shared" / "benchmarks" / "dtnu-
                        Path("..") / "shared" / "benchmarks" / "dtnu-thesis")
 CIMATTI_EXAMPLE = EXAMPLES / "cimatti-figure-6-2.json"
 DEFAULT_STACKS = ("dtnu/ts",)
-DECIDED = (Status.CONTROLLABLE.value, Status.NOT_CONTROLLABLE.value)
+DECIDED = (DtnuStatus.CONTROLLABLE.value, DtnuStatus.NOT_CONTROLLABLE.value)
 #: Allocated times (s) at which the curves are printed; the time-out is always added.
 GRID_SECONDS = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 60.0, 90.0, 120.0, 180.0)
 CSV_FIELDS = ("benchmark", "file", "instance", "name", "controllables", "uncontrollables",
@@ -82,7 +82,7 @@ def run_job(job: Job) -> dict[str, Any]:
         if stack is None:
             stack = _stack_cache[job.stack] = maneuver.stack.load_stack(job.stack)
         result = stack.solve(job.dtnu, Budget(time_limit=job.time_limit))
-        status = result.status.value
+        status = str(result.status)
         nodes = result.stats.get("nodes", "")
         seconds = result.stats.get("total_seconds")
         message = result.message or ""
@@ -203,7 +203,7 @@ def curve(rows: Iterable[dict[str, Any]], grid: Iterable[float]) -> list[tuple[f
     """
     finished = [(float(r["seconds"]), r["status"]) for r in rows if r["status"] in DECIDED]
     return [(t, sum(1 for s, _ in finished if s <= t),
-             sum(1 for s, status in finished if s <= t and status == Status.CONTROLLABLE.value))
+             sum(1 for s, status in finished if s <= t and status == DtnuStatus.CONTROLLABLE.value))
             for t in grid]
 
 
@@ -212,9 +212,9 @@ def outcome_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
     counts = {"strategy": 0, "not_rtdc": 0, "timeout": 0, "error": 0, "late": 0}
     for row in rows:
         status = row["status"]
-        if status == Status.CONTROLLABLE.value:
+        if status == DtnuStatus.CONTROLLABLE.value:
             counts["strategy"] += 1
-        elif status == Status.NOT_CONTROLLABLE.value:
+        elif status == DtnuStatus.NOT_CONTROLLABLE.value:
             counts["not_rtdc"] += 1
         elif status == "error":
             counts["error"] += 1
@@ -341,10 +341,10 @@ def solve_example(stack_name: str, host: Any, out: list[TextIO]) -> bool:
     text = (result.solution or {}).get("text", "")
     for stream in out:
         print(f"Cimatti et al. example (thesis Figure 6.2) with {stack_name}: "
-              f"{result.status.value}", file=stream)
+              f"{result.status!s}", file=stream)
         if text:
             print(text, file=stream)
-    return result.status == Status.CONTROLLABLE
+    return result.status == DtnuStatus.CONTROLLABLE
 
 
 def run(args: argparse.Namespace, host: Any) -> int:

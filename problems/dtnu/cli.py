@@ -3,14 +3,39 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 from typing import Any
 
 from maneuver.budget import Budget
 from maneuver.errors import InputError
+from maneuver.problems.dtnu.formats.cimatti_format import looks_like_cimatti_format
 from maneuver.problems.dtnu.formats.io import read_dtnus
+from maneuver.problems.dtnu.formats.thesis_format import looks_like_thesis_format
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.result import Result
+
+
+def recognizes(*paths: Path) -> bool:
+    """Whether every file looks like a DTNU file: JSON holding ``dtnus`` or
+    ``controllables``, the thesis format, or the Cimatti et al. format (read as text,
+    never raising; the loader then reports what is wrong inside)."""
+    if not paths:
+        return False
+    for path in paths:
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            return False
+        if looks_like_thesis_format(text) or looks_like_cimatti_format(text):
+            continue
+        try:
+            data = json.loads(text)
+        except ValueError:
+            return False
+        if not (isinstance(data, dict) and ("dtnus" in data or "controllables" in data)):
+            return False
+    return True
 
 
 def load_instances(*paths: Path) -> list[DTNU]:
@@ -33,7 +58,7 @@ def load_instance(*paths: Path) -> DTNU:
 def format_result(dtnu: DTNU, result: Result) -> str:
     """Status, the strategy in the text form of Listing 6.1 (or, without one, what
     the verdict proves), and the counters."""
-    lines = [f"{dtnu.name or 'DTNU'}: {result.status.value}"]
+    lines = [f"{dtnu.name or 'DTNU'}: {result.status!s}"]
     if result.message:
         lines.append(f"  {result.message}")
     proof = result.stats.get("proof")

@@ -27,6 +27,7 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         summary="R-TDC strategies for disjunctive temporal networks with uncertainty (ch. 6)",
         load_instance=cli.load_instance,
         load_instances=cli.load_instances,
+        recognizes=cli.recognizes,
         stacks_package="maneuver.problems.dtnu.stacks",
         default_stack="ts",
         format_result=cli.format_result,

@@ -79,7 +79,7 @@ def run_job(job: Job) -> dict[str, Any]:
     return {
         "table": job.table, "graph": job.graph_name, "k": job.k, "k_asked": job.k_asked,
         "instance": job.instance,
-        "stack": job.stack, "status": result.status.value,
+        "stack": job.stack, "status": str(result.status),
         "objective": "" if result.objective is None else result.objective,
         "bound": "" if result.bound is None else result.bound,
         "seconds": result.stats["total_seconds"], "visits": visits,

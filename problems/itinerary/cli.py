@@ -70,7 +70,7 @@ def _seconds(value: Any) -> str:
 
 def format_result(mission: Mission, result: Result) -> str:
     """The itinerary as a person reads it."""
-    lines = [f"status:  {result.status.value}"]
+    lines = [f"status:  {result.status!s}"]
     if result.message:
         lines.append(f"reason:  {result.message}")
     if result.solution is not None:
