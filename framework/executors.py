@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from maneuver.errors import ConfigError, ManeuverError
@@ -35,6 +35,16 @@ _TOML_OPENERS = ('"', "'", "[", "{")
 class JobLostError(ManeuverError):
     """A job whose worker process died on every attempt (a crash, ``os._exit``, the
     out-of-memory killer): the batch stops, with every finished output kept."""
+
+
+def outputs_in_order(executor: Executor, fn: Callable[[Any], Any], jobs: Iterable[Any], *,
+                     label: str = "") -> list[Any]:
+    """``executor.imap_unordered`` put back in job order: every executor's ``map``."""
+    job_list = list(jobs)
+    outputs: list[Any] = [None] * len(job_list)
+    for index, output in executor.imap_unordered(fn, job_list, label=label):
+        outputs[index] = output
+    return outputs
 
 
 def build_executor(host: Any, name: str, options: Mapping[str, Any], *, source: str,

@@ -37,8 +37,22 @@ def _registration_hookspec(spec_class: type[ComponentSpec]) -> Callable[[], Iter
     return hookspec(register)
 
 
-#: Registration hook name -> spec kind it returns (one hook per declared kind).
-REGISTRATION_HOOKS: dict[str, str] = {cls.hook_name(): kind for kind, cls in SPEC_KINDS.items()}
+def registration_hooks() -> dict[str, str]:
+    """Registration hook name -> spec kind it returns, for every kind declared so far."""
+    return {cls.hook_name(): kind for kind, cls in SPEC_KINDS.items()}
+
+
+def later_kind_hookspecs() -> type | None:
+    """Hook specifications of kinds declared after this module was imported (a plugin
+    package declaring a kind of its own), as a namespace pluggy can add; ``None``
+    when there are none."""
+    later = {cls.hook_name(): _registration_hookspec(cls) for cls in SPEC_KINDS.values()
+             if cls.hook_name() not in globals()}
+    return type("LaterKindHooks", (), later) if later else None
+
+
+#: Registration hook name -> spec kind, for the kinds of :mod:`maneuver.specs`.
+REGISTRATION_HOOKS: dict[str, str] = registration_hooks()
 
 for _kind, _spec_class in SPEC_KINDS.items():
     globals()[_spec_class.hook_name()] = _registration_hookspec(_spec_class)

@@ -94,6 +94,9 @@ def build_plugin_host(
         strict = _env_flag("MANEUVER_STRICT_PLUGINS")
     manager = pluggy.PluginManager(hookspecs.PROJECT_NAME)
     manager.add_hookspecs(hookspecs)
+    later_kinds = hookspecs.later_kind_hookspecs()
+    if later_kinds is not None:
+        manager.add_hookspecs(later_kinds)
     errors: list[PluginLoadError] = []
     distributions: dict[str, str | None] = {}
 
@@ -136,7 +139,7 @@ def build_plugin_host(
         raise PluginError(f"misspelled hook implementation: {exc}") from exc
 
     registry = Registry()
-    for hook_name, kind in hookspecs.REGISTRATION_HOOKS.items():
+    for hook_name, kind in hookspecs.registration_hooks().items():
         caller = getattr(manager.hook, hook_name)
         for impl in caller.get_hookimpls():
             plugin_name = manager.get_name(impl.plugin) or repr(impl.plugin)

@@ -75,6 +75,39 @@ def stack_or_skip(name: str, host: PluginHost) -> Stack:
         pytest.skip(str(error))
 
 
+def square_row(number: int) -> dict[str, int]:
+    """A picklable batch job for executor checks (sleeps briefly so jobs overlap)."""
+    import time
+
+    time.sleep(0.05)
+    return {"job": number, "square": number * number}
+
+
+def check_interrupted_batch_keeps_rows(executor: Any, path: Any, jobs: int = 40) -> int:
+    """Interrupt a batch run through ``executor`` after two rows; assert the CSV keeps
+    exactly the rows that were reported, and return how many.  Every executor
+    (built-in or third-party) should pass it."""
+    import pytest
+
+    from maneuver.batch import read_rows, run_into_csv
+
+    seen: list[dict[str, Any]] = []
+
+    def interrupt_after_two(row: dict[str, Any]) -> str:
+        seen.append(row)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+        return ""
+
+    with pytest.raises(KeyboardInterrupt):
+        run_into_csv(executor, square_row, range(jobs), path, ("job", "square"),
+                     describe=interrupt_after_two)
+    kept = read_rows(path)
+    assert [int(r["job"]) for r in kept] == [r["job"] for r in seen]
+    assert all(int(r["square"]) == int(r["job"]) ** 2 for r in kept)
+    return len(kept)
+
+
 def _close_or_below(value: float, reference: float) -> bool:
     return value <= reference + TOLERANCE * max(1.0, abs(reference))
 

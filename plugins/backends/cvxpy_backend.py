@@ -42,9 +42,9 @@ from maneuver.plugins.backends.milp import (
     MILP,
     MilpSolution,
     MilpStatus,
+    RowsFromLists,
     as_float_array,
     csr_row_arrays,
-    list_rows_to_csr,
 )
 
 __all__ = ["CvxpyBackend", "CvxpyModel", "CvxpyOptions", "available", "require"]
@@ -115,7 +115,7 @@ class CvxpyBackend:
         return f"CvxpyBackend({self.options!r})"
 
 
-class CvxpyModel:
+class CvxpyModel(RowsFromLists):
     """A minimisation MILP kept as arrays and solved through a cvxpy ``Problem``."""
 
     def __init__(self) -> None:
@@ -185,18 +185,6 @@ class CvxpyModel:
         self._num_rows += count
         self._matrix = None
         return np.arange(first, first + count, dtype=np.int64)
-
-    def add_rows_from_lists(
-        self,
-        rows: Sequence[tuple[Sequence[int] | np.ndarray, Sequence[float] | np.ndarray]],
-        lower: Sequence[float] | np.ndarray | float,
-        upper: Sequence[float] | np.ndarray | float,
-    ) -> np.ndarray:
-        """Add rows given as ``(indices, values)`` pairs (a convenience over CSR)."""
-        if not rows:
-            return np.zeros(0, dtype=np.int64)
-        starts, indices, values = list_rows_to_csr(rows)
-        return self.add_rows(lower, upper, starts, indices, values)
 
     def set_bounds(
         self,

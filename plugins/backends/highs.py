@@ -37,9 +37,9 @@ from maneuver.plugins.backends.milp import (
     MILP,
     MilpSolution,
     MilpStatus,
+    RowsFromLists,
     as_float_array,
     csr_row_arrays,
-    list_rows_to_csr,
 )
 
 __all__ = ["HighsBackend", "HighsModel", "HighsOptions", "MilpSolution", "MilpStatus",
@@ -135,7 +135,7 @@ class HighsBackend:
         return f"HighsBackend({self.options!r})"
 
 
-class HighsModel:
+class HighsModel(RowsFromLists):
     """A minimisation MILP held by one HiGHS instance.
 
     Columns and rows are added in bulk and addressed by integer index.  The
@@ -223,18 +223,6 @@ class HighsModel:
             "addRows",
         )
         return np.arange(first, first + count, dtype=np.int64)
-
-    def add_rows_from_lists(
-        self,
-        rows: Sequence[tuple[Sequence[int] | np.ndarray, Sequence[float] | np.ndarray]],
-        lower: Sequence[float] | np.ndarray | float,
-        upper: Sequence[float] | np.ndarray | float,
-    ) -> np.ndarray:
-        """Add rows given as ``(indices, values)`` pairs (a convenience over CSR)."""
-        if not rows:
-            return np.zeros(0, dtype=np.int64)
-        starts, indices, values = list_rows_to_csr(rows)
-        return self.add_rows(lower, upper, starts, indices, values)
 
     def set_bounds(
         self,

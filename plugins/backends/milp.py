@@ -44,6 +44,7 @@ __all__ = [
     "MilpModel",
     "MilpSolution",
     "MilpStatus",
+    "RowsFromLists",
     "as_float_array",
     "csr_row_arrays",
     "list_rows_to_csr",
@@ -179,6 +180,22 @@ class MilpBackend(Protocol):
 
 
 # -- helpers for implementations: argument normalisation shared by the backends -----
+
+
+class RowsFromLists:
+    """``add_rows_from_lists`` over the model's own ``add_rows`` (a base for backends)."""
+
+    def add_rows(self, lower: ArrayLike, upper: ArrayLike, starts: IndexLike,
+                 indices: IndexLike, values: ArrayLike) -> np.ndarray:
+        raise NotImplementedError
+
+    def add_rows_from_lists(self, rows: Sequence[tuple[IndexLike, ArrayLike]],
+                            lower: ArrayLike, upper: ArrayLike) -> np.ndarray:
+        """Add rows given as ``(indices, values)`` pairs (a convenience over CSR)."""
+        if not rows:
+            return np.zeros(0, dtype=np.int64)
+        starts, indices, values = list_rows_to_csr(rows)
+        return self.add_rows(lower, upper, starts, indices, values)
 
 
 def as_float_array(values: ArrayLike, size: int) -> np.ndarray:

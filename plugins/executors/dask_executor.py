@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from maneuver.errors import ConfigError
-from maneuver.executors import JobLostError
+from maneuver.executors import JobLostError, outputs_in_order
 from maneuver.progress import Progress
 
 JobT = TypeVar("JobT")
@@ -188,8 +188,4 @@ class DaskExecutor:
     def map(self, fn: Callable[[JobT], OutT], jobs: Iterable[JobT], *,
             label: str = "") -> list[OutT]:
         """Outputs in job order."""
-        job_list = list(jobs)
-        outputs: list[Any] = [None] * len(job_list)
-        for index, output in self.imap_unordered(fn, job_list, label=label):
-            outputs[index] = output
-        return outputs
+        return outputs_in_order(self, fn, jobs, label=label)

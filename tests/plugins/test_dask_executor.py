@@ -17,7 +17,6 @@ pytest.importorskip("distributed", reason="needs the 'dist' extra: pip install '
 
 import cloudpickle  # comes with distributed
 
-from maneuver.batch import read_rows, run_into_csv
 from maneuver.cli.main import main
 from maneuver.errors import ConfigError, InputError
 from maneuver.executors import JobLostError
@@ -27,6 +26,7 @@ from maneuver.plugins.executors.dask_executor import (
 )
 from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
 from maneuver.problems.itinerary import generators
+from maneuver.testing import check_interrupted_batch_keeps_rows
 
 # The workers are fresh processes that cannot import this test module by name.
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -95,29 +95,10 @@ def test_closing_the_generator_cancels_the_rest(dask_executor):
     assert dask_executor.map(slow_square, range(3)) == [0, 1, 4]
 
 
-def row_of(number: int) -> dict[str, int]:
-    time.sleep(0.05)
-    return {"job": number, "square": number * number}
-
-
 def test_an_interrupted_batch_keeps_its_rows_and_stops_its_cluster(tmp_path):
     before = set(multiprocessing.active_children())
     executor = DaskExecutor(DaskExecutorConfig(workers=2, progress=False))
-    path = tmp_path / "out.csv"
-    seen = []
-
-    def interrupt_after_two(row):
-        seen.append(row)
-        if len(seen) == 2:
-            raise KeyboardInterrupt
-        return ""
-
-    with pytest.raises(KeyboardInterrupt):
-        run_into_csv(executor, row_of, range(40), path, ("job", "square"),
-                     describe=interrupt_after_two)
-    kept = read_rows(path)
-    assert [int(r["job"]) for r in kept] == [r["job"] for r in seen]
-    assert all(int(r["square"]) == int(r["job"]) ** 2 for r in kept)
+    assert check_interrupted_batch_keeps_rows(executor, tmp_path / "out.csv") == 2
     assert set(multiprocessing.active_children()) <= before
 
 

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from maneuver.batch import read_rows, run_into_csv
 from maneuver.executors import JobLostError
 from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
 from maneuver.progress import Progress
+from maneuver.testing import check_interrupted_batch_keeps_rows
 
 
 def square(x: int) -> int:
@@ -107,26 +107,7 @@ def test_closing_the_generator_stops_every_worker():
     assert multiprocessing.active_children() == []
 
 
-def row_of(number: int) -> dict[str, int]:
-    time.sleep(0.05)
-    return {"job": number, "square": number * number}
-
-
 def test_an_interrupted_batch_keeps_its_finished_rows(tmp_path):
     executor = LocalExecutor(LocalExecutorConfig(workers=2, progress=False))
-    path = tmp_path / "out.csv"
-    seen = []
-
-    def interrupt_after_two(row):
-        seen.append(row)
-        if len(seen) == 2:
-            raise KeyboardInterrupt
-        return ""
-
-    with pytest.raises(KeyboardInterrupt):
-        run_into_csv(executor, row_of, range(40), path, ("job", "square"),
-                     describe=interrupt_after_two)
-    kept = read_rows(path)
-    assert [int(r["job"]) for r in kept] == [r["job"] for r in seen]
-    assert all(int(r["square"]) == int(r["job"]) ** 2 for r in kept)
+    assert check_interrupted_batch_keeps_rows(executor, tmp_path / "out.csv") == 2
     assert multiprocessing.active_children() == []

@@ -26,6 +26,7 @@ from maneuver.plugins.backends.temporal import (
 from maneuver.plugins.backends.temporal.milp import solve_dtn_milp
 from maneuver.plugins.backends.temporal.stn import DifferencePool
 from maneuver.plugins.backends.temporal.time_values import Time, is_finite, time_to_json
+from maneuver.testing import needs_extra
 
 
 def _random_bound(rng: random.Random, denominators: tuple[int, ...]) -> Fraction:
@@ -265,7 +266,7 @@ def test_milp_agrees_with_enumeration() -> None:
 
 
 def test_sat_agrees_with_enumeration_and_learns_valid_clauses() -> None:
-    pytest.importorskip("pysat")
+    needs_extra("pysat", "sat")
     from maneuver.plugins.backends.temporal import sat
 
     rng = random.Random(19)
@@ -280,7 +281,7 @@ def test_sat_agrees_with_enumeration_and_learns_valid_clauses() -> None:
 
 
 def test_learned_clauses_are_negative_cycles() -> None:
-    pytest.importorskip("pysat")
+    needs_extra("pysat", "sat")
     from maneuver.plugins.backends.temporal import sat
 
     learned: list[tuple[int, list[Difference]]] = []
@@ -322,7 +323,7 @@ def test_stn_method_and_edge_cases() -> None:
 @pytest.mark.parametrize("method", ["stn", "milp", "sat", "auto"])
 def test_tiny_deadline_gives_unknown(method: str) -> None:
     if method == "sat":
-        pytest.importorskip("pysat")
+        needs_extra("pysat", "sat")
     rng = random.Random(29)
     dtn = DTN(6, tuple(tuple(_random_difference(rng, 6) for _ in range(
         1 if method == "stn" else 3)) for _ in range(8)))

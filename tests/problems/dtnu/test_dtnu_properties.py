@@ -13,6 +13,7 @@ from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnus
 from maneuver.problems.dtnu.search.rtdc import solve_rtdc
+from maneuver.testing import needs_extra
 
 SMALL = GeneratorConfig(controllables=(2, 5), uncontrollables=(1, 2), disjuncts=(1, 3),
                         link_intervals=(1, 2), bounds=(0, 30))
@@ -27,7 +28,7 @@ def solve(dtnu, method: str, enumeration_limit: int):
 
 @pytest.mark.parametrize("chunk", range(4))
 def test_backends_agree_and_every_strategy_validates(chunk):
-    pytest.importorskip("pysat")
+    needs_extra("pysat", "sat")
     dtnus = generate_dtnus(50, seed=1000 + chunk, config=SMALL)
     verdicts = {"controllable": 0, "not_controllable": 0, "unknown": 0}
     for dtnu in dtnus:

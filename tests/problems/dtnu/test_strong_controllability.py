@@ -32,6 +32,7 @@ from maneuver.problems.dtnu.search.strong import (
     uncovered_point,
 )
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
+from maneuver.testing import plugin_host_for_tests, shipped_stacks
 
 F = Fraction
 INF = float("inf")
@@ -97,7 +98,7 @@ def test_the_given_fixed_schedules_are_right(name: str) -> None:
                        for c in constraint.conjuncts)
 
 
-@pytest.mark.parametrize("stack", ["dtnu/ts", "dtnu/ts-plain"])
+@pytest.mark.parametrize("stack", shipped_stacks(plugin_host_for_tests(), "dtnu"))
 @pytest.mark.parametrize("name", list(FIXED_SCHEDULE_DTNUS))
 def test_fixed_schedule_dtnus_are_controllable(stack: str, name: str) -> None:
     dtnu, _ = FIXED_SCHEDULE_DTNUS[name]
