@@ -10,6 +10,7 @@ per mission in ``prepare``.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -93,6 +94,9 @@ def _sum_of_others(values: np.ndarray) -> np.ndarray:
     """``sum(values) - values[i]`` for every ``i``, exact when some values are ``inf``
     (a terminal that cannot be entered and left within ``D``: no finite completion;
     ``inf - inf`` would give ``nan``, which prunes nothing)."""
+    total = float(values.sum())
+    if math.isfinite(total):  # the usual case: one subtraction
+        return total - values
     finite = np.isfinite(values)
     finite_sum = float(values[finite].sum())
     infinite = int((~finite).sum())
