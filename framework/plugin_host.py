@@ -32,9 +32,12 @@ BUILTIN_ENTRY_POINT_GROUP = "maneuver.builtins"
 
 
 def builtin_plugins() -> dict[str, str]:
-    """``entry-point name -> module`` of the plugins shipped with maneuver."""
+    """``entry-point name -> module`` of the plugins shipped with maneuver: the entry
+    points of group ``maneuver.builtins`` that the maneuver distribution itself
+    declares (another distribution declaring that group is not a built-in)."""
     points = importlib.metadata.entry_points(group=BUILTIN_ENTRY_POINT_GROUP)
-    return {point.name: point.value for point in sorted(points, key=lambda p: p.name)}
+    return {point.name: point.value for point in sorted(points, key=lambda p: p.name)
+            if point.dist is not None and point.dist.name == "maneuver"}
 
 
 @dataclass

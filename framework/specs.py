@@ -20,6 +20,22 @@ class NoOptions:
     """Config of a component that takes no options."""
 
 
+#: ``capability -> runtime-checkable Protocol`` its backends' objects implement,
+#: declared by the plugin that defines the capability (:func:`declare_capability`);
+#: the stack checks every backend it builds against the interfaces its solver needs.
+CAPABILITY_INTERFACES: dict[str, type] = {}
+
+
+def declare_capability(name: str, interface: type) -> None:
+    """Declare that a backend offering capability ``name`` implements ``interface``
+    (a ``runtime_checkable`` Protocol), so a backend whose object lacks it is refused
+    when a stack is built instead of failing inside a solve."""
+    known = CAPABILITY_INTERFACES.get(name)
+    if known is not None and known is not interface:
+        raise ValueError(f"capability {name!r} is already declared with {known.__name__}")
+    CAPABILITY_INTERFACES[name] = interface
+
+
 #: Every component kind, in declaration order: ``kind -> spec class`` (filled by
 #: :func:`component_kind`; the registry, the registration hooks and the stack tables
 #: are all derived from it).
@@ -33,8 +49,10 @@ def component_kind(cls: SpecClass) -> SpecClass:
 
     The class states ``kind`` (singular name), ``plural`` (the registration hook is
     ``maneuver_register_<plural>``, documented by the class docstring) and, for kinds
-    a stack file selects, ``stack_table`` (the TOML key) and ``stack_many`` (an
-    array of tables, in order, such as ``[[heuristics]]``).
+    a stack file selects, ``stack_table`` (the TOML key), ``stack_many`` (an
+    array of tables, in order, such as ``[[heuristics]]``) and ``solver_component``
+    (whether the built object is handed to the solver; not for the solver itself or
+    the executor).
     """
     SPEC_KINDS[cls.kind] = cls
     return cls
@@ -53,6 +71,7 @@ class ComponentSpec:
     plural: ClassVar[str] = "components"
     stack_table: ClassVar[str | None] = None
     stack_many: ClassVar[bool] = False
+    solver_component: ClassVar[bool] = True
 
     name: str
     factory: Callable[..., Any]
@@ -160,10 +179,11 @@ class SolverSpec(ComponentSpec):
     kind: ClassVar[str] = "solver"
     plural: ClassVar[str] = "solvers"
     stack_table: ClassVar[str | None] = "solver"
+    solver_component: ClassVar[bool] = False
     uses: tuple[str, ...] = ()
     backend_capabilities: tuple[str, ...] = ()
     default_backend: str | None = None
-    exact: bool = True
+    exact: bool = False
 
 
 @component_kind
@@ -228,6 +248,7 @@ class ExecutorSpec(ComponentSpec):
     kind: ClassVar[str] = "executor"
     plural: ClassVar[str] = "executors"
     stack_table: ClassVar[str | None] = "executor"
+    solver_component: ClassVar[bool] = False
 
 
 @component_kind

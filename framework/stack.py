@@ -27,7 +27,15 @@ from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.protocols import Executor
 from maneuver.registry import suggest
 from maneuver.result import Result
-from maneuver.specs import BackendSpec, ComponentSpec, ProblemSpec, SolverSpec, stack_tables
+from maneuver.specs import (
+    CAPABILITY_INTERFACES,
+    BackendSpec,
+    ComponentSpec,
+    GuidanceSpec,
+    ProblemSpec,
+    SolverSpec,
+    stack_tables,
+)
 
 
 class SolverComponents:
@@ -41,11 +49,12 @@ class SolverComponents:
 
     def __init__(self, built: dict[str, Any] | None = None, **by_table: Any) -> None:
         self._built = {**(built or {}), **by_table}
+        self._tables = component_tables()
 
     def __getattr__(self, table: str) -> Any:
         if table.startswith("_"):
             raise AttributeError(table)
-        tables = component_tables()
+        tables = self._tables
         if table not in tables:
             raise AttributeError(f"no component table {table!r}; tables: {', '.join(tables)}")
         return self._built.get(table, [] if tables[table] else None)
@@ -100,11 +109,6 @@ def resolve_stack(name_or_path: str | Path, host: PluginHost) -> StackConfig:
     raise UnknownComponentError("stack", text, known, suggestion=suggest(text, known))
 
 
-#: Tables a stack holds that are not solver components: the solver itself, and the
-#: executor that runs batches of solves (:meth:`Stack.solve_many`).
-_NOT_SOLVER_COMPONENTS = ("solver", "executor")
-
-
 class Stack:
     """An assembled solver stack, ready to solve instances of its problem.
 
@@ -125,7 +129,7 @@ class Stack:
         model = self._build_model()
         built: dict[str, Any] = {}
         for table, is_array in component_tables().items():
-            if table in (*_NOT_SOLVER_COMPONENTS, "model"):
+            if not stack_tables()[table].solver_component or table == "model":
                 continue
             chosen = [backend_choice] if table == "backend" and backend_choice else \
                 list(self.config.many(table))
@@ -144,7 +148,7 @@ class Stack:
         """Every table names a component the solver (or a component) takes."""
         uses = set(self.solver_spec.uses)
         for table in self.config.choices:
-            if table in _NOT_SOLVER_COMPONENTS or table in uses:
+            if not stack_tables()[table].solver_component or table in uses:
                 continue
             if table == "model" and self._model_users():
                 continue
@@ -162,7 +166,7 @@ class Stack:
         """The chosen components whose spec says they are guided by a model."""
         users = []
         for table, choices in self.config.choices.items():
-            if table in (*_NOT_SOLVER_COMPONENTS, "model"):
+            if not stack_tables()[table].solver_component or table == "model":
                 continue
             for choice in choices:
                 spec = self._spec_of(table, choice)
@@ -239,8 +243,30 @@ class Stack:
         options = build_options(spec.config, choice.options, source=self.config.source,
                                 table=choice.table)
         if getattr(spec, "uses_model", False):
-            return spec.factory(options, model)
-        return spec.factory(options)
+            built = spec.factory(options, model)
+        else:
+            built = spec.factory(options)
+        self._check_interface(table, choice, spec, built)
+        return built
+
+    def _check_interface(self, table: str, choice: ComponentChoice, spec: ComponentSpec,
+                         built: Any) -> None:
+        """A built component has the interface its kind or capability promises: a bound
+        or heuristic can be prepared; a backend implements the interface of every
+        capability the solver needs (declared with ``declare_capability``)."""
+        if isinstance(spec, GuidanceSpec) and not callable(getattr(built, "prepare", None)):
+            raise PluginError(f"{table} {choice.name!r} (from its plugin) has no "
+                              "prepare(prepared_instance) method; bounds and heuristics "
+                              "are prepared once per instance (maneuver.protocols)")
+        if not isinstance(spec, BackendSpec):
+            return
+        for capability in self.solver_spec.backend_capabilities:
+            interface = CAPABILITY_INTERFACES.get(capability)
+            if interface is not None and not isinstance(built, interface):
+                raise PluginError(
+                    f"backend {choice.name!r} declares capability {capability!r} but its "
+                    f"object ({type(built).__name__}) does not implement "
+                    f"{interface.__module__}.{interface.__name__}")
 
     # -- solving --------------------------------------------------------------
 
@@ -273,7 +299,7 @@ class Stack:
         if choice is None:
             return None
         return build_executor(self.host, choice.name, choice.options,
-                              source=self.config.source)
+                              source=self.config.source, defaults={"progress": False})
 
     def solve_many(self, instances: Sequence[Any], budget: Budget | None = None,
                    executor: Executor | None = None) -> Iterator[tuple[int, Result]]:

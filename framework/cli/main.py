@@ -15,7 +15,16 @@ from maneuver.budget import Budget
 from maneuver.errors import ManeuverError
 from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.result import Result
-from maneuver.specs import BenchmarkSpec, ProblemSpec
+from maneuver.specs import (
+    SPEC_KINDS,
+    BackendSpec,
+    BenchmarkSpec,
+    ComponentSpec,
+    GuidanceSpec,
+    ModelSpec,
+    ProblemSpec,
+    SolverSpec,
+)
 from maneuver.stack import Stack, named_stacks, resolve_stack
 
 
@@ -84,15 +93,31 @@ def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
     return 0
 
 
+def _details(spec: ComponentSpec) -> str:
+    """What a stack must know of a component beyond its name: the capabilities a
+    backend offers, a model's architecture, what a solver needs, a model-guided
+    component."""
+    parts = []
+    if isinstance(spec, BackendSpec) and spec.capabilities:
+        parts.append(f"offers {', '.join(spec.capabilities)}")
+    if isinstance(spec, SolverSpec) and spec.backend_capabilities:
+        parts.append(f"needs a backend with {', '.join(spec.backend_capabilities)}"
+                     + (f" (default {spec.default_backend})" if spec.default_backend else ""))
+    if isinstance(spec, ModelSpec) and spec.architecture:
+        parts.append(f"architecture {spec.architecture}")
+    if isinstance(spec, GuidanceSpec) and spec.uses_model:
+        accepted = ", ".join(spec.model_architectures) or "any architecture"
+        parts.append(f"guided by a model ({accepted})")
+    return f" [{'; '.join(parts)}]" if parts else ""
+
+
 def _cmd_plugins(args: argparse.Namespace, host: PluginHost) -> int:
     registry = host.registry
-    from maneuver.specs import SPEC_KINDS
-
-    for kind in SPEC_KINDS:
+    for kind, spec_class in SPEC_KINDS.items():
         entries = registry.entries(kind)
         if not entries:
             continue
-        print(f"{kind}s:")
+        print(f"{spec_class.plural}:")
         for entry in entries:
             spec = entry.spec
             missing = spec.missing_modules()
@@ -102,6 +127,7 @@ def _cmd_plugins(args: argparse.Namespace, host: PluginHost) -> int:
             scope = f" [{', '.join(spec.applies_to)}]" if spec.applies_to else ""
             origin = entry.distribution or "?"
             print(f"  {spec.name:<28} {state:<12} from {entry.plugin} ({origin}){scope}"
+                  + _details(spec)
                   + (f" - {spec.summary}" if spec.summary and args.verbose else ""))
     if host.errors:
         print("plugins that failed to load:")

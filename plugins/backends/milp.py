@@ -36,6 +36,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from maneuver.budget import Deadline
+from maneuver.specs import declare_capability
 
 __all__ = [
     "LP_DUALS",
@@ -177,6 +178,10 @@ class MilpBackend(Protocol):
     def new_model(self) -> MilpModel:
         """An empty model with this backend's options."""
         ...
+
+
+declare_capability(MILP, MilpBackend)
+declare_capability(LP_DUALS, MilpBackend)
 
 
 # -- helpers for implementations: argument normalisation shared by the backends -----

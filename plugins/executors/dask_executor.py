@@ -14,7 +14,10 @@ A job that raises is retried ``retries`` times.  A worker that dies loses only
 its job: the local cluster's scheduler holds each worker to one task at a time
 (``worker-saturation`` 1.0) and allows one death per task
 (``allowed-failures`` 1), so the job is retried once on another worker and a job
-that kills its worker twice raises :class:`~maneuver.executors.JobLostError`.  A
+that kills its worker twice raises :class:`~maneuver.executors.JobLostError`.
+Outputs of other jobs that were still in the dead worker's memory, not yet
+collected, are recomputed by Dask (not counted as failures; jobs are pure functions
+of their inputs, so the outputs are the same).  A
 real scheduler applies its own ``distributed.scheduler.allowed-failures``
 (Dask's default: 3).
 

@@ -5,7 +5,7 @@ A stack file names its checkpoint as a string.  Two forms:
 - a file path, ``~`` expanded, relative paths read from the current directory
   (``models/gcn.pt``);
 - ``package:<dotted.package>/<file>``, a checkpoint shipped inside an installed
-  package (``package:maneuver.problems.itinerary.models/gcn-small.pt``), read with
+  package (``package:my_package.models/gcn-small.pt``), read with
   :mod:`importlib.resources`, so it works from a wheel and from a zip import alike.
 
 Why the second form: a named stack shipped with maneuver cannot know where the

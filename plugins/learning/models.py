@@ -5,7 +5,7 @@ A stack names its model once::
 
     [model]
     name = "gcn_itinerary"
-    checkpoint = "package:maneuver.problems.itinerary.models/gcn-small.pt"
+    checkpoint = "package:my_package.models/gcn-small.pt"
     device = "cpu"
 
 The stack builds it once (``spec.factory(options)``, the checkpoint read once) and

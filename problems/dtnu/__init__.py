@@ -1,7 +1,7 @@
 """Disjunctive temporal networks with uncertainty: R-TDC strategies (thesis ch. 6).
 
 "Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
-autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
 Its sections, definitions, algorithms, figures and listings are what every "§",
 "Definition", "Algorithm", "Figure" and "Listing" of this package refers to.
 

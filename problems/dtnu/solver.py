@@ -65,8 +65,9 @@ class TreeSearchSolver:
     """Search, validate, report.
 
     ``components.backend`` solves the DTN leaves (``solve(dtn, deadline)``, the
-    ``dtn`` capability); the first of ``components.heuristics``, if any, orders the
-    d-OR children (a :class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`)."""
+    ``dtn`` capability); ``components.heuristics`` holds at most one child order,
+    which orders the d-OR children (a
+    :class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`; none: progress first)."""
 
     def __init__(self, config: TreeSearchOptions, components: SolverComponents) -> None:
         if components.backend is None:
@@ -76,6 +77,11 @@ class TreeSearchSolver:
         self.config = config
         self.components = components
         self.backend = components.backend
+        if len(components.heuristics) > 1:
+            names = ", ".join(getattr(h, "name", type(h).__name__)
+                              for h in components.heuristics)
+            raise ConfigError(f"the R-TDC search takes one child order, not "
+                              f"{len(components.heuristics)} ({names})", field="heuristics")
         self.child_order = components.heuristics[0] if components.heuristics else None
 
     def solve(self, dtnu: DTNU, context: SolveContextLike) -> Result:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import types
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import pytest
 
@@ -18,12 +19,14 @@ from maneuver.config import parse_stack_text
 from maneuver.errors import ConfigError, PluginError
 from maneuver.plugin_host import build_plugin_host
 from maneuver.specs import (
+    CAPABILITY_INTERFACES,
     BackendSpec,
     ExecutorSpec,
     HeuristicSpec,
     ModelSpec,
     ProblemSpec,
     SolverSpec,
+    declare_capability,
 )
 from maneuver.stack import SolverComponents, Stack
 
@@ -47,6 +50,9 @@ class GuidedHeuristic:
 
     def __init__(self, options, model: CountingModel) -> None:
         self.model = model
+
+    def prepare(self, prepared):
+        return self
 
 
 class Backend:
@@ -92,17 +98,17 @@ def plugin() -> types.ModuleType:
         specname="maneuver_register_problems")
     module.maneuver_register_solvers = maneuver.hookimpl(lambda: [
         SolverSpec(name="needs_milp", factory=EchoSolver, applies_to=only,
-                   uses=("backend", "heuristics"), backend_capabilities=("milp", "lp_duals"),
+                   uses=("backend", "heuristics"), backend_capabilities=("toy_lp", "toy_duals"),
                    default_backend="full_milp"),
         SolverSpec(name="needs_dtn", factory=EchoSolver, applies_to=only, uses=("backend",),
-                   backend_capabilities=("dtn",)),
+                   backend_capabilities=("toy_dtn",)),
         SolverSpec(name="plain", factory=EchoSolver, applies_to=only),
     ], specname="maneuver_register_solvers")
     module.maneuver_register_backends = maneuver.hookimpl(lambda: [
         BackendSpec(name="full_milp", factory=lambda o: Backend("full_milp"),
-                    capabilities=("milp", "lp_duals")),
+                    capabilities=("toy_lp", "toy_duals")),
         BackendSpec(name="bare_milp", factory=lambda o: Backend("bare_milp"),
-                    capabilities=("milp",)),
+                    capabilities=("toy_lp",)),
     ], specname="maneuver_register_backends")
     module.maneuver_register_models = maneuver.hookimpl(lambda: [
         ModelSpec(name="counting", factory=CountingModel, config=ModelOptions,
@@ -141,11 +147,11 @@ def test_a_backend_lacking_a_capability_is_refused_when_the_stack_is_built(host)
         stack(host, '[solver]\nname = "needs_milp"\n[backend]\nname = "bare_milp"\n')
     message = str(info.value)
     assert "probe.toml" in message and "backend.name" in message
-    assert "lacks lp_duals" in message and "backends that fit: full_milp" in message
+    assert "lacks toy_duals" in message and "backends that fit: full_milp" in message
 
 
 def test_a_solver_needing_a_backend_without_default_says_so(host):
-    with pytest.raises(ConfigError, match="needs a backend with dtn"):
+    with pytest.raises(ConfigError, match="needs a backend with toy_dtn"):
         stack(host, '[solver]\nname = "needs_dtn"\n')
 
 
@@ -206,6 +212,31 @@ def test_a_status_the_problem_does_not_declare_is_a_plugin_bug(host):
     assert built.solve({"value": 1, "status": "unknown"}).status == "unknown"
     with pytest.raises(PluginError, match="'controllable', which problem 'probe' does not"):
         built.solve({"value": 1, "status": "controllable"})
+
+
+def test_a_backend_object_lacking_its_capability_interface_is_refused(host):
+    @runtime_checkable
+    class ToyLp(Protocol):
+        def new_model(self) -> object: ...
+
+    declare_capability("toy_lp", ToyLp)
+    try:
+        with pytest.raises(PluginError, match="'full_milp' declares capability 'toy_lp' but"):
+            stack(host, '[solver]\nname = "needs_milp"\n')
+    finally:
+        del CAPABILITY_INTERFACES["toy_lp"]
+    assert stack(host, '[solver]\nname = "needs_milp"\n').components.backend.name == "full_milp"
+
+
+def test_a_guided_component_without_prepare_is_refused(host):
+    original = GuidedHeuristic.prepare
+    del GuidedHeuristic.prepare
+    try:
+        with pytest.raises(PluginError, match="has no prepare"):
+            stack(host, '[solver]\nname = "needs_milp"\n[model]\nname = "counting"\n'
+                        '[[heuristics]]\nname = "guided"\n')
+    finally:
+        GuidedHeuristic.prepare = original
 
 
 def test_solver_components_expose_every_declared_table():

@@ -17,16 +17,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-torch = pytest.importorskip("torch", reason="needs the 'learn' extra: pip install "
-                                            "'maneuver[learn]'")
-
-from maneuver.errors import ConfigError, ModelError  # noqa: E402
-from maneuver.plugin_host import build_plugin_host  # noqa: E402
-from maneuver.plugins.learning import CheckpointMetadata, save_checkpoint  # noqa: E402
-from maneuver.problems.itinerary import generators  # noqa: E402
-from maneuver.result import Status  # noqa: E402
-from maneuver.stack import load_stack  # noqa: E402
-from maneuver.testing import assert_same_optimum  # noqa: E402
+from maneuver.errors import ConfigError, ModelError
+from maneuver.plugin_host import build_plugin_host
+from maneuver.plugins.learning import CheckpointMetadata, save_checkpoint
+from maneuver.problems.itinerary import generators
+from maneuver.result import Status
+from maneuver.stack import load_stack
+from maneuver.testing import assert_same_optimum, needs_extra
 
 SOURCE = Path(__file__).parent / "third_party" / "fieldkit"
 
@@ -38,13 +35,18 @@ def installed(tmp_path_factory):
     package = work / "src"
     shutil.copytree(SOURCE, package, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info",
                                                                    "build"))
-    scorer = torch.nn.Linear(2, 1)
-    with torch.no_grad():  # score = cost from the start: nearest-to-start first
-        scorer.weight.copy_(torch.tensor([[1.0, 0.0]]))
-        scorer.bias.zero_()
-    save_checkpoint(package / "maneuver_fieldkit" / "scorer.pt", scorer, CheckpointMetadata(
-        architecture="fieldkit-scorer", problem="itinerary",
-        hyperparameters={"features": 2}))
+    try:
+        import torch
+    except ImportError:  # the model tests skip; the others do not need a checkpoint
+        torch = None
+    if torch is not None:
+        scorer = torch.nn.Linear(2, 1)
+        with torch.no_grad():  # score = cost from the start: nearest-to-start first
+            scorer.weight.copy_(torch.tensor([[1.0, 0.0]]))
+            scorer.bias.zero_()
+        save_checkpoint(package / "maneuver_fieldkit" / "scorer.pt", scorer,
+                        CheckpointMetadata(architecture="fieldkit-scorer", problem="itinerary",
+                                           hyperparameters={"features": 2}))
     site = work / "site"
     done = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
                            "--no-build-isolation", "--no-index", "--target", str(site),
@@ -130,6 +132,7 @@ def guided_stack(folder: Path, checkpoint: str) -> str:
 
 
 def test_the_model_guided_heuristic_gets_the_shipped_checkpoint(host, installed):
+    needs_extra("torch", "learn")
     path = write_stack(installed, "guided",
                        guided_stack(installed, "package:maneuver_fieldkit/scorer.pt"))
     stack = load_stack(path, host=host)
@@ -155,6 +158,7 @@ def _prepared(mission):
 
 
 def test_a_checkpoint_of_another_architecture_is_refused(host, installed):
+    torch = needs_extra("torch", "learn")
     other = installed / "other.pt"
     save_checkpoint(other, torch.nn.Linear(2, 1), CheckpointMetadata(
         architecture="some-gcn", problem="itinerary", hyperparameters={"features": 2}))
@@ -162,6 +166,20 @@ def test_a_checkpoint_of_another_architecture_is_refused(host, installed):
     with pytest.raises(ModelError) as info:
         load_stack(path, host=host)
     assert "other.pt" in str(info.value) and "architecture" in str(info.value)
+
+
+def test_a_checkpoint_bound_to_another_terrain_is_refused_on_this_one(host, installed):
+    torch = needs_extra("torch", "learn")
+    bound = installed / "bound.pt"
+    save_checkpoint(bound, torch.nn.Linear(2, 1), CheckpointMetadata(
+        architecture="fieldkit-scorer", problem="itinerary", hyperparameters={"features": 2},
+        graph_fingerprint=generators.terrain_graph(12, seed=99).fingerprint()))
+    stack = load_stack(write_stack(installed, "guided-bound", guided_stack(installed, str(bound))),
+                       host=host)
+    mission = next(missions(1, 5, seed=5))
+    with pytest.raises(ModelError) as info:
+        stack.solve(mission)
+    assert "bound.pt" in str(info.value) and "graph_fingerprint" in str(info.value)
 
 
 def test_batch_solves_run_on_the_third_party_executor(host, installed):

@@ -289,8 +289,34 @@ def test_loads_on_cuda(checkpoint):
     assert model.module.weight.device.type == "cuda"
 
 
-def test_every_refusal_is_a_maneuver_error():
-    assert issubclass(ModelError, ManeuverError)
+def test_a_refusal_reaches_the_cli_as_one_line(tmp_path, capsys, monkeypatch):
+    """A checkpoint refusal raised inside a command is printed on one line, exit 2
+    (the CLI catches ManeuverError, which every refusal is)."""
+    import types
+
+    import maneuver
+    from maneuver.cli.main import main
+    from maneuver.specs import CommandSpec
+
+    missing = tmp_path / "nowhere.pt"
+
+    def run(args, host):
+        load_checkpoint(missing, architecture=ARCH, problem=PROBLEM)
+        return 0
+
+    module = types.ModuleType("loader")
+    module.maneuver_register_commands = maneuver.hookimpl(
+        lambda: [CommandSpec(name="load-probe", run=run)],
+        specname="maneuver_register_commands")
+    import maneuver.cli.main as cli_main
+
+    monkeypatch.setattr(cli_main, "build_plugin_host", lambda: maneuver.build_plugin_host(
+        autoload=False, extra_plugins=[("loader", module)]))
+    assert main(["load-probe"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nowhere.pt" in err[0] and err[0].startswith("maneuver: error:")
+    with pytest.raises(ManeuverError):
+        load_checkpoint(missing, architecture=ARCH, problem=PROBLEM)
 
 
 # -- locations -------------------------------------------------------------------------

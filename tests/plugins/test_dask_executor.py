@@ -54,20 +54,26 @@ def test_same_seeded_jobs_give_the_same_results_as_local(dask_executor):
 
 
 def die_once(job: tuple[int, str]) -> int:
-    """Job 3 kills its worker on its first attempt (a marker file says it was tried)."""
-    number, marker = job
-    if number == 3 and not os.path.exists(marker):
-        Path(marker).touch()
+    """Every attempt of a job appends to ``<folder>/<job>``; job 3 kills its worker on
+    its first attempt."""
+    number, folder = job
+    attempts = Path(folder) / str(number)
+    with attempts.open("a") as handle:
+        handle.write("attempt\n")
+    if number == 3 and attempts.read_text().count("attempt") == 1:
         os._exit(1)
     time.sleep(0.02)
     return number * number
 
 
 def test_a_dying_worker_loses_only_its_job_which_is_retried(dask_executor, tmp_path):
-    marker = str(tmp_path / "tried")
-    outputs = dask_executor.map(die_once, [(i, marker) for i in range(10)])
+    outputs = dask_executor.map(die_once, [(i, str(tmp_path)) for i in range(10)])
     assert outputs == [i * i for i in range(10)]
-    assert os.path.exists(marker)
+    attempts = {i: (tmp_path / str(i)).read_text().count("attempt") for i in range(10)}
+    assert attempts[3] == 2  # the job that killed its worker: retried once
+    # any other job ran once, or twice when its finished output was still in the dead
+    # worker's memory (Dask recomputes it; that is no failed attempt of that job)
+    assert all(attempts[i] in (1, 2) for i in range(10) if i != 3)
 
 
 def always_die(number: int) -> int:

@@ -133,6 +133,8 @@ def test_same_optimum_as_brute_force_on_small_milps(backend) -> None:
 
 
 def test_mixed_integer_agrees_with_highs(backend) -> None:
+    if backend.name == "highs":
+        pytest.skip("the reference itself")
     rng = np.random.default_rng(5)
     for _ in range(5):
         n, m = 8, 5
@@ -252,7 +254,11 @@ def _random_lp(seed: int, model: MilpModel) -> tuple[np.ndarray, np.ndarray]:
     return cost, dense
 
 
-@pytest.mark.parametrize("dual_spec", DUAL_SPECS, ids=[spec.name for spec in DUAL_SPECS])
+OTHER_DUAL_SPECS = [spec for spec in DUAL_SPECS if spec.name != "highs"]  # vs. the reference
+
+
+@pytest.mark.parametrize("dual_spec", OTHER_DUAL_SPECS,
+                         ids=[spec.name for spec in OTHER_DUAL_SPECS])
 def test_lp_duals_agree_with_highs(dual_spec) -> None:
     backend = _backend(dual_spec)
     compared = 0

@@ -1,7 +1,7 @@
 """Problem-agnostic backends for difference constraints (STN and DTN, thesis §2.6).
 
 "Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
-autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
 
 - :mod:`.time_values`: exact times (:data:`Time`) and the one converter :func:`to_time`;
 - :mod:`.model`: exact types (:class:`Difference`, :class:`DTN`, :class:`DTNSolution`);

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 from maneuver.budget import Deadline
 from maneuver.hookspecs import hookimpl
@@ -16,7 +17,22 @@ from maneuver.plugins.backends.temporal import sat
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn, solve_stn_network
 from maneuver.plugins.backends.temporal.milp import solve_dtn_milp
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
-from maneuver.specs import BackendSpec
+from maneuver.specs import BackendSpec, declare_capability
+
+DTN_CAPABILITY = "dtn"
+"""Capability: ``solve(dtn, deadline) -> DTNSolution`` on disjunctive temporal networks."""
+
+
+@runtime_checkable
+class DtnBackend(Protocol):
+    """What the factory of a ``[backend]`` with capability ``"dtn"`` returns."""
+
+    name: str
+
+    def solve(self, dtn: DTN, deadline: Deadline | None = None) -> DTNSolution: ...
+
+
+declare_capability(DTN_CAPABILITY, DtnBackend)
 
 
 @dataclass(frozen=True)
@@ -93,20 +109,20 @@ def dtn_auto_backend(options: DtnAutoOptions) -> TemporalBackend:
 def maneuver_register_backends() -> Iterable[BackendSpec]:
     """The exact STN backend and the three DTN backends (thesis §2.6, §6.2.2.1)."""
     return [
-        BackendSpec(name="stn", capabilities=("dtn",),
+        BackendSpec(name="stn", capabilities=(DTN_CAPABILITY,),
                     factory=stn_backend, config=StnOptions,
                     summary="simple temporal networks, exactly (Bellman-Ford on integers)"),
-        BackendSpec(name="dtn_milp", capabilities=("dtn",),
+        BackendSpec(name="dtn_milp", capabilities=(DTN_CAPABILITY,),
                     factory=dtn_milp_backend, config=DtnMilpOptions,
                     requires=("highspy",),
                     summary="disjunctive temporal networks by big-M MILP on HiGHS, "
                             "verified exactly"),
-        BackendSpec(name="dtn_sat", capabilities=("dtn",),
+        BackendSpec(name="dtn_sat", capabilities=(DTN_CAPABILITY,),
                     factory=dtn_sat_backend, config=DtnSatOptions,
                     requires=sat.REQUIRED_MODULES, extra=sat.EXTRA,
                     summary="disjunctive temporal networks by lazy SAT modulo difference "
                             "logic (python-sat)"),
-        BackendSpec(name="dtn_auto", capabilities=("dtn",),
+        BackendSpec(name="dtn_auto", capabilities=(DTN_CAPABILITY,),
                     factory=dtn_auto_backend, config=DtnAutoOptions,
                     requires=("highspy",),
                     summary="STN fast path, else the faster DTN backend available"),

@@ -1,7 +1,7 @@
 """Executing and validating R-TDC strategies, independently of the search (thesis §6.2.1).
 
 "Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
-autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
 
 - :mod:`.controller`: the controller agent of §6.2.1.0.1, which executes a
   strategy against one realization of the uncontrollables and checks every

@@ -4,5 +4,5 @@ interval text format of Cimatti, Micheli and Roveri (AAAI-16).  Use
 (:mod:`.io` detects the format).
 
 "Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
-autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
 """

@@ -1,7 +1,7 @@
 """The R-TDC tree search of thesis §6.2.2-§6.2.3 (Algorithm 4) and what it builds on.
 
 "Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
-autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
 
 - :mod:`.rtdc`: the entry, :func:`~.rtdc.solve_rtdc` (strong check, search, widening);
 - :mod:`.tree_search`: the AND/OR tree (Figure 6.3) on the generic engine

@@ -1,7 +1,7 @@
 """R-TDC strategies (thesis Definition 4) and their text form (thesis Listing 6.1).
 
 "Thesis" in this package means K. Osanlou, *Learning off-road maneuver plans for
-autonomous vehicles*, PhD thesis, Université Paris-Dauphine (PSL), 2021.
+autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
 
 - :mod:`.tree`: :class:`~.tree.StrategyNode`, the strategy as a shared DAG, and its
   plain-data (JSON) form;

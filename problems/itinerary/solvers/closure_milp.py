@@ -34,7 +34,10 @@ and out-degree 1.  The solve runs in three phases:
 The model lives on the MILP backend the stack names (the
 :class:`~maneuver.plugins.backends.milp.MilpBackend` interface; HiGHS by default).
 Phase 2 needs the backend's ``lp_duals`` capability (reduced costs); without them
-the solve stays exact, only slower (no fixing, no LP-guided tours).  No lazy-
+this function stays exact, only slower (no fixing, no LP-guided tours), which its
+tests check.  The registered ``closure_milp`` and ``auto`` solvers require
+``lp_duals`` all the same: the many-node sizes they are chosen for (Table B of
+docs/benchmarks.md) depend on the fixing.  No lazy-
 constraint callback is used: the loop adds rows to the same model and re-solves it
 (on HiGHS, the LP from its last basis).  With integer costs a better solution is at
 least 1 cheaper, which both the fixing and the proof use.

@@ -67,6 +67,15 @@ def test_a_stack_without_backend_gets_the_default_and_refuses_a_milp_one(
     assert "highs" in str(caught.value) and "milp.toml" in str(caught.value)
 
 
+def test_two_child_orders_are_refused_not_ignored(pm: PluginHost, tmp_path: Path) -> None:
+    path = tmp_path / "two.toml"
+    path.write_text('problem = "dtnu"\n[solver]\nname = "rtdc"\n[[heuristics]]\n'
+                    'name = "progress_first"\n[[heuristics]]\nname = "creation_order"\n',
+                    encoding="utf-8")
+    with pytest.raises(ConfigError, match="one child order, not 2"):
+        load_stack(path, host=pm)
+
+
 def test_child_orders_are_two_step_components() -> None:
     compiled = compile_dtnu(read_dtnu(EXAMPLES / "cimatti-figure-6-2.json"))
     for factory, kind in ((solver.progress_first, ProgressFirstOrder),

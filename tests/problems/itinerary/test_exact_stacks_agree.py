@@ -21,7 +21,12 @@ from maneuver.problems.itinerary.prepared import prepare
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.result import Status
 from maneuver.stack import load_stack
-from maneuver.testing import assert_same_optimum, exact_stacks
+from maneuver.testing import (
+    assert_same_optimum,
+    exact_stacks,
+    plugin_host_for_tests,
+    stack_or_skip,
+)
 
 
 @pytest.fixture(scope="module")
@@ -34,9 +39,17 @@ def stacks(pm):
     for name in names:
         try:
             assembled[name] = load_stack(name, host=pm)
-        except MissingDependencyError:  # e.g. flow-cvxpy without the cvxpy extra
+        except MissingDependencyError:  # reported by test_every_exact_stack_assembles
             continue
     return assembled
+
+
+@pytest.mark.parametrize("name", exact_stacks(plugin_host_for_tests(), "itinerary"))
+def test_every_exact_stack_assembles(pm, name):
+    """Each exact stack of the matrix assembles here, or is skipped naming its extra
+    (the matrix below then runs without it)."""
+    stack = stack_or_skip(name, pm)
+    assert stack.solver_spec.exact
 
 
 def check_walk(mission: Mission, result) -> None:

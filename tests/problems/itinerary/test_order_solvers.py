@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from maneuver.budget import Budget, Deadline
+from maneuver.problems.itinerary.prepared import PreparedMission
 from maneuver.problems.itinerary.solvers.branch_and_bound import solve_branch_and_bound
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.solvers.held_karp import held_karp
@@ -21,23 +22,26 @@ from maneuver.problems.itinerary.solvers.heuristics import (
     or_opt,
     two_opt,
 )
-from maneuver.problems.itinerary.solvers.node_bounds import (
-    MinimumSpanningTreeNodeBound,
-    ZetaNodeBound,
-)
 from maneuver.problems.itinerary.terminals import OrderSolution, check_order, order_cost
 from maneuver.problems.itinerary.testing import COST_KINDS, random_terminal_costs
+from maneuver.specs import BoundSpec
+from maneuver.testing import plugin_host_for_tests
 
 KINDS = COST_KINDS
 VARIANTS = [(bound, dominance, seeded) for bound, dominance, seeded in
             product(("zeta", "mst", "none"), (False, True), (False, True))]
-NODE_BOUNDS = {"zeta": ZetaNodeBound, "mst": MinimumSpanningTreeNodeBound}
+REGISTRY = plugin_host_for_tests().registry
 
 
 def branch_and_bound(costs: np.ndarray, deadline: Deadline, bound: str = "zeta",
                      **options) -> OrderSolution:
-    """The B&B core with a per-node bound by name (``"none"``: cost so far only)."""
-    node_bound = NODE_BOUNDS[bound](costs) if bound in NODE_BOUNDS else None
+    """The B&B core with the registered bound ``bound``, prepared on ``costs``
+    (``"none"``: cut on the cost so far only)."""
+    node_bound = None
+    if bound != "none":
+        spec = REGISTRY.get(BoundSpec, bound, problem="itinerary")
+        node_bound = spec.factory(spec.config()).prepare(
+            PreparedMission.of_terminal_costs(costs))
     return solve_branch_and_bound(costs, deadline, bound=node_bound, **options)
 
 
