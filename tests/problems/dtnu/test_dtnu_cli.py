@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from maneuver.errors import InputError
 from maneuver.problems.dtnu.execution.controller import execute
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.formats.io import read_dtnus
@@ -52,7 +53,9 @@ def test_every_dtnu_of_a_file_gets_one_json_line(tmp_path):
 def test_text_output_prints_the_strategy():
     done = run("solve", str(EXAMPLE), "--stack", "dtnu")
     assert done.returncode == 0, done.stderr
-    assert "controllable" in done.stdout and "Wait" in done.stdout
+    first = done.stdout.splitlines()[0]
+    assert first.endswith(": controllable"), first  # not "not_controllable"
+    assert "Wait" in done.stdout
 
 
 def test_perroquet_finds_a1_at_15_as_in_listing_6_1():
@@ -96,9 +99,11 @@ def test_thesis_benchmark_file_solves_line_by_line(tmp_path):
 
     try:
         folder = benchmark_directory()
-    except Exception:  # the benchmarks are beside the repository, not part of it
+    except InputError as absent:  # the benchmarks are beside the repository, not part of it
         import pytest
 
+        if "not found" not in str(absent):
+            raise
         pytest.skip("thesis benchmarks not found")
     text = (folder / "10-20.txt").read_text()
     first = text.split("Set of controllables")[1:3]
