@@ -10,20 +10,82 @@ generator is closed at once, which cancels the jobs in flight and stops its work
 from __future__ import annotations
 
 import csv
+import io
+import math
+import sys
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from maneuver.errors import ConfigError, InputError
 from maneuver.progress import Progress
 from maneuver.protocols import Executor
 
 
-def read_rows(path: Path) -> list[dict[str, Any]]:
-    """Rows of a CSV file written by :func:`run_into_csv` (none when it is absent)."""
+def read_rows(path: Path, fields: Sequence[str] | None = None, *,
+              optional: Sequence[str] = (),
+              key: Callable[[dict[str, Any]], Any] | None = None) -> list[dict[str, Any]]:
+    """Rows of a CSV file written by :func:`run_into_csv` (none when it is absent).
+
+    With ``fields`` (the columns :func:`run_into_csv` writes), a file of another
+    header is refused (:class:`~maneuver.errors.InputError` naming the file and the
+    missing or unexpected columns; columns in ``optional`` may be missing, as in a
+    CSV of an older version).  A torn last row (the file does not end with a line
+    break, or the row lacks fields: an interrupted write) is dropped, and said on
+    one line of stderr.  ``key`` is applied to every row kept: a row whose key
+    cannot be read (``ValueError``, ``TypeError``) is refused with its line.
+    """
     if not path.exists():
         return []
+    if path.is_dir():
+        raise InputError("expected a CSV file, found a folder", source=str(path))
     with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
+        text = handle.read()
+    if not text:
+        return []
+    lines = text.splitlines(keepends=True)
+    torn = not text.endswith(("\n", "\r"))
+    if torn and len(lines) == 1:  # only part of the header: no row was written
+        print(f"maneuver: warning: dropped the torn header of {path}", file=sys.stderr)
+        return []
+    reader = csv.DictReader(io.StringIO(text, newline=""))
+    header = list(reader.fieldnames or [])
+    if fields is not None:
+        missing = [f for f in fields if f not in header and f not in optional]
+        unexpected = [f for f in header if f not in fields]
+        if missing or unexpected:
+            parts = []
+            if missing:
+                parts.append(f"missing columns {', '.join(missing)}")
+            if unexpected:
+                parts.append(f"unexpected columns {', '.join(unexpected)}")
+            raise InputError(f"not a CSV written by this command ({'; '.join(parts)}); move it "
+                             "away or choose another --out", source=str(path))
+    rows = list(reader)
+    if rows and (torn or _incomplete(rows[-1], header)):
+        rows.pop()
+        print(f"maneuver: warning: dropped a torn last row of {path}", file=sys.stderr)
+    for number, row in enumerate(rows, start=2):
+        if _incomplete(row, header):
+            raise InputError(f"row {number} has {_width(row)} fields, the header "
+                             f"{len(header)}", source=str(path))
+        if key is not None:
+            try:
+                key(row)
+            except (ValueError, TypeError, KeyError) as error:
+                raise InputError(f"row {number} cannot be read ({error})",
+                                 source=str(path)) from None
+    return rows
+
+
+def _width(row: dict[Any, Any]) -> int:
+    return sum(1 for k, v in row.items() if k is not None and v is not None) \
+        + len(row.get(None) or ())
+
+
+def _incomplete(row: dict[Any, Any], header: list[str]) -> bool:
+    """A row with fewer or more fields than the header."""
+    return None in row or any(row.get(name) is None for name in header)
 
 
 def run_into_csv(executor: Executor, job: Callable[[Any], dict[str, Any]], jobs: Iterable[Any],
@@ -53,3 +115,32 @@ def run_into_csv(executor: Executor, job: Callable[[Any], dict[str, Any]], jobs:
                 close()
             progress.close()
     return rows
+
+
+def check_positive(value: float | None, flag: str, *, integer: bool = False) -> None:
+    """Refuse a ``flag`` value that is not a positive finite number (``None``: not given)."""
+    if value is None:
+        return
+    if not (value > 0 and math.isfinite(value)):
+        what = "a positive integer" if integer else "a positive number of seconds"
+        raise ConfigError(f"expected {what}", field=flag, value=value)
+
+
+def check_batch_arguments(args: Any) -> None:
+    """The options every batch command shares: ``--workers`` and ``--out``.
+
+    ``--workers`` must be at least 1; ``--out`` must be a folder or not exist yet (an
+    existing file is refused), checked before any work starts.
+    """
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 1:
+        raise ConfigError("expected at least 1 worker", field="--workers", value=workers)
+    out = getattr(args, "out", None)
+    if out is not None:
+        out = Path(out)
+        for folder in (out, *out.parents):
+            if folder.exists():
+                if not folder.is_dir():
+                    raise ConfigError(f"{folder} is a file, not a folder", field="--out",
+                                      value=str(out))
+                break

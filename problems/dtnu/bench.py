@@ -26,9 +26,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
-from maneuver.batch import read_rows, run_into_csv
+from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
 from maneuver.budget import Budget
-from maneuver.errors import InputError
+from maneuver.errors import ConfigError, InputError, UnknownComponentError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnus
@@ -153,16 +153,45 @@ def benchmark_file(name: str, directory: Path) -> Path:
 
 def selected(args: argparse.Namespace) -> tuple[list[str], list[str]]:
     """The benchmarks and stacks asked for, in order."""
-    names = [n.strip().upper() for n in args.benchmarks.split(",") if n.strip()]
-    stacks = [s.strip() for s in args.stacks.split(",") if s.strip()]
+    names = list(dict.fromkeys(n.strip().upper() for n in args.benchmarks.split(",")
+                               if n.strip()))
+    stacks = list(dict.fromkeys(s.strip() for s in args.stacks.split(",") if s.strip()))
+    if not names:
+        raise ConfigError("no benchmark given", field="--benchmarks", value=args.benchmarks)
     if not stacks:
-        raise InputError("no stack given", field="--stacks", value=args.stacks)
+        raise ConfigError("no stack given", field="--stacks", value=args.stacks)
     return names, stacks
+
+
+def check_arguments(args: argparse.Namespace, host: Any) -> None:
+    """Refuse a bad option before any work starts (a :class:`ConfigError` naming it)."""
+    names, stacks = selected(args)
+    for name in names:
+        if name not in BENCHMARKS:
+            raise ConfigError(f"unknown DTNU benchmark; known: {', '.join(BENCHMARKS)}",
+                              field="--benchmarks", value=name)
+    check_positive(args.sample, "--sample", integer=True)
+    check_positive(args.time_limit, "--time-limit")
+    import maneuver.stack
+
+    if host is None:
+        from maneuver.plugin_host import build_plugin_host
+
+        host = build_plugin_host()
+    for name in stacks:
+        try:
+            config = maneuver.stack.resolve_stack(name, host)
+        except UnknownComponentError as error:
+            raise ConfigError(str(error), field="--stacks") from None
+        if config.problem != "dtnu":
+            raise ConfigError(f"not a DTNU stack (its problem is {config.problem!r})",
+                              field="--stacks", value=name)
+    check_batch_arguments(args)
 
 
 def time_limit_of(name: str, args: argparse.Namespace) -> float:
     """``--time-limit`` if given, else the thesis' time-out of the benchmark."""
-    return float(args.time_limit) if args.time_limit else BENCHMARKS[name].timeout
+    return float(args.time_limit) if args.time_limit is not None else BENCHMARKS[name].timeout
 
 
 def make_jobs(args: argparse.Namespace) -> list[Job]:
@@ -290,13 +319,13 @@ def target_lines(name: str, by_stack: dict[str, list[dict[str, Any]]], timeout: 
     for stack, members in by_stack.items():
         decided = curve(members, [TARGET_SECONDS])[0][1]
         share = decided / total if total else 0.0
-        verdict = "met" if share >= fraction else "NOT met"
+        verdict = "met" if share >= fraction else "missed"
         lines.append(f"{head}: {stack} {decided}/{total} = {share:.1%} -> {verdict}")
     return lines
 
 
 def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: float,
-         path: Path) -> bool:
+         path: Path) -> bool:  # False: matplotlib is missing, nothing written
     """Cumulative instances decided vs allocated time (Figures 6.7-6.9 layout)."""
     plt = pyplot_or_none()
     if plt is None:
@@ -349,15 +378,16 @@ def solve_example(stack_name: str, host: Any, out: list[TextIO]) -> bool:
 
 def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, print beside the thesis, write CSV, report and PNGs."""
+    check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
     names, stacks = selected(args)
     jobs = make_jobs(args)
+    csv_path = args.out / "dtnu.csv"
+    previous = read_rows(csv_path, CSV_FIELDS, key=_key) if args.resume else []
     args.out.mkdir(parents=True, exist_ok=True)
     report_path = args.out / "dtnu.txt"
     with report_path.open("w") as report:
         example_solved = solve_example(stacks[0], host, [sys.stdout, report])
-    csv_path = args.out / "dtnu.csv"
-    previous = read_rows(csv_path) if args.resume else []
     done = {_key(row) for row in previous}
     todo = [job for job in jobs if _key(job) not in done]
     rows = run_into_csv(executor, run_job, todo, csv_path, CSV_FIELDS, previous=previous,
@@ -366,6 +396,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
                                              f"{row['stack']} {row['status']}")
     wanted = {_key(job) for job in jobs}
     current = [row for row in rows if _key(row) in wanted]
+    pngs: list[Path] = []
     with report_path.open("a") as report:
         for name in names:
             members = [r for r in current if r["benchmark"] == name]
@@ -373,12 +404,15 @@ def run(args: argparse.Namespace, host: Any) -> int:
             for line in benchmark_report(name, members, stacks, timeout):
                 print(line)
                 print(line, file=report)
-            plot(name, members, stacks, timeout, args.out / f"dtnu-{name}.png")
+            png = args.out / f"dtnu-{name}.png"
+            if plot(name, members, stacks, timeout, png):
+                pngs.append(png)
         lines = ["\nthesis Figure 6.6 (Cimatti et al. 2016 benchmark, not shipped here):"]
         for line in lines + [f"  {text}" for text in FIGURE_6_6["lines"]]:
             print(line)
             print(line, file=report)
-    print(f"\nwrote {csv_path}, {report_path} and the PNG plots in {args.out}")
+    files = [str(p) for p in (csv_path, report_path, *pngs)]
+    print(f"\nwrote {', '.join(files[:-1])} and {files[-1]}")
     if not example_solved:
         print("maneuver: error: the Cimatti et al. example (thesis Figure 6.2) was not solved",
               file=sys.stderr)

@@ -24,8 +24,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import read_rows, run_into_csv
+from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
 from maneuver.budget import Budget
+from maneuver.errors import ConfigError, UnknownComponentError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
@@ -125,7 +126,7 @@ def _pick(missions: list[Mission], count: int, seed: int) -> list[Mission]:
 def table_a_jobs(args: argparse.Namespace) -> list[Job]:
     """Algorithm 1 instances on the 22-node terrain, for every stack of table A."""
     graph = table_a_graph(args.seed)
-    stacks = [s for s in args.stacks.split(",") if s]
+    stacks = _names(args.stacks)
     jobs = []
     for k in MANDATORY_COUNTS:
         missions = generators.algorithm1_instances(graph, gamma=1, delta=k, seed=args.seed + k)
@@ -138,7 +139,7 @@ def table_a_jobs(args: argparse.Namespace) -> list[Job]:
 
 def table_b_jobs(args: argparse.Namespace) -> list[Job]:
     """Large |M|: 1000-node random graph (p = 0.1) and 200-node terrain."""
-    counts = [int(c) for c in args.scaling_counts.split(",") if c]
+    counts = [int(c) for c in _names(args.scaling_counts)]
     graphs = {
         "random-1000": generators.random_connected_graph(1000, 0.1, seed=args.seed),
         "terrain-200": generators.terrain_graph(200, seed=args.seed),
@@ -161,6 +162,51 @@ def _key(row: dict[str, Any]) -> tuple[str, str, int, int, str]:
     return (row["table"], row["graph"], int(row["k"]), int(row["instance"]), row["stack"])
 
 
+def _names(text: str) -> list[str]:
+    return [s.strip() for s in text.split(",") if s.strip()]
+
+
+def check_arguments(args: argparse.Namespace, host: Any) -> None:
+    """Refuse a bad option before any work starts (a :class:`ConfigError` naming it)."""
+    tables = args.tables.strip().upper()
+    if not tables or set(tables) - {"A", "B"}:
+        raise ConfigError("expected A, B or AB", field="--tables", value=args.tables)
+    for flag, value in (("--per-size", args.per_size),
+                        ("--scaling-per-size", args.scaling_per_size)):
+        check_positive(value, flag, integer=True)
+    check_positive(args.time_limit, "--time-limit")
+    if args.seed < 0:
+        raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
+    if "B" in tables:
+        try:
+            counts = [int(c) for c in _names(args.scaling_counts)]
+        except ValueError:
+            raise ConfigError("expected comma-separated positive integers, e.g. 20,50",
+                              field="--scaling-counts", value=args.scaling_counts) from None
+        if not counts or min(counts) < 1:
+            raise ConfigError("expected comma-separated positive integers, e.g. 20,50",
+                              field="--scaling-counts", value=args.scaling_counts)
+    if "A" in tables:
+        stacks = _names(args.stacks)
+        if not stacks:
+            raise ConfigError("no stack given", field="--stacks", value=args.stacks)
+        import maneuver.stack
+
+        if host is None:
+            from maneuver.plugin_host import build_plugin_host
+
+            host = build_plugin_host()
+        for name in stacks:
+            try:
+                config = maneuver.stack.resolve_stack(name, host)
+            except UnknownComponentError as error:
+                raise ConfigError(str(error), field="--stacks") from None
+            if config.problem != "itinerary":
+                raise ConfigError(f"not an itinerary stack (its problem is "
+                                  f"{config.problem!r})", field="--stacks", value=name)
+    check_batch_arguments(args)
+
+
 
 def _number(text: Any) -> float | None:
     try:
@@ -176,6 +222,13 @@ def _format_count(value: float | None) -> str:
         if value >= size:
             return f"{value / size:.3g}{unit}"
     return f"{value:.3g}"
+
+
+def _thesis_seconds(value: object) -> str:
+    """A time of thesis Table 3.5 with its unit (``0.26 s``); ``-`` where blank."""
+    if value is None:
+        return "-"
+    return f"{value:g} s" if isinstance(value, float | int) else str(value)
 
 
 def _format_seconds(value: float | None) -> str:
@@ -250,30 +303,54 @@ def print_table_a(summary: dict, stacks: list[str], out: Any) -> None:
             print(f"{'  avg visits (thesis ' + row + ')':<34}"
                   + "".join(f"{v!s:>22}" for v in visits), file=out)
             print(f"{'  avg time (thesis ' + row + ')':<34}"
-                  + "".join(f"{'-' if s is None else s!s:>22}" for s in seconds), file=out)
+                  + "".join(f"{_thesis_seconds(s):>22}" for s in seconds), file=out)
+
+
+def target_verdict(entry: dict[str, Any]) -> str:
+    """``met`` when every solve was proven optimal and the median is within the
+    target of its |M|, ``missed`` otherwise, ``""`` for a |M| without a target."""
+    target = SCALING_TARGETS.get(entry["k_asked"])
+    if target is None:
+        return ""
+    median = entry["median_seconds"]
+    if entry["timeouts"] or median is None or median > target:
+        return "missed"
+    return "met"
 
 
 def print_table_b(summary: dict, out: Any) -> None:
-    """Scaling to many mandatory nodes, with the targets."""
+    """Scaling to many mandatory nodes, with the targets, each marked met or missed."""
     print("\nTable B - many mandatory nodes (median seconds of proven optima)", file=out)
     keys = sorted({(g, s, k) for (t, g, s, k) in summary if t == "B"})
     print(f"{'graph':<14}{'stack':<26}{'|M|':>6}{'solved':>10}{'median':>14}{'mean':>14}"
-          f"{'target':>10}", file=out)
+          f"{'target':>12}", file=out)
+    verdicts = []
     for graph, stack, k in keys:
         entry = summary[("B", graph, stack, k)]
         target = SCALING_TARGETS.get(entry["k_asked"])
+        verdict = target_verdict(entry)
         solved = f"{entry['count'] - entry['timeouts']}/{entry['count']}"
         print(f"{graph:<14}{stack:<26}{k:>6}{solved:>10}"
               f"{_format_seconds(entry['median_seconds']):>14}"
               f"{_format_seconds(entry['mean_seconds']):>14}"
-              f"{'' if target is None else _format_seconds(target):>10}", file=out)
+              f"{'' if target is None else _format_seconds(target):>12}"
+              f"{verdict and ' -> ' + verdict}", file=out)
+        if verdict:
+            verdicts.append((verdict, f"{graph} {stack} |M|={k}"))
+    if verdicts:
+        missed = [where for verdict, where in verdicts if verdict == "missed"]
+        met = len(verdicts) - len(missed)
+        line = f"targets: {met} met, {len(missed)} missed"
+        print(line + (f": {', '.join(missed)}" if missed else ""), file=out)
 
 
-def plot(summary: dict, path_a: Path, path_b: Path) -> bool:
-    """Figure 3.7-like plot of table A, and a scaling plot of table B."""
+def plot(summary: dict, path_a: Path, path_b: Path) -> list[Path]:
+    """Figure 3.7-like plot of table A, and a scaling plot of table B: the PNGs written
+    (none without matplotlib, or for a table without proven optima)."""
     plt = pyplot_or_none()
     if plt is None:
-        return False
+        return []
+    written = []
     for table, path, title in (("A", path_a, "22-node terrain (thesis Fig. 3.7 layout)"),
                                ("B", path_b, "many mandatory nodes")):
         series: dict[tuple[str, str], list[tuple[int, float]]] = defaultdict(list)
@@ -303,15 +380,24 @@ def plot(summary: dict, path_a: Path, path_b: Path) -> bool:
         figure.tight_layout()
         figure.savefig(path, dpi=120)
         plt.close(figure)
-    return True
+        written.append(path)
+    return written
+
+
+def written_list(paths: list[Path]) -> str:
+    """``a, b and c``: the files written, each named."""
+    names = [str(p) for p in paths]
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
 
 
 def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, print beside the thesis, write CSV and PNG."""
+    check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
-    args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / "itinerary.csv"
-    previous = read_rows(csv_path) if args.resume else []
+    previous = read_rows(csv_path, CSV_FIELDS, optional=("k_asked",), key=_key) \
+        if args.resume else []
+    args.out.mkdir(parents=True, exist_ok=True)
     done = {_key(row) for row in previous}
     jobs: list[Job] = []
     if "A" in args.tables.upper():
@@ -324,7 +410,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
                         label="bench itinerary",
                         describe=lambda row: f"{row['stack']} |M|={row['k']}")
     summary = summarize(rows)
-    stacks = [s for s in args.stacks.split(",") if s]
+    stacks = _names(args.stacks)
     report_path = args.out / "itinerary.txt"
     with report_path.open("w") as report:
         for out in (sys.stdout, report):
@@ -332,8 +418,8 @@ def run(args: argparse.Namespace, host: Any) -> int:
                 print_table_a(summary, stacks, out)
             if "B" in args.tables.upper():
                 print_table_b(summary, out)
-    plot(summary, args.out / "itinerary-table-a.png", args.out / "itinerary-table-b.png")
-    print(f"\nwrote {csv_path}, {report_path} and the PNG plots in {args.out}")
+    pngs = plot(summary, args.out / "itinerary-table-a.png", args.out / "itinerary-table-b.png")
+    print(f"\nwrote {written_list([csv_path, report_path, *pngs])}")
     problems = disagreements(rows)
     for problem in problems:
         print(f"maneuver: error: exact solvers disagree: {problem}", file=sys.stderr)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from maneuver.batch import read_rows, run_into_csv
+import pytest
+
+from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
+from maneuver.errors import ConfigError, InputError
 from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
 
 
@@ -21,3 +24,64 @@ def test_rows_are_written_and_previous_rows_kept(tmp_path):
     assert len(both) == 3
     assert [r["job"] for r in read_rows(path)] == ["1", "2", "3"]
     assert read_rows(tmp_path / "absent.csv") == []
+
+
+FIELDS = ("job", "square")
+
+
+def test_a_torn_last_row_is_dropped_and_reported(tmp_path, capsys):
+    path = tmp_path / "out.csv"
+    path.write_text("job,square\r\n1,1\r\n2,4\r\n3,")  # cut while writing row 3
+    assert read_rows(path, FIELDS) == [{"job": "1", "square": "1"}, {"job": "2", "square": "4"}]
+    warning = capsys.readouterr().err.strip()
+    assert warning == f"maneuver: warning: dropped a torn last row of {path}"
+    path.write_text("job,square\r\n1,1\r\n2,4\r\n3,9")  # all fields, but no line break
+    assert len(read_rows(path, FIELDS)) == 2
+    path.write_text("job,square\r\n1,1\r\n2\r\n")  # a short last row
+    assert read_rows(path, FIELDS) == [{"job": "1", "square": "1"}]
+    path.write_text("job,sq")  # only part of the header
+    assert read_rows(path, FIELDS) == []
+    assert "torn header" in capsys.readouterr().err
+    path.write_text("")
+    assert read_rows(path, FIELDS) == []
+
+
+def test_complete_rows_are_kept_without_a_warning(tmp_path, capsys):
+    path = tmp_path / "out.csv"
+    path.write_text("job,square\r\n1,1\r\n2,4\r\n")
+    assert len(read_rows(path, FIELDS)) == 2
+    assert capsys.readouterr().err == ""
+
+
+def test_a_foreign_csv_is_refused_naming_the_file_and_columns(tmp_path):
+    path = tmp_path / "out.csv"
+    path.write_text("benchmark,job\nB1,1\n")
+    with pytest.raises(InputError, match=r"out\.csv: .*missing columns square; "
+                                         r"unexpected columns benchmark"):
+        read_rows(path, FIELDS)
+    path.write_text("job\n1\n")
+    assert read_rows(path, FIELDS, optional=("square",)) == [{"job": "1"}]
+
+
+def test_a_damaged_middle_row_or_unreadable_key_is_refused(tmp_path):
+    path = tmp_path / "out.csv"
+    path.write_text("job,square\n1\n2,4\n")
+    with pytest.raises(InputError, match="row 2 has 1 fields"):
+        read_rows(path, FIELDS)
+    path.write_text("job,square\nx,1\n2,4\n")
+    with pytest.raises(InputError, match=r"row 2 cannot be read"):
+        read_rows(path, FIELDS, key=lambda row: int(row["job"]))
+
+
+def test_batch_arguments_are_checked(tmp_path):
+    import argparse
+
+    check_batch_arguments(argparse.Namespace(workers=1, out=tmp_path / "new" / "folder"))
+    with pytest.raises(ConfigError, match="--workers"):
+        check_batch_arguments(argparse.Namespace(workers=0, out=tmp_path))
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ConfigError, match=r"--out.*is a file"):
+        check_batch_arguments(argparse.Namespace(workers=None, out=tmp_path / "file" / "x"))
+    with pytest.raises(ConfigError, match="--time-limit"):
+        check_positive(-1.0, "--time-limit")
+    check_positive(None, "--sample", integer=True)
