@@ -12,6 +12,8 @@ from maneuver.errors import InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.instance_batches import (
+    DEFAULT_UNIFORM_COUNT,
+    MAX_ALGORITHM1_INSTANCES,
     InstanceJob,
     generate_for_graph,
     output_folders,
@@ -73,6 +75,11 @@ def format_result(mission: Mission, result: Result) -> str:
     lines = [f"status:  {result.status!s}"]
     if result.message:
         lines.append(f"reason:  {result.message}")
+    skipped = result.stats.get("skipped")
+    if skipped:  # a solver that did not run its search (dp above its memory cap...)
+        detail = result.stats.get("skipped_detail") or f"{skipped} limit"
+        lines.append(f"note:    search skipped: {detail}; "
+                     "the order is a heuristic one, not proven optimal")
     if result.solution is not None:
         cost = result.objective
         bound = result.bound
@@ -81,9 +88,9 @@ def format_result(mission: Mission, result: Result) -> str:
         if result.status == Status.FEASIBLE and bound is not None:
             extra = f"   (proven lower bound {bound:g}, gap {100 * (gap or 0):.2f}%)"
         lines.append(f"cost:    {cost:g}{extra}")
+        # the mandatory nodes only, as in the JSON's "order" (the path has the rest)
         order = result.solution["order"]
-        lines.append("order:   " + " -> ".join(
-            str(v) for v in [mission.start, *order, mission.dest]))
+        lines.append("mandatory order: " + (" -> ".join(str(v) for v in order) or "(none)"))
         lines.append("path:    " + " ".join(str(v) for v in result.solution["path"]))
     stats = result.stats
     counters = ", ".join(f"{key} {value}" for key, value in stats.items()
@@ -114,7 +121,15 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     instances.add_argument("--method", choices=["algorithm1", "uniform"], default="algorithm1")
     instances.add_argument("--gamma", type=int, default=1,
                            help="Algorithm 1: instances per start-destination pair")
-    instances.add_argument("--count", type=int, default=10, help="uniform: how many")
+    instances.add_argument(
+        "--count", type=int, default=None,
+        help=f"uniform: how many (default {DEFAULT_UNIFORM_COUNT}); algorithm1: at most "
+             f"this many, longest pairs first (default: all, refused above "
+             f"{MAX_ALGORITHM1_INSTANCES:,} unless --all)")
+    instances.add_argument(
+        "--all", action="store_true", dest="write_all",
+        help=f"algorithm1: write every instance even above {MAX_ALGORITHM1_INSTANCES:,} "
+             f"(default: off)")
     instances.add_argument("--mandatory", type=int, required=True,
                            help="number of mandatory nodes (Algorithm 1's delta)")
     instances.add_argument("--seed", type=int, default=0)
@@ -140,11 +155,15 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
         write_graph(graph, args.output)
         print(f"wrote {args.output}: {graph.n} nodes, {graph.m} edges")
         return 0
+    count = getattr(args, "count", None)
+    if count is not None and count < 1:
+        raise InputError("must be at least 1", field="--count", value=count)
     graphs = [Path(path) for path in args.graph]
     folders = output_folders(graphs, args.output)
     executor = executor_from_args(args, host, defaults={"progress": len(graphs) > 1})
-    jobs = [InstanceJob(read_graph(path), str(path), args.method, args.gamma, args.count,
-                        args.mandatory, args.seed, args.missions, folder)
+    jobs = [InstanceJob(read_graph(path), str(path), args.method, args.gamma, count,
+                        args.mandatory, args.seed, args.missions, folder,
+                        write_all=bool(getattr(args, "write_all", False)))
             for path, folder in zip(graphs, folders, strict=True)]
     kind = "missions" if args.missions else "instances"
     for _, (folder, written) in executor.imap_unordered(generate_for_graph, jobs,

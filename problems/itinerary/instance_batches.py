@@ -16,20 +16,32 @@ from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.io import write_instance, write_mission
 from maneuver.problems.itinerary.model import Graph
 
+#: Algorithm 1 writes at most this many instances per graph unless ``--count`` caps
+#: it lower or ``--all`` lifts the limit (an 800-node graph gives ~22,600 instances).
+MAX_ALGORITHM1_INSTANCES = 10_000
+
+#: How many instances the uniform draw makes when ``--count`` is not given.
+DEFAULT_UNIFORM_COUNT = 10
+
 
 @dataclass(frozen=True)
 class InstanceJob:
-    """Everything one graph's generation needs (picklable: graphs pickle as arrays)."""
+    """Everything one graph's generation needs (picklable: graphs pickle as arrays).
+
+    ``count``: uniform, how many (``None``: :data:`DEFAULT_UNIFORM_COUNT`); Algorithm
+    1, a cap on how many are written, longest pairs first (``None``: all, refused
+    above :data:`MAX_ALGORITHM1_INSTANCES` unless ``write_all``)."""
 
     graph: Graph
     source: str
     method: str
     gamma: int
-    count: int
+    count: int | None
     mandatory: int
     seed: int
     missions: bool
     output: Path
+    write_all: bool = False
 
 
 def generate_for_graph(job: InstanceJob) -> tuple[str, int]:
@@ -39,11 +51,20 @@ def generate_for_graph(job: InstanceJob) -> tuple[str, int]:
             missions = generators.algorithm1_instances(job.graph, job.gamma, job.mandatory,
                                                        seed=job.seed)
         else:
-            missions = generators.uniform_instances(job.graph, job.count, job.mandatory,
+            count = DEFAULT_UNIFORM_COUNT if job.count is None else job.count
+            missions = generators.uniform_instances(job.graph, count, job.mandatory,
                                                     seed=job.seed)
     except ValueError as exc:
         raise InputError(str(exc), source=job.source, field="--mandatory",
                          value=job.mandatory) from exc
+    if job.method == "algorithm1":
+        if job.count is not None:
+            missions = missions[:job.count]
+        elif not job.write_all and len(missions) > MAX_ALGORITHM1_INSTANCES:
+            raise InputError(
+                f"Algorithm 1 would write {len(missions)} instances, more than "
+                f"{MAX_ALGORITHM1_INSTANCES}: cap them with --count N or pass --all",
+                source=job.source, field="--count", value=None)
     job.output.mkdir(parents=True, exist_ok=True)
     for number, mission in enumerate(missions):
         name = f"{'mission' if job.missions else 'instance'}-{number:05d}.json"

@@ -71,6 +71,30 @@ def _check_weight(weight: Any, edge: tuple[Any, Any], source: str | None) -> flo
     return value
 
 
+#: The edge weights of a graph (parallel edges reduced to the cheapest) may sum to at
+#: most this: every walk a solver builds is a concatenation of at most ``|M| + 1``
+#: simple paths, so its cost, and every sum a solver forms, stays finite in float64
+#: (above it ``1e308 + 1e308 = inf`` would make a reachable node look unreachable).
+MAX_TOTAL_WEIGHT = 1e300
+
+
+def _check_total_weight(weights: np.ndarray, ids: Sequence[NodeId], tails: np.ndarray,
+                        heads: np.ndarray, source: str | None) -> None:
+    """Refuse weights whose path sums could overflow (scaled sum: no overflow here)."""
+    if not weights.size:
+        return
+    scaled = float(np.sum(weights / MAX_TOTAL_WEIGHT))
+    if scaled <= 1.0:
+        return
+    k = int(np.argmax(weights))
+    edge = (ids[tails[k]], ids[heads[k]])
+    raise InputError(
+        f"the edge weights sum to {scaled:.4g} times the limit {MAX_TOTAL_WEIGHT:g} "
+        f"that keeps every path cost finite (largest weight: edge "
+        f"{edge[0]!r}-{edge[1]!r}); rescale the weights",
+        source=source, field="weight", value=float(weights[k]))
+
+
 class Graph:
     """An immutable weighted graph, directed or undirected (thesis §3.1).
 
@@ -128,6 +152,7 @@ class Graph:
             first = np.ones(tails.size, dtype=bool)
             first[1:] = (tails[1:] != tails[:-1]) | (heads[1:] != heads[:-1])
             tails, heads, weights = tails[first], heads[first], weights[first]
+        _check_total_weight(weights, ids, tails, heads, source)
 
         self._node_ids = ids
         self._index = index

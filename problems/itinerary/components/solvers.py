@@ -85,6 +85,13 @@ class DynamicProgrammingOptions:
 
     max_states: int | None = None
 
+    def __post_init__(self) -> None:
+        value = self.max_states
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                  or value < 1):
+            raise ValueError(f"max_states must be a positive integer (or unset), "
+                             f"got {value!r}")
+
 
 class DynamicProgrammingSolver(ItinerarySolver):
     """Held-Karp over subsets of mandatory nodes (thesis §3.3.5 DP baseline)."""

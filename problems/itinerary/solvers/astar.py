@@ -28,7 +28,11 @@ from typing import Any
 import numpy as np
 
 from maneuver.budget import Deadline
-from maneuver.problems.itinerary.solvers.bounds import minimum_spanning_tree_weight
+from maneuver.problems.itinerary.solvers.bounds import (
+    FAST_MASK_BITS,
+    mask_indices,
+    minimum_spanning_tree_weight,
+)
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
 
 __all__ = ["HEURISTICS", "AStarOutcome", "astar_planning_domain"]
@@ -62,7 +66,9 @@ class _MinimumSpanningTreeHeuristic:
         self.mandatory = mandatory
         self.dest = dest
         self.symmetric = np.minimum(dist, dist.T)
-        self.bits = np.int64(1) << np.arange(mandatory.size, dtype=np.int64)
+        # int64 bit masks while they fit (the fast path); Python ints above.
+        self.bits = (np.int64(1) << np.arange(mandatory.size, dtype=np.int64)
+                     if mandatory.size <= FAST_MASK_BITS else None)
         self.cache: dict[int, list[float]] = {}
 
     def vector(self, remaining: int) -> list[float]:
@@ -72,7 +78,9 @@ class _MinimumSpanningTreeHeuristic:
         if remaining == 0:
             values = self.dist[:, self.dest]
         else:
-            nodes = self.mandatory[(remaining & self.bits) != 0]
+            selected = (mask_indices(remaining, self.mandatory.size) if self.bits is None
+                        else (remaining & self.bits) != 0)
+            nodes = self.mandatory[selected]
             tree = minimum_spanning_tree_weight(self.symmetric[np.ix_(nodes, nodes)])
             values = self.dist[:, nodes].min(axis=1) + (tree + self.dist[nodes, self.dest].min())
         cached = self.cache[remaining] = values.tolist()
@@ -165,6 +173,9 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     heap: list[tuple[float, float, int]] = [(root_h, -0.0, first)]
     expanded = generated = 0
     complete = reached = False
+    # above the fast path one heuristic vector (an MST over |R|) costs milliseconds:
+    # poll the deadline at every expansion there
+    check_every = _CHECK_EVERY if mandatory.size <= FAST_MASK_BITS else 1
     while True:
         if not heap:
             complete = True
@@ -177,7 +188,7 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
             reached = True
             break
         expanded += 1
-        if expanded % _CHECK_EVERY == 0 and (
+        if expanded % check_every == 0 and (
             deadline.expired() or deadline.nodes_exhausted(expanded)
         ):
             heapq.heappush(heap, (f, negative_g, state))

@@ -19,11 +19,24 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "FAST_MASK_BITS",
+    "mask_indices",
     "minimum_spanning_tree_weight",
     "mst_remaining",
     "pair_in_out_minimum",
     "zeta_remaining",
 ]
+
+#: Up to this many mandatory terminals, bit masks fit an ``int64`` array (fast path);
+#: above it, masks stay Python integers and are unpacked byte-wise.
+FAST_MASK_BITS = 62
+
+
+def mask_indices(mask: int, size: int) -> np.ndarray:
+    """Indices of the set bits of the non-negative integer ``mask`` below ``size``
+    (any size: a Python int, unpacked through its bytes, no fixed-width overflow)."""
+    raw = np.frombuffer(mask.to_bytes((size + 7) // 8, "little"), dtype=np.uint8)
+    return np.flatnonzero(np.unpackbits(raw, bitorder="little")[:size])
 
 
 def pair_in_out_minimum(sub: np.ndarray) -> np.ndarray:

@@ -61,6 +61,8 @@ class MandatoryOrderTree:
         ]
         self.dominance = dominance
         self.best_cost_of: dict[int, float] = {}
+        # dominance key (visited << shift) | last: ``last`` needs up to k + 1 < 2**shift
+        self.shift = max(8, (self.k + 1).bit_length())
         self.dominance_pruned = 0
 
     def root(self) -> Node:
@@ -77,8 +79,9 @@ class MandatoryOrderTree:
             return kids
         kept = []
         best_cost_of = self.best_cost_of
+        shift = self.shift
         for kid in kids:
-            key = (kid[1] << 8) | kid[0]
+            key = (kid[1] << shift) | kid[0]
             known = best_cost_of.get(key)
             if known is not None and kid[2] >= known:
                 self.dominance_pruned += 1

@@ -17,6 +17,8 @@ parent table would hold, without its memory.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from maneuver.budget import Deadline
@@ -44,13 +46,38 @@ def _subsets_by_popcount(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _fallback(costs: np.ndarray, deadline: Deadline, reason: str,
-              states: int) -> OrderSolution:
+              states: int, detail: str) -> OrderSolution:
     """Best cheap order when the DP cannot finish; the root ``zeta`` as bound."""
     k = costs.shape[0] - 2
     heuristic = nearest_neighbour_two_opt(costs, deadline)
     bound = min(zeta_remaining(costs, 0, np.arange(1, k + 1)), heuristic.cost)
     return OrderSolution(heuristic.order, heuristic.cost, False, bound,
-                         {"states": states, "skipped": reason})
+                         {"states": states, "skipped": reason, "skipped_detail": detail})
+
+
+#: Below this many bytes the DP does not ask the system how much memory is free.
+_CHECK_MEMORY_ABOVE = 1 << 28
+
+
+def _bytes_needed(k: int) -> int:
+    """What the DP allocates at its peak: the ``k x 2^k`` float table, and per subset
+    its mask, size, layered index, position and the argsort's scratch."""
+    return (1 << k) * (8 * k + 8 + 1 + 8 + 8 + 8)
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available now (``MemAvailable`` on Linux), ``None`` if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None
 
 
 def held_karp(costs: np.ndarray, deadline: Deadline,
@@ -59,19 +86,38 @@ def held_karp(costs: np.ndarray, deadline: Deadline,
 
     ``max_states`` caps ``2^k * k``; beyond it the DP is not started and the
     nearest-neighbour + 2-opt order is returned unproven (``stats["skipped"] =
-    "memory"``).  The deadline is polled per ``(layer, j)`` pass; on expiry the
-    same fallback is returned with ``stats["skipped"] = "time"``.
+    "memory"``, ``stats["skipped_detail"]`` says why); so it is when the table would
+    not fit the memory available now.  The deadline is polled per ``(layer, j)``
+    pass; on expiry the same fallback is returned with ``stats["skipped"] = "time"``.
     ``stats["states"]`` counts the ``(S, j)`` entries computed.
     """
     k = costs.shape[0] - 2
-    dest = k + 1
     if k <= 1:
         order = tuple(range(1, k + 1))
         cost = order_cost(costs, order)
         return OrderSolution(order, cost, True, cost, {"states": k})
     limit = DEFAULT_MAX_STATES if max_states is None else max_states
-    if (1 << k) * k > limit:
-        return _fallback(costs, deadline, "memory", 0)
+    states_needed = (1 << k) * k
+    if states_needed > limit:
+        return _fallback(costs, deadline, "memory", 0,
+                         f"the DP over {k} mandatory nodes needs {states_needed:,} states, "
+                         f"above max_states = {limit:,}")
+    needed = _bytes_needed(k)
+    available = available_memory() if needed > _CHECK_MEMORY_ABOVE else None
+    if available is not None and needed > available:
+        return _fallback(costs, deadline, "memory", 0,
+                         f"the DP over {k} mandatory nodes needs {needed / 2**30:.1f} GiB, "
+                         f"{available / 2**30:.1f} GiB are available")
+    try:
+        return _held_karp(costs, deadline, k)
+    except MemoryError:
+        return _fallback(costs, deadline, "memory", 0,
+                         f"the DP over {k} mandatory nodes ran out of memory "
+                         f"({needed / 2**30:.1f} GiB)")
+
+
+def _held_karp(costs: np.ndarray, deadline: Deadline, k: int) -> OrderSolution:
+    dest = k + 1
 
     arcs = np.array(costs[1:dest, 1:dest], dtype=np.float64)
     np.fill_diagonal(arcs, np.inf)
@@ -85,7 +131,8 @@ def held_karp(costs: np.ndarray, deadline: Deadline,
         layer = layered[start:boundaries[size + 1]]
         for j in range(k):
             if deadline.expired():
-                return _fallback(costs, deadline, "time", states)
+                return _fallback(costs, deadline, "time", states,
+                                 "the time limit ran out during the DP")
             holds_j = ((layer >> j) & 1).astype(bool)
             previous = position[layer[holds_j] ^ (1 << j)]
             candidates = dp[:, previous]

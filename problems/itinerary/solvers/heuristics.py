@@ -31,34 +31,73 @@ def nearest_neighbour_order(costs: np.ndarray) -> tuple[int, ...]:
     unvisited[[0, k + 1]] = False
     current, order = 0, []
     for _ in range(k):
+        # among the unvisited only: when every one is out of reach (inf, directed
+        # costs) the first is taken, never a visited terminal or the start
         row = np.where(unvisited, costs[current], np.inf)
-        current = int(np.argmin(row))
+        chosen = int(np.argmin(row))
+        if not unvisited[chosen]:  # every unvisited one is at inf
+            chosen = int(np.argmax(unvisited))
+        current = chosen
         unvisited[current] = False
         order.append(current)
     return tuple(order)
 
 
 def _threshold(costs: np.ndarray, sequence: np.ndarray) -> float:
-    total = float(costs[sequence[:-1], sequence[1:]].sum())
+    arcs = costs[sequence[:-1], sequence[1:]]
+    total = float(arcs.sum())
+    if not np.isfinite(total):  # an inf arc is counted apart
+        total = float(arcs[np.isfinite(arcs)].sum())
     return -_RELATIVE_EPSILON * max(1.0, abs(total))
 
 
-def _best_two_opt_move(costs: np.ndarray, sequence: np.ndarray) -> tuple[float, int, int]:
-    """Best reversal of ``sequence[i..j]`` (``1 <= i < j <= k``): (delta, i, j)."""
-    forward = costs[sequence[:-1], sequence[1:]]  # arc t: sequence[t] -> sequence[t + 1]
-    backward = costs[sequence[1:], sequence[:-1]]  # the same arc, reversed
-    forward_prefix = np.concatenate(([0.0], np.cumsum(forward)))
-    backward_prefix = np.concatenate(([0.0], np.cumsum(backward)))
+def _split(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``values`` (finite or ``+inf``) as (finite part, number of ``inf``): sums and
+    differences of costs stay exact where ``inf - inf`` would give ``nan``
+    (a directed closure has ``inf`` for the pairs that cannot reach each other)."""
+    infinite = np.isinf(values)
+    return np.where(infinite, 0.0, values), infinite.astype(np.int64)
+
+
+def _combine(finite: np.ndarray, infinite: np.ndarray) -> np.ndarray:
+    """A cost change from its parts: fewer ``inf`` arcs is ``-inf``, more is ``inf``."""
+    return np.where(infinite < 0, -np.inf, np.where(infinite > 0, np.inf, finite))
+
+
+def _best_two_opt_move(costs: np.ndarray, sequence: np.ndarray,
+                       finite: bool = True) -> tuple[float, int, int]:
+    """Best reversal of ``sequence[i..j]`` (``1 <= i < j <= k``): (delta, i, j).
+
+    ``finite=False`` (``costs`` holds ``inf``) counts the ``inf`` arcs apart."""
     k = sequence.size - 2
     positions = np.arange(1, k + 1)
     i = positions[:, None]
     j = positions[None, :]
-    # inner arcs i..j-1 change direction; the two boundary arcs are replaced.
-    inner = (backward_prefix[j] - backward_prefix[i]) - (forward_prefix[j] - forward_prefix[i])
     before, first = sequence[i - 1], sequence[i]
     last, after = sequence[j], sequence[j + 1]
-    delta = (costs[before, last] + costs[first, after] - costs[before, first]
-             - costs[last, after] + inner)
+    forward = costs[sequence[:-1], sequence[1:]]  # arc t: sequence[t] -> sequence[t + 1]
+    backward = costs[sequence[1:], sequence[:-1]]  # the same arc, reversed
+    if finite:
+        forward_prefix = np.concatenate(([0.0], np.cumsum(forward)))
+        backward_prefix = np.concatenate(([0.0], np.cumsum(backward)))
+        # inner arcs i..j-1 change direction; the two boundary arcs are replaced.
+        inner = ((backward_prefix[j] - backward_prefix[i])
+                 - (forward_prefix[j] - forward_prefix[i]))
+        delta = (costs[before, last] + costs[first, after] - costs[before, first]
+                 - costs[last, after] + inner)
+    else:
+        parts = [_split(values) for values in (
+            forward, backward, costs[before, last], costs[first, after],
+            costs[before, first], costs[last, after])]
+        delta_parts = []
+        for side in (0, 1):  # 0: finite parts, 1: inf counts
+            forward_prefix = np.concatenate(([0], np.cumsum(parts[0][side])))
+            backward_prefix = np.concatenate(([0], np.cumsum(parts[1][side])))
+            inner = ((backward_prefix[j] - backward_prefix[i])
+                     - (forward_prefix[j] - forward_prefix[i]))
+            delta_parts.append(parts[2][side] + parts[3][side] - parts[4][side]
+                               - parts[5][side] + inner)
+        delta = _combine(*delta_parts)
     delta = np.where(j > i, delta, np.inf)
     flat = int(np.argmin(delta))
     row, column = divmod(flat, k)
@@ -66,14 +105,17 @@ def _best_two_opt_move(costs: np.ndarray, sequence: np.ndarray) -> tuple[float, 
 
 
 def two_opt(costs: np.ndarray, order: Sequence[int],
-            deadline: Deadline | None = None) -> tuple[int, ...]:
+            deadline: Deadline | None = None,
+            finite: bool | None = None) -> tuple[int, ...]:
     """Apply improving segment reversals until none is left (Algorithm 8, Appendix B)."""
     sequence = np.array([0, *order, costs.shape[0] - 1], dtype=np.intp)
     if sequence.size < 4:
         return tuple(int(t) for t in order)
     threshold = _threshold(costs, sequence)
+    if finite is None:  # whether costs holds no inf (callers looping may pass it)
+        finite = bool(np.isfinite(costs).all())
     while deadline is None or not deadline.expired():
-        delta, i, j = _best_two_opt_move(costs, sequence)
+        delta, i, j = _best_two_opt_move(costs, sequence, finite)
         if not delta < threshold:
             break
         sequence[i:j + 1] = sequence[i:j + 1][::-1].copy()
@@ -81,8 +123,10 @@ def two_opt(costs: np.ndarray, order: Sequence[int],
 
 
 def _best_or_opt_move(costs: np.ndarray, sequence: np.ndarray,
-                      length: int) -> tuple[float, int, int]:
-    """Best move of ``sequence[i..i+length-1]`` into gap ``g`` (between g and g + 1)."""
+                      length: int, finite: bool = True) -> tuple[float, int, int]:
+    """Best move of ``sequence[i..i+length-1]`` into gap ``g`` (between g and g + 1).
+
+    ``finite=False`` (``costs`` holds ``inf``) counts the ``inf`` arcs apart."""
     k = sequence.size - 2
     starts = np.arange(1, k - length + 2)
     if starts.size == 0:
@@ -90,12 +134,21 @@ def _best_or_opt_move(costs: np.ndarray, sequence: np.ndarray,
     ends = starts + length - 1
     head, tail = sequence[starts], sequence[ends]
     before, after = sequence[starts - 1], sequence[ends + 1]
-    removal = costs[before, after] - costs[before, head] - costs[tail, after]
     gaps = np.arange(0, k + 1)
     left, right = sequence[gaps], sequence[gaps + 1]
-    insertion = (costs[left[None, :], head[:, None]] + costs[tail[:, None], right[None, :]]
-                 - costs[left, right][None, :])
-    delta = removal[:, None] + insertion
+    terms = (costs[before, after], costs[before, head], costs[tail, after],
+             costs[left[None, :], head[:, None]], costs[tail[:, None], right[None, :]],
+             costs[left, right])
+    if finite:
+        removal = terms[0] - terms[1] - terms[2]
+        insertion = terms[3] + terms[4] - terms[5][None, :]
+        delta = removal[:, None] + insertion
+    else:
+        parts = [_split(values) for values in terms]
+        delta = _combine(*(
+            (parts[0][side] - parts[1][side] - parts[2][side])[:, None]
+            + parts[3][side] + parts[4][side] - parts[5][side][None, :]
+            for side in (0, 1)))
     # a gap touching or inside the segment is not a move.
     touching = (gaps[None, :] >= starts[:, None] - 1) & (gaps[None, :] <= ends[:, None])
     delta = np.where(touching, np.inf, delta)
@@ -112,14 +165,17 @@ def _apply_or_opt(sequence: np.ndarray, start: int, length: int, gap: int) -> np
 
 
 def or_opt(costs: np.ndarray, order: Sequence[int],
-           deadline: Deadline | None = None) -> tuple[int, ...]:
+           deadline: Deadline | None = None,
+           finite: bool | None = None) -> tuple[int, ...]:
     """Move segments of 1 to 3 terminals elsewhere while that improves the cost."""
     sequence = np.array([0, *order, costs.shape[0] - 1], dtype=np.intp)
     if sequence.size < 4:
         return tuple(int(t) for t in order)
     threshold = _threshold(costs, sequence)
+    if finite is None:  # whether costs holds no inf (callers looping may pass it)
+        finite = bool(np.isfinite(costs).all())
     while deadline is None or not deadline.expired():
-        best = min(((*_best_or_opt_move(costs, sequence, length), length)
+        best = min(((*_best_or_opt_move(costs, sequence, length, finite), length)
                     for length in (1, 2, 3)), key=lambda move: move[0])
         delta, start, gap, length = best
         if not delta < threshold:
@@ -138,10 +194,11 @@ def nearest_neighbour_two_opt(costs: np.ndarray,
     k = costs.shape[0] - 2
     order = nearest_neighbour_order(costs)
     cost = order_cost(costs, order)
+    finite = bool(np.isfinite(costs).all())
     rounds = 0
     while k >= 2 and (deadline is None or not deadline.expired()):
         rounds += 1
-        candidate = or_opt(costs, two_opt(costs, order, deadline), deadline)
+        candidate = or_opt(costs, two_opt(costs, order, deadline, finite), deadline, finite)
         candidate_cost = order_cost(costs, candidate)
         if not candidate_cost < cost:
             break

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from maneuver.problems.itinerary.solvers.bounds import (
+    FAST_MASK_BITS,
+    mask_indices,
     minimum_spanning_tree_weight,
     pair_in_out_minimum,
     zeta_remaining,
@@ -42,10 +44,14 @@ class PerSetNodeBound:
         self.dest = self.k + 1
         self.full = (1 << self.k) - 1
         self.cache: dict[int, list[float]] = {}
-        self.terminal_bits = np.int64(1) << np.arange(self.k, dtype=np.int64)
+        # int64 bit masks while they fit (k <= 62, the fast path); Python ints above.
+        self.terminal_bits = (np.int64(1) << np.arange(self.k, dtype=np.int64)
+                              if self.k <= FAST_MASK_BITS else None)
 
     def remaining_terminals(self, visited: int) -> np.ndarray:
         unvisited = (self.full ^ visited) & self.full
+        if self.terminal_bits is None:
+            return mask_indices(unvisited, self.k) + 1
         return np.flatnonzero((unvisited & self.terminal_bits) != 0) + 1
 
     def _vector(self, key: int) -> list[float]:
