@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,7 @@ def recognizes(*paths: Path) -> bool:
             continue
         try:
             data = json.loads(text)
-        except ValueError:
+        except (ValueError, RecursionError, MemoryError):
             return False
         if not (isinstance(data, dict) and ("dtnus" in data or "controllables" in data)):
             return False
@@ -75,14 +76,16 @@ def format_result(dtnu: DTNU, result: Result) -> str:
 
 def add_perroquet_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``maneuver perroquet`` (thesis §1.1.3, Eq. 1.1-1.3)."""
-    parser.add_argument("--pairs", type=int, default=3, help="AUGV / partner movement pairs")
+    parser.add_argument("--pairs", type=int, default=3,
+                        help="AUGV / partner movement pairs, 1..1000 (default: 3)")
     parser.add_argument("--delta", default="10", help="duration of one movement")
     parser.add_argument("--delta1", default="25", help="start of the exposure window")
     parser.add_argument("--delta2", default="65", help="end of the exposure window")
     parser.add_argument("--dmax", default="40", help="latest partner start after the AUGV")
     parser.add_argument("--hmax", default="40", help="latest AUGV start after the partner")
     parser.add_argument("--stack", default="dtnu/ts")
-    parser.add_argument("--time-limit", type=float, default=60.0)
+    parser.add_argument("--time-limit", type=float, default=60.0,
+                        help="seconds, finite and > 0 (default: 60)")
     parser.add_argument("--json", action="store_true", help="the Result JSON on one line")
 
 
@@ -91,14 +94,14 @@ def run_perroquet(args: argparse.Namespace, host: Any) -> int:
     from maneuver.problems.dtnu.scenarios.perroquet import perroquet
     from maneuver.stack import load_stack
 
+    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
+        raise InputError("must be a finite positive number of seconds", field="--time-limit",
+                         value=args.time_limit)
     try:
         dtnu = perroquet(args.pairs, args.delta, args.delta1, args.delta2, args.dmax,
                          args.hmax)
     except ValueError as exc:
-        raise InputError(str(exc), field="perroquet") from exc
-    if not args.time_limit > 0:
-        raise InputError("must be a positive number of seconds", field="--time-limit",
-                         value=args.time_limit)
+        raise InputError(str(exc), field="perroquet") from None
     stack = load_stack(args.stack, host=host)
     result = stack.solve(dtnu, Budget(time_limit=args.time_limit))
     print(result.to_json() if args.json else format_result(dtnu, result))

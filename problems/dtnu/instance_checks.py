@@ -14,6 +14,12 @@ neither ``[+inf, +inf]`` nor ``[-inf, -inf]``), bounds are exact times (no NaN, 
 binary floats), and a contingency link's upper bounds are finite, because an
 uncontrollable timepoint must eventually occur (§2.6: "``y`` at latest").
 
+Limits (docs/file-formats.md, "Limits"): every finite bound is below ``10^31`` in
+magnitude (:data:`~maneuver.plugins.backends.temporal.time_values.MAX_MAGNITUDE`), and
+the bounds brought to integer units (the search multiplies them by the least common
+multiple of their denominators) stay below ``10^200`` (:data:`MAX_SCALED`), so that
+every time the search computes is exact and within float range.
+
 Every error is an :class:`~maneuver.errors.InputError` whose message names the DTNU
 (name or index), the constraint or link (label or index) and the offending value.
 """
@@ -25,16 +31,27 @@ from collections.abc import Container, Iterable, Sequence
 from fractions import Fraction
 
 from maneuver.errors import InputError
-from maneuver.plugins.backends.temporal.time_values import Time, time_to_json, to_time
+from maneuver.plugins.backends.temporal.time_values import (
+    MAX_MAGNITUDE,
+    Time,
+    time_to_json,
+    to_time,
+)
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 
 __all__ = [
+    "MAX_SCALED",
     "build_dtnu",
     "check_conjunct",
     "check_link_intervals",
     "describe_dtnu",
     "validate",
 ]
+
+
+MAX_SCALED = 10 ** 200
+"""The largest bound times the least common multiple of the bounds' denominators (the
+DTNU in the search's integer units) stays below this."""
 
 
 def describe_dtnu(dtnu: DTNU | None = None, index: int | None = None,
@@ -69,10 +86,19 @@ def _shown(lower: Time, upper: Time) -> list[int | str]:
     return [time_to_json(lower), time_to_json(upper)]
 
 
+def _digits(value: Fraction) -> str:
+    """A short description of a huge value (``repr`` of a 5000-digit int fails)."""
+    return f"a number of about {abs(value).numerator.bit_length() * 3 // 10 + 1} digits"
+
+
 def _check_bound(value: object, *, source: str | None, where: str, field: str) -> None:
     if not _is_exact_time(value):
         raise InputError(f"{where}: bound is not an exact time (Fraction or +-inf); "
                          "convert it with to_time", source=source, field=field, value=value)
+    if isinstance(value, Fraction) and not abs(value) < MAX_MAGNITUDE:
+        shown = time_to_json(value) if abs(value) < 10 ** 60 else _digits(value)
+        raise InputError(f"{where}: bound out of range (a finite bound must be below 1e31 "
+                         "in magnitude)", source=source, field=field, value=shown)
 
 
 def check_conjunct(conjunct: Conjunct, known: Container[str], *,
@@ -229,7 +255,31 @@ def validate(dtnu: DTNU, source: str | None = None, *, index: int | None = None)
         raise InputError(f"{who}: constraints and links must be tuples", source=source)
     _check_constraints(dtnu, source, who)
     _check_links(dtnu, source, who)
+    _check_scale(dtnu, source, who)
     return dtnu
+
+
+def _check_scale(dtnu: DTNU, source: str | None, who: str) -> None:
+    """The bounds in integer units (times the lcm of their denominators) stay below
+    :data:`MAX_SCALED`; stops as soon as the product passes it."""
+    bounds = [(f"constraints[{i}].conjuncts[{k}].{side}", getattr(j, side))
+              for i, c in enumerate(dtnu.constraints) for k, j in enumerate(c.conjuncts)
+              for side in ("lower", "upper")]
+    bounds += [(f"links[{i}].intervals[{k}]", b) for i, link in enumerate(dtnu.links)
+               for k, pair in enumerate(link.intervals) for b in pair]
+    finite = [(field, b) for field, b in bounds if isinstance(b, Fraction)]
+    if not finite:
+        return
+    largest = max(max(abs(b) for _, b in finite), Fraction(1))
+    scale = 1
+    for field, bound in finite:
+        scale = math.lcm(scale, bound.denominator)
+        if largest * scale >= MAX_SCALED:
+            raise InputError(f"{who}: the bounds need too fine a common unit: brought to "
+                             "one denominator (the least common multiple of theirs), they "
+                             "exceed 1e200; use fewer distinct or simpler fractions",
+                             source=source, field=field,
+                             value=f"denominator of {len(str(bound.denominator))} digits")
 
 
 def _convert(value: object, *, source: str | None, where: str, field: str) -> Time:

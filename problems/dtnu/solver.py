@@ -14,6 +14,7 @@ a strategy the validator rejects is never reported ``controllable``.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -30,6 +31,12 @@ from maneuver.protocols import SolveContextLike
 from maneuver.result import Result
 from maneuver.stack import SolverComponents
 
+MAX_VALIDATION_SAMPLES = 10_000
+"""The most ``validation_samples`` (and ``minimum_realizations``) a stack may ask for."""
+
+MAX_VALIDATION_GRACE = 3600.0
+"""The longest ``validation_grace``, in seconds."""
+
 
 @dataclass(frozen=True)
 class TreeSearchOptions:
@@ -42,7 +49,14 @@ class TreeSearchOptions:
 
     With a time limit, validation gets what is left of the budget but at least
     ``validation_grace`` seconds and ``minimum_realizations`` replays (the report says
-    whether it stopped early); without one it runs in full."""
+    whether it stopped early); without one it runs in full.
+
+    Limits: ``validation_samples`` at most :data:`MAX_VALIDATION_SAMPLES` (10,000: a
+    replay of a small DTNU that repeats a realization already seen costs about 40 µs
+    and does not count towards ``minimum_realizations``, so more samples could
+    outlast a time limit), ``minimum_realizations`` at most
+    :data:`MAX_VALIDATION_SAMPLES` too, ``validation_grace`` finite, in ``(0, 3600]``
+    seconds."""
 
     memoize: bool = True
     strong_check: bool = True
@@ -52,13 +66,21 @@ class TreeSearchOptions:
     validation_grace: float = 0.25
 
     def __post_init__(self) -> None:
-        if self.validation_samples < 0:
-            raise ValueError(f"validation_samples must be >= 0, got {self.validation_samples}")
-        if self.minimum_realizations < 1:
-            raise ValueError("minimum_realizations must be >= 1, got "
-                             f"{self.minimum_realizations}")
-        if not self.validation_grace > 0:
-            raise ValueError(f"validation_grace must be > 0, got {self.validation_grace}")
+        for name in ("validation_samples", "minimum_realizations"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+        if not 0 <= self.validation_samples <= MAX_VALIDATION_SAMPLES:
+            raise ValueError(f"validation_samples must be in 0..{MAX_VALIDATION_SAMPLES}, "
+                             f"got {self.validation_samples}")
+        if not 1 <= self.minimum_realizations <= MAX_VALIDATION_SAMPLES:
+            raise ValueError(f"minimum_realizations must be in 1..{MAX_VALIDATION_SAMPLES}, "
+                             f"got {self.minimum_realizations}")
+        grace = self.validation_grace
+        if isinstance(grace, bool) or not isinstance(grace, int | float) \
+                or not (math.isfinite(grace) and 0 < grace <= MAX_VALIDATION_GRACE):
+            raise ValueError(f"validation_grace must be a finite number of seconds in "
+                             f"(0, {MAX_VALIDATION_GRACE:g}], got {grace!r}")
 
 
 class TreeSearchSolver:

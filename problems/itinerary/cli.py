@@ -44,7 +44,7 @@ def _json_object(path: Path) -> dict[str, Any] | None:
     """The JSON object in ``path``, or ``None`` when it is not one (never raises)."""
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError):
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
         return None
     return data if isinstance(data, dict) else None
 

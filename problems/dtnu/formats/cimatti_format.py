@@ -45,13 +45,19 @@ def _significant_lines(text: str) -> list[tuple[int, list[str]]]:
     return lines
 
 
+def _is_count(token: str) -> bool:
+    """A non-negative integer of ASCII digits, short enough to be a count (``"²"`` is
+    a digit to :meth:`str.isdigit` but no number; a 5000-digit count is no count)."""
+    return token.isascii() and token.isdigit() and len(token) <= 9
+
+
 def looks_like_cimatti_format(text: str) -> bool:
     """True when the first significant line is two non-negative integers ``N M``."""
     lines = _significant_lines(text)
     if not lines:
         return False
     tokens = lines[0][1]
-    return len(tokens) == 2 and all(t.isdigit() for t in tokens)
+    return len(tokens) == 2 and all(t.isascii() and t.isdigit() for t in tokens)
 
 
 class _Parser:
@@ -70,7 +76,7 @@ class _Parser:
 
     def time(self, token: str, lineno: int, field: str) -> Time:
         try:
-            return to_time(token)
+            return to_time(token, bound=True)
         except ValueError as exc:
             raise self.error(lineno, field, str(exc), token) from None
 
@@ -78,7 +84,7 @@ class _Parser:
         if not self.lines:
             raise InputError("empty file: expected a header 'N M'", source=self.source)
         lineno, header = self.lines[0]
-        if len(header) != 2 or not all(t.isdigit() for t in header):
+        if len(header) != 2 or not all(_is_count(t) for t in header):
             raise self.error(lineno, "header", "expected 'N M' (timepoints, constraints)",
                              " ".join(header))
         n_points, n_constraints = int(header[0]), int(header[1])
@@ -107,7 +113,7 @@ class _Parser:
 
     def constraint_line(self, lineno: int, tokens: list[str], kinds: dict[str, str],
                         constraints: list[Constraint], links: list[ContingencyLink]) -> None:
-        if len(tokens) < 2 or not tokens[0].isdigit() or tokens[1] not in ("c", "f"):
+        if len(tokens) < 2 or not _is_count(tokens[0]) or tokens[1] not in ("c", "f"):
             raise self.error(lineno, "constraint", "expected 'k c|f src dst lb ub ...'",
                              " ".join(tokens))
         count = int(tokens[0])

@@ -17,7 +17,10 @@ exactly (``0.1`` is 1/10, never a binary float), and the writer emits integers a
 null (or absent) makes a unary conjunct ``later in [lower, upper]`` (§6.2.5's "bounded"
 conjunct).  ``name``, ``uncontrollables``, ``links`` and a constraint's or link's
 ``label`` may be omitted.  Any other key is an error: a misspelt key must not be
-silently ignored.
+silently ignored; so is a key given twice in one object, and ``NaN``/``Infinity``.
+Numbers obey the limits of :func:`~maneuver.plugins.backends.temporal.time_values.to_time`
+and :mod:`~maneuver.problems.dtnu.instance_checks` (docs/file-formats.md, "Limits");
+nesting too deep for the parser is refused in one line.
 """
 
 from __future__ import annotations
@@ -128,7 +131,7 @@ class _Reader:
 
     def time(self, value: object, field: str) -> Time:
         try:
-            return to_time(value)
+            return to_time(value, bound=True)
         except ValueError as exc:
             raise self.fail(str(exc), field, value) from None
 
@@ -197,6 +200,15 @@ def dtnu_from_dict(data: object, *, source: str | None = None,
     return validate(dtnu, source, index=index)
 
 
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    result: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in result:
+            raise ValueError(f"duplicate key {key!r} in one object")
+        result[key] = value
+    return result
+
+
 def _reject_constant(token: str) -> float:
     raise ValueError(f"{token} is not a JSON number; write \"inf\" or \"-inf\" for infinities")
 
@@ -204,9 +216,13 @@ def _reject_constant(token: str) -> float:
 def loads_dtnus(text: str, *, source: str | None = None) -> list[DTNU]:
     """Every DTNU of a JSON text: one object, or ``{"dtnus": [...]}``."""
     try:
-        data = json.loads(text, parse_float=Decimal, parse_constant=_reject_constant)
+        data = json.loads(text, parse_float=Decimal, parse_constant=_reject_constant,
+                          object_pairs_hook=_no_duplicate_keys)
     except ValueError as exc:
         raise InputError(f"not valid JSON: {exc}", source=source) from None
+    except (RecursionError, MemoryError):
+        raise InputError("not valid JSON: nested too deeply (or too large) to read",
+                         source=source) from None
     if isinstance(data, dict) and "dtnus" in data:
         unknown = sorted(set(data) - {"dtnus"})
         if unknown:

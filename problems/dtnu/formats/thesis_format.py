@@ -14,12 +14,16 @@ unary ``t_i in [lo, hi]``; a constraint is a list of conjuncts joined by OR; a l
 The text is parsed as data: :mod:`ast` builds a syntax tree and only lists, dicts,
 numbers, strings, unary minus and ``Decimal(<literal>)`` calls are accepted; nothing is
 ever evaluated.  Timepoint ``i`` becomes the name ``str(i)``; the n-th DTNU of
-``10-20.txt`` is named ``10-20#n``.
+``10-20.txt`` is named ``10-20#n``.  A bare decimal literal is read from its text,
+exactly (``0.1`` is 1/10, ``1e400`` is refused by the number limits, never rounded to
+a float or to infinity); a key given twice in the links' dict is an error, and so is
+nesting too deep for the parser.
 """
 
 from __future__ import annotations
 
 import ast
+import warnings
 from typing import Any
 
 from maneuver.errors import InputError
@@ -51,15 +55,17 @@ def looks_like_thesis_format(text: str) -> bool:
     return False
 
 
-def _literal(node: ast.AST, fail: Any) -> Any:
-    """Plain data from a syntax tree of literals; ``fail(message)`` builds the error."""
+def _literal(node: ast.AST, fail: Any, text: str = "") -> Any:
+    """Plain data from a syntax tree of literals; ``fail(message)`` builds the error;
+    ``text`` is the parsed source, from which float literals are read exactly."""
     if isinstance(node, ast.Constant) and not isinstance(node.value, bool) \
             and isinstance(node.value, int | float | str):
         if isinstance(node.value, float):
-            return _TimeLiteral(_to_time(node.value, fail))
+            written = ast.get_source_segment(text, node) if text else None
+            return _TimeLiteral(_to_time(written if written else node.value, fail))
         return node.value
     if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub | ast.UAdd):
-        inner = _literal(node.operand, fail)
+        inner = _literal(node.operand, fail, text)
         sign = -1 if isinstance(node.op, ast.USub) else 1
         if isinstance(inner, _TimeLiteral):
             return _TimeLiteral(sign * inner.value)
@@ -67,12 +73,21 @@ def _literal(node: ast.AST, fail: Any) -> Any:
             return sign * inner
         raise fail("unary minus applies only to numbers")
     if isinstance(node, ast.List | ast.Tuple):
-        return [_literal(item, fail) for item in node.elts]
+        return [_literal(item, fail, text) for item in node.elts]
     if isinstance(node, ast.Dict):
         if any(key is None for key in node.keys):
             raise fail("'**' is not allowed")
-        return {_literal(k, fail): _literal(v, fail) for k, v in zip(node.keys, node.values,
-                                                                     strict=True)}
+        result: dict[Any, Any] = {}
+        for key_node, value_node in zip(node.keys, node.values, strict=True):
+            key = _literal(key_node, fail, text)
+            try:
+                duplicate = key in result
+            except TypeError:
+                raise fail("a dict key must be a number or a string") from None
+            if duplicate:
+                raise fail(f"duplicate key {_shown(key)!r} in a dict")
+            result[key] = _literal(value_node, fail, text)
+        return result
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
             and node.func.id == "Decimal" and len(node.args) == 1 and not node.keywords:
         arg = node.args[0]
@@ -85,7 +100,7 @@ def _literal(node: ast.AST, fail: Any) -> Any:
 
 def _to_time(value: object, fail: Any) -> Time:
     try:
-        return to_time(value)
+        return to_time(value, bound=True)
     except ValueError as exc:
         raise fail(str(exc)) from None
 
@@ -111,11 +126,19 @@ class _Block:
         field = HEADERS[position]
         if header.strip() != field or not sep:
             raise self.error(lineno, field, f"expected a line '{field} = ...'", line[:60])
+        text = expression.strip()
         try:
-            tree = ast.parse(expression.strip(), mode="eval")
-        except SyntaxError as exc:
-            raise self.error(lineno, field, f"not a Python literal: {exc.msg}") from None
-        return lineno, _literal(tree.body, lambda m: self.error(lineno, field, m))
+            with warnings.catch_warnings():  # "1if", "'\\d'": refused, not warned
+                warnings.simplefilter("error", SyntaxWarning)
+                warnings.simplefilter("error", DeprecationWarning)
+                tree = ast.parse(text, mode="eval")
+            return lineno, _literal(tree.body, lambda m: self.error(lineno, field, m), text)
+        except (SyntaxError, SyntaxWarning, DeprecationWarning) as exc:
+            message = exc.msg if isinstance(exc, SyntaxError) else str(exc)
+            raise self.error(lineno, field, f"not a Python literal: {message}") from None
+        except (RecursionError, MemoryError):
+            raise self.error(lineno, field, "nested too deeply (or too large) to read "
+                             "(parentheses, brackets or signs)") from None
 
     def timepoints(self, position: int) -> list[str]:
         lineno, ids = self.value(position)
@@ -140,7 +163,17 @@ class _Block:
             raise self.error(lineno, field, "bounds must be numbers or Decimal(...)",
                              _shown(raw))
         earlier = str(points[1]) if len(points) == 2 else None
-        return Conjunct(str(points[0]), earlier, _bound(lower), _bound(upper))
+        return Conjunct(str(points[0]), earlier, self.bound(lower, lineno, field, raw),
+                        self.bound(upper, lineno, field, raw))
+
+    def bound(self, value: Any, lineno: int, field: str, shown: Any) -> Time:
+        """A bound read by :func:`_literal`, or an int one, within the number limits."""
+        if isinstance(value, _TimeLiteral):
+            return value.value
+        try:
+            return to_time(value, bound=True)
+        except ValueError as exc:
+            raise self.error(lineno, field, str(exc), _shown(shown)) from None
 
     def constraints(self) -> tuple[Constraint, ...]:
         lineno, raw = self.value(2)
@@ -175,7 +208,8 @@ class _Block:
                         and all(_is_bound(b) for b in pair)):
                     raise self.error(lineno, where, "an interval is [lo, hi] of numbers",
                                      _shown(pair))
-                intervals.append((_bound(pair[0]), _bound(pair[1])))
+                intervals.append((self.bound(pair[0], lineno, where, pair),
+                                  self.bound(pair[1], lineno, where, pair)))
             built.append(ContingencyLink(str(activator), tuple(intervals), str(entry[0])))
         return tuple(built)
 
@@ -195,10 +229,6 @@ def _is_bound(value: Any) -> bool:
     """A bound is ``Decimal(...)``, a float or an int (the README writes ``[1, 0, 1, 6]``)."""
     return isinstance(value, _TimeLiteral) or (isinstance(value, int)
                                                and not isinstance(value, bool))
-
-
-def _bound(value: Any) -> Time:
-    return value.value if isinstance(value, _TimeLiteral) else to_time(value)
 
 
 def _shown(value: Any) -> Any:

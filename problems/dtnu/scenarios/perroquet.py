@@ -26,6 +26,10 @@ from maneuver.plugins.backends.temporal.time_values import INF, Time, is_finite,
 from maneuver.problems.dtnu.instance_checks import build_dtnu
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 
+MAX_PAIRS = 1000
+"""The most movement pairs :func:`perroquet` builds (the thesis solves up to 30; the
+numbers obey the DTNU limits of docs/file-formats.md)."""
+
 THESIS_PARAMETERS: dict[str, int] = {
     "pairs": 3, "delta": 10, "delta1": 25, "delta2": 65, "dmax": 40, "hmax": 40,
 }
@@ -33,7 +37,10 @@ THESIS_PARAMETERS: dict[str, int] = {
 
 
 def _finite(value: object, name: str) -> Time:
-    time = to_time(value)
+    try:
+        time = to_time(value)
+    except ValueError as exc:
+        raise ValueError(f"perroquet: {name}: {exc}") from None
     if not is_finite(time):
         raise ValueError(f"perroquet: {name} must be finite, got {value!r}")
     return time
@@ -48,11 +55,14 @@ def perroquet(pairs: int, delta: object, delta1: object, delta2: object, dmax: o
     AUGV's movement and of the AUGV after the PV's.  Timepoints are ``a1 .. an``
     (controllable) and ``u1 .. un`` (uncontrollable).  Numbers may be ints, strings
     or fractions (converted exactly).  Raises ``ValueError`` on parameters that
-    make no maneuver: ``pairs < 1``, ``delta < 0``, ``delta1 < delta`` (no time to
+    make no maneuver: ``pairs`` not in ``1..MAX_PAIRS``, a value beyond the number
+    limits of :func:`~maneuver.plugins.backends.temporal.time_values.to_time`,
+    ``delta < 0``, ``delta1 < delta`` (no time to
     move before the exposure), ``delta2 < delta1``, ``dmax < delta``, ``hmax < delta``.
     """
-    if not isinstance(pairs, int) or isinstance(pairs, bool) or pairs < 1:
-        raise ValueError(f"perroquet: pairs must be a positive integer, got {pairs!r}")
+    if not isinstance(pairs, int) or isinstance(pairs, bool) or not 1 <= pairs <= MAX_PAIRS:
+        raise ValueError(f"perroquet: pairs must be an integer in 1..{MAX_PAIRS}, "
+                         f"got {pairs!r}")
     d = _finite(delta, "delta")
     first, second = _finite(delta1, "delta1"), _finite(delta2, "delta2")
     d_max, h_max, t = _finite(dmax, "dmax"), _finite(hmax, "hmax"), _finite(start, "start")

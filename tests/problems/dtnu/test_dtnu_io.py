@@ -123,7 +123,8 @@ def test_json_collection_round_trip(tmp_path: Path) -> None:
     assert read_dtnus(write_dtnus([], tmp_path / "none.json")) == []
 
 
-bound = st.one_of(st.fractions(max_denominator=50).map(lambda f: f.limit_denominator(50)),
+bound = st.one_of(st.fractions(min_value=-10**30, max_value=10**30, max_denominator=50)
+                  .map(lambda f: f.limit_denominator(50)),
                   st.integers(-10**30, 10**30).map(Fraction))
 
 
