@@ -12,7 +12,8 @@ Typical use::
     result = stack.solve(mission, maneuver.Budget(time_limit=10))
 """
 
-from maneuver.budget import Budget, Deadline
+from typing import TYPE_CHECKING, Any
+
 from maneuver.errors import (
     ConfigError,
     InputError,
@@ -22,10 +23,45 @@ from maneuver.errors import (
     PluginError,
     UnknownComponentError,
 )
-from maneuver.hookspecs import hookimpl
-from maneuver.plugin_host import PluginHost, build_plugin_host, builtin_plugins
-from maneuver.result import ParetoPoint, Result, Status
-from maneuver.stack import Stack, load_stack
+
+if TYPE_CHECKING:
+    from maneuver.budget import Budget, Deadline
+    from maneuver.hookspecs import hookimpl
+    from maneuver.plugin_host import PluginHost, build_plugin_host, builtin_plugins
+    from maneuver.result import ParetoPoint, Result, Status
+    from maneuver.stack import Stack, load_stack
+
+#: public name -> the module that defines it, imported at first use (PEP 562), so that
+#: ``import maneuver`` loads only this package and its errors
+_LAZY = {
+    "Budget": "maneuver.budget",
+    "Deadline": "maneuver.budget",
+    "hookimpl": "maneuver.hookspecs",
+    "PluginHost": "maneuver.plugin_host",
+    "build_plugin_host": "maneuver.plugin_host",
+    "builtin_plugins": "maneuver.plugin_host",
+    "ParetoPoint": "maneuver.result",
+    "Result": "maneuver.result",
+    "Status": "maneuver.result",
+    "Stack": "maneuver.stack",
+    "load_stack": "maneuver.stack",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'maneuver' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __version__ = "0.1.0"
 

@@ -12,6 +12,8 @@ import math
 import time
 from dataclasses import dataclass
 
+from maneuver.errors import BudgetError
+
 
 @dataclass(frozen=True)
 class Budget:
@@ -21,16 +23,19 @@ class Budget:
     node_limit: int | None = None
 
     def __post_init__(self) -> None:
-        if self.time_limit is not None and not (
-            isinstance(self.time_limit, int | float) and math.isfinite(self.time_limit)
-            and self.time_limit > 0
+        limit = self.time_limit
+        if limit is not None and (
+            isinstance(limit, bool) or not isinstance(limit, int | float)
+            or not math.isfinite(limit) or limit <= 0
         ):
-            raise ValueError(
-                f"time_limit must be a positive number of seconds, got {self.time_limit!r}")
-        if self.node_limit is not None and not (
-            isinstance(self.node_limit, int) and self.node_limit > 0
+            raise BudgetError("must be a positive, finite number of seconds",
+                              source="Budget", field="time_limit", value=limit)
+        nodes = self.node_limit
+        if nodes is not None and (
+            isinstance(nodes, bool) or not isinstance(nodes, int) or nodes <= 0
         ):
-            raise ValueError(f"node_limit must be a positive integer, got {self.node_limit!r}")
+            raise BudgetError("must be a positive integer", source="Budget",
+                              field="node_limit", value=nodes)
 
     def start(self) -> Deadline:
         """Start the clock for this budget."""
@@ -40,6 +45,11 @@ class Budget:
         """Fields set in ``other`` override this budget's."""
         if other is None:
             return self
+        if not isinstance(other, Budget):
+            from maneuver.errors import ApiUsageError
+
+            raise ApiUsageError("expected a maneuver.Budget (e.g. Budget(time_limit=5)) or None",
+                                field="budget", value=other)
         return Budget(
             time_limit=other.time_limit if other.time_limit is not None else self.time_limit,
             node_limit=other.node_limit if other.node_limit is not None else self.node_limit,

@@ -83,3 +83,18 @@ class ModelError(ManeuverError):
         if value is not None:
             text += f" (got {value!r})"
         super().__init__(text)
+
+
+class BudgetError(ConfigError, ValueError):
+    """A :class:`~maneuver.Budget` with a value of the wrong type or range (also a
+    ``ValueError``, as it always was)."""
+
+
+class ResultFormatError(InputError, ValueError):
+    """A serialized :class:`~maneuver.Result` that is not valid (``Result.from_json``,
+    ``Result.from_dict``); also a ``ValueError``."""
+
+
+class ApiUsageError(ConfigError, TypeError):
+    """A public function called with an argument of the wrong type
+    (``stack.solve(mission, 5)``); also a ``TypeError``."""

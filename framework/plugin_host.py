@@ -62,11 +62,17 @@ class PluginHost:
     """The plugin manager together with the registry it filled."""
 
     def __init__(self, manager: pluggy.PluginManager, registry: Registry,
-                 errors: list[PluginLoadError], distributions: dict[str, str | None]):
+                 errors: list[PluginLoadError], distributions: dict[str, str | None],
+                 strict: bool = False):
         self.manager = manager
         self.registry = registry
         self.errors = errors
         self.distributions = distributions
+        #: ``MANEUVER_STRICT_PLUGINS``: a misbehaving plugin (a failing event hook, a
+        #: command shadowing a built-in one) is an error instead of a warning.
+        self.strict = strict
+        #: plugins whose event hook failed (each is reported once)
+        self.event_failures: set[str] = set()
 
     @property
     def hook(self) -> Any:
@@ -121,12 +127,15 @@ def build_plugin_host(
             _register_module(manager, importlib.import_module(module_name), module_name)
             distributions[module_name] = "maneuver"
             builtin_names.add(module_name)
+    # SystemExit is no Exception: a plugin calling sys.exit() at import or in a hook
+    # must not end the command (KeyboardInterrupt still does).
     for name, plugin in extra_plugins:
         try:
             _register_module(manager, plugin, name)
             distributions[name] = None
-        except Exception as exc:  # a broken plugin must not stop the others
+        except (Exception, SystemExit) as exc:  # a broken plugin must not stop the others
             fail(name, None, exc)
+    entry_point_names: set[str] = set()
     if autoload:
         for entry_point in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
             dist = entry_point.dist.name if entry_point.dist is not None else None
@@ -134,25 +143,53 @@ def build_plugin_host(
                 plugin = entry_point.load()
                 _register_module(manager, plugin, entry_point.name)
                 distributions[entry_point.name] = dist
-            except Exception as exc:
+                entry_point_names.add(entry_point.name)
+            except (Exception, SystemExit) as exc:
                 fail(entry_point.name, dist, exc)
-    try:
-        manager.check_pending()
-    except pluggy.PluginValidationError as exc:
-        raise PluginError(f"misspelled hook implementation: {exc}") from exc
+    _check_hook_names(manager, entry_point_names, distributions, fail)
+
+    # Built-ins register first, whatever a third party's tryfirst/trylast says: of two
+    # plugins registering one name the first is kept and the second reported.
+    order = {name: index for index, (name, _) in enumerate(manager.list_name_plugin())}
+
+    def rank(impl: Any) -> tuple[int, int]:
+        name = manager.get_name(impl.plugin) or ""
+        return (0 if name in builtin_names else 1, order.get(name, len(order)))
 
     registry = Registry()
     for hook_name, kind in hookspecs.registration_hooks().items():
         caller = getattr(manager.hook, hook_name)
-        for impl in caller.get_hookimpls():
+        for impl in sorted(caller.get_hookimpls(), key=rank):
             plugin_name = manager.get_name(impl.plugin) or repr(impl.plugin)
             try:
                 specs = ensure_specs(impl.function(), SPEC_KINDS[kind], plugin_name)
                 for spec in specs:
                     registry.add(spec, plugin=plugin_name,
                                  distribution=distributions.get(plugin_name))
-            except Exception as exc:
+            except (Exception, SystemExit) as exc:
                 if plugin_name in builtin_names:
                     raise
                 fail(plugin_name, distributions.get(plugin_name), exc)
-    return PluginHost(manager, registry, errors, distributions)
+    return PluginHost(manager, registry, errors, distributions, strict=strict)
+
+
+def _check_hook_names(manager: pluggy.PluginManager, entry_point_names: set[str],
+                      distributions: dict[str, str | None], fail: Any) -> None:
+    """A hook implementation that matches no hook (a misspelled name): an installed
+    (entry-point) plugin holding one is unregistered and reported (fatal in strict
+    mode, where ``fail`` raises); one in a built-in or in a plugin handed over
+    in-process (``extra_plugins``) is a bug of the caller, always fatal."""
+    while True:
+        try:
+            manager.check_pending()
+            return
+        except pluggy.PluginValidationError as exc:
+            name = manager.get_name(exc.plugin)
+            if name not in entry_point_names:
+                raise PluginError(f"misspelled hook implementation: {exc}") from exc
+            manager.unregister(name=name)
+            try:
+                raise PluginError(f"misspelled hook implementation: {exc}; the plugin "
+                                  "is skipped") from exc
+            except PluginError as error:
+                fail(name, distributions.pop(name, None), error)

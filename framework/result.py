@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
 
+from maneuver.errors import ResultFormatError
+
 
 class Status(StrEnum):
     """How much a result proves, for optimisation problems.
@@ -38,13 +40,18 @@ class ParetoPoint:
     def to_dict(self) -> dict[str, Any]:
         """Plain-data view (JSON-ready)."""
         return {"objectives": {k: _encode_number(v) for k, v in self.objectives.items()},
-                "solution": self.solution}
+                "solution": _encode_deep(self.solution)}
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ParetoPoint:
         """Inverse of :meth:`to_dict`."""
-        return cls({k: _decode_number(v) for k, v in (data.get("objectives") or {}).items()},
-                   data.get("solution"))
+        if not isinstance(data, dict):
+            raise ResultFormatError("expected an object with 'objectives' and 'solution'",
+                                    source="result", field="pareto", value=data)
+        objectives = _expect(data, "objectives", dict, "an object") or {}
+        return cls({k: _decode_number(v, f"pareto.objectives.{k}")
+                    for k, v in objectives.items()},
+                   _expect(data, "solution", dict, "an object"))
 
 
 def _encode_number(value: float | None) -> float | str | None:
@@ -55,15 +62,65 @@ def _encode_number(value: float | None) -> float | str | None:
     return value
 
 
+def _encode_deep(value: Any) -> Any:
+    """``value`` with every non-finite float, at any depth of dicts, lists and tuples,
+    written as the string ``"inf"``, ``"-inf"`` or ``"nan"`` (JSON has no such
+    numbers); numpy scalars become Python numbers."""
+    if isinstance(value, float):
+        return _encode_number(value)
+    if isinstance(value, dict):
+        return {key: _encode_deep(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_encode_deep(item) for item in value]
+    if not isinstance(value, str | int | bool) and value is not None \
+            and callable(getattr(value, "item", None)) and getattr(value, "shape", None) == ():
+        return _encode_deep(value.item())  # a numpy scalar
+    return value
+
+
 _NON_FINITE = ("inf", "-inf", "nan")
 
 
-def _decode_number(value: Any) -> float | None:
+def _decode_deep(value: Any) -> Any:
+    """Inverse of :func:`_encode_deep` for stats: ``"inf"``/``"-inf"``/``"nan"`` at any
+    depth become floats again."""
+    if isinstance(value, str) and value in _NON_FINITE:
+        return float(value)
+    if isinstance(value, dict):
+        return {key: _decode_deep(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_decode_deep(item) for item in value]
+    return value
+
+
+def _decode_number(value: Any, field: str = "objective") -> float | None:
+    """A number of a result's JSON: a JSON number, ``null``, or one of the strings
+    ``"inf"``, ``"-inf"``, ``"nan"``; anything else is refused."""
     if value is None:
         return None
-    if isinstance(value, str):
+    if isinstance(value, str) and value.strip().lower() in _NON_FINITE:
         return float(value)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ResultFormatError('expected a number, null, "inf", "-inf" or "nan"',
+                                source="result", field=field, value=value)
     return value
+
+
+def _expect(data: dict[str, Any], key: str, types: type | tuple[type, ...],
+            what: str) -> Any:
+    value = data.get(key)
+    if value is not None and not isinstance(value, types):
+        raise ResultFormatError(f"expected {what} or null", source="result", field=key,
+                                value=value)
+    return value
+
+
+def _format_value(value: float | None) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
 @dataclass
@@ -106,9 +163,8 @@ class Result:
             "objective": _encode_number(self.objective),
             "bound": _encode_number(self.bound),
             "gap": self.gap,
-            "solution": self.solution,
-            "stats": {k: _encode_number(v) if isinstance(v, float) else v
-                      for k, v in self.stats.items()},
+            "solution": _encode_deep(self.solution),
+            "stats": _encode_deep(dict(self.stats)),
             "solver": self.solver,
             "message": self.message,
         }
@@ -119,33 +175,90 @@ class Result:
         return data
 
     def to_json(self, **kwargs: Any) -> str:
-        """Serialize to JSON (``inf`` is written as the string ``"inf"``)."""
+        """Serialize to JSON, always valid JSON: non-finite numbers, at any depth, are
+        written as the strings ``"inf"``, ``"-inf"``, ``"nan"``."""
+        kwargs["allow_nan"] = False
         return json.dumps(self.to_dict(), **kwargs)
+
+    def to_text(self) -> str:
+        """The readable form the CLI prints for any result: status, objective, bound
+        and gap, the message, the solver, and the solution's top-level fields."""
+        lines = [f"status: {self.status}"]
+        if self.objective is not None:
+            lines.append(f"objective: {_format_value(self.objective)}")
+        if self.bound is not None:
+            gap = self.gap
+            lines.append(f"bound: {_format_value(self.bound)}"
+                         + (f" (gap {gap:.2%})" if gap is not None else ""))
+        if self.objectives:
+            lines.append("objectives: " + ", ".join(
+                f"{k}={_format_value(v)}" for k, v in self.objectives.items()))
+        if self.pareto:
+            lines.append(f"pareto: {len(self.pareto)} non-dominated solutions")
+        if self.message:
+            lines.append(f"message: {self.message}")
+        if isinstance(self.solution, dict):
+            for key, value in self.solution.items():
+                text = json.dumps(_encode_deep(value), allow_nan=False, default=str)
+                lines.append(f"{key}: {text if len(text) <= 200 else text[:197] + '...'}")
+        if self.solver:
+            lines.append(f"solver: {self.solver}")
+        total = self.stats.get("total_seconds")
+        if isinstance(total, int | float) and not isinstance(total, bool):
+            lines.append(f"time: {total:.3f} s")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.to_text()
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Result:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`; a field of the wrong type is a
+        :class:`~maneuver.errors.ResultFormatError` naming it."""
+        if not isinstance(data, dict):
+            raise ResultFormatError("expected a JSON object", source="result",
+                                    value=type(data).__name__)
+        if "status" not in data:
+            raise ResultFormatError("missing (every result has a status)", source="result",
+                                    field="status")
         status = data["status"]
         if not isinstance(status, str) or not status:
-            raise ValueError(f"a result's status must be a non-empty string, got {status!r}")
-        objectives = data.get("objectives")
-        pareto = data.get("pareto")
+            raise ResultFormatError("a result's status must be a non-empty string",
+                                    source="result", field="status", value=status)
+        objectives = _expect(data, "objectives", dict, "an object")
+        pareto = _expect(data, "pareto", list, "a list")
+        stats = _expect(data, "stats", dict, "an object") or {}
         generic = Status._value2member_map_.get(status)
         return cls(
             status=generic if generic is not None else status,
-            solution=data.get("solution"),
-            objective=_decode_number(data.get("objective")),
-            bound=_decode_number(data.get("bound")),
-            stats={k: _decode_number(v) if v in _NON_FINITE else v
-                   for k, v in (data.get("stats") or {}).items()},
-            solver=data.get("solver"),
-            message=data.get("message"),
+            solution=_expect(data, "solution", dict, "an object"),
+            objective=_decode_number(data.get("objective"), "objective"),
+            bound=_decode_number(data.get("bound"), "bound"),
+            stats=_decode_deep(stats),
+            solver=_expect(data, "solver", str, "a string"),
+            message=_expect(data, "message", str, "a string"),
             objectives=None if objectives is None else
-            {k: _decode_number(v) for k, v in objectives.items()},
+            {k: _decode_number(v, f"objectives.{k}") for k, v in objectives.items()},
             pareto=None if pareto is None else [ParetoPoint.from_dict(p) for p in pareto],
         )
 
     @classmethod
-    def from_json(cls, text: str) -> Result:
-        """Inverse of :meth:`to_json`."""
-        return cls.from_dict(json.loads(text))
+    def from_json(cls, text: str | bytes) -> Result:
+        """Inverse of :meth:`to_json`: refuses text that is not JSON, bare ``NaN`` /
+        ``Infinity`` (not JSON) and fields of the wrong type, with a
+        :class:`~maneuver.errors.ResultFormatError` (one line)."""
+        if not isinstance(text, str | bytes | bytearray):
+            raise ResultFormatError("expected JSON text", source="result",
+                                    value=type(text).__name__)
+
+        def refuse(constant: str) -> None:
+            raise ResultFormatError(f"{constant} is not JSON; write the string "
+                                    '"inf", "-inf" or "nan"', source="result")
+
+        try:
+            data = json.loads(text, parse_constant=refuse)
+        except json.JSONDecodeError as error:
+            raise ResultFormatError(f"not valid JSON: {error}", source="result") from None
+        except RecursionError:
+            raise ResultFormatError("nested too deeply", source="result") from None
+        return cls.from_dict(data)

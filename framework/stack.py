@@ -7,6 +7,7 @@ The CLI, the Python API and the benchmarks all go through :meth:`Stack.solve`.
 from __future__ import annotations
 
 import importlib.resources
+import sys
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -20,7 +21,12 @@ from maneuver.config import (
     load_stack_file,
     parse_stack_text,
 )
-from maneuver.errors import ConfigError, PluginError, UnknownComponentError
+from maneuver.errors import (
+    ApiUsageError,
+    ConfigError,
+    PluginError,
+    UnknownComponentError,
+)
 from maneuver.executors import build_executor
 from maneuver.options import build_options
 from maneuver.plugin_host import PluginHost, build_plugin_host
@@ -71,8 +77,38 @@ class SolveContext:
     def report_incumbent(self, objective: float, source: str) -> None:
         """Record a new incumbent and fire ``maneuver_incumbent`` (never per node)."""
         self.incumbents.append((objective, source, self.deadline.elapsed()))
-        self.stack.host.hook.maneuver_incumbent(stack=self.stack, objective=objective,
-                                                source=source)
+        fire_event(self.stack.host, "maneuver_incumbent", stack=self.stack,
+                   objective=objective, source=source)
+
+
+def fire_event(host: PluginHost, hook_name: str, **kwargs: Any) -> None:
+    """Call the event hook ``hook_name`` of every plugin, each on its own: a plugin
+    whose hook raises is reported once (one line on standard error) and the solve goes
+    on; with ``MANEUVER_STRICT_PLUGINS=1`` (``host.strict``) it is a
+    :class:`~maneuver.errors.PluginError`."""
+    caller = getattr(host.hook, hook_name)
+    impls = caller.get_hookimpls()
+    if any(getattr(impl, "hookwrapper", False) or getattr(impl, "wrapper", False)
+           for impl in impls):
+        groups: list[tuple[str, Any]] = [("a hook wrapper", lambda: caller(**kwargs))]
+    else:  # pluggy's order: last registered first
+        groups = [(host.manager.get_name(impl.plugin) or repr(impl.plugin),
+                   lambda impl=impl: impl.function(
+                       **{name: kwargs[name] for name in impl.argnames}))
+                  for impl in reversed(impls)]
+    for plugin_name, call in groups:
+        try:
+            call()
+        except (Exception, SystemExit) as exc:  # KeyboardInterrupt still stops the solve
+            message = (f"plugin {plugin_name!r}: event hook {hook_name} failed: "
+                       f"{type(exc).__name__}: {exc}").replace("\n", " ")
+            if getattr(host, "strict", False):
+                raise PluginError(message) from exc
+            reported = host.event_failures
+            if plugin_name not in reported:
+                reported.add(plugin_name)
+                print(f"maneuver: warning: {message} (reported once per plugin)",
+                      file=sys.stderr)
 
 
 def named_stacks(host: PluginHost) -> dict[str, tuple[str, str]]:
@@ -93,6 +129,22 @@ def named_stacks(host: PluginHost) -> dict[str, tuple[str, str]]:
             if stem == getattr(spec, "default_stack", "default"):
                 stacks[spec.name] = (spec.name, text)
     return stacks
+
+
+def stack_aliases(host: PluginHost) -> dict[str, str]:
+    """``alias -> stack`` of the shipped stacks that are another stack under a second
+    name: a problem's name stands for its default stack (``itinerary`` is
+    ``itinerary/default``, ``dtnu`` is ``dtnu/ts``)."""
+    aliases: dict[str, str] = {}
+    for entry in host.registry.entries("problem"):
+        spec = entry.spec
+        if not getattr(spec, "stacks_package", None):
+            continue
+        target = f"{spec.name}/{getattr(spec, 'default_stack', 'default')}"
+        aliases[spec.name] = target
+    stacks = named_stacks(host)
+    return {alias: target for alias, target in aliases.items()
+            if alias in stacks and target in stacks}
 
 
 def resolve_stack(name_or_path: str | Path, host: PluginHost) -> StackConfig:
@@ -277,12 +329,16 @@ class Stack:
 
     def solve(self, instance: Any, budget: Budget | None = None) -> Result:
         """Solve one instance within the stack's budget (``budget`` overrides it)."""
+        _check_budget(budget)
         effective = self.config.budget.merged(budget)
         deadline = effective.start()
         context = SolveContext(self, deadline)
-        self.host.hook.maneuver_solve_start(stack=self, instance=instance)
+        fire_event(self.host, "maneuver_solve_start", stack=self, instance=instance)
         started = time.perf_counter()
         result = self.solver.solve(instance, context)
+        if not isinstance(result, Result):
+            raise PluginError(f"solver {self.name!r} returned a {type(result).__name__}, "
+                              "not a maneuver.Result")
         result.stats.setdefault("total_seconds", time.perf_counter() - started)
         if result.solver is None:
             result.solver = self.name
@@ -290,7 +346,8 @@ class Stack:
             raise PluginError(
                 f"solver {self.name!r} returned status {str(result.status)!r}, which problem "
                 f"{self.problem.name!r} does not declare ({', '.join(self.problem.statuses)})")
-        self.host.hook.maneuver_solve_finish(stack=self, instance=instance, result=result)
+        fire_event(self.host, "maneuver_solve_finish", stack=self, instance=instance,
+                   result=result)
         return result
 
     def executor(self) -> Executor | None:
@@ -309,6 +366,7 @@ class Stack:
         the other in this process.  On an executor each job rebuilds this stack from
         its configuration in the worker (once per worker process).
         """
+        _check_budget(budget)
         executor = executor or self.executor()
         if executor is None:
             for index, instance in enumerate(instances):
@@ -331,9 +389,26 @@ def solve_job(job: tuple[StackConfig, Any, Budget | None]) -> Result:
     return _worker_stack[0].solve(instance, budget)
 
 
+def _check_budget(budget: Any) -> None:
+    if budget is not None and not isinstance(budget, Budget):
+        raise ApiUsageError("expected a maneuver.Budget or None (e.g. "
+                            "maneuver.Budget(time_limit=5))", field="budget", value=budget)
+
+
 def load_stack(name_or_path: str | Path, host: PluginHost | None = None,
                budget: Budget | None = None) -> Stack:
-    """Resolve and assemble a stack (a fresh plugin host when none is given)."""
+    """Resolve and assemble a stack (a fresh plugin host when none is given).
+
+    Arguments of the wrong type are an :class:`~maneuver.errors.ApiUsageError`
+    (a ``ConfigError``), with a one-line message."""
+    if not isinstance(name_or_path, str | Path) or not str(name_or_path):
+        raise ApiUsageError("expected a stack name ('itinerary/dp', see 'maneuver stacks') "
+                            "or the path of a stack TOML file", field="name_or_path",
+                            value=name_or_path)
+    if host is not None and not isinstance(host, PluginHost):
+        raise ApiUsageError("expected a maneuver.PluginHost or None", field="host",
+                            value=host)
+    _check_budget(budget)
     host = host or build_plugin_host()
     config = resolve_stack(name_or_path, host).with_budget(budget)
     return Stack(config, host)

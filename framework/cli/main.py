@@ -7,12 +7,14 @@ Every user error (bad file, bad option, unknown plugin) is printed as one line
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any, NoReturn
 
 from maneuver.budget import Budget
-from maneuver.errors import ManeuverError
+from maneuver.errors import ManeuverError, PluginError
 from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.result import Result
 from maneuver.specs import (
@@ -25,7 +27,58 @@ from maneuver.specs import (
     ProblemSpec,
     SolverSpec,
 )
-from maneuver.stack import Stack, named_stacks, resolve_stack
+from maneuver.stack import Stack, named_stacks, resolve_stack, stack_aliases
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Every option's help line ends with its default (unless the line already states
+    it, or the option is a flag)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        if action.help is argparse.SUPPRESS:
+            return action.help
+        flag = action.nargs == 0  # store_true, store_false, count, help, version
+        if (not action.option_strings and action.nargs not in ("?", "*")) or flag \
+                or "default" in text.lower() or action.default is argparse.SUPPRESS:
+            return text
+        if action.default is None or action.default == []:
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+
+
+class ManeuverArgumentParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line ``maneuver: error: ...``
+    (exit code 2), like every other user error, and whose help shows defaults;
+    subcommand parsers (plugins' included) are of this class too."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", _HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def add_argument(self, *args: Any, **kwargs: Any) -> argparse.Action:
+        action = super().add_argument(*args, **kwargs)
+        # an option without a help text still shows its default
+        if action.help is None and action.option_strings and action.nargs != 0 \
+                and action.default not in (None, argparse.SUPPRESS, []):
+            action.help = "(default: %(default)s)"
+        return action
+
+    def error(self, message: str) -> NoReturn:
+        command = self.prog.removeprefix("maneuver").strip()
+        where = f"{command}: " if command else ""
+        text = " ".join(message.split())
+        self.exit(2, f"maneuver: error: {where}{text} (see '{self.prog} --help')\n")
+
+
+def version() -> str:
+    """The installed distribution's version, else the package's."""
+    try:
+        return importlib.metadata.version("maneuver")
+    except importlib.metadata.PackageNotFoundError:
+        import maneuver
+
+        return maneuver.__version__
 
 
 def _positive_float(text: str) -> float:
@@ -113,11 +166,12 @@ def _details(spec: ComponentSpec) -> str:
 
 def _cmd_plugins(args: argparse.Namespace, host: PluginHost) -> int:
     registry = host.registry
+    rows: list[tuple[str, list[tuple[str, str, str, str]]]] = []
     for kind, spec_class in SPEC_KINDS.items():
         entries = registry.entries(kind)
         if not entries:
             continue
-        print(f"{spec_class.plural}:")
+        table = []
         for entry in entries:
             spec = entry.spec
             missing = spec.missing_modules()
@@ -126,9 +180,17 @@ def _cmd_plugins(args: argparse.Namespace, host: PluginHost) -> int:
                 + (f" (pip install 'maneuver[{spec.extra}]')" if spec.extra else ""))
             scope = f" [{', '.join(spec.applies_to)}]" if spec.applies_to else ""
             origin = entry.distribution or "?"
-            print(f"  {spec.name:<28} {state:<12} from {entry.plugin} ({origin}){scope}"
-                  + _details(spec)
-                  + (f" - {spec.summary}" if spec.summary and args.verbose else ""))
+            rest = (f"from {entry.plugin} ({origin}){scope}" + _details(spec)
+                    + (f" - {spec.summary}" if spec.summary and args.verbose else ""))
+            table.append((spec.name, state, rest, ""))
+        rows.append((spec_class.plural, table))
+    # one width per column over every table, so that long states keep the alignment
+    name_width = max([28] + [len(r[0]) for _, t in rows for r in t])
+    state_width = max([12] + [len(r[1]) for _, t in rows for r in t])
+    for plural, table in rows:
+        print(f"{plural}:")
+        for name, state, rest, _ in table:
+            print(f"  {name:<{name_width}} {state:<{state_width}} {rest}")
     if host.errors:
         print("plugins that failed to load:")
         for error in host.errors:
@@ -139,10 +201,11 @@ def _cmd_plugins(args: argparse.Namespace, host: PluginHost) -> int:
 
 
 def _cmd_stacks(args: argparse.Namespace, host: PluginHost) -> int:
-    for name, (_problem, text) in sorted(named_stacks(host).items()):
+    aliases = stack_aliases(host)
+    for name in sorted(named_stacks(host)):
         config = resolve_stack(name, host)
-        print(f"{name:<28} solver={config.solver.name:<16} {config.description}")
-        del text
+        note = f" (alias of {aliases[name]})" if name in aliases else ""
+        print(f"{name:<28} solver={config.solver.name:<16} {config.description}{note}")
     return 0
 
 
@@ -172,9 +235,11 @@ def _cmd_demo(args: argparse.Namespace, host: PluginHost) -> int:
 
 def build_parser(host: PluginHost) -> argparse.ArgumentParser:
     """The argument parser; problem and benchmark plugins add their own options."""
-    parser = argparse.ArgumentParser(
+    parser = ManeuverArgumentParser(
         prog="maneuver",
         description="Mission and maneuver planning for autonomous ground vehicles.")
+    parser.add_argument("--version", action="version", version=f"maneuver {version()}",
+                        help="print the version and exit")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     solve = commands.add_parser("solve", help="solve an instance with a solver stack")
@@ -183,8 +248,11 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
     solve.add_argument("--stack", default=None,
                        help="a shipped stack name (see 'maneuver stacks') or a TOML file "
                             "(default: the default stack of the problem the files belong to)")
-    solve.add_argument("--time-limit", type=_positive_float, default=None, metavar="SECONDS")
-    solve.add_argument("--node-limit", type=_positive_int, default=None, metavar="N")
+    solve.add_argument("--time-limit", type=_positive_float, default=None, metavar="SECONDS",
+                       help="seconds per instance (default: the stack's budget.time_limit)")
+    solve.add_argument("--node-limit", type=_positive_int, default=None, metavar="N",
+                       help="search nodes per instance (default: the stack's "
+                            "budget.node_limit)")
     solve.add_argument("--json", action="store_true", help="print the Result as JSON")
     solve.add_argument("--pretty", action="store_true", help="indent the JSON")
     solve.set_defaults(handler=_cmd_solve)
@@ -199,7 +267,8 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
     generate.set_defaults(handler=_cmd_generate)
 
     plugins = commands.add_parser("plugins", help="list registered components")
-    plugins.add_argument("-v", "--verbose", action="store_true")
+    plugins.add_argument("-v", "--verbose", action="store_true",
+                         help="add summaries, and the tracebacks of failed plugins")
     plugins.set_defaults(handler=_cmd_plugins)
 
     stacks = commands.add_parser("stacks", help="list the shipped solver stacks")
@@ -212,28 +281,39 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
         entry.spec.add_arguments(sub)
     bench.set_defaults(handler=_cmd_bench)
 
-    for entry in host.registry.entries("command"):
-        spec = entry.spec
-        sub = commands.add_parser(spec.name, help=spec.summary)
-        spec.add_arguments(sub)
-        sub.set_defaults(handler=lambda args, host, spec=spec: int(spec.run(args, host) or 0))
-
     demo = commands.add_parser("demo", help="solve a shipped example and print it")
     demo.add_argument("problem", nargs="?", default=None,
                       help="the problem whose example to solve (default: every problem "
                            "that ships a demo)")
     demo.set_defaults(handler=_cmd_demo)
+
+    for entry in host.registry.entries("command"):
+        spec = entry.spec
+        if spec.name in commands.choices:  # a plugin command may not shadow another one
+            message = (f"plugin {entry.plugin!r} registers a command {spec.name!r}, which "
+                       "is a built-in command; the plugin's command is ignored")
+            if host.strict:
+                raise PluginError(message)
+            print(f"maneuver: warning: {message}", file=sys.stderr)
+            continue
+        sub = commands.add_parser(spec.name, help=spec.summary)
+        spec.add_arguments(sub)
+        sub.set_defaults(handler=lambda args, host, spec=spec: int(spec.run(args, host) or 0))
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``maneuver`` console script."""
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    if arguments == ["--version"]:  # no plugin host needed
+        print(f"maneuver {version()}")
+        return 0
     try:
         host = build_plugin_host()
         for error in host.errors:
             print(f"maneuver: warning: {error}", file=sys.stderr)
         parser = build_parser(host)
-        args = parser.parse_args(argv)
+        args = parser.parse_args(arguments)
         return args.handler(args, host)
     except ManeuverError as error:
         print(f"maneuver: error: {error}", file=sys.stderr)
