@@ -126,6 +126,26 @@ def check_positive(value: float | None, flag: str, *, integer: bool = False) -> 
         raise ConfigError(f"expected {what}", field=flag, value=value)
 
 
+def check_stacks(names: list[str], problem: str, host: Any = None) -> None:
+    """Every name of ``--stacks`` resolves to a stack of ``problem`` (one line otherwise),
+    before any work starts."""
+    from maneuver.errors import ConfigError, UnknownComponentError
+    from maneuver.stack import resolve_stack
+
+    if host is None:
+        from maneuver.plugin_host import build_plugin_host
+
+        host = build_plugin_host()
+    for name in names:
+        try:
+            config = resolve_stack(name, host)
+        except UnknownComponentError as error:
+            raise ConfigError(str(error), field="--stacks") from None
+        if config.problem != problem:
+            raise ConfigError(f"not a stack of problem {problem!r} (its problem is "
+                              f"{config.problem!r})", field="--stacks", value=name)
+
+
 def check_batch_arguments(args: Any) -> None:
     """The options every batch command shares: ``--workers`` and ``--out``.
 

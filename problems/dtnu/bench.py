@@ -26,9 +26,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
-from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
+from maneuver.batch import (
+    check_batch_arguments,
+    check_positive,
+    check_stacks,
+    read_rows,
+    run_into_csv,
+)
 from maneuver.budget import Budget
-from maneuver.errors import ConfigError, InputError, UnknownComponentError
+from maneuver.errors import ConfigError, InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnus
@@ -172,20 +178,7 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
                               field="--benchmarks", value=name)
     check_positive(args.sample, "--sample", integer=True)
     check_positive(args.time_limit, "--time-limit")
-    import maneuver.stack
-
-    if host is None:
-        from maneuver.plugin_host import build_plugin_host
-
-        host = build_plugin_host()
-    for name in stacks:
-        try:
-            config = maneuver.stack.resolve_stack(name, host)
-        except UnknownComponentError as error:
-            raise ConfigError(str(error), field="--stacks") from None
-        if config.problem != "dtnu":
-            raise ConfigError(f"not a DTNU stack (its problem is {config.problem!r})",
-                              field="--stacks", value=name)
+    check_stacks(stacks, "dtnu", host)
     check_batch_arguments(args)
 
 

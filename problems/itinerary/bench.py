@@ -24,9 +24,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
+from maneuver.batch import (
+    check_batch_arguments,
+    check_positive,
+    check_stacks,
+    read_rows,
+    run_into_csv,
+)
 from maneuver.budget import Budget
-from maneuver.errors import ConfigError, UnknownComponentError
+from maneuver.errors import ConfigError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
@@ -190,20 +196,7 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
         stacks = _names(args.stacks)
         if not stacks:
             raise ConfigError("no stack given", field="--stacks", value=args.stacks)
-        import maneuver.stack
-
-        if host is None:
-            from maneuver.plugin_host import build_plugin_host
-
-            host = build_plugin_host()
-        for name in stacks:
-            try:
-                config = maneuver.stack.resolve_stack(name, host)
-            except UnknownComponentError as error:
-                raise ConfigError(str(error), field="--stacks") from None
-            if config.problem != "itinerary":
-                raise ConfigError(f"not an itinerary stack (its problem is "
-                                  f"{config.problem!r})", field="--stacks", value=name)
+        check_stacks(stacks, "itinerary", host)
     check_batch_arguments(args)
 
 

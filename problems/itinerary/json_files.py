@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.json_data import no_duplicate_keys
 
 # -- JSON helpers ---------------------------------------------------------------------------
 
@@ -27,15 +28,6 @@ def read_text_file(path: Path) -> str:
                          source=str(path)) from None
 
 
-def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    result: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in result:
-            raise ValueError(f"duplicate key {key!r}")
-        result[key] = value
-    return result
-
-
 def _refuse_constant(name: str) -> Any:
     raise ValueError(f"{name} is not valid JSON")
 
@@ -43,7 +35,7 @@ def _refuse_constant(name: str) -> Any:
 def parse_json(text: str, source: str | None) -> Any:
     """Parse JSON strictly: no duplicate keys, no ``NaN``/``Infinity``."""
     try:
-        return json.loads(text, object_pairs_hook=_no_duplicate_keys,
+        return json.loads(text, object_pairs_hook=no_duplicate_keys,
                           parse_constant=_refuse_constant)
     except json.JSONDecodeError as error:
         raise InputError(f"malformed JSON at line {error.lineno}, column {error.colno}: "

@@ -31,6 +31,7 @@ from decimal import Decimal
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.json_data import no_duplicate_keys
 from maneuver.plugins.backends.temporal.time_values import Time, time_to_json, to_time
 from maneuver.problems.dtnu.instance_checks import describe_dtnu, validate
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
@@ -200,15 +201,6 @@ def dtnu_from_dict(data: object, *, source: str | None = None,
     return validate(dtnu, source, index=index)
 
 
-def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    result: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in result:
-            raise ValueError(f"duplicate key {key!r} in one object")
-        result[key] = value
-    return result
-
-
 def _reject_constant(token: str) -> float:
     raise ValueError(f"{token} is not a JSON number; write \"inf\" or \"-inf\" for infinities")
 
@@ -217,7 +209,7 @@ def loads_dtnus(text: str, *, source: str | None = None) -> list[DTNU]:
     """Every DTNU of a JSON text: one object, or ``{"dtnus": [...]}``."""
     try:
         data = json.loads(text, parse_float=Decimal, parse_constant=_reject_constant,
-                          object_pairs_hook=_no_duplicate_keys)
+                          object_pairs_hook=no_duplicate_keys)
     except ValueError as exc:
         raise InputError(f"not valid JSON: {exc}", source=source) from None
     except (RecursionError, MemoryError):
