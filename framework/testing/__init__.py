@@ -75,6 +75,40 @@ def stack_or_skip(name: str, host: PluginHost) -> Stack:
         pytest.skip(str(error))
 
 
+def fake_entry_points(monkeypatch: Any, modules: dict[str, object]) -> None:
+    """Make ``entry_points(group='maneuver')`` list ``modules`` as installed plugins (a
+    module object, or a callable run at load time, standing for a module whose import
+    does something), with autoload and strict mode at their defaults; ``monkeypatch``
+    is pytest's fixture, which undoes it all after the test."""
+    import importlib.metadata
+    import sys
+    import types
+
+    points = []
+    for name, module in modules.items():
+        module_name = f"hostile_dist_{name}"
+        if isinstance(module, types.ModuleType):
+            monkeypatch.setitem(sys.modules, module_name, module)
+            points.append(importlib.metadata.EntryPoint(name=name, value=module_name,
+                                                        group="maneuver"))
+        else:  # "module:attribute" whose import runs ``module``
+            holder = types.ModuleType(module_name)
+            monkeypatch.setitem(sys.modules, module_name, holder)
+            holder.__getattr__ = lambda attr, run=module: run()
+            points.append(importlib.metadata.EntryPoint(
+                name=name, value=f"{module_name}:plugin", group="maneuver"))
+    real = importlib.metadata.entry_points
+
+    def entry_points(**params):
+        if params.get("group") == "maneuver":
+            return importlib.metadata.EntryPoints(points)
+        return real(**params)
+
+    monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
+    monkeypatch.delenv("MANEUVER_DISABLE_PLUGIN_AUTOLOAD", raising=False)
+    monkeypatch.delenv("MANEUVER_STRICT_PLUGINS", raising=False)
+
+
 def square_row(number: int) -> dict[str, int]:
     """A picklable batch job for executor checks (sleeps briefly so jobs overlap)."""
     import time

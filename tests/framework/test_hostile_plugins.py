@@ -14,37 +14,10 @@ from maneuver.errors import PluginError
 from maneuver.plugin_host import build_plugin_host
 from maneuver.specs import CommandSpec, SolverSpec
 from maneuver.stack import load_stack
+from maneuver.testing import fake_entry_points
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 import toy_plugin
-
-
-def fake_entry_points(monkeypatch: pytest.MonkeyPatch, modules: dict[str, object]) -> None:
-    """Make ``entry_points(group='maneuver')`` list ``modules`` (a module object, or a
-    callable run at load time, standing for a module whose import does something)."""
-    points = []
-    for name, module in modules.items():
-        module_name = f"hostile_dist_{name}"
-        if isinstance(module, types.ModuleType):
-            monkeypatch.setitem(sys.modules, module_name, module)
-            points.append(importlib.metadata.EntryPoint(name=name, value=module_name,
-                                                        group="maneuver"))
-        else:  # "module:attribute" whose import runs ``module``
-            holder = types.ModuleType(module_name)
-            monkeypatch.setitem(sys.modules, module_name, holder)
-            holder.__getattr__ = lambda attr, run=module: run()
-            points.append(importlib.metadata.EntryPoint(
-                name=name, value=f"{module_name}:plugin", group="maneuver"))
-    real = importlib.metadata.entry_points
-
-    def entry_points(**params):
-        if params.get("group") == "maneuver":
-            return importlib.metadata.EntryPoints(points)
-        return real(**params)
-
-    monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
-    monkeypatch.delenv("MANEUVER_DISABLE_PLUGIN_AUTOLOAD", raising=False)
-    monkeypatch.delenv("MANEUVER_STRICT_PLUGINS", raising=False)
 
 
 def _exit_at_import():

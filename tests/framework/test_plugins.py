@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.metadata
 import inspect
 import json
 import sys
@@ -16,25 +15,10 @@ from maneuver.errors import MissingDependencyError, PluginError, UnknownComponen
 from maneuver.plugin_host import build_plugin_host, builtin_plugins
 from maneuver.specs import SPEC_KINDS, BackendSpec, ComponentSpec, ExecutorSpec
 from maneuver.stack import Stack, load_stack, resolve_stack
+from maneuver.testing import fake_entry_points
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 import toy_plugin
-
-
-def fake_entry_points(monkeypatch: pytest.MonkeyPatch, modules: dict[str, types.ModuleType]):
-    """Make ``importlib.metadata.entry_points(group='maneuver')`` list ``modules``."""
-    for name, module in modules.items():
-        monkeypatch.setitem(sys.modules, f"fake_dist_{name}", module)
-    points = [importlib.metadata.EntryPoint(name=name, value=f"fake_dist_{name}",
-                                            group="maneuver") for name in modules]
-    real = importlib.metadata.entry_points
-
-    def entry_points(**params):
-        if params.get("group") == "maneuver":
-            return importlib.metadata.EntryPoints(points)
-        return real(**params)
-
-    monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
 
 
 def broken_module() -> types.ModuleType:
