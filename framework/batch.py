@@ -146,6 +146,19 @@ def check_stacks(names: list[str], problem: str, host: Any = None) -> None:
                               f"{config.problem!r})", field="--stacks", value=name)
 
 
+def check_output_folder(path: Path | str, *, field: str) -> None:
+    """Refuse a folder to be written that is a file, or lies under one (one line
+    naming ``field``), before any work starts; a folder that does not exist yet is fine.
+    """
+    out = Path(path)
+    for folder in (out, *out.parents):
+        if folder.exists():
+            if not folder.is_dir():
+                raise ConfigError(f"{folder} is a file, not a folder", field=field,
+                                  value=str(out))
+            return
+
+
 def check_batch_arguments(args: Any) -> None:
     """The options every batch command shares: ``--workers`` and ``--out``.
 
@@ -157,10 +170,4 @@ def check_batch_arguments(args: Any) -> None:
         raise ConfigError("expected at least 1 worker", field="--workers", value=workers)
     out = getattr(args, "out", None)
     if out is not None:
-        out = Path(out)
-        for folder in (out, *out.parents):
-            if folder.exists():
-                if not folder.is_dir():
-                    raise ConfigError(f"{folder} is a file, not a folder", field="--out",
-                                      value=str(out))
-                break
+        check_output_folder(out, field="--out")

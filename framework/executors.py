@@ -22,6 +22,7 @@ from typing import Any
 from maneuver.errors import ConfigError, ManeuverError
 from maneuver.options import build_options
 from maneuver.protocols import Executor
+from maneuver.specs import resolve
 
 DEFAULT_EXECUTOR = "local"
 OPTION_FLAG = "--executor-option"
@@ -58,12 +59,13 @@ def build_executor(host: Any, name: str, options: Mapping[str, Any], *, source: 
     has that field and ``options`` do not set it, so any executor accepts them.
     """
     spec = host.registry.lookup("executor", name)
-    fields = {field.name for field in dataclasses.fields(spec.config)} \
-        if dataclasses.is_dataclass(spec.config) else set()
+    config_class = resolve(spec.config)
+    fields = {field.name for field in dataclasses.fields(config_class)} \
+        if dataclasses.is_dataclass(config_class) else set()
     merged = {key: value for key, value in (defaults or {}).items()
               if key in fields and key not in options}
     merged.update(options)
-    config = build_options(spec.config, merged, source=source, table="executor")
+    config = build_options(config_class, merged, source=source, table="executor")
     return spec.factory(config)
 
 

@@ -14,6 +14,7 @@ from typing import Any, Literal, Union, get_args, get_origin
 
 from maneuver.errors import ConfigError
 from maneuver.registry import suggest
+from maneuver.specs import resolve
 
 
 def _matches(value: Any, annotation: Any) -> tuple[bool, Any]:
@@ -67,9 +68,11 @@ def _describe(annotation: Any) -> str:
     return text.replace("typing.", "")
 
 
-def build_options(config_cls: type, options: dict[str, Any], *, source: str,
+def build_options(config_cls: Any, options: dict[str, Any], *, source: str,
                   table: str) -> Any:
-    """Instantiate ``config_cls`` from ``options``, checking every key and type."""
+    """Instantiate ``config_cls`` from ``options``, checking every key and type
+    (``config_cls`` may be a :class:`~maneuver.specs.Lazy` reference to the class)."""
+    config_cls = resolve(config_cls)
     if not dataclasses.is_dataclass(config_cls):
         raise TypeError(f"{config_cls!r} is not a dataclass")
     hints = typing.get_type_hints(config_cls)

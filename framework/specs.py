@@ -9,6 +9,7 @@ Specs are plain data; building components is the stack's job
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -18,6 +19,51 @@ from typing import Any, ClassVar, TypeVar
 @dataclass(frozen=True)
 class NoOptions:
     """Config of a component that takes no options."""
+
+
+@dataclass(frozen=True)
+class Lazy:
+    """A reference ``"package.module:name"`` imported when first used.
+
+    Registration must stay cheap: every command (``maneuver --help`` included) loads
+    every plugin's specs, and a plugin that imports its solvers at that point pulls
+    numpy, scipy and friends into commands that never solve anything.  A spec field
+    that takes a callable (``factory``, ``load_instance``, ``run``...) or a config
+    class takes a :class:`Lazy` instead: calling it imports the target and calls it;
+    :func:`resolve` gives the target itself (what :func:`maneuver.options.build_options`
+    does with a config).
+    """
+
+    target: str
+
+    def __post_init__(self) -> None:
+        module, _, name = self.target.partition(":")
+        if not module or not name:
+            raise ValueError(f"a lazy reference is 'package.module:name', got {self.target!r}")
+
+    def resolve(self) -> Any:
+        """Import the module and return the named object (cached by ``sys.modules``)."""
+        module, _, name = self.target.partition(":")
+        found: Any = importlib.import_module(module)
+        for part in name.split("."):
+            found = getattr(found, part)
+        return found
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.resolve()(*args, **kwargs)
+
+    def __repr__(self) -> str:
+        return f"Lazy({self.target!r})"
+
+
+def lazy(target: str) -> Lazy:
+    """Shorthand for :class:`Lazy` (``factory=lazy("my_plugin.solver:MySolver")``)."""
+    return Lazy(target)
+
+
+def resolve(value: Any) -> Any:
+    """``value`` itself, or the object a :class:`Lazy` names."""
+    return value.resolve() if isinstance(value, Lazy) else value
 
 
 #: ``capability -> runtime-checkable Protocol`` its backends' objects implement,
@@ -75,7 +121,7 @@ class ComponentSpec:
 
     name: str
     factory: Callable[..., Any]
-    config: type = NoOptions
+    config: type | Lazy = NoOptions
     applies_to: tuple[str, ...] = ()
     requires: tuple[str, ...] = ()
     extra: str | None = None

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -55,6 +55,33 @@ class ManeuverArgumentParser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("formatter_class", _HelpFormatter)
         super().__init__(*args, **kwargs)
+        self._deferred: list[Callable[[argparse.ArgumentParser], None]] = []
+
+    def defer(self, add_arguments: Callable[[argparse.ArgumentParser], None]) -> None:
+        """Add this (sub)command's options only when it is parsed or its help shown.
+
+        A plugin's option definitions may live beside its solvers; deferring them keeps
+        ``maneuver --help`` and the other commands from importing every plugin's
+        modules (the subcommand a user picks is the only one populated).
+        """
+        self._deferred.append(add_arguments)
+
+    def populate(self) -> None:
+        """Run the deferred option definitions (idempotent)."""
+        while self._deferred:
+            self._deferred.pop(0)(self)
+
+    def parse_known_args(self, *args: Any, **kwargs: Any) -> Any:
+        self.populate()
+        return super().parse_known_args(*args, **kwargs)
+
+    def format_help(self) -> str:
+        self.populate()
+        return super().format_help()
+
+    def format_usage(self) -> str:
+        self.populate()
+        return super().format_usage()
 
     def add_argument(self, *args: Any, **kwargs: Any) -> argparse.Action:
         action = super().add_argument(*args, **kwargs)
@@ -263,7 +290,7 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
         spec = entry.spec
         if spec.add_generate_arguments is not None:
             sub = problems.add_parser(spec.name, help=spec.summary)
-            spec.add_generate_arguments(sub)
+            sub.defer(spec.add_generate_arguments)
     generate.set_defaults(handler=_cmd_generate)
 
     plugins = commands.add_parser("plugins", help="list registered components")
@@ -278,7 +305,7 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
     benchmarks = bench.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
     for entry in host.registry.entries("benchmark"):
         sub = benchmarks.add_parser(entry.spec.name, help=entry.spec.summary)
-        entry.spec.add_arguments(sub)
+        sub.defer(entry.spec.add_arguments)
     bench.set_defaults(handler=_cmd_bench)
 
     demo = commands.add_parser("demo", help="solve a shipped example and print it")
@@ -297,7 +324,7 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
             print(f"maneuver: warning: {message}", file=sys.stderr)
             continue
         sub = commands.add_parser(spec.name, help=spec.summary)
-        spec.add_arguments(sub)
+        sub.defer(spec.add_arguments)
         sub.set_defaults(handler=lambda args, host, spec=spec: int(spec.run(args, host) or 0))
     return parser
 

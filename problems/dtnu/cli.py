@@ -83,7 +83,8 @@ def add_perroquet_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delta2", default="65", help="end of the exposure window")
     parser.add_argument("--dmax", default="40", help="latest partner start after the AUGV")
     parser.add_argument("--hmax", default="40", help="latest AUGV start after the partner")
-    parser.add_argument("--stack", default="dtnu/ts")
+    parser.add_argument("--stack", default="dtnu/ts",
+                        help="a shipped stack name (see 'maneuver stacks') or a TOML file")
     parser.add_argument("--time-limit", type=float, default=60.0,
                         help="seconds, finite and > 0 (default: 60)")
     parser.add_argument("--json", action="store_true", help="the Result JSON on one line")

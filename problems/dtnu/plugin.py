@@ -1,22 +1,32 @@
-"""The DTNU problem's plugin: problem spec, the R-TDC solver, child orders, commands."""
+"""The DTNU problem's plugin: problem spec, the R-TDC solver, child orders, commands.
+
+Every callable and option class is a :func:`~maneuver.specs.lazy` reference: registering
+the problem imports none of its search code.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
-from maneuver.problems.dtnu import cli
-from maneuver.problems.dtnu.solver import (
-    TreeSearchOptions,
-    TreeSearchSolver,
-    creation_order,
-    progress_first,
-)
 from maneuver.problems.dtnu.status import STATUSES
-from maneuver.specs import BenchmarkSpec, CommandSpec, HeuristicSpec, ProblemSpec, SolverSpec
+from maneuver.specs import (
+    BenchmarkSpec,
+    CommandSpec,
+    HeuristicSpec,
+    Lazy,
+    ProblemSpec,
+    SolverSpec,
+    lazy,
+)
 
 PROBLEM = "dtnu"
 ONLY = (PROBLEM,)
+
+
+def _ref(target: str) -> Lazy:
+    """``"module:name"`` under this problem's package, imported when first used."""
+    return lazy(f"maneuver.problems.dtnu.{target}")
 
 
 @hookimpl
@@ -25,12 +35,12 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
     return [ProblemSpec(
         name=PROBLEM,
         summary="R-TDC strategies for disjunctive temporal networks with uncertainty (ch. 6)",
-        load_instance=cli.load_instance,
-        load_instances=cli.load_instances,
-        recognizes=cli.recognizes,
+        load_instance=_ref("cli:load_instance"),
+        load_instances=_ref("cli:load_instances"),
+        recognizes=_ref("cli:recognizes"),
         stacks_package="maneuver.problems.dtnu.stacks",
         default_stack="ts",
-        format_result=cli.format_result,
+        format_result=_ref("cli:format_result"),
         statuses=STATUSES,
     )]
 
@@ -38,7 +48,8 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
 @hookimpl
 def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """The R-TDC tree search."""
-    return [SolverSpec(name="rtdc", factory=TreeSearchSolver, config=TreeSearchOptions,
+    return [SolverSpec(name="rtdc", factory=_ref("solver:TreeSearchSolver"),
+                       config=_ref("solver:TreeSearchOptions"),
                        applies_to=ONLY, uses=("backend", "heuristics"),
                        backend_capabilities=("dtn",), default_backend="dtn_auto",
                        summary="R-TDC tree search (Algorithm 4) with validated strategies")]
@@ -49,9 +60,9 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
     """Orders of the d-OR children (the MPNN of §6.2.4 is one more): components with
     ``prepare(compiled_dtnu)`` (:class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`)."""
     return [
-        HeuristicSpec(name="progress_first", factory=progress_first, applies_to=ONLY,
+        HeuristicSpec(name="progress_first", factory=_ref("solver:progress_first"), applies_to=ONLY,
                       summary="schedules that satisfy constraints first, then the wait"),
-        HeuristicSpec(name="creation_order", factory=creation_order, applies_to=ONLY,
+        HeuristicSpec(name="creation_order", factory=_ref("solver:creation_order"), applies_to=ONLY,
                       summary="the thesis' baseline: controllables in order, then the wait"),
     ]
 
@@ -59,16 +70,15 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
 @hookimpl
 def maneuver_register_commands() -> Iterable[CommandSpec]:
     """``maneuver perroquet``."""
-    return [CommandSpec(name="perroquet", add_arguments=cli.add_perroquet_arguments,
-                        run=cli.run_perroquet,
+    return [CommandSpec(name="perroquet", add_arguments=_ref("cli:add_perroquet_arguments"),
+                        run=_ref("cli:run_perroquet"),
                         summary="the perroquet convoy maneuver (thesis §1.1.3, §6.3)")]
 
 
 @hookimpl
 def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench dtnu``: thesis benchmarks B1-B3 (Figures 6.7-6.9 layout)."""
-    from maneuver.problems.dtnu import bench
-
-    return [BenchmarkSpec(name=PROBLEM, add_arguments=bench.add_arguments, run=bench.run,
+    return [BenchmarkSpec(name=PROBLEM, add_arguments=_ref("bench:add_arguments"),
+                          run=_ref("bench:run"),
                           factory=lambda config: None,
                           summary="R-TDC search on the thesis' DTNU benchmarks B1-B3")]

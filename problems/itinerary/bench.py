@@ -105,12 +105,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="instances per |M| in table B")
     parser.add_argument("--time-limit", type=float, default=30.0,
                         help="seconds per solve; a solve that hits it counts as T/O")
-    parser.add_argument("--scaling-counts", default=",".join(map(str, SCALING_COUNTS)))
+    parser.add_argument("--scaling-counts", default=",".join(map(str, SCALING_COUNTS)),
+                        help="table B: the mandatory-node counts |M| measured, comma-separated")
     parser.add_argument("--stacks", default=",".join(TABLE_A_STACKS),
                         help="stacks measured in table A")
-    parser.add_argument("--seed", type=int, default=2024)
+    parser.add_argument("--seed", type=int, default=2024,
+                        help="seeds the graphs and missions (recorded with every row)")
     add_executor_arguments(parser, default_workers=1)
-    parser.add_argument("--out", type=Path, default=Path("bench-out/itinerary"))
+    parser.add_argument("--out", type=Path, default=Path("bench-out/itinerary"),
+                        help="folder for the CSV, the text report and the PNG plots")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
 

@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from maneuver.batch import check_output_folder
 from maneuver.errors import InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
@@ -104,21 +105,29 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     """``maneuver generate itinerary graph|instances``."""
     what = parser.add_subparsers(dest="what", required=True, metavar="WHAT")
     graph = what.add_parser("graph", help="a random connected or terrain-like graph")
-    graph.add_argument("--kind", choices=["random", "terrain"], default="terrain")
-    graph.add_argument("--nodes", type=int, required=True)
+    graph.add_argument("--kind", choices=["random", "terrain"], default="terrain",
+                       help="random: Erdos-Renyi kept connected (thesis §4.3.3); terrain: "
+                            "points in the plane linked by --method, Euclidean weights")
+    graph.add_argument("--nodes", type=int, required=True, help="number of nodes (required)")
     graph.add_argument("--p", type=float, default=0.1,
                        help="edge probability of a random graph (§4.3.3)")
     graph.add_argument("--method", choices=["delaunay", "geometric"], default="delaunay",
                        help="how a terrain graph links its points")
-    graph.add_argument("--directed", action="store_true")
-    graph.add_argument("--seed", type=int, default=0)
+    graph.add_argument("--directed", action="store_true",
+                       help="random graphs only: a directed G(n, p) kept strongly connected "
+                            "by a random Hamiltonian cycle (default: off)")
+    graph.add_argument("--seed", type=int, default=0,
+                       help="random seed: the same seed gives the same graph")
     graph.add_argument("-o", "--output", type=Path, required=True,
                        help="graph file (.json node-link, .graphml or .edgelist)")
     instances = what.add_parser("instances", help="missions on a graph")
     instances.add_argument("--graph", type=Path, required=True, nargs="+",
                            help="graph file(s); with several, one folder per graph under "
                                 "--output, generated in parallel on the executor")
-    instances.add_argument("--method", choices=["algorithm1", "uniform"], default="algorithm1")
+    instances.add_argument("--method", choices=["algorithm1", "uniform"], default="algorithm1",
+                           help="algorithm1: the self-supervised data of thesis Algorithm 1 "
+                                "(§3.2.3); uniform: random start, destination and mandatory "
+                                "nodes")
     instances.add_argument("--gamma", type=int, default=1,
                            help="Algorithm 1: instances per start-destination pair")
     instances.add_argument(
@@ -132,7 +141,8 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
              f"(default: off)")
     instances.add_argument("--mandatory", type=int, required=True,
                            help="number of mandatory nodes (Algorithm 1's delta)")
-    instances.add_argument("--seed", type=int, default=0)
+    instances.add_argument("--seed", type=int, default=0,
+                           help="random seed: the same seed gives the same instances")
     instances.add_argument("--missions", action="store_true",
                            help="write self-contained mission files (graph included)")
     instances.add_argument("-o", "--output", type=Path, required=True, help="folder")
@@ -151,6 +161,9 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
             graph = generators.random_connected_graph(args.nodes, args.p, seed=args.seed,
                                                       directed=args.directed)
         else:
+            if args.directed:
+                raise InputError("terrain graphs are undirected; --directed applies to "
+                                 "--kind random", field="--directed", value=True)
             graph = generators.terrain_graph(args.nodes, seed=args.seed, method=args.method)
         write_graph(graph, args.output)
         print(f"wrote {args.output}: {graph.n} nodes, {graph.m} edges")
@@ -158,6 +171,7 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
     count = getattr(args, "count", None)
     if count is not None and count < 1:
         raise InputError("must be at least 1", field="--count", value=count)
+    check_output_folder(args.output, field="--output")
     graphs = [Path(path) for path in args.graph]
     folders = output_folders(graphs, args.output)
     executor = executor_from_args(args, host, defaults={"progress": len(graphs) > 1})

@@ -1,7 +1,8 @@
 """The itinerary problem's plugin: its problem spec, solvers, bounds, heuristics, benchmark.
 
 Registered through the same hooks as any third-party plugin (ARCHITECTURE: the
-plugin system).
+plugin system).  Every callable and option class is a :func:`~maneuver.specs.lazy`
+reference, so registering the problem imports none of its solvers (nor numpy).
 """
 
 from __future__ import annotations
@@ -9,38 +10,29 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
-from maneuver.problems.itinerary import cli
-from maneuver.problems.itinerary.components.bounds import MinimumSpanningTreeBound, ZetaBound
-from maneuver.problems.itinerary.components.heuristics import (
-    LocalSearchOptions,
-    NearestNeighbourTwoOpt,
-)
-from maneuver.problems.itinerary.components.milp_solvers import (
-    AutomaticOptions,
-    AutomaticSolver,
-    ClosureMilpSolver,
-    FlowModelSolver,
-    FlowOptions,
-)
-from maneuver.problems.itinerary.components.solvers import (
-    AStarOptions,
-    AStarSolver,
-    BranchAndBoundOptions,
-    BranchAndBoundSolver,
-    DynamicProgrammingOptions,
-    DynamicProgrammingSolver,
-)
 from maneuver.specs import (
     BenchmarkSpec,
     BoundSpec,
     HeuristicSpec,
+    Lazy,
     NoOptions,
     ProblemSpec,
     SolverSpec,
+    lazy,
 )
 
 PROBLEM = "itinerary"
 ONLY = (PROBLEM,)
+PACKAGE = "maneuver.problems.itinerary"
+
+
+def _ref(target: str) -> Lazy:
+    """``"module:name"`` under this problem's package."""
+    return lazy(f"{PACKAGE}.{target}")
+
+
+def _cli(name: str) -> Lazy:
+    return _ref(f"cli:{name}")
 
 #: What a problem building on this one may import (docs/architecture.md, "Problems that
 #: build on problems"): the graph and mission model, their files, the per-graph
@@ -65,42 +57,50 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
     return [ProblemSpec(
         name=PROBLEM,
         summary="shortest walk from start to dest through every mandatory node (thesis ch. 3)",
-        load_instance=cli.load_instance,
-        recognizes=cli.recognizes,
+        load_instance=_cli("load_instance"),
+        recognizes=_cli("recognizes"),
         statuses=("optimal", "feasible", "infeasible", "unknown"),
         public_modules=PUBLIC_MODULES,
         stacks_package="maneuver.problems.itinerary.stacks",
         default_stack="default",
-        format_result=cli.format_result,
-        add_generate_arguments=cli.add_generate_arguments,
-        generate=cli.generate,
-        demo=cli.demo,
+        format_result=_cli("format_result"),
+        add_generate_arguments=_cli("add_generate_arguments"),
+        generate=_cli("generate"),
+        demo=_cli("demo"),
     )]
+
+
+SOLVERS = "components.solvers"
+MILP_SOLVERS = "components.milp_solvers"
 
 
 @hookimpl
 def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """Exact itinerary solvers."""
     return [
-        SolverSpec(name="auto", factory=AutomaticSolver, exact=True, config=AutomaticOptions,
+        SolverSpec(name="auto", factory=_ref(f"{MILP_SOLVERS}:AutomaticSolver"),
+                   config=_ref(f"{MILP_SOLVERS}:AutomaticOptions"), exact=True,
                    applies_to=ONLY, uses=("backend",),
                    backend_capabilities=("milp", "lp_duals"), default_backend="highs",
                    summary="Held-Karp for few mandatory nodes, closure MILP for many"),
-        SolverSpec(name="dp", factory=DynamicProgrammingSolver, exact=True,
-                   config=DynamicProgrammingOptions, applies_to=ONLY,
+        SolverSpec(name="dp", factory=_ref(f"{SOLVERS}:DynamicProgrammingSolver"),
+                   config=_ref(f"{SOLVERS}:DynamicProgrammingOptions"), exact=True,
+                   applies_to=ONLY,
                    summary="Held-Karp dynamic programming over subsets of mandatory nodes"),
-        SolverSpec(name="bnb", factory=BranchAndBoundSolver, exact=True,
-                   config=BranchAndBoundOptions, applies_to=ONLY, uses=("bound", "heuristics"),
+        SolverSpec(name="bnb", factory=_ref(f"{SOLVERS}:BranchAndBoundSolver"),
+                   config=_ref(f"{SOLVERS}:BranchAndBoundOptions"), exact=True,
+                   applies_to=ONLY, uses=("bound", "heuristics"),
                    summary="depth-first branch and bound on the mandatory search tree"),
-        SolverSpec(name="astar", factory=AStarSolver, exact=True, config=AStarOptions,
-                   applies_to=ONLY,
+        SolverSpec(name="astar", factory=_ref(f"{SOLVERS}:AStarSolver"),
+                   config=_ref(f"{SOLVERS}:AStarOptions"), exact=True, applies_to=ONLY,
                    summary="A* on the planning domain of Table 3.4 with the MST heuristic"),
-        SolverSpec(name="flow", factory=FlowModelSolver, exact=True, config=FlowOptions,
-                   applies_to=ONLY,
+        SolverSpec(name="flow", factory=_ref(f"{MILP_SOLVERS}:FlowModelSolver"),
+                   config=_ref(f"{MILP_SOLVERS}:FlowOptions"), exact=True, applies_to=ONLY,
                    uses=("backend",), backend_capabilities=("milp",),
                    default_backend="highs",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),
-        SolverSpec(name="closure_milp", factory=ClosureMilpSolver, exact=True, config=NoOptions,
+        SolverSpec(name="closure_milp", factory=_ref(f"{MILP_SOLVERS}:ClosureMilpSolver"),
+                   config=NoOptions, exact=True,
                    applies_to=ONLY, uses=("backend", "heuristics"),
                    backend_capabilities=("milp", "lp_duals"), default_backend="highs",
                    summary="subtour-cut MILP on the metric closure of the terminals"),
@@ -111,9 +111,10 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
 def maneuver_register_bounds() -> Iterable[BoundSpec]:
     """Admissible remaining-cost bounds for the mandatory search tree."""
     return [
-        BoundSpec(name="zeta", factory=ZetaBound, applies_to=ONLY,
+        BoundSpec(name="zeta", factory=_ref("components.bounds:ZetaBound"), applies_to=ONLY,
                   summary="Eq. 3.11: half the two cheapest links of each remaining node"),
-        BoundSpec(name="mst", factory=MinimumSpanningTreeBound, applies_to=ONLY,
+        BoundSpec(name="mst", factory=_ref("components.bounds:MinimumSpanningTreeBound"),
+                  applies_to=ONLY,
                   summary="MST of the remaining nodes plus cheapest links in and out"),
     ]
 
@@ -122,8 +123,9 @@ def maneuver_register_bounds() -> Iterable[BoundSpec]:
 def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
     """Initial incumbents (upper bounds)."""
     return [
-        HeuristicSpec(name="nearest_neighbour_two_opt", factory=NearestNeighbourTwoOpt,
-                      config=LocalSearchOptions, applies_to=ONLY,
+        HeuristicSpec(name="nearest_neighbour_two_opt",
+                      factory=_ref("components.heuristics:NearestNeighbourTwoOpt"),
+                      config=_ref("components.heuristics:LocalSearchOptions"), applies_to=ONLY,
                       summary="nearest neighbour order improved by 2-opt and or-opt"),
     ]
 
@@ -131,8 +133,6 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
 @hookimpl
 def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench itinerary``: thesis Table 3.5 and the large-|M| scaling table."""
-    from maneuver.problems.itinerary import bench
-
     return [BenchmarkSpec(name=PROBLEM, factory=lambda config: None,
-                          add_arguments=bench.add_arguments, run=bench.run,
+                          add_arguments=_ref("bench:add_arguments"), run=_ref("bench:run"),
                           summary="exact solvers: thesis Table 3.5 layout and scaling")]

@@ -336,12 +336,13 @@ def test_tiny_deadline_gives_unknown(method: str) -> None:
 
 
 def test_backend_components() -> None:
-    from maneuver.plugins.backends.temporal import plugin
+    from maneuver.plugins.backends.temporal import components, plugin, sat
 
     specs = {spec.name: spec for spec in plugin.maneuver_register_backends()}
     assert set(specs) == {"stn", "dtn_milp", "dtn_sat", "dtn_auto"}
     assert all(spec.capabilities == ("dtn",) for spec in specs.values())
     assert specs["dtn_sat"].requires == ("pysat",) and specs["dtn_sat"].extra == "sat"
+    assert (specs["dtn_sat"].requires, specs["dtn_sat"].extra) == (sat.REQUIRED_MODULES, sat.EXTRA)
     dtn = DTN(3, ((Difference(1, 0, 1, 2),),
                   (Difference(2, 1, 5, 6), Difference(1, 2, 1, 1))))
     for name, spec in specs.items():
@@ -357,7 +358,7 @@ def test_backend_components() -> None:
         assert solution.feasible and solution.schedule is not None
         assert solution.schedule[:2] == (0, 1) and dtn.satisfied_by(solution.schedule)
     with pytest.raises(ValueError, match="unknown SAT solver"):
-        plugin.DtnSatOptions(solver="nope")
+        components.DtnSatOptions(solver="nope")
 
 
 def test_sat_backend_needs_python_sat(monkeypatch: pytest.MonkeyPatch) -> None:

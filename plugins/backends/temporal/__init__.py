@@ -14,18 +14,33 @@ autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
 
 from __future__ import annotations
 
-from maneuver.plugins.backends.temporal.dispatch import solve_dtn
-from maneuver.plugins.backends.temporal.model import DTN, Difference, DTNSolution
-from maneuver.plugins.backends.temporal.stn import minimal_network, solve_stn
-from maneuver.plugins.backends.temporal.time_values import Time, to_time
+import importlib
+from typing import Any
 
-__all__ = [
-    "DTN",
-    "DTNSolution",
-    "Difference",
-    "Time",
-    "minimal_network",
-    "solve_dtn",
-    "solve_stn",
-    "to_time",
-]
+#: ``name -> module`` of the public names, imported on first use (PEP 562) so that
+#: registering the backends (every command does) imports no solver.
+_LAZY = {
+    "DTN": "model",
+    "DTNSolution": "model",
+    "Difference": "model",
+    "Time": "time_values",
+    "minimal_network": "stn",
+    "solve_dtn": "dispatch",
+    "solve_stn": "stn",
+    "to_time": "time_values",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

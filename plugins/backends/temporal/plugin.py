@@ -7,17 +7,25 @@ Each factory returns a :class:`TemporalBackend`: a name and ``solve(dtn, deadlin
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
-from maneuver.budget import Deadline
 from maneuver.hookspecs import hookimpl
-from maneuver.plugins.backends.temporal import sat
-from maneuver.plugins.backends.temporal.dispatch import solve_dtn, solve_stn_network
-from maneuver.plugins.backends.temporal.milp import solve_dtn_milp
-from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
-from maneuver.specs import BackendSpec, declare_capability
+from maneuver.specs import BackendSpec, Lazy, declare_capability, lazy
+
+if TYPE_CHECKING:
+    from maneuver.budget import Deadline
+    from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
+
+COMPONENTS = "maneuver.plugins.backends.temporal.components"
+#: What the SAT backend needs (the same as :data:`.sat.REQUIRED_MODULES` and
+#: :data:`.sat.EXTRA`; stated here so that listing the backends imports no solver).
+SAT_MODULES = ("pysat",)
+SAT_EXTRA = "sat"
+
+
+def _component(name: str) -> Lazy:
+    return lazy(f"{COMPONENTS}:{name}")
 
 DTN_CAPABILITY = "dtn"
 """Capability: ``solve(dtn, deadline) -> DTNSolution`` on disjunctive temporal networks."""
@@ -35,95 +43,29 @@ class DtnBackend(Protocol):
 declare_capability(DTN_CAPABILITY, DtnBackend)
 
 
-@dataclass(frozen=True)
-class StnOptions:
-    """Options of the exact STN backend (none: Bellman-Ford on integers is exact)."""
-
-
-@dataclass(frozen=True)
-class DtnMilpOptions:
-    """Options of the big-M MILP backend (none yet: HiGHS' threads are process-wide)."""
-
-
-@dataclass(frozen=True)
-class DtnSatOptions:
-    """Options of the lazy SAT backend: which python-sat solver runs the search."""
-
-    solver: str = "glucose4"
-
-    def __post_init__(self) -> None:
-        if self.solver not in sat.SOLVERS:
-            raise ValueError(
-                f"unknown SAT solver {self.solver!r}; known: {', '.join(sat.SOLVERS)}")
-
-
-@dataclass(frozen=True)
-class DtnAutoOptions:
-    """Options of the automatic choice (none: see :mod:`.dispatch`)."""
-
-
-@dataclass(frozen=True)
-class TemporalBackend:
-    """A chosen temporal backend: ``solve(dtn, deadline)`` returns a verified
-    :class:`DTNSolution` (``feasible is None`` once the deadline has passed)."""
-
-    name: str
-    solver: Callable[[DTN, Deadline | None], DTNSolution]
-
-    def solve(self, dtn: DTN, deadline: Deadline | None = None) -> DTNSolution:
-        """Solve ``dtn`` under ``deadline``."""
-        return self.solver(dtn, deadline)
-
-
-def stn_backend(options: StnOptions) -> TemporalBackend:
-    """Factory of ``stn`` (raises ``ValueError`` on real disjunctions when solving)."""
-    return TemporalBackend("stn", solve_stn_network)
-
-
-def dtn_milp_backend(options: DtnMilpOptions) -> TemporalBackend:
-    """Factory of ``dtn_milp``."""
-    return TemporalBackend("dtn_milp", solve_dtn_milp)
-
-
-def dtn_sat_backend(options: DtnSatOptions) -> TemporalBackend:
-    """Factory of ``dtn_sat``."""
-    sat.require()
-    name = options.solver
-
-    def solve(dtn: DTN, deadline: Deadline | None = None) -> DTNSolution:
-        return sat.solve_dtn_sat(dtn, deadline, solver=name)
-
-    return TemporalBackend("dtn_sat", solve)
-
-
-def dtn_auto_backend(options: DtnAutoOptions) -> TemporalBackend:
-    """Factory of ``dtn_auto``."""
-
-    def solve(dtn: DTN, deadline: Deadline | None = None) -> DTNSolution:
-        return solve_dtn(dtn, deadline, "auto")
-
-    return TemporalBackend("dtn_auto", solve)
-
-
 @hookimpl
 def maneuver_register_backends() -> Iterable[BackendSpec]:
     """The exact STN backend and the three DTN backends (thesis §2.6, §6.2.2.1)."""
     return [
         BackendSpec(name="stn", capabilities=(DTN_CAPABILITY,),
-                    factory=stn_backend, config=StnOptions,
+                    factory=_component("stn_backend"),
+                    config=_component("StnOptions"),
                     summary="simple temporal networks, exactly (Bellman-Ford on integers)"),
         BackendSpec(name="dtn_milp", capabilities=(DTN_CAPABILITY,),
-                    factory=dtn_milp_backend, config=DtnMilpOptions,
+                    factory=_component("dtn_milp_backend"),
+                    config=_component("DtnMilpOptions"),
                     requires=("highspy",),
                     summary="disjunctive temporal networks by big-M MILP on HiGHS, "
                             "verified exactly"),
         BackendSpec(name="dtn_sat", capabilities=(DTN_CAPABILITY,),
-                    factory=dtn_sat_backend, config=DtnSatOptions,
-                    requires=sat.REQUIRED_MODULES, extra=sat.EXTRA,
+                    factory=_component("dtn_sat_backend"),
+                    config=_component("DtnSatOptions"),
+                    requires=SAT_MODULES, extra=SAT_EXTRA,
                     summary="disjunctive temporal networks by lazy SAT modulo difference "
                             "logic (python-sat)"),
         BackendSpec(name="dtn_auto", capabilities=(DTN_CAPABILITY,),
-                    factory=dtn_auto_backend, config=DtnAutoOptions,
+                    factory=_component("dtn_auto_backend"),
+                    config=_component("DtnAutoOptions"),
                     requires=("highspy",),
                     summary="STN fast path, else the faster DTN backend available"),
     ]

@@ -89,6 +89,28 @@ def test_generate_then_solve(tmp_path):
     assert json.loads(done.stdout)["status"] == "optimal"
 
 
+def test_generate_refuses_an_output_under_a_file_in_one_line(tmp_path):
+    graph = tmp_path / "g.json"
+    assert run("generate", "itinerary", "graph", "--kind", "random", "--nodes", "8",
+               "-o", str(graph)).returncode == 0
+    blocker = tmp_path / "blocker"
+    blocker.write_text("not a folder")
+    for output in (blocker, blocker / "sub"):
+        done = run("generate", "itinerary", "instances", "--graph", str(graph), "--method",
+                   "uniform", "--count", "2", "--mandatory", "2", "-o", str(output))
+        assert done.returncode == 2
+        assert done.stderr.count("\n") == 1 and "--output" in done.stderr
+        assert "is a file, not a folder" in done.stderr
+    assert blocker.read_text() == "not a folder"
+
+
+def test_directed_terrain_graph_is_refused(tmp_path):
+    done = run("generate", "itinerary", "graph", "--kind", "terrain", "--nodes", "8",
+               "--directed", "-o", str(tmp_path / "g.json"))
+    assert done.returncode == 2 and "--directed" in done.stderr
+    assert not (tmp_path / "g.json").exists()
+
+
 def test_plugins_lists_components_and_their_origin():
     done = run("plugins")
     assert done.returncode == 0, done.stderr
