@@ -8,6 +8,14 @@ within t.  We print that curve for every stack beside the numbers the thesis tex
 gives (:mod:`maneuver.problems.dtnu.thesis_figures`), write ``dtnu.csv``, a text
 report and one PNG per benchmark.
 
+With no options this is the thesis' whole protocol (B1-B3, 500 DTNUs each,
+30/60/180 s); ``--sample N --time-limit S`` makes a quick run.  The thesis' files
+are found by :func:`benchmark_directory` (``--data``, ``$MANEUVER_DATA``, else
+``../shared/benchmarks/dtnu-thesis`` relative to the repository root); without
+them, ``--generate`` runs the same protocol on DTNUs of the thesis' generator
+(§6.2.5) with the B1-B3 sizes, named ``B1-generated``...
+(:mod:`maneuver.problems.dtnu.generated_benchmarks`).
+
 Before the benchmarks, the worked example of Cimatti et al. (thesis Figure 6.2) is
 solved with the first stack and its strategy printed.
 
@@ -38,6 +46,15 @@ from maneuver.errors import ConfigError, InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnus
+from maneuver.problems.dtnu.generated_benchmarks import (
+    DISJUNCTS,
+    check_seed,
+    generate_benchmarks,
+    generated_name,
+    is_generated,
+    source_label,
+    thesis_name,
+)
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.problems.dtnu.thesis_figures import (
@@ -48,10 +65,43 @@ from maneuver.problems.dtnu.thesis_figures import (
     THESIS_SOLVER_OF_STACK,
 )
 
+#: The data root the DTNU benchmarks are looked up under (``--data`` first).
+DATA_VARIABLE = "MANEUVER_DATA"
+#: Deprecated: the benchmark folder itself; read after ``--data`` and ``$MANEUVER_DATA``.
 ENVIRONMENT_VARIABLE = "MANEUVER_DTNU_BENCHMARKS"
-REPOSITORY_ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_DIRECTORIES = (REPOSITORY_ROOT.parent / "shared" / "benchmarks" / "dtnu-thesis",
-                       Path("..") / "shared" / "benchmarks" / "dtnu-thesis")
+#: Where the benchmark files lie under a data root (``--data``, ``$MANEUVER_DATA``).
+DATA_SUBFOLDER = Path("benchmarks") / "dtnu-thesis"
+BENCHMARK_FILES = tuple(thesis.file for thesis in BENCHMARKS.values())
+#: How to get the files when they are absent (the thesis text gives no address).
+HOW_TO_GET = ("get the benchmarks published with the thesis (K. Osanlou, 'Learning "
+              "off-road maneuver plans for autonomous vehicles', PhD thesis, Université PSL, "
+              "2021, §6.2.6) and give their data root with --data DIR or $MANEUVER_DATA "
+              "(the files in DIR/benchmarks/dtnu-thesis or in DIR), or run the same protocol "
+              "on DTNUs of the thesis' generator with --generate")
+
+
+def repository_root() -> Path | None:
+    """The checkout this package runs from (an editable install), else ``None``.
+
+    Computed from this file's location: ``problems/dtnu/bench.py`` of a checkout has
+    the repository's ``pyproject.toml`` two folders up; an installed copy
+    (``site-packages/maneuver/problems/dtnu``) has not, and then only ``--data`` and
+    ``$MANEUVER_DATA`` say where the data is.
+    """
+    root = Path(__file__).resolve().parents[2]
+    if (root / "pyproject.toml").is_file() and (root / "problems" / "dtnu").is_dir():
+        return root
+    return None
+
+
+def _default_directories() -> tuple[Path, ...]:
+    """``../shared/benchmarks/dtnu-thesis`` relative to the checkout (none installed)."""
+    root = repository_root()
+    return () if root is None else (root.parent / "shared" / DATA_SUBFOLDER,)
+
+
+#: The repository default, tried when neither ``--data`` nor a variable is set.
+DEFAULT_DIRECTORIES: tuple[Path, ...] = _default_directories()
 CIMATTI_EXAMPLE = EXAMPLES / "cimatti-figure-6-2.json"
 DEFAULT_STACKS = ("dtnu/ts",)
 DECIDED = (DtnuStatus.CONTROLLABLE.value, DtnuStatus.NOT_CONTROLLABLE.value)
@@ -106,44 +156,117 @@ def run_job(job: Job) -> dict[str, Any]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Options of ``maneuver bench dtnu``."""
+    """Options of ``maneuver bench dtnu``; the defaults are the thesis' protocol (§6.2.6)."""
     parser.add_argument("--benchmarks", default="B1,B2,B3",
                         help="which of B1 (10-20.txt), B2 (20-25.txt), B3 (25-30.txt)")
     parser.add_argument("--sample", type=int, default=None,
-                        help="first N instances of each benchmark (default: all 500)")
+                        help="instances per benchmark: the first N of each file, or N "
+                             "generated with --generate (default: 500, all of them, as the "
+                             "thesis; a quick run: --sample 20 --time-limit 2)")
     parser.add_argument("--time-limit", type=float, default=None,
                         help="seconds per instance for every benchmark "
                              "(default: the thesis' 30/60/180 s for B1/B2/B3)")
     parser.add_argument("--stacks", default=",".join(DEFAULT_STACKS),
                         help="comma-separated stacks, e.g. dtnu/ts,dtnu/ts-plain")
+    parser.add_argument("--data", type=Path, default=None, metavar="DIR",
+                        help=f"data root: the thesis' files in DIR/{DATA_SUBFOLDER.as_posix()} "
+                             f"or DIR itself (default: ${DATA_VARIABLE}, else "
+                             f"../shared/{DATA_SUBFOLDER.as_posix()} relative to the "
+                             "repository root)")
+    parser.add_argument("--generate", action="store_true",
+                        help="instead of the thesis' files, DTNUs of its generator (§6.2.5) "
+                             "with the B1/B2/B3 sizes, seeded by --seed, named "
+                             "B1-generated...: other instances than the thesis'")
     add_executor_arguments(parser, default_workers=1)
-    parser.add_argument("--out", type=Path, default=Path("bench-out/dtnu"))
+    parser.add_argument("--out", type=Path, default=Path("bench-out/dtnu"),
+                        help="folder for dtnu.csv, the text report and the PNG plots")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
     parser.add_argument("--seed", type=int, default=2024,
-                        help="recorded with every row (the R-TDC stacks are deterministic)")
+                        help="seeds the DTNUs of --generate; recorded with every row (the "
+                             "R-TDC stacks are deterministic)")
 
 
-def benchmark_directory() -> Path:
+class BenchmarkDataNotFound(InputError):
+    """The thesis' DTNU benchmark files are not where they were looked for.
+
+    ``configured_by`` names what pointed there (``--data``, ``$MANEUVER_DATA``,
+    ``$MANEUVER_DTNU_BENCHMARKS``), ``None`` when only the repository default was
+    tried: tests skip in that case only (the files lie beside the repository, not in
+    it), and fail when a configured location is wrong.
+    """
+
+    def __init__(self, message: str, *, configured_by: str | None) -> None:
+        self.configured_by = configured_by
+        super().__init__(f"{message}; {HOW_TO_GET}")
+
+
+def _holds_benchmarks(directory: Path) -> bool:
+    return any((directory / name).is_file() for name in BENCHMARK_FILES)
+
+
+def _in_data_root(root: Path, configured_by: str) -> Path:
+    """``root/benchmarks/dtnu-thesis`` when it is a folder, else ``root`` itself when it
+    holds a benchmark file directly (a folder of the three files is accepted as is)."""
+    nested = root / DATA_SUBFOLDER
+    if nested.is_dir():
+        return nested
+    if root.is_dir() and _holds_benchmarks(root):
+        return root
+    raise BenchmarkDataNotFound(
+        f"the thesis' DTNU benchmarks ({', '.join(BENCHMARK_FILES)}) were not found in "
+        f"{nested} nor in {root} (data root given by {configured_by})",
+        configured_by=configured_by)
+
+
+def benchmark_directory(data: Path | str | None = None) -> Path:
     """The folder holding 10-20.txt, 20-25.txt and 25-30.txt.
 
-    ``$MANEUVER_DTNU_BENCHMARKS`` when set (and then only it), else
-    ``../shared/benchmarks/dtnu-thesis`` beside the repository, else the same path
-    relative to the working directory (an installed copy run from a checkout's root).
+    The first of these that is set decides, and then only it: ``data`` (the
+    ``--data`` option) and ``$MANEUVER_DATA``, data roots (see :func:`_in_data_root`);
+    the deprecated ``$MANEUVER_DTNU_BENCHMARKS``, the benchmark folder itself; else
+    :data:`DEFAULT_DIRECTORIES`, ``../shared/benchmarks/dtnu-thesis`` relative to the
+    repository root (nothing for an installed copy).  Absent:
+    :class:`BenchmarkDataNotFound`, which names what was tried and how to get the
+    files.
     """
-    configured = os.environ.get(ENVIRONMENT_VARIABLE)
+    if data is not None and str(data) != "":
+        return _in_data_root(Path(data), "--data")
+    configured = os.environ.get(DATA_VARIABLE)
     if configured:
-        directory = Path(configured)
+        return _in_data_root(Path(configured), f"${DATA_VARIABLE}")
+    legacy = os.environ.get(ENVIRONMENT_VARIABLE)
+    if legacy:
+        directory = Path(legacy)
         if not directory.is_dir():
-            raise InputError(f"the DTNU benchmark folder does not exist (set by "
-                             f"${ENVIRONMENT_VARIABLE})", source=str(directory))
+            raise BenchmarkDataNotFound(
+                f"{directory}: the DTNU benchmark folder does not exist (set by "
+                f"${ENVIRONMENT_VARIABLE}, deprecated: use ${DATA_VARIABLE})",
+                configured_by=f"${ENVIRONMENT_VARIABLE}")
         return directory
     for directory in DEFAULT_DIRECTORIES:
         if directory.is_dir():
             return directory
-    raise InputError("the thesis' DTNU benchmarks (10-20.txt, 20-25.txt, 25-30.txt) were not "
-                     f"found in {', '.join(str(d) for d in DEFAULT_DIRECTORIES)}; set "
-                     f"${ENVIRONMENT_VARIABLE} to their folder")
+    tried = ", ".join(str(d) for d in DEFAULT_DIRECTORIES) or \
+        "no repository default (an installed copy)"
+    raise BenchmarkDataNotFound(
+        f"the thesis' DTNU benchmarks ({', '.join(BENCHMARK_FILES)}) were not found: neither "
+        f"--data nor ${DATA_VARIABLE} is set, and tried {tried}", configured_by=None)
+
+
+def find_benchmark_directory(data: Path | str | None = None) -> Path | None:
+    """:func:`benchmark_directory`, or ``None`` when nothing points anywhere and the
+    repository default is absent (a wrong ``--data`` or variable still raises).
+
+    For tests and scripts that skip when the files are not beside the checkout, and
+    only then.
+    """
+    try:
+        return benchmark_directory(data)
+    except BenchmarkDataNotFound as absent:
+        if absent.configured_by is not None:
+            raise
+        return None
 
 
 def benchmark_file(name: str, directory: Path) -> Path:
@@ -153,7 +276,8 @@ def benchmark_file(name: str, directory: Path) -> Path:
                          field="--benchmarks", value=name)
     path = directory / BENCHMARKS[name].file
     if not path.is_file():
-        raise InputError(f"benchmark {name} file is missing", source=str(path))
+        raise InputError(f"benchmark {name} file is missing (the data is incomplete); "
+                         f"{HOW_TO_GET}", source=str(path))
     return path
 
 
@@ -178,37 +302,75 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
                               field="--benchmarks", value=name)
     check_positive(args.sample, "--sample", integer=True)
     check_positive(args.time_limit, "--time-limit")
+    if getattr(args, "generate", False):
+        check_seed(args.seed)
     check_stacks(stacks, "dtnu", host)
     check_batch_arguments(args)
 
 
 def time_limit_of(name: str, args: argparse.Namespace) -> float:
-    """``--time-limit`` if given, else the thesis' time-out of the benchmark."""
-    return float(args.time_limit) if args.time_limit is not None else BENCHMARKS[name].timeout
+    """``--time-limit`` if given, else the thesis' time-out of the benchmark.
+
+    ``name`` is ``B1``... or a generated stand-in's ``B1-generated``... (same time-out).
+    """
+    if args.time_limit is not None:
+        return float(args.time_limit)
+    return BENCHMARKS[thesis_name(name)].timeout
 
 
-def make_jobs(args: argparse.Namespace) -> list[Job]:
-    """Every (benchmark, instance, stack) solve asked for, stacks interleaved."""
-    names, stacks = selected(args)
-    directory = benchmark_directory()
-    jobs = []
+def benchmark_instances(args: argparse.Namespace) -> list[tuple[str, str, list[DTNU]]]:
+    """``(label, file column, DTNUs)`` of every benchmark asked for, in order.
+
+    The thesis' files (found by :func:`benchmark_directory`), their first ``--sample``
+    DTNUs; or with ``--generate`` the stand-ins ``B1-generated``... of
+    :mod:`~maneuver.problems.dtnu.generated_benchmarks`, ``--sample`` of each (500 by
+    default, the thesis' count).
+    """
+    names, _ = selected(args)
+    if getattr(args, "generate", False):
+        count = args.sample if args.sample is not None else BENCHMARKS[names[0]].instances
+        made = generate_benchmarks(names, count, args.seed, label="bench dtnu: generating")
+        return [(label, source_label(args.seed), dtnus) for label, dtnus in made.items()]
+    directory = benchmark_directory(getattr(args, "data", None))
+    found = []
     for name in names:
         path = benchmark_file(name, directory)
         dtnus = read_dtnus(path)
         if args.sample is not None:
             dtnus = dtnus[:args.sample]
+        found.append((name, path.name, dtnus))
+    return found
+
+
+def labels_of(args: argparse.Namespace) -> list[str]:
+    """The ``benchmark`` column of the rows asked for: ``B1`` or ``B1-generated``..."""
+    names, _ = selected(args)
+    return [generated_name(n) for n in names] if getattr(args, "generate", False) else names
+
+
+def make_jobs(args: argparse.Namespace) -> list[Job]:
+    """Every (benchmark, instance, stack) solve asked for, stacks interleaved."""
+    _, stacks = selected(args)
+    jobs = []
+    for label, file, dtnus in benchmark_instances(args):
         for number, dtnu in enumerate(dtnus):
             for stack in stacks:
-                jobs.append(Job(name, path.name, number, stack, dtnu, time_limit_of(name, args),
+                jobs.append(Job(label, file, number, stack, dtnu, time_limit_of(label, args),
                                 args.seed))
     return jobs
 
 
-def _key(row: dict[str, Any] | Job) -> tuple[str, int, str, float]:
-    """What identifies a measurement: benchmark, instance, stack, time limit."""
+def _key(row: dict[str, Any] | Job) -> tuple[str, int, str, float, int | None]:
+    """What identifies a measurement: benchmark, instance, stack, time limit, and for a
+    generated instance the seed that made it (another seed, another DTNU)."""
     if isinstance(row, Job):
-        return (row.benchmark, row.instance, row.stack, float(row.time_limit))
-    return (row["benchmark"], int(row["instance"]), row["stack"], float(row["time_limit"]))
+        benchmark, instance, stack, limit, seed = (row.benchmark, row.instance, row.stack,
+                                                   row.time_limit, row.seed)
+    else:
+        benchmark, instance, stack, limit, seed = (row["benchmark"], row["instance"],
+                                                   row["stack"], row["time_limit"], row["seed"])
+    return (benchmark, int(instance), stack, float(limit),
+            int(seed) if is_generated(benchmark) else None)
 
 
 
@@ -253,13 +415,29 @@ def _cells(values: Iterable[object], width: int = 7) -> str:
 
 def benchmark_report(name: str, rows: list[dict[str, Any]], stacks: list[str],
                      timeout: float) -> list[str]:
-    """The report of one benchmark: outcome counts, curves, thesis values, target."""
-    thesis = BENCHMARKS[name]
+    """The report of one benchmark: outcome counts, curves, thesis values, target.
+
+    ``name`` is ``B1``... or a generated stand-in ``B1-generated``...: then the head
+    says so, and the thesis' figures (of B1's files) are marked as for scale only.
+    """
+    generated = is_generated(name)
+    thesis = BENCHMARKS[thesis_name(name)]
     total = len({int(r["instance"]) for r in rows})
-    lines = [f"\n{name} ({thesis.file}: {thesis.controllables[0]}-{thesis.controllables[1]} "
-             f"controllables, {thesis.uncontrollables[0]}-{thesis.uncontrollables[1]} "
-             f"uncontrollables), {total} instances, time-out {timeout:g} s "
-             f"(thesis {thesis.figure}: {thesis.instances} instances, {thesis.timeout:g} s)",
+    sizes = (f"{thesis.controllables[0]}-{thesis.controllables[1]} controllables, "
+             f"{thesis.uncontrollables[0]}-{thesis.uncontrollables[1]} uncontrollables")
+    if generated:
+        seeds = sorted({str(r["seed"]) for r in rows})
+        head = [f"\n{name} (thesis 6.2.5 generator, seed {', '.join(seeds) or '-'}: {sizes}, "
+                f"{DISJUNCTS[0]}-{DISJUNCTS[1]} disjuncts per constraint), {total} instances, "
+                f"time-out {timeout:g} s (stand-in for {thesis.name}, thesis {thesis.figure}: "
+                f"{thesis.instances} instances, {thesis.timeout:g} s)",
+                f"  note: generated DTNUs, not the thesis' {thesis.name} ({thesis.file}); the "
+                f"thesis figures below are of {thesis.file}, for scale only"]
+    else:
+        head = [f"\n{name} ({thesis.file}: {sizes}), {total} instances, time-out "
+                f"{timeout:g} s (thesis {thesis.figure}: {thesis.instances} instances, "
+                f"{thesis.timeout:g} s)"]
+    lines = [*head,
              f"{'stack':<40}{'strategy':>10}{'not R-TDC':>11}{'time-out':>10}{'error':>7}"
              f"{'late':>6}"]
     by_stack = {s: [r for r in rows if r["stack"] == s] for s in stacks}
@@ -277,14 +455,15 @@ def benchmark_report(name: str, rows: list[dict[str, Any]], stacks: list[str],
         lines.append(f"{stack + ' decided':<40}" + _cells(p[1] for p in points))
         lines.append(f"{'  strategy found':<40}" + _cells(p[2] for p in points))
     at_timeout = {t: None for t in grid}
+    of_files = f" ({thesis.file})" if generated else ""
     for solver, count in thesis.solved_at_timeout().items():
         cells = dict(at_timeout)
         if solver == "PYDC-SMT" and count == 0:
             cells = {t: 0 for t in grid}  # solves nothing: zero at every t
         elif thesis.timeout in cells:
             cells[thesis.timeout] = count
-        lines.append(f"{'thesis ' + solver:<40}" + _cells(cells.values()))
-    lines.extend(f"  thesis: {remark}" for remark in thesis.remarks)
+        lines.append(f"{'thesis ' + solver + of_files:<40}" + _cells(cells.values()))
+    lines.extend(f"  thesis{of_files}: {remark}" for remark in thesis.remarks)
     baseline = by_stack.get("dtnu/ts-plain")
     if baseline is not None:
         base = curve(baseline, [timeout])[0][2]
@@ -293,8 +472,11 @@ def benchmark_report(name: str, rows: list[dict[str, Any]], stacks: list[str],
                 ours = curve(members, [timeout])[0][2]
                 gain = f"{(ours - base) / base * 100:+.0f}%" if base else "n/a (baseline 0)"
                 lines.append(f"  gain of {stack} over dtnu/ts-plain at the time-out: {gain} "
-                             f"(thesis MPNN-TS-{thesis.best_mpnn_depth} over TS: "
+                             f"(thesis{of_files} MPNN-TS-{thesis.best_mpnn_depth} over TS: "
                              f"{thesis.mpnn_gain_percent:+.0f}%)")
+    if generated and thesis.name in TARGET_DECIDED_FRACTION:
+        lines.append(f"  target: set on the thesis' {thesis.name} files, not computed on "
+                     "generated DTNUs")
     lines.extend(target_lines(name, by_stack, timeout, total))
     return lines
 
@@ -323,7 +505,9 @@ def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: floa
     plt = pyplot_or_none()
     if plt is None:
         return False
-    thesis = BENCHMARKS[name]
+    generated = is_generated(name)
+    thesis = BENCHMARKS[thesis_name(name)]
+    of_files = f", {thesis.file}'s instances, not these" if generated else ""
     figure, axes = plt.subplots(figsize=(7, 4.5))
     for stack in stacks:
         seconds = sorted(float(r["seconds"]) for r in rows
@@ -334,7 +518,7 @@ def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: floa
         axes.step(xs, ys, where="post", label=f"{stack} (ours)")
     for solver, count in thesis.solved_at_timeout().items():
         axes.plot([thesis.timeout], [count], marker="x", linestyle="none", markersize=9,
-                  label=f"thesis {solver} at {thesis.timeout:g} s")
+                  label=f"thesis {solver} at {thesis.timeout:g} s{of_files}")
     fraction = TARGET_DECIDED_FRACTION.get(name)
     total = len({int(r["instance"]) for r in rows})
     if fraction is not None and timeout >= TARGET_SECONDS:
@@ -344,7 +528,8 @@ def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: floa
     axes.set_ylim(bottom=0)
     axes.set_xlabel("allocated time per instance (s)")
     axes.set_ylabel("instances decided within allocated time")
-    axes.set_title(f"{name} ({thesis.file}), thesis {thesis.figure} layout")
+    source = "thesis 6.2.5 generator" if generated else thesis.file
+    axes.set_title(f"{name} ({source}), thesis {thesis.figure} layout")
     axes.grid(True, alpha=0.3)
     axes.legend(fontsize=8)
     figure.tight_layout()
@@ -373,7 +558,8 @@ def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, print beside the thesis, write CSV, report and PNGs."""
     check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
-    names, stacks = selected(args)
+    _, stacks = selected(args)
+    names = labels_of(args)
     jobs = make_jobs(args)
     csv_path = args.out / "dtnu.csv"
     previous = read_rows(csv_path, CSV_FIELDS, key=_key) if args.resume else []

@@ -59,6 +59,7 @@ def test_version_through_the_parser(capsys):
 
 
 def _parsers(parser: argparse.ArgumentParser, path: str = "maneuver"):
+    parser.populate()  # a subcommand's options are added when it is first parsed
     yield path, parser
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
@@ -79,6 +80,19 @@ def test_framework_options_all_have_help_and_show_defaults():
             if isinstance(action, argparse._SubParsersAction):
                 continue
             assert action.help, (path, action.option_strings or action.dest)
+
+
+def test_every_shipped_option_has_a_help_text():
+    """Not only ``(default: ...)``: a line that says what the option does."""
+    missing = []
+    for path, sub in _parsers(build_parser(build_plugin_host())):
+        for action in sub._actions:
+            if isinstance(action, argparse._SubParsersAction) or action.help == argparse.SUPPRESS:
+                continue
+            text = (action.help or "").strip()
+            if not text or text.startswith("(default"):
+                missing.append(f"{path} {'/'.join(action.option_strings) or action.dest}")
+    assert missing == []
 
 
 def test_help_shows_defaults(capsys):

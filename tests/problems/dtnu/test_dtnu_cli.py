@@ -8,7 +8,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-from maneuver.errors import InputError
 from maneuver.problems.dtnu.execution.controller import execute
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.formats.io import read_dtnus
@@ -95,17 +94,17 @@ def test_bad_dtnu_file_names_the_dtnu_and_constraint(tmp_path):
 
 
 def test_thesis_benchmark_file_solves_line_by_line(tmp_path):
-    from maneuver.problems.dtnu.bench import benchmark_directory
+    from maneuver.problems.dtnu.bench import benchmark_file, find_benchmark_directory
 
-    try:
-        folder = benchmark_directory()
-    except InputError as absent:  # the benchmarks are beside the repository, not part of it
+    # --data's lookup without --data: $MANEUVER_DATA, else ../shared/benchmarks/dtnu-thesis
+    # relative to the repository root; skipped only when neither is there (a wrong
+    # $MANEUVER_DATA or a missing file fails)
+    folder = find_benchmark_directory()
+    if folder is None:  # the benchmarks are beside the repository, not part of it
         import pytest
 
-        if "not found" not in str(absent):
-            raise
-        pytest.skip("thesis benchmarks not found")
-    text = (folder / "10-20.txt").read_text()
+        pytest.skip("thesis benchmarks not found (set MANEUVER_DATA to their data root)")
+    text = benchmark_file("B1", folder).read_text()
     first = text.split("Set of controllables")[1:3]
     sample = tmp_path / "two.txt"
     sample.write_text("".join("Set of controllables" + part for part in first))

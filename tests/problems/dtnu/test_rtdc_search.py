@@ -32,8 +32,18 @@ from maneuver.problems.dtnu.search.waits import wait_duration
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 F = Fraction
-BENCHMARK = (Path(__file__).resolve().parents[3].parent / "shared" / "benchmarks"
-             / "dtnu-thesis" / "10-20.txt")
+
+
+def thesis_benchmark_b1() -> Path:
+    """B1's file (10-20.txt), found as ``maneuver bench dtnu`` finds it without --data:
+    ``$MANEUVER_DATA``, else ``../shared/benchmarks/dtnu-thesis`` relative to the
+    repository root.  Skipped only when neither is there."""
+    from maneuver.problems.dtnu.bench import benchmark_file, find_benchmark_directory
+
+    folder = find_benchmark_directory()
+    if folder is None:
+        pytest.skip("thesis benchmark not available (set MANEUVER_DATA to its data root)")
+    return benchmark_file("B1", folder)
 
 
 # -- a private brute-force DTN solver -------------------------------------------------
@@ -349,11 +359,10 @@ def test_random_dtnus_give_sound_strategies() -> None:
     assert found >= 30
 
 
-@pytest.mark.skipif(not BENCHMARK.exists(), reason="thesis benchmark not available")
 def test_thesis_benchmark_strategies_are_sound() -> None:
     from maneuver.problems.dtnu.formats.io import read_dtnus
 
-    dtnus = read_dtnus(BENCHMARK)[:12]
+    dtnus = read_dtnus(thesis_benchmark_b1())[:12]
     found = 0
     for dtnu in dtnus:
         result = solve_rtdc(dtnu, Budget(time_limit=1).start(),
