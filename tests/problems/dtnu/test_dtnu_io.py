@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from fractions import Fraction
 from pathlib import Path
@@ -28,15 +27,13 @@ from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, Contingency
 F = Fraction
 
 
-def _benchmark_folder() -> Path:
-    """The thesis benchmark files: $MANEUVER_DTNU_BENCHMARKS, the checkout's shared/, or
-    the shared folder beside the checkout."""
-    root = Path(__file__).resolve().parents[3]
-    candidates = [Path(os.environ["MANEUVER_DTNU_BENCHMARKS"])] \
-        if "MANEUVER_DTNU_BENCHMARKS" in os.environ else []
-    candidates += [root / "shared" / "benchmarks" / "dtnu-thesis",
-                   root.parent / "shared" / "benchmarks" / "dtnu-thesis"]
-    return next((c for c in candidates if c.is_dir()), candidates[-1])
+def _benchmark_folder() -> Path | None:
+    """The thesis benchmark files, found as ``maneuver bench dtnu`` finds them
+    (``$MANEUVER_DATA``..., else ``../shared`` relative to the repository root);
+    ``None`` only when nothing is configured and the default folder is absent."""
+    from maneuver.problems.dtnu.bench import find_benchmark_directory
+
+    return find_benchmark_directory()
 
 
 BENCHMARKS = _benchmark_folder()
@@ -240,7 +237,7 @@ EXPECTED = {"10-20.txt": (500, (10, 20)), "20-25.txt": (500, (20, 25)),
             "25-30.txt": (500, (25, 30))}
 
 
-@pytest.mark.skipif(not BENCHMARKS.is_dir(), reason="thesis benchmark files not present")
+@pytest.mark.skipif(BENCHMARKS is None, reason="thesis benchmark files not present")
 def test_all_1500_thesis_benchmark_instances_parse() -> None:
     started = time.perf_counter()
     total = 0
@@ -255,7 +252,7 @@ def test_all_1500_thesis_benchmark_instances_parse() -> None:
     assert time.perf_counter() - started < 10
 
 
-@pytest.mark.skipif(not BENCHMARKS.is_dir(), reason="thesis benchmark files not present")
+@pytest.mark.skipif(BENCHMARKS is None, reason="thesis benchmark files not present")
 def test_first_benchmark_instance_content() -> None:
     first = read_dtnus(BENCHMARKS / "10-20.txt")[0]
     assert first.controllables == tuple(str(i) for i in range(16))
