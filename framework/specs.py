@@ -315,6 +315,24 @@ class BenchmarkSpec(ComponentSpec):
 
 @component_kind
 @dataclass(frozen=True, kw_only=True)
+class TrainerSpec(ComponentSpec):
+    """The offline phase behind ``maneuver train NAME``: data generation and training of
+    a learned model (thesis §1.1: trained for as long as needed on a known terrain).
+
+    ``factory(config)`` is unused; ``add_arguments(parser)`` declares CLI options and
+    ``run(args, host) -> int`` runs it and returns an exit code.  A trainer shows its
+    progress and can be interrupted and resumed without losing finished work.
+    """
+
+    kind: ClassVar[str] = "trainer"
+    plural: ClassVar[str] = "trainers"
+    factory: Callable[..., Any] = lambda config: None
+    add_arguments: Callable[[Any], None] = lambda parser: None
+    run: Callable[[Any, Any], int] = lambda args, host: 0
+
+
+@component_kind
+@dataclass(frozen=True, kw_only=True)
 class CommandSpec(ComponentSpec):
     """A top-level CLI command a plugin adds (``maneuver NAME ...``).
 

@@ -1,4 +1,4 @@
-"""``maneuver``: solve, generate, plugins, stacks, bench, demo.
+"""``maneuver``: solve, generate, plugins, stacks, bench, train, demo.
 
 Every user error (bad file, bad option, unknown plugin) is printed as one line
 ``maneuver: error: ...`` with exit code 2, never as a traceback.
@@ -26,6 +26,7 @@ from maneuver.specs import (
     ModelSpec,
     ProblemSpec,
     SolverSpec,
+    TrainerSpec,
 )
 from maneuver.stack import Stack, named_stacks, resolve_stack, stack_aliases
 
@@ -241,6 +242,11 @@ def _cmd_bench(args: argparse.Namespace, host: PluginHost) -> int:
     return int(spec.run(args, host) or 0)
 
 
+def _cmd_train(args: argparse.Namespace, host: PluginHost) -> int:
+    spec = host.registry.get(TrainerSpec, args.trainer)
+    return int(spec.run(args, host) or 0)
+
+
 def _cmd_generate(args: argparse.Namespace, host: PluginHost) -> int:
     spec = host.registry.get(ProblemSpec, args.problem)
     if spec.generate is None:
@@ -307,6 +313,14 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
         sub = benchmarks.add_parser(entry.spec.name, help=entry.spec.summary)
         sub.defer(entry.spec.add_arguments)
     bench.set_defaults(handler=_cmd_bench)
+
+    train = commands.add_parser("train", help="generate training data and train a model "
+                                              "(the offline phase)")
+    trainers = train.add_subparsers(dest="trainer", required=True, metavar="TRAINER")
+    for entry in host.registry.entries("trainer"):
+        sub = trainers.add_parser(entry.spec.name, help=entry.spec.summary)
+        sub.defer(entry.spec.add_arguments)
+    train.set_defaults(handler=_cmd_train)
 
     demo = commands.add_parser("demo", help="solve a shipped example and print it")
     demo.add_argument("problem", nargs="?", default=None,
