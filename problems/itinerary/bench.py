@@ -37,7 +37,7 @@ from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.shortest_paths import shortest_paths
+from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
 from maneuver.problems.itinerary.thesis_figures import (
     MANDATORY_COUNTS,
     SCALING_TARGETS,
@@ -80,7 +80,8 @@ def run_job(job: Job) -> dict[str, Any]:
     stack = _stack_cache.get(job.stack)
     if stack is None:
         stack = _stack_cache[job.stack] = load_stack(job.stack)
-    shortest_paths(job.mission.graph)  # per-graph work stays out of the timing
+    if job.mission.graph.n <= ALL_PAIRS_MAX_NODES:  # per-graph work stays out of the timing
+        shortest_paths(job.mission.graph)
     result = stack.solve(job.mission, Budget(time_limit=job.time_limit))
     visits = next((result.stats[c] for c in VISIT_COUNTER if c in result.stats), "")
     return {

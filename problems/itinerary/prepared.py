@@ -1,9 +1,10 @@
 """Per-mission preparation shared by every itinerary solver.
 
-The per-graph work (all-pairs shortest paths) comes from the cache of
-:mod:`maneuver.problems.itinerary.shortest_paths` and is never redone for a new
-mission on a known graph (ARCHITECTURE: performance rules); the per-mission work is
-the small terminal cost matrix and the feasibility check.
+The shortest paths come from :func:`~maneuver.problems.itinerary.mission_paths.mission_paths`:
+the cached all-pairs matrices on a small graph (never redone for a new mission on a
+known graph; ARCHITECTURE: performance rules), single-source rows from the terminals
+on a large one (``O(n·k)`` memory), computed within the solve's deadline.  The
+per-mission work is then the small terminal cost matrix and the feasibility check.
 """
 
 from __future__ import annotations
@@ -14,9 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from maneuver.batch import check_output_folder
+from maneuver.budget import Deadline
+from maneuver.problems.itinerary.mission_paths import mission_paths
 from maneuver.problems.itinerary.model import Mission
+from maneuver.problems.itinerary.path_table import OutOfTime, PathTable
 from maneuver.problems.itinerary.reduction import check_feasible, terminal_costs
-from maneuver.problems.itinerary.shortest_paths import ShortestPaths, shortest_paths
 
 #: Environment variable naming a folder where shortest-path tables are cached on disk.
 CACHE_DIR_VARIABLE = "MANEUVER_CACHE_DIR"
@@ -31,10 +35,16 @@ class PreparedMission:
     matrix alone (``mission`` and ``paths`` are then ``None``): for components that
     read only ``C``, their conformance tests, and problems that reuse the ordering
     solvers on matrices of their own; a component that needs the graph refuses it.
+
+    ``paths`` is the all-pairs :class:`~maneuver.problems.itinerary.shortest_paths.ShortestPaths`
+    on a small graph and a
+    :class:`~maneuver.problems.itinerary.terminal_paths.TerminalPaths` (rows from the
+    terminals only) on a large one: read it through the
+    :class:`~maneuver.problems.itinerary.path_table.PathTable` methods, never as a matrix.
     """
 
     mission: Mission | None
-    paths: ShortestPaths | None
+    paths: PathTable | None
     terminals: np.ndarray
     costs: np.ndarray
     infeasible_reason: str | None
@@ -55,11 +65,29 @@ class PreparedMission:
         return cls(None, None, np.arange(matrix.shape[0]), matrix, None, 0.0)
 
 
-def prepare(mission: Mission) -> PreparedMission:
-    """Shortest paths (cached per graph), terminal matrix and feasibility of ``mission``."""
+def cache_directory() -> str | None:
+    """``$MANEUVER_CACHE_DIR`` when set; a file there (or under a file) is refused in one
+    line naming the variable, before any work."""
+    configured = os.environ.get(CACHE_DIR_VARIABLE) or None
+    if configured is not None:
+        check_output_folder(configured, field=f"${CACHE_DIR_VARIABLE}")
+    return configured
+
+
+def prepare(mission: Mission, deadline: Deadline | None = None) -> PreparedMission:
+    """Shortest paths, terminal matrix and feasibility of ``mission``.
+
+    Raises :class:`~maneuver.problems.itinerary.path_table.OutOfTime` when
+    ``deadline`` passes before the terminals' shortest paths are computed (the
+    solvers turn it into an ``unknown`` result).
+    """
     started = time.perf_counter()
-    cache_dir = os.environ.get(CACHE_DIR_VARIABLE) or None
-    paths = shortest_paths(mission.graph, cache_dir=cache_dir)
+    cache_dir = cache_directory()
+    try:
+        paths = mission_paths(mission, deadline, cache_dir)
+    except OutOfTime as stop:
+        stop.seconds = time.perf_counter() - started
+        raise
     reason = check_feasible(mission, paths)
     terminals, costs = terminal_costs(mission, paths)
     return PreparedMission(mission, paths, terminals, costs, reason,

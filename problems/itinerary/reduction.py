@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.shortest_paths import ShortestPaths
+from maneuver.problems.itinerary.path_table import PathTable
 from maneuver.problems.itinerary.terminals import check_order
 
 
@@ -25,18 +25,19 @@ def terminal_nodes(mission: Mission) -> np.ndarray:
                      mission.dest_index], dtype=np.int64)
 
 
-def terminal_costs(mission: Mission, sp: ShortestPaths) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(terminals, C)`` with ``C = sp.dist[np.ix_(terminals, terminals)]``.
+def terminal_costs(mission: Mission, sp: PathTable) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(terminals, C)`` with ``C = sp.costs(terminals, terminals)``.
 
     ``C`` is ``(k + 2) x (k + 2)``, may be asymmetric (directed graphs) and holds
-    ``inf`` only when :func:`check_feasible` reports a reason.
+    ``inf`` only when :func:`check_feasible` reports a reason.  Only the terminals'
+    rows are read, so ``sp`` may be the single-source table of a large graph.
     """
     _check_same_graph(mission, sp)
     terminals = terminal_nodes(mission)
-    return terminals, sp.dist[np.ix_(terminals, terminals)]
+    return terminals, sp.costs(terminals, terminals)
 
 
-def expand_order(mission: Mission, sp: ShortestPaths, order: Sequence[int]) -> list[int]:
+def expand_order(mission: Mission, sp: PathTable, order: Sequence[int]) -> list[int]:
     """Node index path ``start .. dest`` for an order of terminal indices ``1..k``."""
     _check_same_graph(mission, sp)
     terminals = terminal_nodes(mission)
@@ -45,7 +46,7 @@ def expand_order(mission: Mission, sp: ShortestPaths, order: Sequence[int]) -> l
     return sp.walk([int(terminals[t]) for t in (0, *order, k + 1)])
 
 
-def check_feasible(mission: Mission, sp: ShortestPaths) -> str | None:
+def check_feasible(mission: Mission, sp: PathTable) -> str | None:
     """A human reason why no walk solves ``mission``, or ``None`` when one exists.
 
     A walk exists exactly when the start reaches every required node, every required
@@ -58,17 +59,19 @@ def check_feasible(mission: Mission, sp: ShortestPaths) -> str | None:
     ids = mission.graph.node_ids
     s, d = mission.start_index, mission.dest_index
     required = mission.required_indices
-    dist = sp.dist
-    for m in required:
-        if not np.isfinite(dist[s, m]):
+    k = required.size
+    # terminal t: 0 = start, 1..k = required, k + 1 = dest (reads the terminals' rows only)
+    finite = np.isfinite(sp.costs(terminal_nodes(mission), terminal_nodes(mission)))
+    for t, m in enumerate(required, start=1):
+        if not finite[0, t]:
             return f"mandatory node {ids[m]!r} cannot be reached from start {ids[s]!r}"
-    for m in required:
-        if not np.isfinite(dist[m, d]):
+    for t, m in enumerate(required, start=1):
+        if not finite[t, k + 1]:
             return f"destination {ids[d]!r} cannot be reached from mandatory node {ids[m]!r}"
-    if not np.isfinite(dist[s, d]):
+    if not finite[0, k + 1]:
         return f"destination {ids[d]!r} cannot be reached from start {ids[s]!r}"
-    if required.size > 1:
-        block = np.isfinite(dist[np.ix_(required, required)])
+    if k > 1:
+        block = finite[1:k + 1, 1:k + 1]
         unordered = ~(block | block.T)
         if unordered.any():
             a, b = np.argwhere(unordered)[0]
@@ -77,6 +80,6 @@ def check_feasible(mission: Mission, sp: ShortestPaths) -> str | None:
     return None
 
 
-def _check_same_graph(mission: Mission, sp: ShortestPaths) -> None:
+def _check_same_graph(mission: Mission, sp: PathTable) -> None:
     if sp.fingerprint != mission.graph.fingerprint():
         raise ValueError("these shortest paths were computed for another graph")

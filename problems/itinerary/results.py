@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from maneuver.problems.itinerary.path_table import OutOfTime
 from maneuver.problems.itinerary.prepared import PreparedMission
 from maneuver.problems.itinerary.reduction import expand_order
 from maneuver.problems.itinerary.terminals import OrderSolution
@@ -96,3 +97,9 @@ def unknown_result(prepared: PreparedMission, stats: dict[str, Any], message: st
     """The budget ran out before any solution was found."""
     return Result(status=Status.UNKNOWN, stats={"prepare_seconds": prepared.prepare_seconds,
                                                 **stats}, message=message)
+
+
+def out_of_time_result(stop: OutOfTime) -> Result:
+    """The budget ran out while the shortest paths were computed: ``unknown``."""
+    return Result(status=Status.UNKNOWN, stats={"prepare_seconds": stop.seconds},
+                  message=str(stop))

@@ -2,41 +2,65 @@
 
 Every order-based solver sees only shortest-path costs between terminals, and a
 mission in the online phase must not redo per-graph work (ARCHITECTURE.md,
-"Performance rules"), so the ``n x n`` distance and predecessor matrices are
-computed once with ``scipy.sparse.csgraph.dijkstra`` (weights are ``>= 0``) and
-kept in a small in-memory LRU keyed by the graph fingerprint, and optionally on disk
-as ``<fingerprint>.npz``.  A disk file is verified before use (keys, shapes, dtypes,
-the fingerprint stored inside, predecessor range) and recomputed when anything is
-off: a cache must never be trusted blindly.
+"Performance rules"), so on a small graph the ``n x n`` distance and predecessor
+matrices are computed once with ``scipy.sparse.csgraph.dijkstra`` (weights are
+``>= 0``) and kept in a small in-memory LRU keyed by the graph fingerprint, and
+optionally on disk as ``<fingerprint>.npz``.  A disk file is verified before use
+(keys, shapes, dtypes, the fingerprint stored inside, predecessor range) and
+recomputed when anything is off: a cache must never be trusted blindly.
+
+The matrices take ``12 n²`` bytes, so a solve uses them only up to
+:data:`ALL_PAIRS_MAX_NODES` nodes (see :mod:`~maneuver.problems.itinerary.mission_paths`);
+above it a mission gets single-source rows instead
+(:mod:`~maneuver.problems.itinerary.terminal_paths`).  The generators of training
+data keep calling :func:`shortest_paths` on their (small) graphs directly.
 """
 
 from __future__ import annotations
 
-import itertools
 import os
 import tempfile
 import threading
+import time
 import zipfile
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from maneuver.budget import Deadline
 from maneuver.problems.itinerary.model import Graph
+from maneuver.problems.itinerary.path_table import (
+    NO_PREDECESSOR,
+    PathTable,
+    check_deadline,
+)
 
-NO_PREDECESSOR = -9999
-"""scipy's marker in ``pred`` for "no predecessor" (``i == j`` or unreachable)."""
+__all__ = ["ALL_PAIRS_MAX_NODES", "CACHE_FORMAT_VERSION", "MEMORY_CACHE_SIZE",
+           "NO_PREDECESSOR", "ShortestPaths", "cache_file", "cached_shortest_paths",
+           "clear_memory_cache", "compute_shortest_paths", "load_cached", "shortest_paths"]
 
 CACHE_FORMAT_VERSION = 1
 MEMORY_CACHE_SIZE = 8
+
+#: Largest graph (nodes) whose all-pairs matrices a solve computes and caches.  At
+#: 2000 nodes they take 48 MB and about a second on a sparse road-like graph, which
+#: the next missions on the graph get back at no cost; at 4000 nodes they already
+#: take 192 MB and about 6 s, against about 1 ms per single-source row.  Read at
+#: call time, so tests may monkeypatch it.
+ALL_PAIRS_MAX_NODES = 2000
+
+#: Matrix entries (rows x n) per Dijkstra call when the all-pairs matrices are computed
+#: under a deadline: it is checked between chunks, so they overrun it by one chunk at most.
+_CHUNK_ENTRIES = 1 << 20
 
 _memory: OrderedDict[str, ShortestPaths] = OrderedDict()
 _lock = threading.Lock()
 
 
-class ShortestPaths:
+class ShortestPaths(PathTable):
     """Distances and predecessors between every pair of node indices.
 
     ``dist[i, j]`` is the cost of a shortest path from ``i`` to ``j`` (``inf`` when
@@ -62,42 +86,20 @@ class ShortestPaths:
         """Number of nodes."""
         return int(self.dist.shape[0])
 
-    def reachable(self, i: int, j: int) -> bool:
-        """Whether node index ``j`` can be reached from ``i``."""
-        return bool(np.isfinite(self.dist[i, j]))
+    def row(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(dist[i], pred[i])``."""
+        return self.dist[i], self.pred[i]
 
-    def path(self, i: int, j: int) -> list[int]:
-        """Node indices of a shortest path ``i .. j`` inclusive (``[i]`` when ``i == j``).
+    def costs(self, sources: Sequence[int] | np.ndarray,
+              targets: Sequence[int] | np.ndarray) -> np.ndarray:
+        """``dist[np.ix_(sources, targets)]``."""
+        return self.dist[np.ix_(np.asarray(sources, dtype=np.int64),
+                                np.asarray(targets, dtype=np.int64))]
 
-        Raises ``ValueError`` when ``j`` cannot be reached from ``i``.
-        """
-        if i == j:
-            return [int(i)]
-        if not np.isfinite(self.dist[i, j]):
-            raise ValueError(f"node index {j} cannot be reached from node index {i}")
-        row = self.pred[i]
-        nodes = [int(j)]
-        current = int(j)
-        for _ in range(self.n):
-            current = int(row[current])
-            nodes.append(current)
-            if current == i:
-                nodes.reverse()
-                return nodes
-        raise RuntimeError(f"predecessor matrix has a cycle on the path {i} -> {j}")
-
-    def walk(self, sequence: Sequence[int]) -> list[int]:
-        """Concatenate shortest paths through ``sequence`` (junctions appear once).
-
-        This is how an order of mandatory nodes becomes a solution path (thesis
-        §3.3.4).  An empty sequence gives an empty walk.
-        """
-        if len(sequence) == 0:
-            return []
-        nodes = [int(sequence[0])]
-        for a, b in itertools.pairwise(sequence):
-            nodes.extend(self.path(int(a), int(b))[1:])
-        return nodes
+    def distances_to(self, targets: Sequence[int] | np.ndarray,
+                     deadline: Deadline | None = None) -> np.ndarray:
+        """``dist[:, targets]`` (a copy: ``n x len(targets)``)."""
+        return self.dist[:, np.asarray(targets, dtype=np.int64)]
 
     def walk_cost(self, sequence: Sequence[int]) -> float:
         """Summed shortest-path costs along ``sequence``."""
@@ -105,13 +107,41 @@ class ShortestPaths:
         return float(self.dist[seq[:-1], seq[1:]].sum()) if seq.size > 1 else 0.0
 
 
-def compute_shortest_paths(graph: Graph) -> ShortestPaths:
-    """Run all-pairs Dijkstra on ``graph`` (no caching)."""
-    if graph.n == 0:
+def compute_shortest_paths(graph: Graph, deadline: Deadline | None = None,
+                           known: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None,
+                           ) -> ShortestPaths:
+    """Run all-pairs Dijkstra on ``graph`` (no caching).
+
+    With a ``deadline`` the sources run in chunks and
+    :class:`~maneuver.problems.itinerary.path_table.OutOfTime` is raised between two
+    chunks once it has passed.  ``known`` maps sources to rows already computed
+    (``(dist, pred)``, e.g. a mission's terminals), which are copied, not rerun.
+    """
+    n = graph.n
+    if n == 0:
         return ShortestPaths(np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32),
                              graph.fingerprint())
-    dist, pred = dijkstra(graph.adjacency_matrix(), directed=True, return_predecessors=True)
-    return ShortestPaths(dist, pred.astype(np.int32, copy=False), graph.fingerprint())
+    matrix = graph.adjacency_matrix()
+    if deadline is None and not known:
+        dist, pred = dijkstra(matrix, directed=True, return_predecessors=True)
+        return ShortestPaths(dist, pred.astype(np.int32, copy=False), graph.fingerprint())
+    started = time.perf_counter()
+    dist = np.empty((n, n), dtype=np.float64)
+    pred = np.empty((n, n), dtype=np.int32)
+    todo = np.ones(n, dtype=bool)
+    for source, (dist_row, pred_row) in (known or {}).items():
+        dist[source] = dist_row
+        pred[source] = pred_row
+        todo[source] = False
+    sources = np.flatnonzero(todo)
+    chunk = max(1, _CHUNK_ENTRIES // n)
+    for begin in range(0, sources.size, chunk):
+        check_deadline(deadline, started, time.perf_counter())
+        rows = sources[begin:begin + chunk]
+        dist[rows], chunk_pred = dijkstra(matrix, directed=True, indices=rows,
+                                          return_predecessors=True)
+        pred[rows] = chunk_pred
+    return ShortestPaths(dist, pred, graph.fingerprint())
 
 
 def cache_file(graph: Graph, cache_dir: Path) -> Path:
@@ -160,31 +190,56 @@ def _save(path: Path, paths: ShortestPaths) -> None:
         raise
 
 
-def shortest_paths(graph: Graph, cache_dir: Path | str | None = None) -> ShortestPaths:
-    """All-pairs shortest paths of ``graph``, from the caches when possible.
-
-    Looks in memory (keyed by :meth:`Graph.fingerprint`), then in ``cache_dir`` when
-    given, and computes otherwise, filling both caches.  A cache file that fails
-    verification is recomputed and overwritten.
-    """
-    key = graph.fingerprint()
+def cached_shortest_paths(graph: Graph) -> ShortestPaths | None:
+    """The all-pairs matrices of ``graph`` if the memory cache holds them, else ``None``."""
     with _lock:
-        found = _memory.get(key)
+        found = _memory.get(graph.fingerprint())
         if found is not None:
-            _memory.move_to_end(key)
-    if found is None and cache_dir is not None:
-        found = _load(cache_file(graph, Path(cache_dir)), graph)
-    if found is None:
-        found = compute_shortest_paths(graph)
-        if cache_dir is not None:
-            _save(cache_file(graph, Path(cache_dir)), found)
-    elif cache_dir is not None and not cache_file(graph, Path(cache_dir)).exists():
-        _save(cache_file(graph, Path(cache_dir)), found)
+            _memory.move_to_end(graph.fingerprint())
+    return found
+
+
+def _remember(key: str, found: ShortestPaths) -> None:
     with _lock:
         _memory[key] = found
         _memory.move_to_end(key)
         while len(_memory) > MEMORY_CACHE_SIZE:
             _memory.popitem(last=False)
+
+
+def load_cached(graph: Graph, cache_dir: Path | str) -> ShortestPaths | None:
+    """The verified matrices of ``graph`` from ``cache_dir`` (kept in memory too), or
+    ``None`` when no valid file is there; computes nothing."""
+    found = _load(cache_file(graph, Path(cache_dir)), graph)
+    if found is not None:
+        _remember(graph.fingerprint(), found)
+    return found
+
+
+def shortest_paths(graph: Graph, cache_dir: Path | str | None = None,
+                   deadline: Deadline | None = None,
+                   known: Mapping[int, tuple[np.ndarray, np.ndarray]] | None = None,
+                   ) -> ShortestPaths:
+    """All-pairs shortest paths of ``graph``, from the caches when possible.
+
+    Looks in memory (keyed by :meth:`Graph.fingerprint`), then in ``cache_dir`` when
+    given, and computes otherwise (``deadline`` and ``known``: see
+    :func:`compute_shortest_paths`), filling both caches.  A cache file that fails
+    verification is recomputed and overwritten.  This needs ``12 n²`` bytes: a solve
+    calls it only up to :data:`ALL_PAIRS_MAX_NODES` nodes.
+    """
+    key = graph.fingerprint()
+    found = cached_shortest_paths(graph)
+    if found is None and cache_dir is not None:
+        found = _load(cache_file(graph, Path(cache_dir)), graph)
+    if found is None:
+        found = (compute_shortest_paths(graph) if deadline is None and not known
+                 else compute_shortest_paths(graph, deadline, known))
+        if cache_dir is not None:
+            _save(cache_file(graph, Path(cache_dir)), found)
+    elif cache_dir is not None and not cache_file(graph, Path(cache_dir)).exists():
+        _save(cache_file(graph, Path(cache_dir)), found)
+    _remember(key, found)
     return found
 
 

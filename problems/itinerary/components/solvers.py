@@ -14,10 +14,12 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from maneuver.problems.itinerary.model import Mission
+from maneuver.problems.itinerary.path_table import OutOfTime
 from maneuver.problems.itinerary.prepared import PreparedMission, prepare
 from maneuver.problems.itinerary.results import (
     infeasible_result,
     order_result,
+    out_of_time_result,
     path_result,
     unknown_result,
 )
@@ -40,7 +42,10 @@ class ItinerarySolver:
     def solve(self, mission: Mission, context: SolveContextLike) -> Result:
         if not isinstance(mission, Mission):
             raise TypeError(f"itinerary solvers take a Mission, not {type(mission).__name__}")
-        prepared = prepare(mission)
+        try:
+            prepared = prepare(mission, context.deadline)
+        except OutOfTime as stop:
+            return out_of_time_result(stop)
         if prepared.infeasible_reason is not None:
             return infeasible_result(prepared)
         if prepared.k == 0:
@@ -142,11 +147,19 @@ class AStarSolver(ItinerarySolver):
     def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
         graph = prepared.mission.graph
         mission = prepared.mission
-        outcome, seconds = timed(
-            astar_planning_domain, graph.out_indptr, graph.out_indices, graph.out_weights,
-            prepared.paths.dist, mission.start_index, mission.dest_index,
-            mission.required_indices, context.deadline, heuristic=self.config.heuristic)
-        stats = {**outcome.stats, "search_seconds": seconds}
+        started = time.perf_counter()
+        try:  # every node's cost to the terminals: O(n·k), no n x n matrix
+            to_targets = (prepared.paths.distances_to(prepared.terminals[1:], context.deadline)
+                          if self.config.heuristic == "mst" else None)
+        except OutOfTime as stop:
+            return unknown_result(prepared, {"search_seconds": time.perf_counter() - started},
+                                  str(stop))
+        outcome = astar_planning_domain(
+            graph.out_indptr, graph.out_indices, graph.out_weights, None,
+            mission.start_index, mission.dest_index, mission.required_indices,
+            context.deadline, heuristic=self.config.heuristic, to_targets=to_targets,
+            closure=prepared.costs)
+        stats = {**outcome.stats, "search_seconds": time.perf_counter() - started}
         if outcome.path is None:
             return unknown_result(prepared, stats,
                                   "the budget ran out before any solution was found")

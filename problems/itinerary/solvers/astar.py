@@ -9,8 +9,12 @@ its structure (thesis §3.3.5, Table 3.5: few hundred states at ``k = 12``).
 The heuristic is the thesis' MST bound on the shortest-path closure: ``MST(R)`` on
 ``min(dist, dist.T)`` + cheapest ``dist[u, R]`` + cheapest ``dist[R, dest]``; it is
 admissible (see :func:`~maneuver.problems.itinerary.solvers.bounds.mst_remaining`).
-The MST and the ``R -> dest`` part are memoized per ``R``, together with the
-``u -> R`` part for every ``u`` at once, so pricing a state is two list look-ups.
+It reads only the distances from every node to the mandatory nodes and the
+destination (``n x (k + 1)``), never an ``n x n`` matrix, so it runs on road-map
+graphs too.  The MST and the ``R -> dest`` part are memoized per ``R``, together
+with the ``u -> R`` part for every ``u`` at once, so pricing a state is two list
+look-ups; once those vectors would hold more than :data:`VECTOR_CACHE_ENTRIES`
+values (large graphs), the ``u -> R`` part of a new ``R`` is computed per state.
 States are integers ``R * n + u`` in a ``heapq``; a state whose ``g`` improves is
 pushed again even if already expanded (re-opening), so the result stays optimal
 should the heuristic be inconsistent (floating rounding is enough for that).
@@ -42,6 +46,9 @@ HEURISTICS = ("mst", "zero")
 
 _CHECK_EVERY = 256
 
+#: Heuristic values kept as per-``R`` vectors over all nodes (about 32 bytes each).
+VECTOR_CACHE_ENTRIES = 1 << 22
+
 
 @dataclass
 class AStarOutcome:
@@ -59,32 +66,63 @@ class AStarOutcome:
 
 
 class _MinimumSpanningTreeHeuristic:
-    """Per remaining set ``R``: the vector ``h(u, R)`` over all graph nodes ``u``."""
+    """Per remaining set ``R``: the vector ``h(u, R)`` over all graph nodes ``u``.
 
-    def __init__(self, dist: np.ndarray, mandatory: np.ndarray, dest: int) -> None:
-        self.dist = dist
-        self.mandatory = mandatory
-        self.dest = dest
-        self.symmetric = np.minimum(dist, dist.T)
+    ``costs`` is ``to_targets`` (``dest=None``): ``costs[u, c]`` is the cost from
+    ``u`` to ``mandatory[c]`` for ``c < k`` and to the destination for ``c = k``; or
+    the all-pairs matrix, with the destination's node index ``dest``.
+    """
+
+    def __init__(self, costs: np.ndarray, mandatory: np.ndarray,
+                 dest: int | None = None) -> None:
+        k = mandatory.size
+        to_targets = costs if dest is None else costs[:, [*mandatory.tolist(), dest]]
+        self.to_targets = to_targets
+        self.to_dest = to_targets[:, k]
+        between = to_targets[mandatory, :k]  # between[i, j] = dist[m_i, m_j]
+        self.symmetric = np.minimum(between, between.T)
+        self.mandatory_to_dest = to_targets[mandatory, k]
+        self.size = k
         # int64 bit masks while they fit (the fast path); Python ints above.
-        self.bits = (np.int64(1) << np.arange(mandatory.size, dtype=np.int64)
-                     if mandatory.size <= FAST_MASK_BITS else None)
-        self.cache: dict[int, list[float]] = {}
+        self.bits = (np.int64(1) << np.arange(k, dtype=np.int64)
+                     if k <= FAST_MASK_BITS else None)
+        self.cache: dict[int, list[float] | _LazyVector] = {}
+        self.room = VECTOR_CACHE_ENTRIES
 
-    def vector(self, remaining: int) -> list[float]:
+    def vector(self, remaining: int) -> list[float] | _LazyVector:
         cached = self.cache.get(remaining)
         if cached is not None:
             return cached
         if remaining == 0:
-            values = self.dist[:, self.dest]
+            values = self.to_dest
+            self.cache[remaining] = cached = values.tolist()
+            return cached
+        selected = (mask_indices(remaining, self.size) if self.bits is None
+                    else np.flatnonzero((remaining & self.bits) != 0))
+        tree = minimum_spanning_tree_weight(self.symmetric[np.ix_(selected, selected)])
+        constant = tree + self.mandatory_to_dest[selected].min()
+        if self.room >= self.to_dest.size:
+            self.room -= self.to_dest.size
+            values = self.to_targets[:, selected].min(axis=1) + constant
+            cached = values.tolist()
         else:
-            selected = (mask_indices(remaining, self.mandatory.size) if self.bits is None
-                        else (remaining & self.bits) != 0)
-            nodes = self.mandatory[selected]
-            tree = minimum_spanning_tree_weight(self.symmetric[np.ix_(nodes, nodes)])
-            values = self.dist[:, nodes].min(axis=1) + (tree + self.dist[nodes, self.dest].min())
-        cached = self.cache[remaining] = values.tolist()
+            cached = _LazyVector(self.to_targets, np.asarray(selected), constant)
+        self.cache[remaining] = cached
         return cached
+
+
+class _LazyVector:
+    """``h(u, R)`` for one ``R``, computed for the nodes actually priced (large graphs)."""
+
+    __slots__ = ("columns", "constant", "to_targets")
+
+    def __init__(self, to_targets: np.ndarray, columns: np.ndarray, constant: float) -> None:
+        self.to_targets = to_targets
+        self.columns = columns
+        self.constant = constant
+
+    def __getitem__(self, u: int) -> float:
+        return float(self.to_targets[u, self.columns].min() + self.constant)
 
 
 class _ZeroHeuristic:
@@ -118,11 +156,11 @@ def _shortest_walk(adjacency: list[list[tuple[int, float]]], source: int,
     return walk[::-1]
 
 
-def _fallback_walk(adjacency: list[list[tuple[int, float]]], dist: np.ndarray, start: int,
+def _fallback_walk(adjacency: list[list[tuple[int, float]]], closure: np.ndarray, start: int,
                    dest: int, mandatory: np.ndarray) -> list[int]:
     """Nearest neighbour + 2-opt order on the closure, expanded into graph walks."""
     terminals = np.concatenate(([start], mandatory, [dest])).astype(np.intp)
-    order = nearest_neighbour_two_opt(dist[np.ix_(terminals, terminals)]).order
+    order = nearest_neighbour_two_opt(closure).order
     stops = [start, *(int(terminals[t]) for t in order), dest]
     walk = [start]
     for source, target in itertools.pairwise(stops):
@@ -138,22 +176,35 @@ def _walk_cost(adjacency: list[list[tuple[int, float]]], walk: Sequence[int]) ->
 
 
 def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
-                          out_weights: np.ndarray, dist: np.ndarray, start: int, dest: int,
-                          mandatory: np.ndarray, deadline: Deadline,
-                          heuristic: str = "mst") -> AStarOutcome:
+                          out_weights: np.ndarray, dist: np.ndarray | None, start: int,
+                          dest: int, mandatory: np.ndarray, deadline: Deadline,
+                          heuristic: str = "mst", *, to_targets: np.ndarray | None = None,
+                          closure: np.ndarray | None = None) -> AStarOutcome:
     """Optimal walk ``start -> dest`` through all ``mandatory`` nodes by forward A*.
 
     The graph is given by its out-arcs in CSR form (``out_indices[out_indptr[u]:
-    out_indptr[u + 1]]`` are ``u``'s successors, ``out_weights`` their costs);
-    ``dist`` is the all-pairs shortest-path matrix, used by the heuristic only.
-    ``mandatory`` excludes ``start`` and ``dest``.  ``heuristic="zero"`` is plain
-    uniform-cost search.  On budget exhaustion the nearest-neighbour + 2-opt walk
-    is returned unproven, with the least ``f`` still open as ``bound``.
+    out_indptr[u + 1]]`` are ``u``'s successors, ``out_weights`` their costs).
+    Shortest-path costs come either as ``dist``, the all-pairs ``n x n`` matrix, or,
+    with ``dist=None``, as ``to_targets`` (``n x (k + 1)``: column ``c`` the cost
+    from every node to ``mandatory[c]``, the last column to ``dest``; needed by
+    ``heuristic="mst"`` only) and ``closure`` (the ``(k + 2) x (k + 2)`` terminal
+    matrix on ``[start, *mandatory, dest]``, for the budget fallback); they serve
+    the heuristic and the fallback only.  ``mandatory`` excludes ``start`` and
+    ``dest``.  ``heuristic="zero"`` is plain uniform-cost search.  On budget
+    exhaustion the nearest-neighbour + 2-opt walk is returned unproven, with the
+    least ``f`` still open as ``bound``.
     """
     if heuristic not in HEURISTICS:
         raise ValueError(f"unknown heuristic {heuristic!r}; known: {list(HEURISTICS)}")
-    n = int(dist.shape[0])
+    n = int(np.asarray(out_indptr).size - 1)
     mandatory = np.asarray(mandatory, dtype=np.intp)
+    if dist is not None:
+        dist = np.asarray(dist, np.float64)
+        terminals = np.concatenate(([start], mandatory, [dest])).astype(np.intp)
+        to_targets = dist[:, terminals[1:]]
+        closure = dist[np.ix_(terminals, terminals)]
+    elif closure is None or (heuristic == "mst" and to_targets is None):
+        raise ValueError("give dist, or closure (and to_targets for the mst heuristic)")
     indptr = np.asarray(out_indptr).tolist()
     heads = np.asarray(out_indices).tolist()
     weights = np.asarray(out_weights, dtype=np.float64).tolist()
@@ -162,7 +213,7 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     bit_of = [0] * n
     for index, node in enumerate(mandatory.tolist()):
         bit_of[node] = 1 << index
-    estimate = (_MinimumSpanningTreeHeuristic(np.asarray(dist, np.float64), mandatory, dest)
+    estimate = (_MinimumSpanningTreeHeuristic(np.asarray(to_targets, np.float64), mandatory)
                 if heuristic == "mst" else _ZeroHeuristic(n))
 
     first = ((1 << mandatory.size) - 1) * n + start
@@ -218,7 +269,7 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     while heap and -heap[0][1] > best_g[heap[0][2]]:
         heapq.heappop(heap)
     bound = heap[0][0] if heap else root_h
-    path = _fallback_walk(adjacency, dist, start, dest, mandatory)
+    path = _fallback_walk(adjacency, np.asarray(closure, np.float64), start, dest, mandatory)
     cost = _walk_cost(adjacency, path)
     return AStarOutcome(path, cost, False, min(max(bound, root_h), cost), stats)
 

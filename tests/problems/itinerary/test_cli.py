@@ -104,6 +104,17 @@ def test_generate_refuses_an_output_under_a_file_in_one_line(tmp_path):
     assert blocker.read_text() == "not a folder"
 
 
+def test_a_cache_dir_that_is_a_file_is_one_line(tmp_path, mission_file):
+    blocker = tmp_path / "cache"
+    blocker.write_text("a file")
+    done = subprocess.run([sys.executable, "-m", "maneuver.cli.main", "solve", str(mission_file)],
+                          capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MANEUVER_CACHE_DIR": str(blocker)})
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.count("\n") == 1 and "$MANEUVER_CACHE_DIR" in done.stderr
+    assert blocker.read_text() == "a file"
+
+
 def test_directed_terrain_graph_is_refused(tmp_path):
     done = run("generate", "itinerary", "graph", "--kind", "terrain", "--nodes", "8",
                "--directed", "-o", str(tmp_path / "g.json"))

@@ -1,0 +1,69 @@
+"""Which shortest-path table a mission's solve uses, within its budget (thesis §3.3.4).
+
+Only the terminals' rows are needed to solve a mission.  On a small graph the
+all-pairs matrices pay for themselves (they are cached in memory and on disk, and
+every later mission on the graph reads them for free), so up to
+:data:`~maneuver.problems.itinerary.shortest_paths.ALL_PAIRS_MAX_NODES` nodes they
+are used:
+
+1. already in memory (any size: the generators may have computed them) -> used;
+2. small graph and a valid file in ``MANEUVER_CACHE_DIR`` -> loaded;
+3. small graph and no time limit -> computed and cached (as before any budget);
+4. otherwise the terminals' rows run first, one Dijkstra each under the deadline
+   (rows memoized from earlier missions are not rerun).  On a small graph the
+   remaining rows follow when the time they will take (estimated from the
+   terminals' fresh runs) is at most half of what is left of the budget, and they
+   get at most that half; the all-pairs matrices are then cached.  Else the solve
+   goes on with the terminals' rows alone and a later mission with more time
+   computes them.
+
+The answers are the same either way: every row comes from the same Dijkstra run.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from maneuver.budget import Budget, Deadline
+from maneuver.problems.itinerary import shortest_paths as all_pairs
+from maneuver.problems.itinerary.model import Mission
+from maneuver.problems.itinerary.path_table import OutOfTime, PathTable
+from maneuver.problems.itinerary.reduction import terminal_nodes
+from maneuver.problems.itinerary.terminal_paths import TerminalPaths
+
+#: Share of the remaining budget the rest of the all-pairs rows may take on a small graph.
+ALL_PAIRS_BUDGET_SHARE = 0.5
+
+
+def mission_paths(mission: Mission, deadline: Deadline | None = None,
+                  cache_dir: Path | str | None = None) -> PathTable:
+    """The shortest-path table for ``mission`` (see the module docstring).
+
+    Raises :class:`~maneuver.problems.itinerary.path_table.OutOfTime` when the
+    deadline passes before the terminals' rows are all computed.
+    """
+    graph = mission.graph
+    found = all_pairs.cached_shortest_paths(graph)
+    if found is not None:
+        return found
+    small = graph.n <= all_pairs.ALL_PAIRS_MAX_NODES
+    if small and cache_dir is not None:
+        loaded = all_pairs.load_cached(graph, Path(cache_dir))
+        if loaded is not None:
+            return loaded
+    if small and (deadline is None or math.isinf(deadline.remaining())):
+        return all_pairs.shortest_paths(graph, cache_dir=cache_dir)
+    table = TerminalPaths(graph)
+    table.compute(terminal_nodes(mission).tolist(), deadline)
+    if not small or deadline is None or table.runs == 0:
+        return table  # large graph, or no measured run to estimate the rest from
+    left = ALL_PAIRS_BUDGET_SHARE * deadline.remaining()
+    if left <= 0 or table.run_seconds / table.runs * (graph.n - len(table.sources)) > left:
+        return table
+    try:
+        return all_pairs.shortest_paths(graph, cache_dir=cache_dir,
+                                        deadline=Budget(time_limit=left).start(),
+                                        known=table.forward_rows())
+    except OutOfTime:
+        return table  # the estimate was off: half the budget is left for the search

@@ -1,0 +1,193 @@
+"""Single-source shortest paths for the terminals of a mission (road-map graphs).
+
+A solve reads shortest paths only from its terminals (start, mandatory nodes,
+destination; thesis §3.3.4), so on a graph too large for the all-pairs matrices
+(:data:`~maneuver.problems.itinerary.shortest_paths.ALL_PAIRS_MAX_NODES`) a mission
+gets one Dijkstra run per terminal: ``O(k·m log n)`` time and ``12 n`` bytes per
+terminal instead of ``12 n²``.  A* also needs the distances from every node to the
+terminals: the forward rows transposed on an undirected graph, one Dijkstra run per
+terminal on the reversed graph for a directed one.
+
+Rows are memoized per ``(graph fingerprint, direction, source)`` in an in-memory LRU
+bounded by bytes (:data:`ROW_CACHE_BYTES`), so the next mission on the same graph
+reruns only the terminals it does not share with the previous ones.  Runs go one
+source at a time and stop between two of them once the solve's deadline has passed
+(:class:`~maneuver.problems.itinerary.path_table.OutOfTime`).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import scipy.sparse
+from scipy.sparse.csgraph import dijkstra
+
+from maneuver.budget import Deadline
+from maneuver.problems.itinerary.model import Graph
+from maneuver.problems.itinerary.path_table import PathTable, check_deadline
+
+__all__ = ["ROW_CACHE_BYTES", "TerminalPaths", "clear_row_cache"]
+
+#: Bytes of rows the in-memory cache keeps across missions (least recently used
+#: dropped first): about 100 forward rows of a 200 000-node graph.
+ROW_CACHE_BYTES = 256 * 2**20
+
+_FORWARD, _BACKWARD = "forward", "backward"
+
+_rows: OrderedDict[tuple[str, str, int], tuple[np.ndarray, np.ndarray | None]] = OrderedDict()
+_row_bytes = 0
+_lock = threading.Lock()
+
+
+def _cached(key: tuple[str, str, int]) -> tuple[np.ndarray, np.ndarray | None] | None:
+    with _lock:
+        found = _rows.get(key)
+        if found is not None:
+            _rows.move_to_end(key)
+        return found
+
+
+def _store(key: tuple[str, str, int], value: tuple[np.ndarray, np.ndarray | None]) -> None:
+    global _row_bytes
+    size = sum(a.nbytes for a in value if a is not None)
+    with _lock:
+        if key in _rows:
+            return
+        _rows[key] = value
+        _row_bytes += size
+        while _row_bytes > ROW_CACHE_BYTES and len(_rows) > 1:
+            _, dropped = _rows.popitem(last=False)
+            _row_bytes -= sum(a.nbytes for a in dropped if a is not None)
+
+
+def clear_row_cache() -> None:
+    """Forget every memoized row (tests, or to free memory)."""
+    global _row_bytes
+    with _lock:
+        _rows.clear()
+        _row_bytes = 0
+
+
+def _readonly(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+class TerminalPaths(PathTable):
+    """Shortest paths from a few sources of one graph, computed on demand.
+
+    :meth:`compute` runs the sources a mission needs under its deadline; any other
+    read (:meth:`row` of a new source) runs Dijkstra from that source then, without
+    a deadline.  No array held here is larger than ``n`` (one row per source).
+    """
+
+    __slots__ = ("_backward", "_forward", "_matrices", "fingerprint", "graph", "run_seconds",
+                 "runs")
+
+    def __init__(self, graph: Graph) -> None:
+        self.graph = graph
+        self.fingerprint = graph.fingerprint()
+        self._forward: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._backward: dict[int, np.ndarray] = {}
+        self._matrices: dict[str, scipy.sparse.csr_array] = {}
+        self.runs = 0
+        """Dijkstra runs this table made (rows found in the memo excluded)."""
+        self.run_seconds = 0.0
+        """Seconds those runs took."""
+
+    @property
+    def n(self) -> int:
+        """Number of nodes."""
+        return self.graph.n
+
+    @property
+    def sources(self) -> tuple[int, ...]:
+        """Node indices whose forward rows this table holds."""
+        return tuple(self._forward)
+
+    def forward_rows(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Source -> ``(dist, pred)`` rows held (the all-pairs computation reuses them)."""
+        return dict(self._forward)
+
+    def arrays(self) -> Iterable[np.ndarray]:
+        """Every array this table holds (to check its memory)."""
+        for dist, pred in self._forward.values():
+            yield dist
+            yield pred
+        yield from self._backward.values()
+
+    def _matrix(self, direction: str) -> scipy.sparse.csr_array:
+        matrix = self._matrices.get(direction)
+        if matrix is None:
+            matrix = self.graph.adjacency_matrix()
+            if direction == _BACKWARD:
+                # explicit zeros (zero-weight arcs) survive the transpose: csgraph keeps them
+                matrix = scipy.sparse.csr_array(matrix.T)
+            self._matrices[direction] = matrix
+        return matrix
+
+    def _run(self, source: int, direction: str) -> tuple[np.ndarray, np.ndarray | None]:
+        key = (self.fingerprint, direction, int(source))
+        found = _cached(key)
+        if found is None:
+            started = time.perf_counter()
+            if direction == _FORWARD:
+                dist, pred = dijkstra(self._matrix(direction), directed=True, indices=[source],
+                                      return_predecessors=True)
+                found = (_readonly(dist[0]), _readonly(pred[0].astype(np.int32, copy=False)))
+            else:
+                dist = dijkstra(self._matrix(direction), directed=True, indices=[source])
+                found = (_readonly(dist[0]), None)
+            _store(key, found)
+            self.runs += 1
+            self.run_seconds += time.perf_counter() - started
+        return found
+
+    def compute(self, sources: Iterable[int], deadline: Deadline | None = None) -> None:
+        """Forward rows of ``sources``, one Dijkstra run each, stopping between two runs
+        once ``deadline`` has passed (:class:`OutOfTime`)."""
+        started = time.perf_counter()
+        for source in dict.fromkeys(int(s) for s in sources):
+            if source in self._forward:
+                continue
+            if _cached((self.fingerprint, _FORWARD, source)) is None:
+                check_deadline(deadline, started, time.perf_counter())
+            dist, pred = self._run(source, _FORWARD)
+            assert pred is not None
+            self._forward[source] = (dist, pred)
+
+    def row(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(dist, pred)`` from node index ``i`` (computed now if not held)."""
+        found = self._forward.get(int(i))
+        if found is None:
+            self.compute([i])
+            found = self._forward[int(i)]
+        return found
+
+    def distances_to(self, targets: Sequence[int] | np.ndarray,
+                     deadline: Deadline | None = None) -> np.ndarray:
+        """``n x len(targets)`` costs from every node to each target.
+
+        Undirected: the targets' forward rows (a path reversed costs the same).
+        Directed: one Dijkstra run per target on the reversed graph, under ``deadline``.
+        """
+        targets = [int(t) for t in np.asarray(targets, dtype=np.int64).tolist()]
+        if not self.graph.directed:
+            self.compute(targets, deadline)
+            columns = [self._forward[t][0] for t in targets]
+        else:
+            started = time.perf_counter()
+            for target in dict.fromkeys(targets):
+                if target not in self._backward:
+                    if _cached((self.fingerprint, _BACKWARD, target)) is None:
+                        check_deadline(deadline, started, time.perf_counter(),
+                                       "distances to the terminals")
+                    self._backward[target] = self._run(target, _BACKWARD)[0]
+            columns = [self._backward[t] for t in targets]
+        if not columns:
+            return np.zeros((self.n, 0))
+        return np.stack(columns, axis=1)
