@@ -128,6 +128,7 @@ class TreeSearchSolver:
             stats["validated_realizations"] = report.checked
             stats["validation_exhaustive"] = report.exhaustive
             stats["validation_stopped_by_deadline"] = report.stopped_by_deadline
+            stats["validation_executor_replays"] = report.executor_replays
             if report.failures:
                 durations, violations = report.failures[0]
                 status = DtnuStatus.UNKNOWN

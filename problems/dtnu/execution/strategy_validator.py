@@ -17,14 +17,25 @@ points where a strategy can break:
    others at random); then random walks over critical durations and random exact
    draws (fractions) inside the intervals, all from a seeded generator.
 
-Every realization is replayed by :func:`~maneuver.problems.dtnu.execution.controller.simulate`,
-which knows nothing of the search; a failure is returned with the durations that
-reproduce it through :func:`~maneuver.problems.dtnu.execution.controller.execute`.
+Every realization is replayed by the agent of
+:mod:`~maneuver.problems.dtnu.execution.replay`, which mirrors
+:func:`~maneuver.problems.dtnu.execution.controller.simulate` on integer times (a
+common scale of every number involved) and can be forked where nature chooses: the
+game tree of phase 2 is walked depth first, each leaf continuing from the state of
+its parent's choice instead of being replayed from the root, and each constraint is
+checked once, when its last timepoint gets its time.  Neither knows anything of the
+search.  Every failing realization (and a few passing ones, :data:`SPOT_CHECK_EVERY`)
+is replayed again by ``simulate``, whose sentences and verdict are the ones
+reported; a failure is returned with the durations that reproduce it through
+:func:`~maneuver.problems.dtnu.execution.controller.execute`.  The realizations, their
+order and the report are those of ``simulate`` replaying every one from scratch
+(``validate_strategy(..., reference=True)``; the tests compare both).
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 import random
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -33,10 +44,18 @@ from fractions import Fraction
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.temporal.time_values import Time, is_finite
 from maneuver.problems.dtnu.execution.controller import in_link, simulate
+from maneuver.problems.dtnu.execution.replay import Compiled, Inexact, Number, Replay, supported
 from maneuver.problems.dtnu.model import DTNU, ContingencyLink
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 Durations = dict[str, Time]
+
+RANDOM_DENOMINATORS = (7, 60, 1000, 997 * 991)
+"""The denominators of :meth:`CriticalDurations.random_duration`."""
+
+SPOT_CHECK_EVERY = 512
+"""Besides every failure, the executor replays again the passing realizations numbered
+1, 2, 4, 8, ... and every 512th: a cheap, permanent cross-check of the fast replay."""
 
 
 @dataclass
@@ -48,12 +67,15 @@ class ValidationReport:
     ``exhaustive`` says the critical-duration game tree was enumerated completely:
     every critical duration of every link in every reachable combination.  It is
     the strongest evidence this module gives, not a proof over the continuum.
+    ``executor_replays`` counts the realizations the executor itself replayed again
+    (every failure and the spot checks of the fast replay).
     """
 
     checked: int
     failures: list[tuple[Durations, list[str]]] = field(default_factory=list)
     exhaustive: bool = False
     stopped_by_deadline: bool = False
+    executor_replays: int = 0
 
     @property
     def ok(self) -> bool:
@@ -186,16 +208,39 @@ class CriticalDurations:
         low, high = rng.choice(link.intervals)
         low_value = Fraction(low)
         high_value = Fraction(high) if is_finite(high) else low_value + self.far
-        denominator = rng.choice((7, 60, 1000, 997 * 991))
+        denominator = rng.choice(RANDOM_DENOMINATORS)
         return low_value + (high_value - low_value) * Fraction(rng.randint(0, denominator),
                                                                denominator)
+
+
+def common_scale(dtnu: DTNU, critical: CriticalDurations) -> int:
+    """An integer ``D`` such that nearly every time a replay meets is a multiple of
+    ``1 / D``: the denominators of every number of the DTNU and the strategy, the
+    interval midpoints and ``epsilon``, times the denominators of the random draws
+    (a draw divides an interval of the links into 7, 60... parts) and ``1024**3`` for
+    the finer ``epsilon`` of :meth:`CriticalDurations.candidates` (three levels of it).
+    A time that still falls between raises :class:`Inexact` and the validation runs
+    again on fractions, so the scale only decides speed, never a verdict."""
+    scale = 2
+    numbers: list[Fraction] = [*critical.fixed, critical.epsilon, critical.far]
+    for values in (*critical.offsets.values(), *critical.absolute.values()):
+        numbers.extend(values)
+    for link in dtnu.links:
+        numbers.extend(critical.interval_points(link))
+    for constraint in dtnu.constraints:
+        for conjunct in constraint.conjuncts:
+            numbers.extend(b for b in (conjunct.lower, conjunct.upper) if is_finite(b))
+    for number in numbers:
+        scale = math.lcm(scale, Fraction(number).denominator)
+    return scale * math.lcm(*RANDOM_DENOMINATORS) * 1024**3
 
 
 class _Validation:
     """Replays realizations, remembering those already seen and the failures."""
 
     def __init__(self, dtnu: DTNU, strategy: StrategyNode, max_failures: int,
-                 deadline: Deadline | None = None, minimum: int = 0) -> None:
+                 deadline: Deadline | None = None, minimum: int = 0,
+                 reference: bool = False, scaled: bool = True) -> None:
         self.dtnu = dtnu
         self.strategy = strategy
         self.max_failures = max_failures
@@ -203,9 +248,57 @@ class _Validation:
         self.minimum = minimum
         self.stopped_by_deadline = False
         self.critical = CriticalDurations(dtnu, strategy)
-        self.seen: set[tuple[Fraction, ...]] = set()
+        self.compiled: Compiled | None = None
+        if not reference and supported(dtnu):
+            scale = common_scale(dtnu, self.critical) if scaled else None
+            self.compiled = Compiled(dtnu, strategy, scale)
+        self.scaled_candidates: dict[tuple[str, Number, tuple[tuple[str, Number], ...]],
+                                     list[Number]] = {}
+        self.random_bounds: dict[str, list[tuple[Number, Number]]] = {}
+        self.seen: set[tuple[tuple[str, Number], ...]] = set()
         self.checked = 0
+        self.executor_replays = 0
         self.failures: list[tuple[Durations, list[str]]] = []
+
+    def candidates(self, link: ContingencyLink, activation: Number,
+                   known: Mapping[str, Number]) -> list[Number]:
+        """:meth:`CriticalDurations.candidates` in the units of the replay (cached)."""
+        compiled = self.compiled
+        if compiled is None or compiled.scale is None:
+            return self.critical.candidates(link, activation, known)
+        u = link.uncontrollable
+        partners = self.critical.partners.get(u, {})
+        anchored = tuple(sorted((w, known[w]) for w in partners if w in known))
+        key = (u, activation, anchored)
+        found = self.scaled_candidates.get(key)
+        if found is None:
+            fraction = compiled.fraction
+            found = [compiled.exact(d) for d in self.critical.candidates(
+                link, fraction(activation), {w: fraction(t) for w, t in anchored})]
+            self.scaled_candidates[key] = found
+        return found
+
+    def random_duration(self, link: ContingencyLink, rng: random.Random) -> Number:
+        """:meth:`CriticalDurations.random_duration` in the units of the replay."""
+        compiled = self.compiled
+        if compiled is None or compiled.scale is None:
+            return self.critical.random_duration(link, rng)
+        bounds = self.random_bounds.get(link.uncontrollable)
+        if bounds is None:
+            far = compiled.exact(self.critical.far)
+            bounds = []
+            for low, high in link.intervals:
+                low_units = compiled.exact(low)
+                bounds.append((low_units, compiled.exact(high) if is_finite(high)
+                               else low_units + far))
+            self.random_bounds[link.uncontrollable] = bounds
+        # the same draws from ``rng`` as CriticalDurations.random_duration, on integers
+        low, high = rng.choice(bounds)
+        denominator = rng.choice(RANDOM_DENOMINATORS)
+        units, rest = divmod((high - low) * rng.randint(0, denominator), denominator)
+        if rest:
+            raise Inexact(f"a random draw in {link.uncontrollable}'s link")
+        return low + units
 
     @property
     def full(self) -> bool:
@@ -221,19 +314,60 @@ class _Validation:
     def replay(self, choose: Callable[[ContingencyLink, Fraction, Mapping[str, Fraction]],
                                       Fraction]) -> bool:
         """Run once with ``choose``; True when the realization was new."""
+        if self.compiled is None:
+            return self._replay_reference(choose)
+        run = self.compiled.start()
+        question = run.question()
+        while question is not None:
+            link, activation = question
+            run.answer(choose(link, activation, run.known))
+            question = run.question()
+        return self._record(run)
+
+    def _record(self, run: Replay) -> bool:
+        """Count a finished fast replay; a failure (and a few passes) is replayed again by
+        the executor, whose verdict and sentences are the ones reported."""
+        key = run.choices
+        if key in self.seen:
+            return False
+        self.seen.add(key)
+        self.checked += 1
+        checked = self.checked
+        if run.failed or checked & (checked - 1) == 0 or checked % SPOT_CHECK_EVERY == 0:
+            fraction = run.compiled.fraction
+            chosen = {u: fraction(d) for u, d in key}
+            durations: Durations = {
+                link.uncontrollable: chosen.get(link.uncontrollable,
+                                                Fraction(link.intervals[0][0]))
+                for link in self.dtnu.links}
+            violations = simulate(self.dtnu, self.strategy,
+                                  lambda link, _a, _k: chosen[link.uncontrollable]).violations
+            self.executor_replays += 1
+            if run.failed and not violations:
+                violations = ["the fast replay failed this realization but the executor "
+                              "passed it (a bug of the replay: rejected to stay sound)"]
+            if violations:
+                self.failures.append((durations, violations))
+        return True
+
+    def _replay_reference(self, choose: Callable[[ContingencyLink, Fraction,
+                                                  Mapping[str, Fraction]], Fraction]) -> bool:
+        """Run once with ``choose`` through the executor itself (the reference path)."""
         chosen: dict[str, Fraction] = {}
+        order: list[tuple[str, Fraction]] = []
 
         def record(link: ContingencyLink, activation: Fraction,
                    known: Mapping[str, Fraction]) -> Fraction:
             duration = choose(link, activation, known)
             chosen[link.uncontrollable] = duration
+            order.append((link.uncontrollable, duration))
             return duration
 
         execution = simulate(self.dtnu, self.strategy, record)
         durations: Durations = {
             link.uncontrollable: chosen.get(link.uncontrollable, Fraction(link.intervals[0][0]))
             for link in self.dtnu.links}
-        key = tuple(durations[u] for u in sorted(durations))
+        key = tuple(order)
         if key in self.seen:
             return False
         self.seen.add(key)
@@ -243,6 +377,8 @@ class _Validation:
         return True
 
     def fixed_durations(self, durations: Mapping[str, Fraction]) -> bool:
+        if self.compiled is not None:
+            durations = {u: self.compiled.exact(d) for u, d in durations.items()}
         return self.replay(lambda link, _a, _k: durations[link.uncontrollable])
 
     def interval_end_products(self, cap: int) -> None:
@@ -260,7 +396,46 @@ class _Validation:
             self.fixed_durations(dict(zip(names, combination, strict=True)))
 
     def critical_tree(self, cap: int) -> bool:
-        """Phase 2: depth-first over critical durations; True when it ran to the end."""
+        """Phase 2: depth-first over critical durations; True when it ran to the end.
+
+        The leaves come in the order of the reference enumeration below (the last
+        choice varies fastest) and at most ``cap`` of them are replayed; the fast path
+        forks the replay at each choice instead of replaying every leaf from the root.
+        """
+        if self.compiled is None:
+            return self._critical_tree_reference(cap)
+        if cap <= 0 or self.full:
+            return False
+        candidates = self.candidates
+        frames: list[list] = []  # per choice: [replay stopped there, candidates, next index]
+        run = self.compiled.start()
+        leaves = 0
+        while True:
+            question = run.question()
+            if question is not None:
+                link, activation = question
+                options = candidates(link, activation, run.known)
+                frames.append([run, options, 1])
+                child = run.fork() if len(options) > 1 else run
+                child.answer(options[0])
+                run = child
+                continue
+            self._record(run)
+            leaves += 1
+            while frames and frames[-1][2] >= len(frames[-1][1]):
+                frames.pop()
+            if not frames:
+                return True
+            if leaves >= cap or self.full:
+                return False
+            frame = frames[-1]
+            parent, options, index = frame
+            frame[2] += 1
+            run = parent.fork() if index + 1 < len(options) else parent
+            run.answer(options[index])
+
+    def _critical_tree_reference(self, cap: int) -> bool:
+        """Phase 2 replaying every leaf from the root through the executor."""
         stack: list[list[int]] = []  # per decision: [index chosen, number of candidates]
         runs = 0
         while runs < cap and not self.full:
@@ -306,7 +481,7 @@ class _Validation:
 
         def choose(link: ContingencyLink, activation: Fraction,
                    known: Mapping[str, Fraction]) -> Fraction:
-            options = self.critical.candidates(link, activation, known)
+            options = self.candidates(link, activation, known)
             if link.uncontrollable != name:
                 return rng.choice(options)
             exhausted[0] = index + 1 >= len(options)
@@ -320,20 +495,20 @@ class _Validation:
             if self.full:
                 return
             self.replay(lambda link, activation, known:
-                        rng.choice(self.critical.candidates(link, activation, known)))
+                        rng.choice(self.candidates(link, activation, known)))
 
     def random_draws(self, count: int, rng: random.Random) -> None:
         """Phase 3c: exact random durations inside the intervals."""
         for _ in range(count):
             if self.full:
                 return
-            self.replay(lambda link, _a, _k: self.critical.random_duration(link, rng))
+            self.replay(lambda link, _a, _k: self.random_duration(link, rng))
 
 
 def validate_strategy(dtnu: DTNU, strategy: StrategyNode, *, samples: int = 200,
                       seed: int | None = 0, exhaustive_limit: int = 4096,
                       max_failures: int = 20, deadline: Deadline | None = None,
-                      minimum: int = 64) -> ValidationReport:
+                      minimum: int = 64, reference: bool = False) -> ValidationReport:
     """Replay ``strategy`` on the realizations described in the module docstring.
 
     ``samples`` random walks over critical durations and as many uniform exact
@@ -343,8 +518,29 @@ def validate_strategy(dtnu: DTNU, strategy: StrategyNode, *, samples: int = 200,
     search stops early once ``max_failures`` failing realizations are found, or once
     ``deadline`` has passed and at least ``minimum`` realizations were replayed
     (``stopped_by_deadline`` in the report).
+
+    The realizations are replayed by the forkable replay of
+    :mod:`~maneuver.problems.dtnu.execution.replay` (exact integer times on a common
+    scale, the game tree shared between its leaves); every failure it finds, and the
+    passing realizations numbered by :data:`SPOT_CHECK_EVERY`, are replayed again by
+    :func:`~maneuver.problems.dtnu.execution.controller.simulate`, whose verdict is
+    the one reported.  ``reference=True`` replays every realization with ``simulate``
+    alone (the same realizations, in the same order: the tests compare both).
     """
-    validation = _Validation(dtnu, strategy, max_failures, deadline, minimum)
+    if not reference:
+        try:
+            return _validate(dtnu, strategy, samples, seed, exhaustive_limit,
+                             _Validation(dtnu, strategy, max_failures, deadline, minimum))
+        except Inexact:
+            pass  # a time finer than the common scale: the same replays on fractions
+    return _validate(dtnu, strategy, samples, seed, exhaustive_limit,
+                     _Validation(dtnu, strategy, max_failures, deadline, minimum,
+                                 reference=reference, scaled=False))
+
+
+def _validate(dtnu: DTNU, strategy: StrategyNode, samples: int, seed: int | None,
+              exhaustive_limit: int, validation: _Validation) -> ValidationReport:
+    """The phases of the module docstring, in order."""
     validation.interval_end_products(exhaustive_limit)
     exhaustive = validation.critical_tree(exhaustive_limit)
     rng = random.Random(seed)
@@ -354,4 +550,5 @@ def validate_strategy(dtnu: DTNU, strategy: StrategyNode, *, samples: int = 200,
     validation.random_draws(samples, rng)
     return ValidationReport(checked=validation.checked, failures=validation.failures,
                             exhaustive=exhaustive and not validation.full,
-                            stopped_by_deadline=validation.stopped_by_deadline)
+                            stopped_by_deadline=validation.stopped_by_deadline,
+                            executor_replays=validation.executor_replays)

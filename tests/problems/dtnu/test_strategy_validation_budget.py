@@ -10,10 +10,16 @@ from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.stack import load_stack
 
 
-def test_a_tight_budget_stops_validation_after_the_minimum(pm):
+def test_a_tight_budget_stops_validation_after_the_minimum(pm, tmp_path):
+    """10,000 random walks and as many draws on 20 pairs take seconds: half a second of
+    budget stops them (after the minimum of 64 realizations)."""
     dtnu = perroquet(20, 10, 25, 65, 40, 40)
-    stack = load_stack("dtnu/ts", host=pm)
-    result = stack.solve(dtnu, Budget(time_limit=1.0))
+    path = tmp_path / "stack.toml"
+    path.write_text('problem = "dtnu"\n[solver]\nname = "rtdc"\nvalidation_samples = 10000\n'
+                    'validation_grace = 0.001\n[backend]\nname = "dtn_auto"\n',
+                    encoding="utf-8")
+    stack = load_stack(path, host=pm)
+    result = stack.solve(dtnu, Budget(time_limit=0.5))
     assert result.status == DtnuStatus.CONTROLLABLE
     stats = result.stats
     assert stats["validation_stopped_by_deadline"] is True
