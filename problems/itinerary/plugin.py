@@ -15,6 +15,7 @@ from maneuver.specs import (
     BoundSpec,
     HeuristicSpec,
     Lazy,
+    ModelSpec,
     NoOptions,
     ProblemSpec,
     SolverSpec,
@@ -51,6 +52,7 @@ PUBLIC_MODULES = (
     "results",
     "solvers",
     "components",
+    "learning",
 )
 
 
@@ -130,6 +132,28 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
                       factory=_ref("components.heuristics:NearestNeighbourTwoOpt"),
                       config=_ref("components.heuristics:LocalSearchOptions"), applies_to=ONLY,
                       summary="nearest neighbour order improved by 2-opt and or-opt"),
+    ]
+
+
+MODELS = "learning.models"
+#: The option class of every model component (checkpoint, device, strict).
+MODEL_OPTIONS = lazy("maneuver.plugins.learning.models:ModelOptions")
+
+
+@hookimpl
+def maneuver_register_models() -> Iterable[ModelSpec]:
+    """The GCNs of thesis §3.2-3.3 and §4.2 (extra ``learn``): one per graph, and the
+    graph-agnostic one (§7.2, future work 2) the GCN stacks ship with."""
+    return [
+        ModelSpec(name="gcn_itinerary", factory=_ref(f"{MODELS}:load_per_graph_model"),
+                  config=MODEL_OPTIONS, applies_to=ONLY, requires=("torch",), extra="learn",
+                  architecture="gcn-itinerary",
+                  summary="GCN trained for one graph (thesis §3.2-3.3, §4.2)"),
+        ModelSpec(name="gcn_itinerary_agnostic",
+                  factory=_ref(f"{MODELS}:load_agnostic_model"), config=MODEL_OPTIONS,
+                  applies_to=ONLY, requires=("torch",), extra="learn",
+                  architecture="gcn-itinerary-agnostic",
+                  summary="graph-agnostic GCN: one model for any graph (§7.2)"),
     ]
 
 
