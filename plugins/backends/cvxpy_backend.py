@@ -16,6 +16,13 @@ convention: a row dual ``y_i`` is ``-λ`` of an equality, ``-μ`` of an upper si
 reduced costs are ``c - A^T y`` (column bounds are cvxpy variable bounds, whose
 multipliers are exactly those reduced costs).  The tests check both against HiGHS.
 
+Ctrl-C stops a solve: cvxpy creates and runs its own ``highspy.Highs``, out of
+reach, so in the main thread the whole ``Problem.solve`` runs on the solver thread
+of :mod:`~maneuver.plugins.backends.interrupts` with
+:func:`~maneuver.plugins.backends.interrupts.capturing_highs` active, which attaches
+a stop flag to the ``Highs`` cvxpy creates there; on ``KeyboardInterrupt`` the flag
+is raised, HiGHS returns within milliseconds and the interrupt is re-raised.
+
 cvxpy is an optional extra (``pip install 'maneuver[cvxpy]'``): it is imported
 inside the functions, never at module import, so the rest of the package works
 without it.  The module is named ``cvxpy_backend`` so that it never shadows the
@@ -37,6 +44,12 @@ from scipy.sparse import csr_matrix
 
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.highs import mute_banner
+from maneuver.plugins.backends.interrupts import (
+    SolveInterrupt,
+    capturing_highs,
+    interruptible_here,
+    run_interruptibly,
+)
 from maneuver.plugins.backends.milp import (
     LP_DUALS,
     MILP,
@@ -96,6 +109,28 @@ def require() -> Any:
 class CvxpyOptions:
     """Options of the cvxpy backend (none yet: models are solved by HiGHS, the one
     solver whose duals are mapped and checked)."""
+
+
+def _solve_problem(cp: Any, problem: Any, settings: dict[str, Any]) -> None:
+    """``problem.solve`` with HiGHS, stopped by Ctrl-C when called from the main thread.
+
+    There it runs on the solver thread with every ``Highs`` cvxpy creates attached
+    to a :class:`~maneuver.plugins.backends.interrupts.SolveInterrupt`; elsewhere no
+    signal can reach the caller and it runs here, untouched.
+    """
+    def solve() -> None:
+        problem.solve(solver=cp.HIGHS, verbose=False, **settings)
+
+    if not interruptible_here():
+        solve()
+        return
+    interrupt = SolveInterrupt()
+
+    def work() -> None:
+        with capturing_highs(interrupt):
+            solve()
+
+    run_interruptibly(work, interrupt)
 
 
 class CvxpyBackend:
@@ -226,7 +261,8 @@ class CvxpyModel(RowsFromLists):
         """Build the cvxpy problem and solve it with HiGHS under ``deadline``.
 
         Same contract as :meth:`~maneuver.plugins.backends.milp.MilpModel.solve`: a
-        time-out or a solver error comes back as a status, never as an exception.
+        time-out or a solver error comes back as a status, never as an exception;
+        Ctrl-C in the main thread stops HiGHS and raises ``KeyboardInterrupt``.
         """
         settings: dict[str, Any] = {"output_flag": False}
         if deadline is not None:
@@ -250,7 +286,7 @@ class CvxpyModel(RowsFromLists):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "solution may be inaccurate" on limits
-                problem.solve(solver=cp.HIGHS, verbose=False, **settings)
+                _solve_problem(cp, problem, settings)
         except cp.error.SolverError as error:
             return MilpSolution(MilpStatus.ERROR, math.nan, -INF, None,
                                 time.perf_counter() - started, stats={"cvxpy_status": str(error)})

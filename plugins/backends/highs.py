@@ -15,6 +15,11 @@ plain indices.  :class:`MilpStatus` and :class:`MilpSolution` live in
 
 The model object is kept across solves, so HiGHS re-solves from its last basis
 (dual simplex warm start) after rows are added.
+
+Ctrl-C stops a solve: called from the main thread, ``Highs.run()`` runs on a
+solver thread (:func:`~maneuver.plugins.backends.interrupts.run_interruptibly`),
+HiGHS polls a stop flag through its simplex, IPM and MIP interrupt callbacks, and
+``KeyboardInterrupt`` is raised once it has returned; the model stays usable.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ import importlib.util
 import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
@@ -32,6 +38,11 @@ from typing import Any
 import numpy as np
 
 from maneuver.budget import Deadline
+from maneuver.plugins.backends.interrupts import (
+    SolveInterrupt,
+    interruptible_here,
+    run_interruptibly,
+)
 from maneuver.plugins.backends.milp import (
     LP_DUALS,
     MILP,
@@ -149,6 +160,7 @@ class HighsModel(RowsFromLists):
         self._integer = np.zeros(0, dtype=bool)
         self._solver_integer: np.ndarray | None = None
         self._costs = np.zeros(0)
+        self._abandoned = False
         if threads is not None:
             self.set_option("threads", int(threads))
         for name, value in (options or {}).items():
@@ -263,8 +275,12 @@ class HighsModel(RowsFromLists):
         ``gap`` is HiGHS' ``mip_rel_gap`` (``0`` for proofs of optimality);
         ``cutoff`` passes ``objective_bound``: solutions not better than it are
         pruned, and :attr:`MilpStatus.OBJECTIVE_BOUND` (or ``INFEASIBLE``) says
-        none exists.
+        none exists.  Ctrl-C in the main thread stops HiGHS and raises
+        ``KeyboardInterrupt`` (see :meth:`_run`).
         """
+        if self._abandoned:
+            raise RuntimeError("this HiGHS model was still solving when an interrupt gave "
+                               "up waiting for it; build a new model")
         started = time.perf_counter()
         if deadline is not None:
             remaining = deadline.remaining()
@@ -278,8 +294,40 @@ class HighsModel(RowsFromLists):
         if gap is not None:
             self.set_option("mip_rel_gap", float(gap))
         self.set_option("objective_bound", float(cutoff) if cutoff is not None else INF)
-        self._highs.run()
+        self._run()
         return self._read_back(is_mip, time.perf_counter() - started)
+
+    def _run(self) -> None:
+        """``Highs.run()``, stopped by Ctrl-C when called from the main thread.
+
+        There the run happens on the solver thread of
+        :mod:`~maneuver.plugins.backends.interrupts` with a
+        :class:`~maneuver.plugins.backends.interrupts.SolveInterrupt` attached:
+        Ctrl-C makes HiGHS return (status ``Interrupted``, the model intact, the
+        next solve starts afresh) and the ``KeyboardInterrupt`` is re-raised here.
+        Elsewhere no signal can reach the caller, so ``run()`` is called directly,
+        with no callback to poll.
+        """
+        if not interruptible_here():
+            self._highs.run()
+            return
+        interrupt = SolveInterrupt()
+        interrupt.attach(self._highs)
+        finished = threading.Event()
+
+        def work() -> None:
+            try:
+                self._highs.run()
+            finally:
+                interrupt.detach()
+                finished.set()
+
+        try:
+            run_interruptibly(work, interrupt)
+        except BaseException:
+            if not finished.is_set():  # abandoned, still running: never touch it again
+                self._abandoned = True
+            raise
 
     def _push_integrality(self, is_mip: bool) -> None:
         count = self._integer.size
