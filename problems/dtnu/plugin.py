@@ -15,6 +15,7 @@ from maneuver.specs import (
     CommandSpec,
     HeuristicSpec,
     Lazy,
+    ModelSpec,
     ProblemSpec,
     SolverSpec,
     lazy,
@@ -56,14 +57,25 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
 
 
 @hookimpl
+def maneuver_register_models() -> Iterable[ModelSpec]:
+    """The MPNN of §6.2.4 (extra ``learn``)."""
+    from maneuver.problems.dtnu.learning import specs
+
+    return specs.model_specs()
+
+
+@hookimpl
 def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
     """Orders of the d-OR children (the MPNN of §6.2.4 is one more): components with
     ``prepare(compiled_dtnu)`` (:class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`)."""
+    from maneuver.problems.dtnu.learning import specs
+
     return [
         HeuristicSpec(name="progress_first", factory=_ref("solver:progress_first"), applies_to=ONLY,
                       summary="schedules that satisfy constraints first, then the wait"),
         HeuristicSpec(name="creation_order", factory=_ref("solver:creation_order"), applies_to=ONLY,
                       summary="the thesis' baseline: controllables in order, then the wait"),
+        *specs.heuristic_specs(),
     ]
 
 

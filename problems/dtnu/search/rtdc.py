@@ -155,4 +155,7 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
     }
     if strategy is not None:
         stats["strategy_nodes"] = strategy.count()
+    order_stats = getattr(node_order, "stats", None)
+    if callable(order_stats):  # a child order's own counters (e.g. MPNN inference time)
+        stats["child_order"] = dict(order_stats())
     return RtdcOutcome(status, strategy, stats)
