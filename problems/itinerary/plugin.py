@@ -99,9 +99,14 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
         SolverSpec(name="astar", factory=_ref(f"{SOLVERS}:AStarSolver"),
                    config=_ref(f"{SOLVERS}:AStarOptions"), exact=True, applies_to=ONLY,
                    summary="A* on the planning domain of Table 3.4 with the MST heuristic"),
+        # the same A* with a learned h ([[heuristics]] gcn_value, §4.2): not exact.
+        SolverSpec(name="astar_guided", factory=_ref(f"{SOLVERS}:AStarSolver"),
+                   config=_ref(f"{SOLVERS}:AStarOptions"), exact=False, applies_to=ONLY,
+                   uses=("heuristics",),
+                   summary="A* on the planning domain with a learned value as h (feasible)"),
         SolverSpec(name="flow", factory=_ref(f"{MILP_SOLVERS}:FlowModelSolver"),
                    config=_ref(f"{MILP_SOLVERS}:FlowOptions"), exact=True, applies_to=ONLY,
-                   uses=("backend",), backend_capabilities=("milp",),
+                   uses=("backend", "heuristics"), backend_capabilities=("milp",),
                    default_backend="highs",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),
         SolverSpec(name="closure_milp", factory=_ref(f"{MILP_SOLVERS}:ClosureMilpSolver"),
@@ -124,6 +129,11 @@ def maneuver_register_bounds() -> Iterable[BoundSpec]:
     ]
 
 
+LEARNED = "components.learned"
+#: The model architectures the learned components accept (learning/models.py).
+GCN_ARCHITECTURES = ("gcn-itinerary", "gcn-itinerary-agnostic")
+
+
 @hookimpl
 def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
     """Initial incumbents (upper bounds)."""
@@ -132,6 +142,16 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
                       factory=_ref("components.heuristics:NearestNeighbourTwoOpt"),
                       config=_ref("components.heuristics:LocalSearchOptions"), applies_to=ONLY,
                       summary="nearest neighbour order improved by 2-opt and or-opt"),
+        HeuristicSpec(name="gcn_order", factory=_ref(f"{LEARNED}:GcnOrder"),
+                      config=_ref(f"{LEARNED}:GcnOptions"), applies_to=ONLY,
+                      uses_model=True, model_architectures=GCN_ARCHITECTURES,
+                      requires=("torch",), extra="learn",
+                      summary="the GCN's recursive order of the mandatory nodes (§3.3.4)"),
+        HeuristicSpec(name="gcn_value", factory=_ref(f"{LEARNED}:GcnValue"),
+                      config=_ref(f"{LEARNED}:GcnOptions"), applies_to=ONLY,
+                      uses_model=True, model_architectures=GCN_ARCHITECTURES,
+                      requires=("torch",), extra="learn",
+                      summary="the GCN value head as A*'s h (§4.2; not admissible)"),
     ]
 
 

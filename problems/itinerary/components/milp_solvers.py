@@ -8,13 +8,16 @@ cores as is.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from maneuver.errors import ConfigError
 from maneuver.plugins.backends.milp import MilpBackend
+from maneuver.problems.itinerary.components.heuristics import share_of
 from maneuver.problems.itinerary.components.solvers import ItinerarySolver, timed
 from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.reduction import expand_order
 from maneuver.problems.itinerary.results import path_result, unknown_result
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.flow import solve_flow_model
@@ -27,9 +30,28 @@ from maneuver.stack import SolverComponents
 @dataclass(frozen=True)
 class FlowOptions:
     """``formulation``: ``connected`` (exact: integer flows + single-commodity connectivity)
-    or ``thesis`` (Eq. 3.3-3.6 as printed; not a valid model, kept for comparison)."""
+    or ``thesis`` (Eq. 3.3-3.6 as printed; not a valid model, kept for comparison).
+
+    ``probing`` (thesis §3.2.4; needs ``[[heuristics]]`` and ``connected``): ``none``;
+    ``incumbent``: the best heuristic order's walk is the incumbent and its cost the
+    MILP's cutoff; ``first_node``: the thesis' probe: the model is first solved with
+    the arc from the start to the first node of the FIRST heuristic's walk forced
+    (within ``probe_share`` of the budget), and the probe's walk is the incumbent and
+    cutoff of the full solve.  The answer is the same optimum in every mode.
+    """
 
     formulation: Literal["connected", "thesis"] = "connected"
+    probing: Literal["none", "incumbent", "first_node"] = "none"
+    probe_share: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.probing not in ("none", "incumbent", "first_node"):
+            raise ValueError(f"probing must be 'none', 'incumbent' or 'first_node', "
+                             f"got {self.probing!r}")
+        if self.probing != "none" and self.formulation != "connected":
+            raise ValueError("probing needs formulation = 'connected'")
+        if not 0 < self.probe_share < 1:
+            raise ValueError(f"probe_share must be in (0, 1), got {self.probe_share}")
 
 
 class MilpSolver(ItinerarySolver):
@@ -45,22 +67,72 @@ class MilpSolver(ItinerarySolver):
 
 
 class FlowModelSolver(MilpSolver):
-    """The flow model of thesis §3.2.1.2 on the original graph, on a MILP backend."""
+    """The flow model of thesis §3.2.1.2 on the original graph, on a MILP backend
+    (with the probing of §3.2.4 when ``probing`` says so)."""
+
+    def __init__(self, config: Any, components: SolverComponents) -> None:
+        super().__init__(config, components)
+        if config.probing != "none" and not components.heuristics:
+            raise ConfigError(f"probing = {config.probing!r} needs a [[heuristics]] order "
+                              "(e.g. 'gcn_order'); the stack names none",
+                              field="solver.probing", value=config.probing)
 
     def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
         graph = prepared.mission.graph
         mission = prepared.mission
+        started = time.perf_counter()
+        incumbent, probe_stats = (self._probe(prepared, context)
+                                  if self.config.probing != "none" else (None, {}))
         outcome, seconds = timed(
             solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
             mission.start_index, mission.dest_index, mission.required_indices,
-            context.deadline, self.backend, formulation=self.config.formulation)
-        stats = {**outcome.stats, "search_seconds": seconds}
+            context.deadline, self.backend, formulation=self.config.formulation,
+            incumbent=incumbent)
+        stats = {**outcome.stats, **probe_stats, "search_seconds": seconds,
+                 "total_search_seconds": time.perf_counter() - started}
         if outcome.path is None:
             return unknown_result(prepared, stats, "the MILP backend returned no walk")
         return path_result(prepared, outcome.path, proven=outcome.proven_optimal,
                            bound=outcome.bound, stats=stats,
                            solver_cost=outcome.cost if self.config.formulation == "connected"
                            else None)
+
+
+    def _probe(self, prepared: PreparedMission, context: SolveContextLike
+               ) -> tuple[tuple[list[int], float] | None, dict[str, Any]]:
+        """The incumbent walk of the chosen probing mode, and what it cost."""
+        proposals, heuristic_seconds = self.heuristic_proposals(prepared, context)
+        stats: dict[str, Any] = {"probing": self.config.probing,
+                                 "heuristic_seconds": heuristic_seconds}
+        for proposal in proposals:
+            if proposal is not None:
+                stats.update({key: value for key, value in proposal.stats.items()
+                              if key.startswith("inference")})
+        found = [p for p in proposals if p is not None]
+        if not found:
+            return None, stats
+        mission = prepared.mission
+        if self.config.probing == "incumbent":
+            best = min(found, key=lambda p: p.cost)
+            stats["initial_upper_bound"] = best.cost
+            return (expand_order(mission, prepared.paths, best.order), best.cost), stats
+        guide = proposals[0] or found[0]
+        walk = expand_order(mission, prepared.paths, guide.order)
+        graph = mission.graph
+        probe, seconds = timed(
+            solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
+            mission.start_index, mission.dest_index, mission.required_indices,
+            share_of(context.deadline, self.config.probe_share), self.backend,
+            forced_first=walk[1])
+        stats.update({"probe_first_node": mission.graph.node_ids[walk[1]],
+                      "probe_seconds": seconds, "probe_mip_nodes": probe.stats.get("mip_nodes"),
+                      "probe_simplex_iterations": probe.stats.get("simplex_iterations"),
+                      "probe_cost": probe.cost if probe.path is not None else None})
+        if probe.path is None:  # the probe ran out of its share: the guide's walk instead
+            stats["initial_upper_bound"] = guide.cost
+            return (walk, guide.cost), stats
+        stats["initial_upper_bound"] = probe.cost
+        return (probe.path, probe.cost), stats
 
 
 class ClosureMilpSolver(MilpSolver):

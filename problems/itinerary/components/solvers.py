@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from maneuver.errors import ConfigError
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.path_table import OutOfTime
 from maneuver.problems.itinerary.prepared import PreparedMission, prepare
@@ -60,14 +61,28 @@ class ItinerarySolver:
     def initial_incumbent(self, prepared: PreparedMission,
                           context: SolveContextLike) -> tuple[OrderSolution | None, float]:
         """Best order the stack's heuristics propose, and the seconds they took."""
-        started = time.perf_counter()
+        proposals, seconds = self.heuristic_proposals(prepared, context)
         best: OrderSolution | None = None
-        for heuristic in self.components.heuristics:
-            proposal = heuristic.prepare(prepared).propose(context.deadline)
+        for proposal in proposals:
             if proposal is not None and (best is None or proposal.cost < best.cost):
                 best = proposal
+        return best, seconds
+
+    def heuristic_proposals(self, prepared: PreparedMission, context: SolveContextLike
+                            ) -> tuple[list[OrderSolution | None], float]:
+        """Each stack heuristic's order (in stack order; ``None`` where it gave none),
+        improvements reported as incumbents, and the seconds they all took (a learned
+        heuristic's inference included: it runs inside the solve)."""
+        started = time.perf_counter()
+        best = float("inf")
+        proposals: list[OrderSolution | None] = []
+        for heuristic in self.components.heuristics:
+            proposal = heuristic.prepare(prepared).propose(context.deadline)
+            proposals.append(proposal)
+            if proposal is not None and proposal.cost < best:
+                best = proposal.cost
                 context.report_incumbent(proposal.cost, heuristic.name)
-        return best, time.perf_counter() - started
+        return proposals, time.perf_counter() - started
 
     def finish(self, prepared: PreparedMission, solution: OrderSolution,
                stats: dict[str, Any]) -> Result:
@@ -110,47 +125,117 @@ class DynamicProgrammingSolver(ItinerarySolver):
 @dataclass(frozen=True)
 class BranchAndBoundOptions:
     """``dominance``: also prune a tree node reached more expensively before with the same
-    last node and visited set (exact; off by default to match the thesis' B&B)."""
+    last node and visited set (exact; off by default to match the thesis' B&B).
+
+    ``children``: ``nearest`` explores a node's children by increasing terminal cost;
+    ``heuristic`` by their rank in the FIRST stack heuristic's order (e.g. the GCN's,
+    §3.3.4), nearest among equal ranks.  The ranks are computed once per mission, so
+    the model stays out of the tree; the answer is the same optimum either way.
+    """
 
     dominance: bool = False
+    children: Literal["nearest", "heuristic"] = "nearest"
+
+    def __post_init__(self) -> None:
+        if self.children not in ("nearest", "heuristic"):
+            raise ValueError(f"children must be 'nearest' or 'heuristic', "
+                             f"got {self.children!r}")
+
+
+def order_ranks(k: int, order: tuple[int, ...]) -> list[int]:
+    """Rank of each terminal ``1..k`` (index ``t - 1``) in ``order``; ``k`` where absent."""
+    ranks = [k] * k
+    for position, terminal in enumerate(order):
+        ranks[int(terminal) - 1] = position
+    return ranks
 
 
 class BranchAndBoundSolver(ItinerarySolver):
     """Depth-first B&B over the mandatory search tree (thesis §3.3.4)."""
 
+    def __init__(self, config: Any, components: SolverComponents) -> None:
+        super().__init__(config, components)
+        if config.children == "heuristic" and not components.heuristics:
+            raise ConfigError("children = 'heuristic' ranks children by the first "
+                              "[[heuristics]]; the stack names none",
+                              field="solver.children", value=config.children)
+
     def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
-        incumbent, heuristic_seconds = self.initial_incumbent(prepared, context)
+        proposals, heuristic_seconds = self.heuristic_proposals(prepared, context)
+        found = [p for p in proposals if p is not None]
+        incumbent = min(found, key=lambda p: p.cost) if found else None
+        ranks = None
+        if self.config.children == "heuristic" and proposals and proposals[0] is not None:
+            ranks = order_ranks(prepared.k, proposals[0].order)
         component = self.components.bound
         started = time.perf_counter()
         node_bound = component.prepare(prepared) if component is not None else None
         bound_seconds = time.perf_counter() - started
         solution, seconds = timed(
             solve_branch_and_bound, prepared.costs, context.deadline, incumbent=incumbent,
-            bound=node_bound, dominance=self.config.dominance)
+            bound=node_bound, dominance=self.config.dominance, child_ranks=ranks)
         return self.finish(prepared, solution, {
             "search_seconds": seconds, "heuristic_seconds": heuristic_seconds,
             "bound_prepare_seconds": bound_seconds,
             "bound_name": component.name if component is not None else "none",
-            "initial_upper_bound": incumbent.cost if incumbent else None})
+            "initial_upper_bound": incumbent.cost if incumbent else None,
+            **_proposal_stats(proposals)})
+
+
+def _proposal_stats(proposals: list[OrderSolution | None]) -> dict[str, Any]:
+    """What the heuristics reported about themselves (e.g. a model's inference seconds)."""
+    stats: dict[str, Any] = {}
+    for proposal in proposals:
+        if proposal is not None:
+            stats.update({key: value for key, value in proposal.stats.items()
+                          if key.startswith("inference")})
+    return stats
 
 
 @dataclass(frozen=True)
 class AStarOptions:
-    """``heuristic``: ``mst`` (thesis §3.3.5) or ``zero`` (Dijkstra on the planning domain)."""
+    """``heuristic``: ``mst`` (thesis §3.3.5) or ``zero`` (Dijkstra on the planning domain).
+
+    With a value estimator in ``[[heuristics]]`` (``gcn_value``, solver
+    ``astar_guided``) the estimator is ``h`` and ``heuristic`` is not used.
+    """
 
     heuristic: Literal["mst", "zero"] = "mst"
 
 
+#: Stats note of a result whose ``h`` was learned (thesis §4.2).
+LEARNED_H_NOTE = ("h is a learned value estimate (not admissible): the walk is feasible, "
+                  "its optimality is not proven")
+
+
 class AStarSolver(ItinerarySolver):
-    """Forward A* over the planning domain of thesis Table 3.4."""
+    """Forward A* over the planning domain of thesis Table 3.4.
+
+    A stack heuristic that estimates values (a component with ``estimates_values``,
+    e.g. ``gcn_value`` of §4.2) replaces ``h``: A* then returns a ``feasible`` walk,
+    never an ``optimal`` one, as a learned ``h`` is not admissible.
+    """
+
+    def __init__(self, config: Any, components: SolverComponents) -> None:
+        super().__init__(config, components)
+        estimators = [h for h in components.heuristics if getattr(h, "estimates_values", False)]
+        others = [h.name for h in components.heuristics if h not in estimators]
+        if others or len(estimators) > 1:
+            raise ConfigError("A* takes at most one [[heuristics]], a value estimator "
+                              f"(e.g. 'gcn_value'); got {[h.name for h in components.heuristics]}",
+                              field="heuristics")
+        self.estimator = estimators[0] if estimators else None
 
     def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
         graph = prepared.mission.graph
         mission = prepared.mission
         started = time.perf_counter()
+        learned = None
+        if self.estimator is not None:
+            learned = self.estimator.prepare(prepared)
         try:  # every node's cost to the terminals: O(n·k), no n x n matrix
             to_targets = (prepared.paths.distances_to(prepared.terminals[1:], context.deadline)
-                          if self.config.heuristic == "mst" else None)
+                          if self.config.heuristic == "mst" and learned is None else None)
         except OutOfTime as stop:
             return unknown_result(prepared, {"search_seconds": time.perf_counter() - started},
                                   str(stop))
@@ -158,10 +243,15 @@ class AStarSolver(ItinerarySolver):
             graph.out_indptr, graph.out_indices, graph.out_weights, None,
             mission.start_index, mission.dest_index, mission.required_indices,
             context.deadline, heuristic=self.config.heuristic, to_targets=to_targets,
-            closure=prepared.costs)
+            closure=prepared.costs, estimator=learned)
         stats = {**outcome.stats, "search_seconds": time.perf_counter() - started}
+        if learned is not None:
+            stats["note"] = LEARNED_H_NOTE
+            stats["heuristic"] = self.estimator.name
+            stats["inference_seconds"] = getattr(learned, "inference_seconds", None)
         if outcome.path is None:
             return unknown_result(prepared, stats,
                                   "the budget ran out before any solution was found")
         return path_result(prepared, outcome.path, proven=outcome.proven_optimal,
-                           bound=outcome.bound, stats=stats, solver_cost=outcome.cost)
+                           bound=None if learned is not None else outcome.bound, stats=stats,
+                           solver_cost=outcome.cost)

@@ -18,6 +18,11 @@ values (large graphs), the ``u -> R`` part of a new ``R`` is computed per state.
 States are integers ``R * n + u`` in a ``heapq``; a state whose ``g`` improves is
 pushed again even if already expanded (re-opening), so the result stays optimal
 should the heuristic be inconsistent (floating rounding is enough for that).
+
+A :class:`ValueEstimator` (the §4.2 learned value, ``gcn_value``) may replace the MST
+heuristic: the successors of an expanded state are priced in ONE call (one batched
+forward pass), each state once.  A learned ``h`` is not admissible, so the walk
+found is then never claimed optimal and no bound is given.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -39,7 +44,7 @@ from maneuver.problems.itinerary.solvers.bounds import (
 )
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
 
-__all__ = ["HEURISTICS", "AStarOutcome", "astar_planning_domain"]
+__all__ = ["HEURISTICS", "AStarOutcome", "ValueEstimator", "astar_planning_domain"]
 
 #: Heuristic names accepted by :func:`astar_planning_domain`.
 HEURISTICS = ("mst", "zero")
@@ -63,6 +68,43 @@ class AStarOutcome:
     proven_optimal: bool
     bound: float
     stats: dict[str, Any] = field(default_factory=dict)
+
+
+class ValueEstimator(Protocol):
+    """Estimates of the remaining cost of planning states, many at once."""
+
+    def estimate(self, nodes: np.ndarray, remaining: np.ndarray) -> np.ndarray:
+        """``h`` of the states ``(nodes[i], remaining[i])``: ``nodes`` int ``(N,)`` graph
+        nodes, ``remaining`` bool ``(N, k)`` over the ``mandatory`` array given to
+        :func:`astar_planning_domain` (True: still to visit); float ``(N,)``."""
+        ...
+
+
+class _LearnedHeuristic:
+    """``h`` from a :class:`ValueEstimator`, memoized per state; the goal costs 0."""
+
+    def __init__(self, estimator: ValueEstimator, n: int, k: int, goal: int) -> None:
+        self.estimator = estimator
+        self.n = n
+        self.bits = [1 << index for index in range(k)]
+        self.goal = goal
+        self.known: dict[int, float] = {goal: 0.0}
+        self.calls = 0
+
+    def values(self, states: list[int]) -> list[float]:
+        """``h`` of ``states`` (integers ``R * n + u``): one estimator call for the new ones."""
+        fresh = [state for state in states if state not in self.known]
+        if fresh:
+            nodes = np.fromiter((state % self.n for state in fresh), dtype=np.int64,
+                                count=len(fresh))
+            remaining = np.array([[bool((state // self.n) & bit) for bit in self.bits]
+                                  for state in fresh], dtype=bool).reshape(len(fresh),
+                                                                           len(self.bits))
+            estimates = np.asarray(self.estimator.estimate(nodes, remaining), np.float64)
+            self.calls += 1
+            for state, value in zip(fresh, estimates.tolist(), strict=True):
+                self.known[state] = max(0.0, value) if math.isfinite(value) else math.inf
+        return [self.known[state] for state in states]
 
 
 class _MinimumSpanningTreeHeuristic:
@@ -179,7 +221,8 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
                           out_weights: np.ndarray, dist: np.ndarray | None, start: int,
                           dest: int, mandatory: np.ndarray, deadline: Deadline,
                           heuristic: str = "mst", *, to_targets: np.ndarray | None = None,
-                          closure: np.ndarray | None = None) -> AStarOutcome:
+                          closure: np.ndarray | None = None,
+                          estimator: ValueEstimator | None = None) -> AStarOutcome:
     """Optimal walk ``start -> dest`` through all ``mandatory`` nodes by forward A*.
 
     The graph is given by its out-arcs in CSR form (``out_indices[out_indptr[u]:
@@ -192,7 +235,9 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     the heuristic and the fallback only.  ``mandatory`` excludes ``start`` and
     ``dest``.  ``heuristic="zero"`` is plain uniform-cost search.  On budget
     exhaustion the nearest-neighbour + 2-opt walk is returned unproven, with the
-    least ``f`` still open as ``bound``.
+    least ``f`` still open as ``bound``.  ``estimator`` replaces ``heuristic`` by a
+    learned value (see the module docstring): nothing is then proven and ``bound`` is
+    ``-inf``.
     """
     if heuristic not in HEURISTICS:
         raise ValueError(f"unknown heuristic {heuristic!r}; known: {list(HEURISTICS)}")
@@ -203,7 +248,8 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
         terminals = np.concatenate(([start], mandatory, [dest])).astype(np.intp)
         to_targets = dist[:, terminals[1:]]
         closure = dist[np.ix_(terminals, terminals)]
-    elif closure is None or (heuristic == "mst" and to_targets is None):
+    elif closure is None or (heuristic == "mst" and to_targets is None
+                             and estimator is None):
         raise ValueError("give dist, or closure (and to_targets for the mst heuristic)")
     indptr = np.asarray(out_indptr).tolist()
     heads = np.asarray(out_indices).tolist()
@@ -213,11 +259,14 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     bit_of = [0] * n
     for index, node in enumerate(mandatory.tolist()):
         bit_of[node] = 1 << index
+    first = ((1 << mandatory.size) - 1) * n + start
+    goal = dest  # remaining set 0, standing on dest
+    if estimator is not None:
+        return _learned_astar(adjacency, bit_of, n, first, goal, mandatory, closure,
+                              deadline, _LearnedHeuristic(estimator, n, mandatory.size, goal))
     estimate = (_MinimumSpanningTreeHeuristic(np.asarray(to_targets, np.float64), mandatory)
                 if heuristic == "mst" else _ZeroHeuristic(n))
 
-    first = ((1 << mandatory.size) - 1) * n + start
-    goal = dest  # remaining set 0, standing on dest
     best_g = {first: 0.0}
     parent: dict[int, int] = {}
     root_h = estimate.vector((1 << mandatory.size) - 1)[start]
@@ -273,3 +322,56 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     cost = _walk_cost(adjacency, path)
     return AStarOutcome(path, cost, False, min(max(bound, root_h), cost), stats)
 
+
+
+def _learned_astar(adjacency: list[list[tuple[int, float]]], bit_of: list[int], n: int,
+                   first: int, goal: int, mandatory: np.ndarray, closure: np.ndarray | None,
+                   deadline: Deadline, learned: _LearnedHeuristic) -> AStarOutcome:
+    """A* (with re-opening) under a learned ``h``: successors priced in one batch."""
+    best_g = {first: 0.0}
+    parent: dict[int, int] = {}
+    heap: list[tuple[float, float, int]] = [(learned.values([first])[0], -0.0, first)]
+    expanded = generated = 0
+    complete = reached = False
+    while True:
+        if not heap:
+            complete = True
+            break
+        f, negative_g, state = heapq.heappop(heap)
+        g = -negative_g
+        if g > best_g[state]:
+            continue
+        if state == goal:
+            reached = True
+            break
+        expanded += 1
+        if deadline.expired() or deadline.nodes_exhausted(expanded):  # a forward pass each
+            heapq.heappush(heap, (f, negative_g, state))
+            break
+        remaining, u = divmod(state, n)
+        improved: list[tuple[int, float]] = []
+        for v, w in adjacency[u]:
+            successor = (remaining & ~bit_of[v]) * n + v
+            next_g = g + w
+            if next_g < best_g.get(successor, math.inf):
+                best_g[successor] = next_g
+                parent[successor] = state
+                improved.append((successor, next_g))
+        if improved:
+            generated += len(improved)
+            for (successor, next_g), h in zip(
+                    improved, learned.values([s for s, _ in improved]), strict=True):
+                heapq.heappush(heap, (next_g + h, -next_g, successor))
+    stats = {"states_expanded": expanded, "states_generated": generated,
+             "heuristic": "learned", "estimator_calls": learned.calls}
+    if reached:
+        walk = [goal]
+        while walk[-1] != first:
+            walk.append(parent[walk[-1]])
+        return AStarOutcome([state % n for state in reversed(walk)], best_g[goal], False,
+                            -math.inf, stats)
+    if complete:  # OPEN ran dry: no walk exists (h never hides a reachable state)
+        return AStarOutcome([], math.inf, True, math.inf, stats)
+    start = first % n
+    path = _fallback_walk(adjacency, np.asarray(closure, np.float64), start, goal, mandatory)
+    return AStarOutcome(path, _walk_cost(adjacency, path), False, -math.inf, stats)

@@ -3,7 +3,11 @@
 The root is the start terminal, every inner node a mandatory terminal, every leaf
 the destination; a root-to-leaf path is a visit order and its cost the sum of the
 terminal costs along it.  Children are explored nearest first (by
-``C[current, child]``).  The bound is pluggable: any per-node bound (``zeta`` of
+``C[current, child]``), or, given ``child_ranks`` (a static rank per terminal, e.g.
+its position in a GCN's order), by rank first and nearest among equal ranks: the
+guide steers which subtree is searched first, never what is pruned, so optimality is
+unchanged (the thesis keeps the GCN out of the tree, §3.3.4: one ranking per mission).
+The bound is pluggable: any per-node bound (``zeta`` of
 Eq. 3.11 and the MST bound of §3.3.5 live in
 :mod:`~maneuver.problems.itinerary.solvers.node_bounds`) or none; the initial
 incumbent too (``None`` is the thesis' plain B&B with ``+inf``; a heuristic or GCN
@@ -49,14 +53,16 @@ class MandatoryOrderTree:
     Optimality is kept; ``dominance_pruned`` counts the cuts.
     """
 
-    def __init__(self, costs: np.ndarray, dominance: bool = False) -> None:
+    def __init__(self, costs: np.ndarray, dominance: bool = False,
+                 child_ranks: Sequence[float] | None = None) -> None:
         self.k = costs.shape[0] - 2
         self.dest = self.k + 1
         self.full = (1 << self.k) - 1
         self.rows: list[list[float]] = np.asarray(costs, dtype=np.float64).tolist()
-        # terminals 1..k by increasing cost from each terminal: children order.
+        # terminals 1..k by increasing cost from each terminal (by rank first when
+        # ranks are given): the children order.
         self.nearest: list[list[int]] = [
-            [int(t) + 1 for t in np.argsort(costs[source, 1:self.dest], kind="stable")]
+            [int(t) + 1 for t in _child_order(costs[source, 1:self.dest], child_ranks)]
             for source in range(self.k + 1)
         ]
         self.dominance = dominance
@@ -105,6 +111,17 @@ class MandatoryOrderTree:
         return tuple(reversed(order))
 
 
+def _child_order(row: np.ndarray, child_ranks: Sequence[float] | None) -> np.ndarray:
+    """Positions ``0..k-1`` of terminals ``1..k``: nearest first, or by rank then nearest."""
+    if child_ranks is None:
+        return np.argsort(row, kind="stable")
+    ranks = np.asarray(child_ranks, dtype=np.float64)
+    if ranks.shape != row.shape:
+        raise ValueError(f"child_ranks needs one rank per mandatory terminal ({row.size}), "
+                         f"got shape {ranks.shape}")
+    return np.lexsort((row, ranks))
+
+
 def _as_incumbent(costs: np.ndarray, incumbent: OrderSolution | None) -> Incumbent | None:
     """The seed as an engine incumbent (``None``: the thesis' ``+inf``)."""
     if incumbent is None:
@@ -116,7 +133,8 @@ def _as_incumbent(costs: np.ndarray, incumbent: OrderSolution | None) -> Incumbe
 def solve_branch_and_bound(costs: np.ndarray, deadline: Deadline,
                            incumbent: OrderSolution | None = None,
                            bound: RemainingCostBound[Node] | None = None,
-                           dominance: bool = False) -> OrderSolution:
+                           dominance: bool = False,
+                           child_ranks: Sequence[float] | None = None) -> OrderSolution:
     """Optimal visit order by depth-first B&B on the mandatory search tree (§3.3.4).
 
     ``incumbent`` seeds the upper bound (``None`` = ``+inf``, the thesis' plain
@@ -124,16 +142,18 @@ def solve_branch_and_bound(costs: np.ndarray, deadline: Deadline,
     (what a bound component's ``prepare`` returns; ``None`` cuts on the cost so far
     only).  On budget exhaustion the best order known is returned unproven, with the
     root bound as ``bound`` (the nearest-neighbour order when no leaf was reached and
-    no incumbent given).
+    no incumbent given).  ``child_ranks`` (one per terminal ``1..k``, lower first)
+    reorders the children (see the module docstring); the answer stays optimal.
     """
     started = time.perf_counter()
-    tree = MandatoryOrderTree(costs, dominance=dominance)
+    tree = MandatoryOrderTree(costs, dominance=dominance, child_ranks=child_ranks)
     outcome = DepthFirstBranchAndBound(tree, bound).run(
         deadline, _as_incumbent(costs, incumbent))
     stats: dict[str, Any] = {
         "nodes": outcome.nodes, "pruned": outcome.pruned, "backtracks": outcome.backtracks,
         "incumbent_updates": outcome.incumbent_updates,
         "dominance_pruned": tree.dominance_pruned, "seconds": time.perf_counter() - started,
+        "children": "nearest" if child_ranks is None else "ranked",
     }
     best = outcome.incumbent
     if best is None or best.solution is None:  # budget ran out before any leaf, no seed

@@ -30,6 +30,14 @@ arcs.  Balanced components not reachable from ``start`` hold no mandatory node
 (the commodity flow reaches them all from ``start``) and, at an optimum, cost 0
 (dropping them would be cheaper otherwise): they are dropped.
 
+Guidance (thesis §3.2.4, ``flow-gcn``): an ``incumbent`` walk (from a heuristic
+order, or from a probe) is passed with its cost as the MILP's ``cutoff``: the
+backend prunes every branch that cannot beat it, and when it proves that nothing
+does (status ``objective_bound``/``infeasible``), the incumbent itself is the proven
+optimum.  ``forced_first`` is the thesis' probe: the arc ``start -> forced_first``
+must be used (lower bound 1 on its flow), a restriction whose optimum is only an
+upper bound of the mission's.
+
 The model is built on whatever MILP backend the stack names (an object of the
 :class:`~maneuver.plugins.backends.milp.MilpBackend` interface: HiGHS, cvxpy, a
 third party's); every backend receives the same arrays, so all must agree on the
@@ -171,7 +179,8 @@ def _thesis_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndar
     )
 
 
-def _solve(model: _LinearModel, backend: MilpBackend, deadline: Deadline) -> MilpSolution:
+def _solve(model: _LinearModel, backend: MilpBackend, deadline: Deadline,
+           cutoff: float | None = None) -> MilpSolution:
     """Hand the arrays to a fresh model of ``backend`` and solve it under ``deadline``."""
     milp = backend.new_model()
     milp.add_variables(model.cost.size, cost=model.cost, lower=model.lower,
@@ -179,7 +188,18 @@ def _solve(model: _LinearModel, backend: MilpBackend, deadline: Deadline) -> Mil
     matrix = model.matrix
     milp.add_rows(model.row_lower, model.row_upper, matrix.indptr[:-1], matrix.indices,
                   matrix.data)
-    return milp.solve(deadline)
+    if cutoff is None:
+        return milp.solve(deadline)
+    return milp.solve(deadline, cutoff=cutoff)
+
+
+def _force_first_arc(model: _LinearModel, tails: np.ndarray, heads: np.ndarray,
+                     weights: np.ndarray, start: int, first: int) -> None:
+    """Require the cheapest arc ``start -> first`` to carry flow (the §3.2.4 probe)."""
+    arcs = np.flatnonzero((tails == start) & (heads == first))
+    if not arcs.size:
+        raise ValueError(f"no arc from node {start} to node {first} to force")
+    model.lower[arcs[np.argmin(weights[arcs])]] = 1.0
 
 
 def _euler_walk(n: int, tails: np.ndarray, heads: np.ndarray, counts: np.ndarray,
@@ -230,6 +250,9 @@ def solve_flow_model(
     backend: MilpBackend,
     formulation: Literal["connected", "thesis"] = "connected",
     undirected: bool | None = None,
+    *,
+    incumbent: tuple[list[int], float] | None = None,
+    forced_first: int | None = None,
 ) -> FlowOutcome:
     """Solve the itinerary ``start -> M -> dest`` with a flow MILP on the graph itself.
 
@@ -238,6 +261,10 @@ def solve_flow_model(
     MILP backend the model is built on (capability ``milp``).  ``undirected``
     only matters for ``formulation="thesis"`` (``None``: detected from the arcs).
     On a time-out the incumbent walk (if any) is returned, not proven.
+
+    ``incumbent`` (``(walk, cost)``, a valid walk of the mission) makes ``cost`` the
+    cutoff; ``forced_first`` forces the arc from ``start`` to that node (see the
+    module docstring).  Both need ``formulation="connected"``.
     """
     started = time.perf_counter()
     tails = np.asarray(arc_tails, dtype=np.int64)
@@ -245,13 +272,18 @@ def solve_flow_model(
     weights = np.asarray(arc_weights, dtype=np.float64)
     required = np.unique(np.asarray(mandatory, dtype=np.int64))
     required = required[(required != start) & (required != dest)]
+    if formulation != "connected" and (incumbent is not None or forced_first is not None):
+        raise ValueError("an incumbent or a forced first arc needs formulation='connected'")
     if formulation == "connected":
         model = _connected_model(n, tails, heads, weights, start, dest, required)
+        if forced_first is not None:
+            _force_first_arc(model, tails, heads, weights, start, forced_first)
     elif formulation == "thesis":
         model = _thesis_model(n, tails, heads, weights, start, dest, required, undirected)
     else:
         raise ValueError(f"unknown formulation {formulation!r}: use 'connected' or 'thesis'")
-    solved = _solve(model, backend, deadline)
+    cutoff = incumbent[1] if incumbent is not None else None
+    solved = _solve(model, backend, deadline, cutoff)
     stats: dict[str, Any] = {
         "variables": int(model.cost.size),
         "constraints": int(model.matrix.shape[0]),
@@ -259,14 +291,18 @@ def solve_flow_model(
         "formulation": formulation,
         "backend": backend.name,
     }
-    if "mip_nodes" in solved.stats:
-        stats["mip_nodes"] = solved.stats["mip_nodes"]
+    for counter in ("mip_nodes", "simplex_iterations"):
+        if counter in solved.stats:
+            stats[counter] = solved.stats[counter]
     path, cost = None, math.inf
     if solved.values is not None:
         walk = _read_walk(n, tails, heads, weights, solved.values, start, dest, required)
         if walk is not None:
             path, cost = walk
     stats["seconds"] = time.perf_counter() - started
+    if incumbent is not None:
+        stats["cutoff"] = cutoff
+        return _with_incumbent(solved, path, cost, incumbent, stats)
     if formulation == "thesis":
         # not a valid model of the mission: its optimum proves nothing (see module doc).
         stats["model_objective"] = solved.objective
@@ -274,3 +310,24 @@ def solve_flow_model(
     optimal = solved.status == MilpStatus.OPTIMAL and path is not None
     bound = cost if optimal else solved.bound
     return FlowOutcome(path, cost, optimal, bound, stats)
+
+
+def _with_incumbent(solved: MilpSolution, path: list[int] | None, cost: float,
+                    incumbent: tuple[list[int], float], stats: dict[str, Any]) -> FlowOutcome:
+    """The outcome of a solve cut off at the incumbent's cost.
+
+    ``objective_bound`` or ``infeasible``: nothing beats the incumbent, which is then
+    optimal.  Otherwise the better of the MILP's walk and the incumbent, optimal when
+    the MILP proved its own optimum (the incumbent was beaten) or its bound reaches
+    the incumbent's cost.
+    """
+    walk, walk_cost = list(incumbent[0]), float(incumbent[1])
+    if solved.status in (MilpStatus.OBJECTIVE_BOUND, MilpStatus.INFEASIBLE):
+        stats["incumbent_proven"] = True
+        return FlowOutcome(walk, walk_cost, True, walk_cost, stats)
+    if path is not None and cost < walk_cost:
+        optimal = solved.status == MilpStatus.OPTIMAL
+        return FlowOutcome(path, cost, optimal, cost if optimal else solved.bound, stats)
+    bound = solved.bound if not math.isnan(solved.bound) else -math.inf
+    optimal = bound >= walk_cost - 1e-7 * max(1.0, abs(walk_cost))
+    return FlowOutcome(walk, walk_cost, optimal, walk_cost if optimal else bound, stats)
