@@ -18,6 +18,7 @@ from maneuver.specs import (
     ModelSpec,
     ProblemSpec,
     SolverSpec,
+    TrainerSpec,
     lazy,
 )
 
@@ -85,6 +86,14 @@ def maneuver_register_commands() -> Iterable[CommandSpec]:
     return [CommandSpec(name="perroquet", add_arguments=_ref("cli:add_perroquet_arguments"),
                         run=_ref("cli:run_perroquet"),
                         summary="the perroquet convoy maneuver (thesis §1.1.3, §6.3)")]
+
+
+@hookimpl
+def maneuver_register_trainers() -> Iterable[TrainerSpec]:
+    """``maneuver train dtnu``: randomized simulations (§6.2.5) and MPNN training."""
+    from maneuver.problems.dtnu.learning import trainer_cli
+
+    return trainer_cli.trainer_specs()
 
 
 @hookimpl

@@ -19,6 +19,7 @@ from maneuver.specs import (
     NoOptions,
     ProblemSpec,
     SolverSpec,
+    TrainerSpec,
     lazy,
 )
 
@@ -175,6 +176,15 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
                   architecture="gcn-itinerary-agnostic",
                   summary="graph-agnostic GCN: one model for any graph (§7.2)"),
     ]
+
+
+@hookimpl
+def maneuver_register_trainers() -> Iterable[TrainerSpec]:
+    """``maneuver train itinerary``: self-supervised data (§3.2.3, §3.3.3, §4.2.1) and
+    GCN training."""
+    from maneuver.problems.itinerary.learning.trainer_cli import trainer_specs
+
+    return trainer_specs()
 
 
 @hookimpl

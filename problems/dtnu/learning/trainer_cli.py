@@ -1,0 +1,248 @@
+"""``maneuver train dtnu``: randomized simulations, then the MPNN of MPNN-TS (thesis
+§6.2.4-§6.2.6).
+
+Steps, each said on stderr as it runs, then a final report on stdout:
+
+1. the data: ``--dataset FILE`` (JSON Lines of :mod:`.dataset`).  With
+   ``--generate N`` the file is first made to hold the examples of DTNUs ``0 ..
+   N-1`` by randomized simulations (§6.2.5, :func:`.simulations.generate_examples`:
+   ``--nu`` explorations of each root child, ``--tau`` seconds each, DTNUs of the
+   generator sized by ``--controllables`` / ``--uncontrollables``, drawn from
+   ``--seed``), as jobs on ``--executor``; the examples already in the file are kept,
+   so an interrupted generation resumes where it stopped.  Without ``--generate`` the
+   file must exist;
+2. training (:func:`.training.train_model`): 80/20 split, mini-batches of graphs,
+   binary cross-entropy on the active nodes, Adagrad at ``1e-4`` (the thesis;
+   ``--optimizer adam``), early stopping on the validation loss after
+   ``--patience`` epochs; the best checkpoint at ``--out``, the resume file
+   (``<stem>.resume.pt``) and the curves (``<stem>.curves.png``) beside it;
+   ``--resume`` continues an interrupted training on the same data.
+
+``--threads`` (default 1) is torch's thread count while training: the graphs are
+small and on a shared CPU more threads mostly wait for each other.
+
+Every option is checked before any work starts (one line, exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from maneuver.batch import check_output_folder, check_positive
+from maneuver.errors import ConfigError, MissingDependencyError
+from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.specs import TrainerSpec, lazy
+
+__all__ = ["add_arguments", "run", "trainer_specs"]
+
+MODULE = "maneuver.problems.dtnu.learning.trainer_cli"
+OPTIMIZERS = ("adagrad", "adam")
+
+
+def trainer_specs() -> list[TrainerSpec]:
+    """The ``dtnu`` trainer (importing this module imports neither numpy nor torch)."""
+    return [TrainerSpec(name="dtnu", add_arguments=lazy(f"{MODULE}:add_arguments"),
+                        run=lazy(f"{MODULE}:run"), requires=("torch",), extra="learn",
+                        summary="randomized simulations and the MPNN guide of the R-TDC "
+                                "tree search (thesis §6.2.4-§6.2.6)")]
+
+
+# -- options ---------------------------------------------------------------------------
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Every option of ``maneuver train dtnu`` (defaults shown in ``--help``)."""
+    data = parser.add_argument_group("training data (randomized simulations, §6.2.5)")
+    data.add_argument("--dataset", type=Path, required=True, metavar="FILE",
+                      help="the JSON Lines dataset to train on; with --generate, made "
+                           "(or completed) first")
+    data.add_argument("--generate", type=int, default=None, metavar="N",
+                      help="first make FILE hold the examples of N simulated DTNUs "
+                           "(resumable: those already there are kept)")
+    data.add_argument("--nu", type=int, default=25,
+                      help="explorations of each root child (thesis: 25)")
+    data.add_argument("--tau", type=float, default=3.0, metavar="SECONDS",
+                      help="seconds of each exploration (thesis: 3)")
+    data.add_argument("--controllables", default="10-20", metavar="K or LOW-HIGH",
+                      help="controllable timepoints of the generated DTNUs")
+    data.add_argument("--uncontrollables", default="1-3", metavar="K or LOW-HIGH",
+                      help="uncontrollable timepoints of the generated DTNUs")
+    data.add_argument("--seed", type=int, default=0,
+                      help="seed of the DTNUs, of the split and of the initial weights")
+    add_executor_arguments(data)
+
+    model = parser.add_argument_group("network (thesis §6.2.4.1)")
+    model.add_argument("--width", type=int, default=32, help="node features per layer")
+    model.add_argument("--layers", type=int, default=5, help="message passing layers")
+    model.add_argument("--edge-hidden", type=int, default=128,
+                       help="hidden units of each layer's edge network")
+    model.add_argument("--no-residual", action="store_true",
+                       help="no skip connections between layers")
+    model.add_argument("--dropout", type=float, default=0.1,
+                       help="drop rate before the output layer (thesis keep rate 0.9)")
+
+    training = parser.add_argument_group("training")
+    training.add_argument("--optimizer", choices=OPTIMIZERS, default="adagrad",
+                          help="adagrad (the thesis) or adam")
+    training.add_argument("--lr", type=float, default=1e-4,
+                          help="learning rate (thesis: 1e-4 with adagrad)")
+    training.add_argument("--batch-size", type=int, default=32,
+                          help="DTNU graphs per mini-batch")
+    training.add_argument("--max-epochs", type=int, default=200, help="epochs at most")
+    training.add_argument("--patience", type=int, default=10,
+                          help="stop after this many epochs without a lower "
+                               "validation loss")
+    training.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N")
+    training.add_argument("--threads", type=int, default=1,
+                          help="torch threads while training (1 is fastest for these "
+                               "small graphs on a shared CPU)")
+    training.add_argument("--out", type=Path, default=Path("mpnn-dtnu.pt"), metavar="FILE",
+                          help="the best checkpoint (resume file and curves beside it)")
+    training.add_argument("--resume", action="store_true",
+                          help="continue the interrupted training of --out on the same "
+                               "data")
+
+
+def _range(text: str, flag: str, low: int) -> tuple[int, int]:
+    first, sep, second = str(text).partition("-")
+    try:
+        values = (int(first), int(second)) if sep else (int(first), int(first))
+    except ValueError:
+        raise ConfigError("expected K or LOW-HIGH, e.g. 10-20", field=flag,
+                          value=text) from None
+    if values[0] < low or values[1] < values[0]:
+        raise ConfigError(f"expected {low} <= LOW <= HIGH", field=flag, value=text)
+    return values
+
+
+def _resume_file(out: Path) -> Path:
+    """As :func:`.training.resume_path` (that module imports torch)."""
+    return out.with_name(f"{out.stem}.resume.pt")
+
+
+def _validate(args: argparse.Namespace) -> dict[str, Any]:
+    """Every option, before any work (one line per problem, exit 2)."""
+    for flag, value in (("--generate", args.generate), ("--nu", args.nu),
+                        ("--width", args.width), ("--layers", args.layers),
+                        ("--edge-hidden", args.edge_hidden),
+                        ("--batch-size", args.batch_size),
+                        ("--max-epochs", args.max_epochs), ("--patience", args.patience),
+                        ("--threads", args.threads)):
+        check_positive(value, flag, integer=True)
+    check_positive(args.tau, "--tau")
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 1:
+        raise ConfigError("expected at least 1 worker", field="--workers", value=workers)
+    if not (args.lr > 0 and math.isfinite(args.lr)):
+        raise ConfigError("expected a learning rate > 0", field="--lr", value=args.lr)
+    if not 0.0 <= args.dropout < 1.0:
+        raise ConfigError("expected a drop rate in [0, 1)", field="--dropout",
+                          value=args.dropout)
+    if args.seed < 0:
+        raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
+    controllables = _range(args.controllables, "--controllables", 1)
+    uncontrollables = _range(args.uncontrollables, "--uncontrollables", 0)
+    from maneuver.problems.dtnu.generator import GeneratorConfig
+
+    try:
+        sizes = GeneratorConfig(controllables=controllables, uncontrollables=uncontrollables)
+    except ValueError as exc:
+        raise ConfigError(str(exc), field="--uncontrollables",
+                          value=args.uncontrollables) from None
+    dataset = Path(args.dataset)
+    if dataset.is_dir():
+        raise ConfigError("is a folder; expected a JSON Lines dataset file",
+                          field="--dataset", value=str(dataset))
+    if args.generate is None and not dataset.is_file():
+        raise ConfigError("no such dataset file; give --generate N to simulate one",
+                          field="--dataset", value=str(dataset))
+    if args.generate is not None:
+        check_output_folder(dataset.parent, field="--dataset")
+    out = Path(args.out)
+    if out.is_dir():
+        raise ConfigError("is a folder; expected a checkpoint file name", field="--out",
+                          value=str(out))
+    check_output_folder(out.parent, field="--out")
+    if args.resume and not _resume_file(out).is_file():
+        raise ConfigError(f"no resume file {_resume_file(out)} to continue from",
+                          field="--resume")
+    from maneuver.plugins.learning.devices import parse_device
+
+    try:
+        parse_device(args.device)
+    except ValueError:
+        raise ConfigError("expected 'cpu', 'cuda' or 'cuda:N'", field="--device",
+                          value=args.device) from None
+    return {"sizes": sizes}
+
+
+# -- the command -----------------------------------------------------------------------
+
+
+def run(args: argparse.Namespace, host: Any = None) -> int:
+    """Run ``maneuver train dtnu`` (see the module docstring); exit code 0."""
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        raise MissingDependencyError("trainer 'dtnu'", "torch", "learn") from None
+    parsed = _validate(args)
+    from maneuver.plugins.learning.devices import resolve_device
+
+    resolve_device(args.device, source="--device")  # a missing CUDA: before any work
+    executor = executor_from_args(args, host, defaults={"progress": False}) \
+        if args.generate is not None else None
+
+    from maneuver.problems.dtnu.learning.dataset import read_dataset
+    from maneuver.problems.dtnu.learning.simulations import generate_examples
+    from maneuver.problems.dtnu.learning.training import encode_examples, train_model
+
+    generation_seconds = 0.0
+    if args.generate is not None:
+        print(f"simulating DTNUs 0..{args.generate - 1} into {args.dataset} (nu {args.nu}, "
+              f"tau {args.tau:g} s)", file=sys.stderr)
+        stats = generate_examples(args.generate, out_path=args.dataset, executor=executor,
+                                  seed=args.seed, sizes=parsed["sizes"], nu=args.nu,
+                                  tau=args.tau, progress=True)
+        generation_seconds = stats.seconds
+        print(f"simulations: {stats.line()}", file=sys.stderr)
+    dataset = read_dataset(args.dataset)
+    started = time.perf_counter()
+    examples = sorted(dataset.examples, key=lambda example: example.index)
+    encoded = encode_examples(examples)  # in index order: the split ignores file order
+    encoding_seconds = time.perf_counter() - started
+    print(f"encoded {len(encoded)} DTNUs as graphs in {encoding_seconds:.1f} s",
+          file=sys.stderr)
+    parameters = dataset.parameters
+    hyper = {"width": args.width, "layers": args.layers, "edge_hidden": args.edge_hidden,
+             "residual": not args.no_residual, "dropout": args.dropout}
+    summary = {"dataset_examples": len(dataset.examples), "nu": parameters.get("nu"),
+               "tau": parameters.get("tau"), "generation_seed": parameters.get("seed"),
+               "sizes": parameters.get("sizes"),
+               "generation_seconds": round(generation_seconds, 3)}
+    report = train_model(encoded, hyperparameters=hyper, optimizer=args.optimizer,
+                         lr=args.lr, batch_size=args.batch_size, max_epochs=args.max_epochs,
+                         patience=args.patience, device=args.device, threads=args.threads,
+                         seed=args.seed, checkpoint_path=args.out, resume=args.resume,
+                         data_summary=summary)
+    nodes = report.labelled_nodes
+    balance = report.positive_nodes / nodes if nodes else math.nan
+    written = [str(p) for p in (report.checkpoint, report.resume_file, report.curves)
+               if p is not None]
+    print(f"data: {len(dataset.examples)} DTNUs in {args.dataset} ({report.train_examples} "
+          f"training, {report.validation_examples} validation, "
+          f"{report.dropped_examples} without a labelled child)")
+    print(f"labels: {nodes} labelled children, {report.positive_nodes} R-TDC "
+          f"({balance:.1%}), {nodes - report.positive_nodes} not")
+    print(f"seconds: generation {generation_seconds:.1f}, training {report.seconds:.1f} "
+          f"({report.epochs} epochs, {report.seconds_per_epoch_per_1000:.2f} s per epoch "
+          f"per 1000 DTNUs), device {report.device}, {args.threads} torch thread(s)")
+    print(f"validation (best epoch {report.best_epoch}, {report.stopped}): loss "
+          f"{report.best_validation_loss:.4f}, node accuracy {report.node_accuracy:.1%} "
+          f"(thesis: 84%), top-1 accuracy {report.top1_accuracy:.1%}")
+    print(f"files: {', '.join(written) if written else 'none'}")
+    return 0

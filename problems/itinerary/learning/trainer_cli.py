@@ -1,0 +1,499 @@
+"""``maneuver train itinerary``: make training data on graphs and train a GCN (thesis
+§3.2.3, §3.3.3-3.3.5, §4.2.1; the graph-agnostic model of §7.2 future work 2).
+
+Steps, each said on stderr as it runs, then a final report on stdout:
+
+1. the graphs: ``--graph FILE`` (repeatable) or ``--generated-graphs N --sizes
+   15,22,30 --graph-kind terrain`` (sizes taken in turn, seeds ``--seed + i``);
+2. the data, per graph, by ``--method``:
+
+   - ``backwards-astar``: Algorithm 2 from every termination state within
+     ``--astar-seconds``.  No solver and fast (measured on a 22-node terrain graph,
+     one core: 300k-550k examples in 10 s, every label a proven-optimal next
+     mandatory node); one epoch of it gives about 93% validation next-mandatory
+     accuracy.  Its weakness: a time-budgeted uniform-cost search pops cheap states
+     first, so it holds few long instances with many mandatory nodes, the Algorithm
+     1 kind that the benchmarks use (there: 74-79% at ``|M|`` = 9-10);
+   - ``teacher``: Algorithm 1 instances (``--gamma`` per kept pair, each ``|M|`` of
+     ``--mandatory``, clipped to ``n - 2``) solved by ``--teacher-stack`` within
+     ``--teacher-time-limit`` seconds each, split by Lemma 1.  Its cost grows with the
+     ``n^2 / 10`` kept pairs and with ``|M|``;
+   - ``backwards-astar+teacher`` (the default): both sets, concatenated.  Why: the
+     teacher adds exactly the long many-mandatory instances the search lacks, for a
+     few seconds more on thesis-sized graphs (22 nodes, ``--gamma 5``, ``|M|`` 5-12:
+     1880 instances, all proven optimal, 25k examples in 23 s); measured with the
+     same 6 epochs, it gives 93.5% instead of 90.9% next-mandatory accuracy on
+     Algorithm 1 sub-instances of another seed, and GCN orders 1.0-3.2% above the
+     optimum instead of 1.8-8.5% (mean per ``|M|`` = 5..10);
+   - ``value-iteration``: no data set: §4.2.1 trains a value head directly
+     (``--vi-*`` options), then the relative error of the learned value against
+     exact optima is reported per ``|M|`` (the thesis found it useless past 5).
+
+   With ``--data-dir`` the data is kept there per graph (``<fingerprint>/...``):
+   teacher shards are written as batches finish and a rerun solves only the
+   missing ones; a backwards A* set is reused when its parameters match;
+3. training (:func:`~.training.train_model`): 80/20 split by root instance, Adam,
+   early stopping, the best checkpoint at ``--out``, the resume file and curves
+   beside it; ``--resume`` continues an interrupted training on the same data, so it
+   needs ``--data-dir`` (a time-budgeted search or solve does not make the same
+   examples twice).
+
+Every option is checked before any work starts (one line, exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from maneuver.batch import check_output_folder, check_positive
+from maneuver.errors import ConfigError, MissingDependencyError
+from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.specs import TrainerSpec, lazy
+
+__all__ = ["add_arguments", "run", "trainer_specs"]
+
+METHODS = ("backwards-astar", "teacher", "backwards-astar+teacher", "value-iteration")
+DEFAULT_METHOD = "backwards-astar+teacher"
+ARCHITECTURE_NAMES = {"per-graph": "gcn-itinerary", "agnostic": "gcn-itinerary-agnostic"}
+HEAD_NAMES = ("next", "first", "value")
+MODULE = "maneuver.problems.itinerary.learning.trainer_cli"
+
+
+def trainer_specs() -> list[TrainerSpec]:
+    """The ``itinerary`` trainer (registered by the itinerary plugin; importing this
+    module imports no torch)."""
+    return [TrainerSpec(name="itinerary", add_arguments=lazy(f"{MODULE}:add_arguments"),
+                        run=lazy(f"{MODULE}:run"), requires=("torch",), extra="learn",
+                        summary="train a GCN guide for the itinerary solvers "
+                                "(thesis §3.2-3.3, §4.2)")]
+
+
+# -- options ---------------------------------------------------------------------------
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Every option of ``maneuver train itinerary`` (defaults shown in ``--help``)."""
+    graphs = parser.add_argument_group("graphs")
+    graphs.add_argument("--graph", type=Path, action="append", default=[], metavar="FILE",
+                        help="a graph file to train on (repeatable; node-link JSON, "
+                             "GraphML, edge list)")
+    graphs.add_argument("--generated-graphs", type=int, default=None, metavar="N",
+                        help="instead of --graph: generate N graphs (for the agnostic "
+                             "model)")
+    graphs.add_argument("--sizes", default="15,22,30", metavar="LIST",
+                        help="node counts of the generated graphs, used in turn")
+    graphs.add_argument("--graph-kind", choices=["terrain", "random"], default="terrain",
+                        help="kind of generated graph (random: G(n, p) with --graph-p)")
+    graphs.add_argument("--graph-p", type=float, default=0.2,
+                        help="edge probability of generated random graphs")
+
+    data = parser.add_argument_group("training data")
+    data.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD,
+                      help="how the labelled examples are made")
+    data.add_argument("--data-dir", type=Path, default=None, metavar="DIR",
+                      help="keep the data there (teacher shards: resumable generation; "
+                           "a backwards A* set is reused by a rerun)")
+    data.add_argument("--gamma", type=int, default=5,
+                      help="teacher: Algorithm 1 instances per kept (start, dest) pair")
+    data.add_argument("--mandatory", default="5-12", metavar="K or LOW-HIGH",
+                      help="teacher: the |M| of the Algorithm 1 instances (clipped to "
+                           "the graph's n - 2)")
+    data.add_argument("--teacher-stack", default="itinerary/bnb", metavar="STACK",
+                      help="teacher: the exact stack solving the instances")
+    data.add_argument("--teacher-time-limit", type=float, default=3.0, metavar="SECONDS",
+                      help="teacher: seconds per instance; instances not proven optimal "
+                           "are discarded")
+    data.add_argument("--astar-seconds", type=float, default=60.0, metavar="SECONDS",
+                      help="backwards A*: total search budget, split over the "
+                           "termination states")
+    data.add_argument("--max-mandatory", type=int, default=12, metavar="K",
+                      help="backwards A*: largest |M| of a generated state")
+    data.add_argument("--min-separation", type=int, default=4, metavar="K",
+                      help="backwards A*: keep states K planning steps apart (thesis: 4)")
+
+    vi = parser.add_argument_group("value iteration (--method value-iteration)")
+    vi.add_argument("--vi-steps", type=int, default=20000,
+                    help="generated instances (one training step each)")
+    vi.add_argument("--vi-window", type=int, default=5000, help="replay window size")
+    vi.add_argument("--vi-batch", type=int, default=32, help="batch drawn from the window")
+    vi.add_argument("--vi-max-mandatory", type=int, default=6,
+                    help="largest |M| of the growing-difficulty generator")
+    vi.add_argument("--vi-level-every", type=int, default=1000,
+                    help="instances per difficulty level")
+    vi.add_argument("--discount", type=float, default=0.9,
+                    help="the gamma of Eq. 4.2 (thesis: 0.9)")
+    vi.add_argument("--vi-eval-missions", type=int, default=50,
+                    help="uniform missions per |M| for the error of V against optima")
+
+    model = parser.add_argument_group("model and training")
+    model.add_argument("--architecture", choices=list(ARCHITECTURE_NAMES), default=None,
+                       help="per-graph (the thesis' model) or agnostic (any graph); "
+                            "default: per-graph for one --graph, agnostic otherwise")
+    model.add_argument("--head", choices=HEAD_NAMES, default=None,
+                       help="next mandatory node (§3.3.2), first node (§3.2) or value "
+                            "(§4.2); default next, value for value iteration")
+    model.add_argument("--width", type=int, default=100, help="features per GCN layer")
+    model.add_argument("--depth", type=int, default=3, help="GCN layers")
+    model.add_argument("--dropout", type=float, default=0.1, help="drop rate before the "
+                                                                  "output layer")
+    model.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate")
+    model.add_argument("--batch-size", type=int, default=256,
+                       help="mini-batch size (thesis: 32 on a GPU; on a CPU 256 trains "
+                            "about 3x faster per epoch at the same accuracy)")
+    model.add_argument("--max-epochs", type=int, default=100, help="epochs at most")
+    model.add_argument("--patience", type=int, default=5,
+                       help="stop after this many epochs without a lower validation loss")
+    model.add_argument("--train-seconds", type=float, default=None, metavar="SECONDS",
+                       help="start no epoch once training has taken this long")
+    model.add_argument("--out", type=Path, default=Path("model.pt"), metavar="FILE",
+                       help="the best checkpoint (resume file and curves beside it)")
+    model.add_argument("--resume", action="store_true",
+                       help="continue the training of --out from its resume file")
+    model.add_argument("--device", default="cpu", help="torch device: cpu, cuda, cuda:N")
+    model.add_argument("--threads", type=int, default=1,
+                       help="torch CPU threads (small networks: 1 is fastest on a shared "
+                            "machine)")
+    model.add_argument("--seed", type=int, default=0,
+                       help="seed of graphs, data, split, initial weights and shuffles")
+    model.add_argument("--no-progress", action="store_true",
+                       help="no progress lines on stderr")
+    add_executor_arguments(parser, default_workers=1)
+
+
+def _range(text: str, flag: str) -> list[int]:
+    low, sep, high = str(text).partition("-")
+    try:
+        values = (int(low), int(high)) if sep else (int(low), int(low))
+    except ValueError:
+        raise ConfigError("expected K or LOW-HIGH, e.g. 3-8", field=flag, value=text) from None
+    if values[0] < 1 or values[1] < values[0]:
+        raise ConfigError("expected 1 <= LOW <= HIGH", field=flag, value=text)
+    return list(range(values[0], values[1] + 1))
+
+
+def _sizes(text: str) -> list[int]:
+    try:
+        sizes = [int(part) for part in str(text).split(",")]
+    except ValueError:
+        raise ConfigError("expected node counts separated by commas, e.g. 15,22,30",
+                          field="--sizes", value=text) from None
+    if not sizes or min(sizes) < 3:
+        raise ConfigError("every size must be at least 3", field="--sizes", value=text)
+    return sizes
+
+
+def _check_teacher_stack(name: str, host: Any) -> None:
+    """The teacher stack exists and is an itinerary stack (one line otherwise)."""
+    from maneuver.errors import UnknownComponentError
+    from maneuver.stack import resolve_stack
+
+    if host is None:
+        from maneuver.plugin_host import build_plugin_host
+
+        host = build_plugin_host()
+    try:
+        config = resolve_stack(name, host)
+    except UnknownComponentError as error:
+        raise ConfigError(str(error), field="--teacher-stack") from None
+    if config.problem != "itinerary":
+        raise ConfigError(f"not an itinerary stack (its problem is {config.problem!r})",
+                          field="--teacher-stack", value=name)
+
+
+def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
+    """Check every option before any work; returns the parsed values."""
+    for flag in ("batch_size", "max_epochs", "patience", "width", "depth", "threads",
+                 "gamma", "max_mandatory", "min_separation", "vi_steps", "vi_window",
+                 "vi_batch", "vi_max_mandatory", "vi_level_every", "vi_eval_missions"):
+        check_positive(getattr(args, flag), "--" + flag.replace("_", "-"), integer=True)
+    for flag in ("astar_seconds", "teacher_time_limit", "train_seconds"):
+        check_positive(getattr(args, flag), "--" + flag.replace("_", "-"))
+    if args.generated_graphs is not None:
+        check_positive(args.generated_graphs, "--generated-graphs", integer=True)
+    if not (0.0 <= args.dropout < 1.0):
+        raise ConfigError("expected a drop rate in [0, 1)", field="--dropout",
+                          value=args.dropout)
+    if not (args.lr >= 0 and math.isfinite(args.lr)):
+        raise ConfigError("expected a learning rate >= 0", field="--lr", value=args.lr)
+    if not (0 < args.discount <= 1):
+        raise ConfigError("expected a discount in (0, 1]", field="--discount",
+                          value=args.discount)
+    if not (0 < args.graph_p <= 1):
+        raise ConfigError("expected a probability in (0, 1]", field="--graph-p",
+                          value=args.graph_p)
+    deltas = _range(args.mandatory, "--mandatory")
+    sizes = _sizes(args.sizes)
+    if args.graph and args.generated_graphs is not None:
+        raise ConfigError("give --graph files or --generated-graphs, not both",
+                          field="--generated-graphs")
+    if not args.graph and args.generated_graphs is None:
+        raise ConfigError("no graph: give --graph FILE (repeatable) or --generated-graphs N",
+                          field="--graph")
+    count = len(args.graph) if args.graph else args.generated_graphs
+    architecture = args.architecture or ("per-graph" if count == 1 else "agnostic")
+    if architecture == "per-graph" and count != 1:
+        raise ConfigError(f"a per-graph model trains on one graph, got {count}; use "
+                          "--architecture agnostic", field="--architecture")
+    head = args.head or ("value" if args.method == "value-iteration" else "next")
+    if args.method == "value-iteration":
+        if head != "value":
+            raise ConfigError("value iteration trains the value head", field="--head",
+                              value=head)
+        if count != 1:
+            raise ConfigError("value iteration trains on one graph", field="--graph")
+        if args.resume:
+            raise ConfigError("value iteration cannot be resumed (its replay window is "
+                              "not saved); rerun without --resume", field="--resume")
+    for path in args.graph:
+        if not path.is_file():
+            raise ConfigError("no such graph file", field="--graph", value=str(path))
+    out = Path(args.out)
+    if out.is_dir():
+        raise ConfigError("is a folder; expected a checkpoint file name", field="--out",
+                          value=str(out))
+    check_output_folder(out.parent, field="--out")
+    if args.data_dir is not None:
+        check_output_folder(args.data_dir, field="--data-dir")
+    if args.resume:
+        from maneuver.problems.itinerary.learning.training import resume_path
+
+        if args.data_dir is None:
+            raise ConfigError("--resume trains on the data of the interrupted run: give "
+                              "the --data-dir it used", field="--resume")
+        if not resume_path(out).is_file():
+            raise ConfigError(f"no resume file {resume_path(out)} to continue from",
+                              field="--resume")
+    if args.seed < 0:
+        raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
+    if "teacher" in args.method:
+        _check_teacher_stack(args.teacher_stack, host)
+    from maneuver.plugins.learning.devices import resolve_device
+
+    resolve_device(args.device, source="--device")
+    return {"deltas": deltas, "sizes": sizes, "architecture": ARCHITECTURE_NAMES[architecture],
+            "head": head}
+
+
+# -- the run ---------------------------------------------------------------------------
+
+def _graphs(args: argparse.Namespace, sizes: list[int]) -> list[tuple[str, Any]]:
+    from maneuver.problems.itinerary import generators
+    from maneuver.problems.itinerary.graph_formats import read_graph
+
+    if args.graph:
+        return [(str(path), read_graph(path)) for path in args.graph]
+    out = []
+    for i in range(args.generated_graphs):
+        n, seed = sizes[i % len(sizes)], args.seed + i
+        if args.graph_kind == "terrain":
+            graph = generators.terrain_graph(n, seed=seed)
+        else:
+            graph = generators.random_connected_graph(n, args.graph_p, seed=seed)
+        out.append((f"{args.graph_kind}-{n}-seed{seed}", graph))
+    return out
+
+
+def _digest(parameters: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(parameters, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def _make_data(args: argparse.Namespace, name: str, graph: Any, deltas: list[int],
+               executor: Any, progress: bool) -> tuple[Any, dict[str, Any]]:
+    """``(ExampleSet, summary)`` of one graph by ``--method``."""
+    from maneuver.problems.itinerary.learning.examples import ExampleSet
+
+    folder = None if args.data_dir is None else Path(args.data_dir) / graph.fingerprint()[:16]
+    pieces = []
+    if args.method in ("backwards-astar", "backwards-astar+teacher"):
+        pieces.append(_backwards_astar_data(args, name, graph, executor, progress, folder))
+    if args.method in ("teacher", "backwards-astar+teacher"):
+        pieces.append(_teacher_data(args, graph, deltas, executor, progress, folder))
+    if len(pieces) == 1:
+        examples, summary = pieces[0]
+    else:
+        examples = ExampleSet.concat([p[0] for p in pieces])
+        summary = {"source": "+".join(p[1]["source"] for p in pieces),
+                   "parts": [p[1] for p in pieces],
+                   "seconds": round(sum(p[1]["seconds"] for p in pieces), 3),
+                   "reused": any(p[1].get("reused") or p[1].get("shards_reused")
+                                 for p in pieces)}
+    summary.update({"graph": name, "nodes": graph.n, "examples": len(examples)})
+    return examples, summary
+
+
+def _teacher_data(args: argparse.Namespace, graph: Any, deltas: list[int], executor: Any,
+                  progress: bool, folder: Path | None) -> tuple[Any, dict[str, Any]]:
+    from maneuver.problems.itinerary.learning.teacher import teacher_examples
+
+    started = time.perf_counter()
+    deltas = [d for d in deltas if d <= graph.n - 2] or [max(1, graph.n - 2)]
+    made = teacher_examples(graph, gamma=args.gamma, deltas=deltas, seed=args.seed,
+                            stack=args.teacher_stack, time_limit=args.teacher_time_limit,
+                            executor=executor, progress=progress,
+                            out_dir=None if folder is None else folder / "teacher")
+    return made.examples, {
+        "source": "teacher", "stack": args.teacher_stack,
+        "time_limit": args.teacher_time_limit, "gamma": args.gamma,
+        "mandatory": [min(deltas), max(deltas)],
+        "instances_generated": sum(made.generated.values()),
+        "instances_solved": sum(made.solved.values()), "shards_reused": made.shards_reused,
+        "examples": len(made.examples), "seconds": round(time.perf_counter() - started, 3)}
+
+
+def _backwards_astar_data(args: argparse.Namespace, name: str, graph: Any, executor: Any,
+                          progress: bool, folder: Path | None) -> tuple[Any, dict[str, Any]]:
+    from maneuver.problems.itinerary.learning.backwards_astar import backwards_astar_examples
+    from maneuver.problems.itinerary.learning.examples import ExampleSet
+
+    started = time.perf_counter()
+    fingerprint = graph.fingerprint()
+    parameters = {"seconds": args.astar_seconds, "max_mandatory": args.max_mandatory,
+                  "min_separation": args.min_separation, "graph": fingerprint}
+    path = None if folder is None else folder / f"backwards-astar-{_digest(parameters)}.npz"
+    summary: dict[str, Any] = {"source": "backwards_astar",
+                               "seconds_budget": args.astar_seconds,
+                               "max_mandatory": args.max_mandatory,
+                               "min_separation": args.min_separation}
+    if path is not None and path.is_file():
+        examples = ExampleSet.load(path, expected_fingerprint=fingerprint)
+        summary["reused"] = str(path)
+    else:
+        stats: dict[str, Any] = {}
+        if progress:
+            print(f"backwards A* on {name}: {args.astar_seconds:g} s over {graph.n} "
+                  "termination states", file=sys.stderr, flush=True)
+        examples = backwards_astar_examples(
+            graph, seconds=args.astar_seconds, max_mandatory=args.max_mandatory,
+            min_separation=args.min_separation, executor=executor, stats=stats)
+        summary.update({"popped_states": stats.get("popped"),
+                        "largest_mandatory": stats.get("max_mandatory"),
+                        "complete": stats.get("complete")})
+        if path is not None:
+            examples.save(path)
+    summary.update({"examples": len(examples),
+                    "seconds": round(time.perf_counter() - started, 3)})
+    return examples, summary
+
+
+def run(args: argparse.Namespace, host: Any = None) -> int:
+    """Run ``maneuver train itinerary`` (see the module docstring); exit code 0."""
+    try:
+        import torch
+    except ImportError:
+        raise MissingDependencyError("trainer 'itinerary'", "torch", "learn") from None
+    parsed = _validate(args, host)
+
+    torch.set_num_threads(args.threads)
+    progress = not args.no_progress
+    executor = executor_from_args(args, host, defaults={"progress": False})
+    graphs = _graphs(args, parsed["sizes"])
+    if args.method == "value-iteration":
+        return _run_value_iteration(args, graphs[0], parsed, progress)
+    data, summaries = [], []
+    for name, graph in graphs:
+        examples, summary = _make_data(args, name, graph, parsed["deltas"], executor,
+                                       progress)
+        data.append((graph, examples))
+        summaries.append(summary)
+    from maneuver.problems.itinerary.learning.training import train_model
+
+    hyper = {"width": args.width, "depth": args.depth, "dropout": args.dropout}
+    data_summary = {"data": summaries, "data_examples": sum(s["examples"] for s in summaries),
+                    "data_seconds": round(sum(s["seconds"] for s in summaries), 3),
+                    "method": args.method}
+    report = train_model(data, architecture=parsed["architecture"], head=parsed["head"],
+                         hyperparameters=hyper, lr=args.lr, batch_size=args.batch_size,
+                         max_epochs=args.max_epochs, patience=args.patience,
+                         device=args.device, seed=args.seed, checkpoint_path=args.out,
+                         resume=args.resume, progress=progress, data_summary=data_summary,
+                         max_seconds=args.train_seconds)
+    _print_report(report, summaries)
+    return 0
+
+
+def _print_report(report: Any, summaries: list[dict[str, Any]]) -> None:
+    for s in summaries:
+        reused = " (reused from --data-dir)" if s.get("reused") or s.get("shards_reused") \
+            else ""
+        print(f"data: {s['examples']} {s['source']} examples on {s['graph']} "
+              f"({s['nodes']} nodes) in {s['seconds']:.1f} s{reused}")
+        for part in s.get("parts", []):
+            print(f"  {part['source']}: {part['examples']} examples in "
+                  f"{part['seconds']:.1f} s")
+    label = {"next": "next-mandatory", "first": "first-node"}.get(report.head)
+    print(f"training: {report.architecture}, head {report.head}, {report.epochs} epochs "
+          f"({report.stopped}"
+          + (f", resumed after epoch {report.resumed_from_epoch}"
+             if report.resumed_from_epoch else "")
+          + f"), {report.seconds:.1f} s ({report.seconds_per_epoch:.1f} s/epoch), "
+          f"{report.train_examples} training / {report.validation_examples} validation "
+          f"examples ({report.dropped_examples} with one choice left out), "
+          f"device {report.device}")
+    if label:
+        print(f"validation {label} accuracy {report.best_validation_accuracy:.1%} "
+              f"(loss {report.best_validation_loss:.4f}, epoch {report.best_epoch}; "
+              "target >= 90%)")
+        if report.validation_accuracy_by_size:
+            parts = [f"{k}: {acc:.1%} ({count})" for k, (count, acc)
+                     in report.validation_accuracy_by_size.items()]
+            print("  by remaining |M| (examples): " + ", ".join(parts))
+    else:
+        print(f"validation value loss (MSE of cost / {report.value_scale or 'scale'}) "
+              f"{report.best_validation_loss:.5f} (epoch {report.best_epoch})")
+    written = [p for p in (report.checkpoint, report.resume_file) if p is not None]
+    written += [report.curves] if report.curves is not None else []
+    print("wrote: " + ", ".join(str(p) for p in written)
+          + ("" if report.curves is not None else " (no curves PNG: matplotlib missing)"))
+
+
+def _run_value_iteration(args: argparse.Namespace, named: tuple[str, Any],
+                         parsed: dict[str, Any], progress: bool) -> int:
+    """§4.2.1 on one graph, then the error of V against exact optima per |M|."""
+    from maneuver.plugins.learning.checkpoints import training_summary
+    from maneuver.problems.itinerary.generators import uniform_instances
+    from maneuver.problems.itinerary.learning.value_iteration import (
+        DifficultySchedule,
+        run_value_iteration,
+        value_errors_by_size,
+    )
+    from maneuver.problems.itinerary.learning.value_model import GcnValueModel
+
+    name, graph = named
+    model = GcnValueModel(graph, architecture=parsed["architecture"],
+                          hyperparameters={"width": args.width, "depth": args.depth,
+                                           "dropout": args.dropout},
+                          lr=args.lr, device=args.device, seed=args.seed)
+    schedule = DifficultySchedule(max_mandatory=args.vi_max_mandatory,
+                                  level_every=args.vi_level_every)
+    history = run_value_iteration(graph, model, steps=args.vi_steps, window=args.vi_window,
+                                  batch=args.vi_batch, gamma=args.discount, seed=args.seed,
+                                  progress=progress, schedule=schedule,
+                                  deadline=None if args.train_seconds is None
+                                  else time.monotonic() + args.train_seconds)
+    largest = min(args.vi_max_mandatory + 2, graph.n - 2)
+    missions = []
+    for k in range(1, largest + 1):
+        missions += uniform_instances(graph, args.vi_eval_missions, k, seed=args.seed + 7919 * k)
+    errors = value_errors_by_size(graph, model, missions)
+    summary = training_summary(
+        instances=len(history), seconds=round(history.seconds, 3), seed=args.seed,
+        steps=model.steps, method="value_iteration", target="value", graph=name,
+        discount=args.discount, window=args.vi_window, batch=args.vi_batch,
+        max_mandatory=args.vi_max_mandatory, device=str(model.device),
+        relative_error_by_size={str(k): e.mean for k, e in errors.items()})
+    path = model.save(args.out, summary)
+    print(f"value iteration on {name} ({graph.n} nodes): {len(history)} instances, "
+          f"{model.steps} training steps, {history.seconds:.1f} s ({history.stopped}), "
+          f"device {model.device}, discount {args.discount:g}")
+    print("relative error of V against exact optima (uniform missions):")
+    print("  |M|  missions  mean     median   worst")
+    for k, e in errors.items():
+        print(f"  {k:>3}  {e.count:>8}  {e.mean:>7.1%}  {e.median:>7.1%}  {e.worst:>7.1%}")
+    print(f"wrote: {path}")
+    return 0
