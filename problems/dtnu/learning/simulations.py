@@ -30,6 +30,8 @@ the file and draws the same DTNUs for the others.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import random
 import sys
 import time
@@ -79,7 +81,9 @@ DEFAULT_NU, DEFAULT_TAU = 25, 3.0
 VALIDATION_SAMPLES, VALIDATION_SECONDS = 20, 1.0
 #: How the first exploration of a child orders d-OR children: ``"random"`` as every
 #: other (thesis §6.2.5), or the search's ``"progress_first"`` order (beyond the thesis).
-FIRST_EXPLORATIONS = ("random", "progress_first")
+FIRST_EXPLORATIONS = ("random", "progress_first", "guided")
+#: Guided d-OR levels when a trained MPNN orders the first exploration (MPNN-TS-X).
+GUIDE_DEPTH = 15
 
 LeafSolver = Callable[[DTN, Deadline | None], DTNSolution]
 
@@ -157,11 +161,17 @@ def _strategy(root: RtdcNode, d_or: RtdcNode, proof: SearchRecord[RtdcNode],
 
 
 def _explore(compiled: CompiledDtnu, leaf_solver: LeafSolver, child: RtdcNode, tau: float,
-             seed: int | None, node_limit: int | None) -> AndOrOutcome[RtdcNode]:
+             seed: int | None, node_limit: int | None,
+             guide: Any = None) -> AndOrOutcome[RtdcNode]:
     """One exploration of ``child``: random d-OR orders from ``seed`` (``None``: the
-    search's progress-first order)."""
+    search's progress-first order, or the ``guide``'s when one is given)."""
     deadline = Budget(time_limit=tau, node_limit=node_limit).start()
-    order = order_progress_first if seed is None else RandomChildOrder(seed).prepare(compiled)
+    if seed is not None:
+        order = RandomChildOrder(seed).prepare(compiled)
+    elif guide is not None:
+        order = guide.prepare(compiled)
+    else:
+        order = order_progress_first
     tree = RtdcTreeProblem(compiled, leaf_solver, deadline, order)
     return AndOrSearch(_RootedAt(tree, child)).run(deadline)
 
@@ -169,7 +179,7 @@ def _explore(compiled: CompiledDtnu, leaf_solver: LeafSolver, child: RtdcNode, t
 def simulate_dtnu(dtnu: DTNU, *, nu: int = DEFAULT_NU, tau: float = DEFAULT_TAU, seed: int,
                   index: int = 0, leaf_solver: LeafSolver = _auto_leaf,
                   validate: bool = True, node_limit: int | None = None,
-                  first_exploration: str = "random") -> Example:
+                  first_exploration: str = "random", guide: Any = None) -> Example:
     """The training example of ``dtnu`` (see the module docstring).
 
     Exploration ``j`` of child ``k`` orders d-OR children with a random stream drawn
@@ -186,6 +196,9 @@ def simulate_dtnu(dtnu: DTNU, *, nu: int = DEFAULT_NU, tau: float = DEFAULT_TAU,
     (:func:`~maneuver.problems.dtnu.search.ordering.order_progress_first`) and only the
     others in random orders: a label is a proof whatever the order, so this changes
     only which children time out (labelled 0 by assumption), and far fewer do.
+    ``first_exploration="guided"`` runs it in the order of ``guide``, a prepared-able
+    child order (an MPNN trained on smaller DTNUs: incremental training, thesis §7.2
+    future work 3); the others stay random.
     """
     if first_exploration not in FIRST_EXPLORATIONS:
         raise ValueError(f"first_exploration must be one of {', '.join(FIRST_EXPLORATIONS)}, "
@@ -204,7 +217,9 @@ def simulate_dtnu(dtnu: DTNU, *, nu: int = DEFAULT_NU, tau: float = DEFAULT_TAU,
             outcomes.append(_settle_child(dtnu, compiled, leaf_solver, root, d_or, child,
                                           nu=nu, tau=tau, seed=_stream(seed, position),
                                           validate=validate, node_limit=node_limit,
-                                          progress_first=first_exploration != "random"))
+                                          progress_first=first_exploration != "random",
+                                          guide=guide if first_exploration == "guided"
+                                          else None))
     labels = {o.action: o.label for o in outcomes if o.action != WAIT}
     wait_label = next((o.label for o in outcomes if o.action == WAIT), None)
     return Example(index=index, seed=seed, dtnu=dtnu, labels=labels, wait_label=wait_label,
@@ -215,13 +230,14 @@ def simulate_dtnu(dtnu: DTNU, *, nu: int = DEFAULT_NU, tau: float = DEFAULT_TAU,
 def _settle_child(dtnu: DTNU, compiled: CompiledDtnu, leaf_solver: LeafSolver,
                   root: RtdcNode, d_or: RtdcNode, child: RtdcNode, *, nu: int, tau: float,
                   seed: int, validate: bool, node_limit: int | None,
-                  progress_first: bool) -> ChildOutcome:
+                  progress_first: bool, guide: Any = None) -> ChildOutcome:
     """Up to ``nu`` randomized explorations of one child, stopped once it is settled."""
     action = _action_name(compiled, child)
     nodes, begun = 0, time.perf_counter()
     for exploration in range(nu):
         random_seed = None if progress_first and exploration == 0 else _stream(seed, exploration)
-        outcome = _explore(compiled, leaf_solver, child, tau, random_seed, node_limit)
+        outcome = _explore(compiled, leaf_solver, child, tau, random_seed, node_limit,
+                           guide=guide if exploration == 0 else None)
         nodes += outcome.nodes
         done = exploration + 1
         if outcome.truth is Truth.TRUE:
@@ -251,11 +267,30 @@ def dtnu_for_index(seed: int, index: int, sizes: GeneratorConfig | None = None) 
 
 
 def generation_parameters(*, seed: int, sizes: GeneratorConfig | None, nu: int,
-                          tau: float, first_exploration: str = "random") -> dict[str, Any]:
-    """What the dataset's header records: a resume must use the same."""
+                          tau: float, first_exploration: str = "random",
+                          guide: str | None = None, guide_depth: int = GUIDE_DEPTH,
+                          ) -> dict[str, Any]:
+    """What the dataset's header records: a resume must use the same (a guide by its
+    file's SHA-256, so that another model under the same name is refused)."""
     config = dataclasses.asdict(sizes or GeneratorConfig())
-    return {"seed": seed, "sizes": config, "nu": nu, "tau": float(tau),
-            "first_exploration": first_exploration}
+    parameters: dict[str, Any] = {"seed": seed, "sizes": config, "nu": nu, "tau": float(tau),
+                                  "first_exploration": first_exploration}
+    if guide is not None:
+        digest = hashlib.sha256(Path(guide).read_bytes()).hexdigest()
+        parameters["guide"] = {"checkpoint": str(guide), "sha256": digest,
+                               "max_depth": guide_depth}
+    return parameters
+
+
+@functools.lru_cache(maxsize=4)
+def guide_order(checkpoint: str, max_depth: int = GUIDE_DEPTH) -> Any:
+    """The MPNN child order of a checkpoint, loaded once per process (workers too)."""
+    from maneuver.plugins.learning.models import ModelOptions
+    from maneuver.problems.dtnu.learning.models import load_dtnu_model
+    from maneuver.problems.dtnu.learning.mpnn_order import MpnnChildOrder, MpnnOrderOptions
+
+    model = load_dtnu_model(ModelOptions(checkpoint=checkpoint))
+    return MpnnChildOrder(MpnnOrderOptions(max_depth=max_depth, threads=1), model)
 
 
 @dataclass(frozen=True)
@@ -269,14 +304,17 @@ class SimulationJob:
     tau: float
     validate: bool = True
     first_exploration: str = "random"
+    guide: str | None = None
+    guide_depth: int = GUIDE_DEPTH
 
 
 def run_job(job: SimulationJob) -> Example:
     """The example of one job (a module function: executors pickle it)."""
     dtnu = dtnu_for_index(job.seed, job.index, job.sizes)
+    guide = guide_order(job.guide, job.guide_depth) if job.guide is not None else None
     return simulate_dtnu(dtnu, nu=job.nu, tau=job.tau, seed=_stream(job.seed, job.index, 1),
                          index=job.index, validate=job.validate,
-                         first_exploration=job.first_exploration)
+                         first_exploration=job.first_exploration, guide=guide)
 
 
 @dataclass
@@ -314,7 +352,8 @@ class GenerationStats:
 def generate_examples(count: int, *, out_path: str | Path, executor: Executor, seed: int = 0,
                       sizes: GeneratorConfig | None = None, nu: int = DEFAULT_NU,
                       tau: float = DEFAULT_TAU, validate: bool = True,
-                      first_exploration: str = "random",
+                      first_exploration: str = "random", guide: str | None = None,
+                      guide_depth: int = GUIDE_DEPTH,
                       progress: bool | TextIO = True) -> GenerationStats:
     """Make the dataset ``out_path`` hold the examples of DTNU indices ``0 .. count-1``.
 
@@ -340,11 +379,19 @@ def generate_examples(count: int, *, out_path: str | Path, executor: Executor, s
     if first_exploration not in FIRST_EXPLORATIONS:
         raise ValueError(f"first_exploration must be one of {', '.join(FIRST_EXPLORATIONS)}, "
                          f"got {first_exploration!r}")
+    if (first_exploration == "guided") != (guide is not None):
+        raise ValueError("first_exploration='guided' needs a guide checkpoint, and a guide "
+                         "needs first_exploration='guided'")
+    if guide is not None:
+        guide_order(str(guide), guide_depth)  # a bad checkpoint fails before any work
     parameters = generation_parameters(seed=seed, sizes=config, nu=nu, tau=tau,
-                                       first_exploration=first_exploration)
+                                       first_exploration=first_exploration,
+                                       guide=None if guide is None else str(guide),
+                                       guide_depth=guide_depth)
     existing, writer = open_for_append(out_path, parameters)
     done = existing.indices()
-    jobs = [SimulationJob(i, seed, config, nu, float(tau), validate, first_exploration)
+    jobs = [SimulationJob(i, seed, config, nu, float(tau), validate, first_exploration,
+                          None if guide is None else str(guide), guide_depth)
             for i in range(count) if i not in done]
     stats = GenerationStats(skipped=count - len(jobs), total=len(existing.examples))
     stream = progress if not isinstance(progress, bool) else sys.stderr

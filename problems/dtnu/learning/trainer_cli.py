@@ -64,10 +64,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     data.add_argument("--generate", type=int, default=None, metavar="N",
                       help="first make FILE hold the examples of N simulated DTNUs "
                            "(resumable: those already there are kept)")
-    data.add_argument("--nu", type=int, default=25,
-                      help="explorations of each root child (thesis: 25)")
-    data.add_argument("--tau", type=float, default=3.0, metavar="SECONDS",
-                      help="seconds of each exploration (thesis: 3)")
+    data.add_argument("--nu", type=int, default=2,
+                      help="explorations of each root child (thesis: 25; 2 with a first "
+                           "progress-first exploration decides as many children here)")
+    data.add_argument("--tau", type=float, default=0.2, metavar="SECONDS",
+                      help="seconds of each exploration (thesis: 3; 0.2 gives about 1000 "
+                           "DTNUs of 10-20 controllables per hour and worker)")
+    data.add_argument("--first-exploration", choices=["progress_first", "random", "guided"],
+                      default="progress_first",
+                      help="order of each child's first exploration (the others are "
+                           "random): the search's progress-first order, random as the "
+                           "thesis, or guided by --guide")
+    data.add_argument("--guide", type=Path, default=None, metavar="CHECKPOINT",
+                      help="incremental training (thesis §7.2): an MPNN checkpoint, trained "
+                           "on smaller DTNUs, orders each child's first exploration "
+                           "(implies --first-exploration guided)")
+    data.add_argument("--guide-depth", type=int, default=15, metavar="X",
+                      help="d-OR levels the guide orders (as MPNN-TS-X)")
     data.add_argument("--controllables", default="10-20", metavar="K or LOW-HIGH",
                       help="controllable timepoints of the generated DTNUs")
     data.add_argument("--uncontrollables", default="1-3", metavar="K or LOW-HIGH",
@@ -135,6 +148,18 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
                         ("--threads", args.threads)):
         check_positive(value, flag, integer=True)
     check_positive(args.tau, "--tau")
+    check_positive(args.guide_depth, "--guide-depth", integer=True)
+    if args.guide is not None:
+        if args.generate is None:
+            raise ConfigError("--guide orders the data generation: give --generate N too",
+                              field="--guide", value=str(args.guide))
+        if not args.guide.is_file():
+            raise ConfigError("no such checkpoint file", field="--guide",
+                              value=str(args.guide))
+        args.first_exploration = "guided"
+    elif args.first_exploration == "guided":
+        raise ConfigError("--first-exploration guided needs --guide CHECKPOINT",
+                          field="--first-exploration", value="guided")
     workers = getattr(args, "workers", None)
     if workers is not None and workers < 1:
         raise ConfigError("expected at least 1 worker", field="--workers", value=workers)
@@ -207,7 +232,9 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
               f"tau {args.tau:g} s)", file=sys.stderr)
         stats = generate_examples(args.generate, out_path=args.dataset, executor=executor,
                                   seed=args.seed, sizes=parsed["sizes"], nu=args.nu,
-                                  tau=args.tau, progress=True)
+                                  tau=args.tau, first_exploration=args.first_exploration,
+                                  guide=None if args.guide is None else str(args.guide),
+                                  guide_depth=args.guide_depth, progress=True)
         generation_seconds = stats.seconds
         print(f"simulations: {stats.line()}", file=sys.stderr)
     dataset = read_dataset(args.dataset)

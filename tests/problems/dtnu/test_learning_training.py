@@ -339,3 +339,48 @@ def test_shipped_mpnn_stacks_name_the_packaged_checkpoint():
         assert data["model"] == {"name": "mpnn_dtnu", "checkpoint":
                                  "package:maneuver.problems.dtnu.learning/mpnn-dtnu.pt"}
         assert data["solver"] == {"name": "rtdc"} and data["backend"]["name"] == "dtn_auto"
+
+
+def test_incremental_training_guides_the_generation_of_larger_dtnus(host, encoded, tmp_path,
+                                                                    capsys):
+    """A model trained on small DTNUs orders each child's first exploration of larger
+    ones (thesis §7.2, future work 3): the labels are proofs whatever the order, so they
+    agree with the progress-first generation wherever both decided; the dataset records
+    the guide by its SHA-256, so a resume with another model is refused."""
+    small = tmp_path / "small.pt"
+    train_model(encoded, hyperparameters=TINY, optimizer="adam", lr=1e-2, batch_size=4,
+                max_epochs=2, patience=10, checkpoint_path=small, **quiet())
+    guided, plain = tmp_path / "guided.jsonl", tmp_path / "plain.jsonl"
+    common = ["--generate", "6", "--nu", "1", "--tau", "20", "--controllables", "5-6",
+              "--uncontrollables", "1", "--seed", "5", "--workers", "1", "--width", "8",
+              "--layers", "2", "--edge-hidden", "16", "--max-epochs", "1"]
+    assert command(host, "--dataset", str(guided), "--guide", str(small),
+                   "--out", str(tmp_path / "g.pt"), *common) == 0
+    assert command(host, "--dataset", str(plain), "--out", str(tmp_path / "p.pt"),
+                   *common) == 0
+    capsys.readouterr()
+    from maneuver.problems.dtnu.learning.dataset import read_dataset
+
+    first, second = read_dataset(guided), read_dataset(plain)
+    assert first.parameters["first_exploration"] == "guided"
+    assert first.parameters["guide"]["sha256"] and "guide" not in second.parameters
+    by_index = {example.index: example for example in second.examples}
+    compared = 0
+    for example in first.examples:
+        other = by_index[example.index]
+        for mine, theirs in zip(example.outcomes, other.outcomes, strict=True):
+            assert mine.action == theirs.action
+            if "timed_out" not in (mine.outcome, theirs.outcome):
+                assert mine.label == theirs.label
+                compared += 1
+    assert compared > 10
+    other_model = tmp_path / "other.pt"
+    train_model(encoded, hyperparameters={**TINY, "width": 12}, optimizer="adam", lr=1e-2,
+                batch_size=4, max_epochs=1, patience=10, checkpoint_path=other_model,
+                **quiet())
+    with pytest.raises(ManeuverError):
+        command(host, "--dataset", str(guided), "--guide", str(other_model),
+                "--out", str(tmp_path / "g2.pt"), *common)
+    with pytest.raises(ManeuverError, match="--guide"):
+        command(host, "--dataset", str(tmp_path / "x.jsonl"), "--first-exploration",
+                "guided", "--out", str(tmp_path / "x.pt"), *common)
