@@ -38,12 +38,17 @@ from maneuver.problems.itinerary.path_table import (
     check_deadline,
 )
 
-__all__ = ["ALL_PAIRS_MAX_NODES", "CACHE_FORMAT_VERSION", "MEMORY_CACHE_SIZE",
+__all__ = ["ALL_PAIRS_MAX_NODES", "CACHE_FORMAT_VERSION", "MEMORY_CACHE_BYTES",
+           "MEMORY_CACHE_SIZE",
            "NO_PREDECESSOR", "ShortestPaths", "cache_file", "cached_shortest_paths",
            "clear_memory_cache", "compute_shortest_paths", "load_cached", "shortest_paths"]
 
 CACHE_FORMAT_VERSION = 1
+#: The in-memory cache keeps at least this many graphs' matrices, and more while they
+#: fit in :data:`MEMORY_CACHE_BYTES`: training on dozens of small graphs, or a service
+#: answering missions on several terrains, must not recompute them for every batch.
 MEMORY_CACHE_SIZE = 8
+MEMORY_CACHE_BYTES = 256 * 1024 * 1024
 
 #: Largest graph (nodes) whose all-pairs matrices a solve computes and caches.  At
 #: 2000 nodes they take 48 MB and about a second on a sparse road-like graph, which
@@ -203,8 +208,14 @@ def _remember(key: str, found: ShortestPaths) -> None:
     with _lock:
         _memory[key] = found
         _memory.move_to_end(key)
-        while len(_memory) > MEMORY_CACHE_SIZE:
-            _memory.popitem(last=False)
+        total = sum(_bytes(entry) for entry in _memory.values())
+        while len(_memory) > MEMORY_CACHE_SIZE and total > MEMORY_CACHE_BYTES:
+            _, dropped = _memory.popitem(last=False)
+            total -= _bytes(dropped)
+
+
+def _bytes(paths: ShortestPaths) -> int:
+    return int(paths.dist.nbytes + paths.pred.nbytes)
 
 
 def load_cached(graph: Graph, cache_dir: Path | str) -> ShortestPaths | None:

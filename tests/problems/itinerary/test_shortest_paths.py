@@ -106,11 +106,21 @@ def test_memory_cache_returns_the_same_object():
     assert shortest_paths(twin) is first
 
 
-def test_memory_cache_is_bounded():
+def test_memory_cache_is_bounded(monkeypatch):
+    """Small graphs stay while they fit the byte budget (many graphs in a training
+    batch must not be recomputed); beyond it the oldest go, down to the minimum count."""
     clear_memory_cache()
     for seed in range(sp_module.MEMORY_CACHE_SIZE + 3):
         shortest_paths(random_graph(seed, 6, 10, False))
+    assert len(sp_module._memory) == sp_module.MEMORY_CACHE_SIZE + 3
+    clear_memory_cache()
+    monkeypatch.setattr(sp_module, "MEMORY_CACHE_BYTES", 0)
+    graphs = [random_graph(seed, 6, 10, False) for seed in range(sp_module.MEMORY_CACHE_SIZE + 3)]
+    for graph in graphs:
+        shortest_paths(graph)
     assert len(sp_module._memory) == sp_module.MEMORY_CACHE_SIZE
+    assert sp_module.cached_shortest_paths(graphs[0]) is None
+    assert sp_module.cached_shortest_paths(graphs[-1]) is not None
 
 
 def test_disk_cache_round_trip(tmp_path, monkeypatch):
