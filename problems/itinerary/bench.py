@@ -11,6 +11,8 @@ Every row is appended to the CSV as soon as it is measured, so an interrupted ru
 keeps what it did; ``--resume`` skips the rows already in the CSV.  All exact
 stacks must agree on every instance: a disagreement is reported and makes the
 command exit 1.
+
+``--guided`` runs the learned-guidance tables of :mod:`.guided_bench` instead.
 """
 
 from __future__ import annotations
@@ -117,6 +119,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="folder for the CSV, the text report and the PNG plots")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
+    from maneuver.problems.itinerary.guided_bench import add_guided_arguments
+
+    add_guided_arguments(parser)
 
 
 def table_a_graph(seed: int) -> Graph:
@@ -202,6 +207,10 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
             raise ConfigError("no stack given", field="--stacks", value=args.stacks)
         check_stacks(stacks, "itinerary", host)
     check_batch_arguments(args)
+    if getattr(args, "guided", False):
+        from maneuver.problems.itinerary.guided_bench import check_guided_arguments
+
+        args.guided_parsed = check_guided_arguments(args)
 
 
 
@@ -391,6 +400,10 @@ def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, print beside the thesis, write CSV and PNG."""
     check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
+    if getattr(args, "guided", False):  # the learned-guidance tables (guided_bench.py)
+        from maneuver.problems.itinerary.guided_bench import run_guided
+
+        return run_guided(args, args.guided_parsed, executor)
     csv_path = args.out / "itinerary.csv"
     previous = read_rows(csv_path, CSV_FIELDS, optional=("k_asked",), key=_key) \
         if args.resume else []
