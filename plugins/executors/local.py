@@ -20,6 +20,7 @@ No thesis section: infrastructure.
 from __future__ import annotations
 
 import os
+import sys
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -32,6 +33,20 @@ from maneuver.progress import Progress
 
 JobT = TypeVar("JobT")
 OutT = TypeVar("OutT")
+
+
+def worker_start() -> None:
+    """Run first in every worker process (forked from the caller).
+
+    A process forked after torch has run a parallel operation inherits an OpenMP
+    thread pool it cannot use: its first parallel torch call waits forever (a learned
+    child order loaded by the caller for an option check was enough).  Jobs are one
+    per process, so a worker uses one torch thread; parallelism comes from the workers.
+    """
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
+
 
 @dataclass(frozen=True)
 class LocalExecutorConfig:
@@ -110,7 +125,8 @@ class _PoolRun:
         try:
             while self.queue or self.pending:
                 if self.pool is None:
-                    self.pool = ProcessPoolExecutor(max_workers=self.workers)
+                    self.pool = ProcessPoolExecutor(max_workers=self.workers,
+                                                    initializer=worker_start)
                 if self._fill():
                     finished, _ = wait(self.pending, return_when=FIRST_COMPLETED)
                     if not any(_broke(future) for future in finished):
@@ -164,7 +180,7 @@ class _PoolRun:
             while queue or running:
                 while queue and len(running) < self.workers:
                     index = queue.popleft()
-                    pool = ProcessPoolExecutor(max_workers=1)
+                    pool = ProcessPoolExecutor(max_workers=1, initializer=worker_start)
                     running[pool.submit(self.fn, self.job_list[index])] = (index, pool)
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in sorted(finished, key=lambda f: running[f][0]):

@@ -21,6 +21,10 @@ solved with the first stack and its strategy printed.
 
 Every row is appended to the CSV as soon as it is measured, so an interrupted run
 keeps what it did; ``--resume`` skips the rows already in the CSV.
+
+``--guided`` runs the learned-guidance comparison instead (MPNN-TS-X against
+``dtnu/ts`` and ``dtnu/ts-plain``, Figure 6.10's architectures, §6.3's perroquet
+timings): :mod:`.guided_bench`.
 """
 
 from __future__ import annotations
@@ -162,10 +166,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sample", type=int, default=None,
                         help="instances per benchmark: the first N of each file, or N "
                              "generated with --generate (default: 500, all of them, as the "
-                             "thesis; a quick run: --sample 20 --time-limit 2)")
+                             "thesis; a quick run: --sample 20 --time-limit 2; "
+                             "--guided: 100)")
     parser.add_argument("--time-limit", type=float, default=None,
                         help="seconds per instance for every benchmark "
-                             "(default: the thesis' 30/60/180 s for B1/B2/B3)")
+                             "(default: the thesis' 30/60/180 s for B1/B2/B3; --guided: 10)")
     parser.add_argument("--stacks", default=",".join(DEFAULT_STACKS),
                         help="comma-separated stacks, e.g. dtnu/ts,dtnu/ts-plain")
     parser.add_argument("--data", type=Path, default=None, metavar="DIR",
@@ -179,12 +184,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "B1-generated...: other instances than the thesis'")
     add_executor_arguments(parser, default_workers=1)
     parser.add_argument("--out", type=Path, default=Path("bench-out/dtnu"),
-                        help="folder for dtnu.csv, the text report and the PNG plots")
+                        help="folder for dtnu.csv (--guided: dtnu-guided.csv), the text "
+                             "report and the PNG plots")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
     parser.add_argument("--seed", type=int, default=2024,
                         help="seeds the DTNUs of --generate; recorded with every row (the "
                              "R-TDC stacks are deterministic)")
+    from maneuver.problems.dtnu.guided_bench import add_guided_arguments
+
+    add_guided_arguments(parser)
 
 
 class BenchmarkDataNotFound(InputError):
@@ -306,6 +315,10 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
         check_seed(args.seed)
     check_stacks(stacks, "dtnu", host)
     check_batch_arguments(args)
+    from maneuver.problems.dtnu.guided_bench import check_guided_arguments
+
+    # MPNN-TS-X (guided_bench.py): its plan; a guided-only option without --guided: refused
+    args.guided_plan = check_guided_arguments(args, host)
 
 
 def time_limit_of(name: str, args: argparse.Namespace) -> float:
@@ -555,9 +568,14 @@ def solve_example(stack_name: str, host: Any, out: list[TextIO]) -> bool:
 
 
 def run(args: argparse.Namespace, host: Any) -> int:
-    """Measure, print beside the thesis, write CSV, report and PNGs."""
+    """Measure, print beside the thesis, write CSV, report and PNGs (``--guided``: the
+    learned-guidance run of :mod:`.guided_bench` instead)."""
     check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
+    if getattr(args, "guided_plan", None) is not None:
+        from maneuver.problems.dtnu.guided_bench import run_guided
+
+        return run_guided(args, args.guided_plan, executor, host)
     _, stacks = selected(args)
     names = labels_of(args)
     jobs = make_jobs(args)

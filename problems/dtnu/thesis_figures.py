@@ -1,5 +1,6 @@
 """Figures the thesis reports for its DTNU experiments, printed beside ours by
-``maneuver bench dtnu`` (thesis §6.2.6, Figures 6.6-6.9).
+``maneuver bench dtnu`` (thesis §6.2.6, Figures 6.6-6.9) and by its ``--guided``
+run (MPNN-TS-X, Figure 6.10, §6.3).
 
 The curves of Figures 6.6-6.9 (instances solved within the allocated time, per
 solver) are pictures; only the numbers written in the text are kept here, each with
@@ -99,3 +100,58 @@ THESIS_SOLVER_OF_STACK: dict[str, str] = {
 #: The issue's targets: fraction of a benchmark decided within 10 s per instance.
 TARGET_SECONDS = 10.0
 TARGET_DECIDED_FRACTION: dict[str, float] = {"B1": 0.50, "B2": 0.25}
+
+# -- learned guidance: MPNN-TS-X (thesis §6.2.6, §6.2.6.1, §6.3), for --guided ----------
+
+#: The d-OR depth X of MPNN-TS-X the thesis reports as best (l. 2555, 2577): 15 on
+#: Cimatti et al.'s benchmark and on B1, 60 on B2, 120 on B3 ("the optimal maximum
+#: depth use of the MPNN in the tree increases with the problem size"); 50 in the
+#: architecture comparison of Figure 6.10 (l. 2589).
+MPNN_DEPTHS_REPORTED: dict[str, int] = {"Cimatti et al. 2016": 15, "B1": 15, "B2": 60,
+                                        "B3": 120, "Figure 6.10": 50}
+#: What the thesis' MPNN was trained on (l. 2577): generated DTNUs of 10-20
+#: controllables (§6.2.5), never the B1-B3 files.
+MPNN_TRAINING_CONTROLLABLES = (10, 20)
+
+#: The issue's target for the guided benchmark (issue 11 §6): at 10 s per instance,
+#: MPNN-TS decides at least 20% more instances than ``dtnu/ts`` on samples of 100 of
+#: B2 and B3.  (The thesis compares with its own TS, which ``dtnu/ts-plain`` stands
+#: for; ``dtnu/ts`` decides far more than that.)
+GUIDED_TARGET_GAIN = 0.20
+GUIDED_TARGET_SECONDS = 10.0
+GUIDED_TARGET_BENCHMARKS = ("B2", "B3")
+GUIDED_TARGET_SAMPLE = 100
+
+#: Figure 6.10 (§6.2.6.1, l. 2585-2593): MPNN architectures "XL-YN" (X layers, Y node
+#: features, "-R" residual) guiding the search to depth 50 on 400 DTNUs of 20-25
+#: controllables and up to 3 uncontrollables, 30 s each.  The figure is a picture;
+#: the text gives no counts, only the ranking below.
+FIGURE_6_10: dict[str, object] = {
+    "instances": 400,
+    "controllables": (20, 25),
+    "uncontrollables": (0, 3),
+    "timeout": 30.0,
+    "max_depth": 50,
+    "lines": (
+        "400 DTNUs, 20-25 controllables, up to 3 uncontrollables, 30 s each, MPNN "
+        "guidance to d-OR depth 50 (l. 2585, 2589)",
+        "the smallest network is too small to learn efficiently and performs poorly (l. 2589)",
+        "three-layer networks perform better (l. 2589)",
+        "wider is slightly better at the same depth: 32 vs 16 features (l. 2589)",
+        "5 layers work best overall; residual connections give slight but steady gains "
+        "(l. 2589)",
+        "8+ layers score lower than 5 (depth saturation), perhaps for lack of data (l. 2593)",
+        "no counts in the text: the curves are a picture",
+    ),
+}
+
+#: §6.3 (l. 2597): MPNN-TS on perroquet maneuvers, seconds by DTNU timepoints (the
+#: pairs of ``maneuver perroquet`` are half of them): "under 1 second" for 20
+#: timepoints (an upper bound), 2.5 s for 40, 6 s for 60; Listing 6.1 (3 pairs, the
+#: scenario of Figure 1.6) took 0.24 s (l. 2599).
+PERROQUET_SECONDS: dict[int, float] = {6: 0.24, 20: 1.0, 40: 2.5, 60: 6.0}
+PERROQUET_REMARKS: tuple[str, ...] = (
+    "MPNN-TS: under 1 s for 20 timepoints, 2.5 s for 40, 6 s for 60 (l. 2597)",
+    "Listing 6.1 (3 pairs, Figure 1.6): 0.24 s (l. 2599)",
+    "40 maneuvers ahead at most to stay under 3 s online (l. 2597)",
+)
