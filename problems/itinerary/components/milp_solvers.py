@@ -8,6 +8,7 @@ cores as is.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -108,7 +109,8 @@ class FlowModelSolver(MilpSolver):
             if proposal is not None:
                 stats.update({key: value for key, value in proposal.stats.items()
                               if key.startswith("inference")})
-        found = [p for p in proposals if p is not None]
+        # an order through unreachable terminals (directed graphs) has no walk
+        found = [p for p in proposals if p is not None and math.isfinite(p.cost)]
         if not found:
             return None, stats
         mission = prepared.mission
@@ -116,8 +118,11 @@ class FlowModelSolver(MilpSolver):
             best = min(found, key=lambda p: p.cost)
             stats["initial_upper_bound"] = best.cost
             return (expand_order(mission, prepared.paths, best.order), best.cost), stats
-        guide = proposals[0] or found[0]
+        guide = found[0]
         walk = expand_order(mission, prepared.paths, guide.order)
+        if len(walk) < 2:  # start = dest and nothing to visit: no first arc to force
+            stats["initial_upper_bound"] = guide.cost
+            return (walk, guide.cost), stats
         graph = mission.graph
         probe, seconds = timed(
             solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
