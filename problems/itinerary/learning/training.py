@@ -44,11 +44,9 @@ This module imports torch: it is only imported by the training command.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -62,6 +60,7 @@ from maneuver.errors import InputError
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.gcn import block_diagonal, masked_log_softmax, pad_by_graph
+from maneuver.plugins.learning.resume import load_resume, save_resume
 from maneuver.problems.itinerary.learning import encoding
 from maneuver.problems.itinerary.learning.examples import ExampleSet
 from maneuver.problems.itinerary.learning.models import (
@@ -373,48 +372,6 @@ def fold_value_scale(module: torch.nn.Module, scale: float) -> dict[str, torch.T
     return state
 
 
-def _save_atomically(payload: dict[str, Any], path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                         dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            torch.save(payload, stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.chmod(temporary, 0o644)  # as the checkpoint beside it (mkstemp makes 0600)
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temporary)
-        raise
-
-
-def _read_resume(path: Path, config: dict[str, Any]) -> dict[str, Any]:
-    source = str(path)
-    if not path.exists():
-        raise InputError("no resume file to continue from (train without --resume first)",
-                         source=source)
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # any unreadable file is one message
-        text = " ".join(str(exc).split())[:200]
-        raise InputError(f"not a readable resume file ({text})", source=source) from None
-    if not isinstance(payload, dict) or payload.get("format") != RESUME_FORMAT:
-        raise InputError("not a training resume file", source=source, field="format")
-    if payload.get("version") != RESUME_VERSION:
-        raise InputError(f"resume format version {payload.get('version')!r} is not "
-                         f"{RESUME_VERSION}", source=source, field="version")
-    saved = payload.get("config", {})
-    for key, value in config.items():
-        if saved.get(key) != value:
-            raise InputError(f"the resume file was written by another training run "
-                             f"({key} {saved.get(key)!r}, now {value!r}); train without "
-                             "--resume or restore the original options",
-                             source=source, field=f"config.{key}")
-    return payload
-
-
 def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None = None, *,
                 graph: Graph | None = None, architecture: str = PER_GRAPH,
                 head: str = "next", hyperparameters: dict[str, Any] | None = None,
@@ -493,7 +450,9 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
     best_state: dict[str, torch.Tensor] | None = None
     stopped = "max_epochs"
     if resume:
-        payload = _read_resume(resume_file, config)
+        payload = load_resume(resume_file, format_name=RESUME_FORMAT,
+                              version=RESUME_VERSION, config=config,
+                              what="training resume file")
         module.load_state_dict(payload["model"])
         optimizer.load_state_dict(payload["optimizer"])
         torch.set_rng_state(payload["torch_rng"])
@@ -531,7 +490,7 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
     def write_resume(epoch: int) -> None:
         if resume_file is None:
             return
-        _save_atomically({
+        save_resume({
             "format": RESUME_FORMAT, "version": RESUME_VERSION, "config": config,
             "epoch": epoch, "model": module.state_dict(), "optimizer": optimizer.state_dict(),
             "torch_rng": torch.get_rng_state(),
