@@ -22,6 +22,18 @@ from typing import Any
 from maneuver.errors import InputError
 
 
+def resume_path(checkpoint: str | os.PathLike[str]) -> Path:
+    """The resume file of ``checkpoint``: ``model.pt`` -> ``model.resume.pt``."""
+    path = Path(checkpoint)
+    return path.with_name(f"{path.stem}.resume.pt")
+
+
+def curves_path(checkpoint: str | os.PathLike[str]) -> Path:
+    """The training-curves PNG of ``checkpoint``: ``model.pt`` -> ``model.curves.png``."""
+    path = Path(checkpoint)
+    return path.with_name(f"{path.stem}.curves.png")
+
+
 def save_resume(payload: dict[str, Any], path: Path) -> None:
     """Write ``payload`` to ``path`` atomically (temp file, fsync, rename), mode 0644
     like the checkpoint beside it, so a crash never leaves half a file."""

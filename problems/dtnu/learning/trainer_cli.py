@@ -36,6 +36,7 @@ from typing import Any
 from maneuver.batch import check_output_folder, check_positive
 from maneuver.errors import ConfigError, MissingDependencyError
 from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.plugins.learning.resume import resume_path
 from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
@@ -133,11 +134,6 @@ def _range(text: str, flag: str, low: int) -> tuple[int, int]:
     return values
 
 
-def _resume_file(out: Path) -> Path:
-    """As :func:`.training.resume_path` (that module imports torch)."""
-    return out.with_name(f"{out.stem}.resume.pt")
-
-
 def _validate(args: argparse.Namespace) -> dict[str, Any]:
     """Every option, before any work (one line per problem, exit 2)."""
     for flag, value in (("--generate", args.generate), ("--nu", args.nu),
@@ -193,8 +189,8 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
         raise ConfigError("is a folder; expected a checkpoint file name", field="--out",
                           value=str(out))
     check_output_folder(out.parent, field="--out")
-    if args.resume and not _resume_file(out).is_file():
-        raise ConfigError(f"no resume file {_resume_file(out)} to continue from",
+    if args.resume and not resume_path(out).is_file():
+        raise ConfigError(f"no resume file {resume_path(out)} to continue from",
                           field="--resume")
     from maneuver.plugins.learning.devices import parse_device
 

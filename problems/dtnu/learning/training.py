@@ -66,7 +66,12 @@ from maneuver.errors import InputError
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.mpnn import default_optimizer, masked_bce_with_logits
-from maneuver.plugins.learning.resume import load_resume, save_resume
+from maneuver.plugins.learning.resume import (
+    curves_path,
+    load_resume,
+    resume_path,
+    save_resume,
+)
 from maneuver.problems.dtnu.learning.dataset import Example
 from maneuver.problems.dtnu.learning.graph_encoding import GraphArrays, encode_dtnu
 from maneuver.problems.dtnu.learning.models import (
@@ -83,18 +88,6 @@ __all__ = ["OPTIMIZERS", "EncodedExamples", "TrainingReport", "curves_path",
 OPTIMIZERS = ("adagrad", "adam")
 RESUME_FORMAT = "maneuver-dtnu-mpnn-resume"
 RESUME_VERSION = 1
-
-
-def resume_path(checkpoint: str | os.PathLike[str]) -> Path:
-    """``<checkpoint stem>.resume.pt`` beside the checkpoint."""
-    path = Path(checkpoint)
-    return path.with_name(f"{path.stem}.resume.pt")
-
-
-def curves_path(checkpoint: str | os.PathLike[str]) -> Path:
-    """``<checkpoint stem>.curves.png`` beside the checkpoint."""
-    path = Path(checkpoint)
-    return path.with_name(f"{path.stem}.curves.png")
 
 
 # -- examples -> graphs ---------------------------------------------------------------

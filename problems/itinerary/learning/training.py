@@ -60,7 +60,12 @@ from maneuver.errors import InputError
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.gcn import block_diagonal, masked_log_softmax, pad_by_graph
-from maneuver.plugins.learning.resume import load_resume, save_resume
+from maneuver.plugins.learning.resume import (
+    curves_path,
+    load_resume,
+    resume_path,
+    save_resume,
+)
 from maneuver.problems.itinerary.learning import encoding
 from maneuver.problems.itinerary.learning.examples import ExampleSet
 from maneuver.problems.itinerary.learning.models import (
@@ -85,18 +90,6 @@ RESUME_VERSION = 1
 EVAL_BATCH = 1024
 
 Parts = Sequence[tuple[Graph, ExampleSet]]
-
-
-def resume_path(checkpoint: str | os.PathLike[str]) -> Path:
-    """The resume file of ``checkpoint``: ``model.pt`` -> ``model.resume.pt``."""
-    path = Path(checkpoint)
-    return path.with_name(f"{path.stem}.resume.pt")
-
-
-def curves_path(checkpoint: str | os.PathLike[str]) -> Path:
-    """The training-curves PNG of ``checkpoint``: ``model.pt`` -> ``model.curves.png``."""
-    path = Path(checkpoint)
-    return path.with_name(f"{path.stem}.curves.png")
 
 
 # -- encoding a batch ------------------------------------------------------------------
