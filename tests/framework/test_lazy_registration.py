@@ -30,9 +30,9 @@ with redirect_stdout(StringIO()):
         code = main(sys.argv[1:])
     except SystemExit as done:
         code = done.code
-heavy = sorted({m.split('.')[0] for m in sys.modules} & set(%r))
+heavy = sorted({m.split('.')[0] for m in sys.modules} & set(HEAVY_MODULES))
 print(json.dumps({"code": code, "heavy": heavy}))
-""" % (HEAVY,)
+""".replace("HEAVY_MODULES", repr(HEAVY))
 
 
 @pytest.mark.parametrize("arguments", [
@@ -68,7 +68,7 @@ def test_lazy_reference_resolves_and_calls() -> None:
 
 
 def test_lazy_reference_is_checked() -> None:
-    with pytest.raises(ValueError, match="package.module:name"):
+    with pytest.raises(ValueError, match=r"package\.module:name"):
         Lazy("no_colon_here")
     with pytest.raises(AttributeError):
         lazy(f"{__name__}:missing_name").resolve()
