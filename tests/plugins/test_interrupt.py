@@ -40,6 +40,16 @@ from maneuver.testing import needs_extra
 pytestmark = pytest.mark.skipif(not hasattr(signal, "pthread_kill"),
                                 reason="needs POSIX signals (signal.pthread_kill)")
 
+@pytest.fixture(autouse=True)
+def python_handles_sigint():
+    """Every test here starts with Python's own SIGINT handler (another test or a
+    library, a Dask cluster for one, may leave SIGINT ignored: then no signal can
+    reach a solve, and the work rightly runs without a solver thread)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 EXIT_BOUND_SECONDS = 10.0
 """Functional bound on SIGINT -> exit (HiGHS stops in milliseconds; unfixed, the
 process waited for the solve's whole time limit)."""
@@ -200,7 +210,11 @@ def test_a_second_ctrl_c_while_stopping_is_absorbed(monkeypatch: pytest.MonkeyPa
     assert main is not None
 
     def slow_to_stop() -> None:
-        while not interrupt.requested:
+        waited = time.monotonic()
+        while not interrupt.requested:  # bounded: a regression fails, never hangs
+            if time.monotonic() - waited > 20:
+                stopped.set()
+                return
             time.sleep(0.01)
         time.sleep(0.1)
         signal.pthread_kill(main, signal.SIGINT)  # pressed again while stopping
