@@ -221,7 +221,7 @@ def _number(text: Any) -> float | None:
         return None
 
 
-def _format_count(value: float | None) -> str:
+def format_count(value: float | None) -> str:
     if value is None:
         return "-"
     for unit, size in (("M", 1e6), ("K", 1e3)):
@@ -298,7 +298,7 @@ def print_table_a(summary: dict, stacks: list[str], out: Any) -> None:
                 cells_t.append("")
                 continue
             timeouts = f" ({entry['timeouts']} T/O)" if entry["timeouts"] else ""
-            cells_v.append(_format_count(entry["mean_visits"]))
+            cells_v.append(format_count(entry["mean_visits"]))
             cells_t.append(_format_seconds(entry["mean_seconds"]) + timeouts)
         print(f"{stack}", file=out)
         print(f"{'  avg visits (ours)':<34}" + "".join(f"{c:>22}" for c in cells_v), file=out)

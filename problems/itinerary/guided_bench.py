@@ -46,6 +46,7 @@ from maneuver.budget import Budget
 from maneuver.errors import ConfigError, MissingDependencyError, ModelError
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
+from maneuver.problems.itinerary.bench import format_count
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.shortest_paths import shortest_paths
 from maneuver.problems.itinerary.thesis_figures import (
@@ -524,15 +525,6 @@ def disagreements(rows: list[dict[str, Any]]) -> list[str]:
 
 # -- the report -------------------------------------------------------------------------
 
-def _count(value: float | None) -> str:
-    if value is None:
-        return "-"
-    for unit, size in (("M", 1e6), ("K", 1e3)):
-        if value >= size:
-            return f"{value / size:.3g}{unit}"
-    return f"{value:.3g}"
-
-
 def _seconds(value: float | None) -> str:
     if value is None:
         return "-"
@@ -615,7 +607,7 @@ def _print_variant(section: str, variant: str, cells: list, width: int, out: Any
         if what == "solved":
             return f"{cell['solved']}/{cell['count']}"
         if what == "visits":
-            return _count(cell["mean_visits"])
+            return format_count(cell["mean_visits"])
         if what == "excess":
             return "-" if cell["mean_excess"] is None else f"+{cell['mean_excess']:.1%}"
         return _seconds(cell["mean_seconds"])
