@@ -295,7 +295,23 @@ class HighsModel(RowsFromLists):
             self.set_option("mip_rel_gap", float(gap))
         self.set_option("objective_bound", float(cutoff) if cutoff is not None else INF)
         self._run()
+        if deadline is not None and self._stopped_by_stale_clock(deadline, started):
+            # HiGHS 1.16: the first run after a MIP may measure its time limit on a
+            # clock that still counts the MIP; the limit is then restated on that clock.
+            self.set_option("time_limit", float(self._highs.getRunTime())
+                            + deadline.remaining())
+            self._run()
         return self._read_back(is_mip, time.perf_counter() - started)
+
+    def _stopped_by_stale_clock(self, deadline: Deadline, started: float) -> bool:
+        """The run stopped on its time limit with budget left (a stale clock)."""
+        import highspy
+
+        if self._highs.getModelStatus() != highspy.HighsModelStatus.kTimeLimit:
+            return False
+        used = time.perf_counter() - started
+        remaining = deadline.remaining()
+        return math.isfinite(remaining) and remaining > used
 
     def _run(self) -> None:
         """``Highs.run()``, stopped by Ctrl-C when called from the main thread.

@@ -215,7 +215,8 @@ def longest_pairs(dist: np.ndarray, pair_ratio: float = 0.10) -> np.ndarray:
 def algorithm1_instances(graph: Graph, gamma: int, delta: int, seed: Seed,
                          pair_ratio: float = 0.10, mandatory_ratio: float = 0.50,
                          sp: ShortestPaths | None = None,
-                         max_pairs: int | None = None) -> list[Mission]:
+                         max_pairs: int | None = None,
+                         max_instances: int | None = None) -> list[Mission]:
     """Instances by the thesis' Algorithm 1 (§3.2.3.1), likely to have long solutions.
 
     1. Keep the ``pair_ratio`` share of ordered pairs ``(v, v')`` with the longest
@@ -232,7 +233,9 @@ def algorithm1_instances(graph: Graph, gamma: int, delta: int, seed: Seed,
     previous one and reaching ``v'`` so every instance is feasible; an instance whose
     candidates run out before ``delta`` picks is skipped.  ``max_pairs`` draws that
     many pairs uniformly from the kept ones (keeping their order), e.g. to make 100
-    instances on a 1000-node graph (§4.3.3) without ~10^5 pairs.
+    instances on a 1000-node graph (§4.3.3) without ~10^5 pairs.  ``max_instances``
+    stops after that many: the first ``max_instances`` of the full list, drawn
+    without the rest (the draws are made pair after pair, longest first).
     """
     n = graph.n
     gamma = _count("gamma", gamma)
@@ -252,8 +255,13 @@ def algorithm1_instances(graph: Graph, gamma: int, delta: int, seed: Seed,
     all_finite = bool(finite.all())
     ids = graph.node_ids
     missions = []
+    limit = None if max_instances is None else _count("max_instances", max_instances)
     for v, w in pairs.tolist():
+        if limit is not None and len(missions) >= limit:
+            break
         for _ in range(gamma):
+            if limit is not None and len(missions) >= limit:
+                break
             chosen = _select_mandatory(dist, finite, all_finite, v, w, delta,
                                        mandatory_ratio, rng)
             if chosen is not None:

@@ -49,7 +49,8 @@ def generate_for_graph(job: InstanceJob) -> tuple[str, int]:
     try:
         if job.method == "algorithm1":
             missions = generators.algorithm1_instances(job.graph, job.gamma, job.mandatory,
-                                                       seed=job.seed)
+                                                       seed=job.seed,
+                                                       max_instances=job.count)
         else:
             count = DEFAULT_UNIFORM_COUNT if job.count is None else job.count
             missions = generators.uniform_instances(job.graph, count, job.mandatory,

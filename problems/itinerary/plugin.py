@@ -78,6 +78,7 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
 
 SOLVERS = "components.solvers"
 MILP_SOLVERS = "components.milp_solvers"
+LOCAL = "components.local_search"
 
 
 @hookimpl
@@ -110,6 +111,11 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
                    uses=("backend", "heuristics"), backend_capabilities=("milp",),
                    default_backend="highs",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),
+        SolverSpec(name="local", factory=_ref(f"{LOCAL}:LocalSolver"),
+                   config=_ref(f"{LOCAL}:LocalSolverOptions"), exact=False,
+                   applies_to=ONLY, uses=("backend", "heuristics"),
+                   backend_capabilities=("milp", "lp_duals"), default_backend="highs",
+                   summary="local search from a start order, with a certified gap (§4.3)"),
         SolverSpec(name="closure_milp", factory=_ref(f"{MILP_SOLVERS}:ClosureMilpSolver"),
                    config=NoOptions, exact=True,
                    applies_to=ONLY, uses=("backend", "heuristics"),
@@ -143,6 +149,20 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
                       factory=_ref("components.heuristics:NearestNeighbourTwoOpt"),
                       config=_ref("components.heuristics:LocalSearchOptions"), applies_to=ONLY,
                       summary="nearest neighbour order improved by 2-opt and or-opt"),
+        HeuristicSpec(name="random_order", factory=_ref(f"{LOCAL}:RandomOrder"),
+                      config=_ref(f"{LOCAL}:RandomOrderOptions"), applies_to=ONLY,
+                      summary="a shuffled order (start of the local search, Table 4.2)"),
+        HeuristicSpec(name="nearest_neighbour", factory=_ref(f"{LOCAL}:NearestNeighbour"),
+                      config=NoOptions, applies_to=ONLY,
+                      summary="the nearest-neighbour order, not improved"),
+        HeuristicSpec(name="local_search", factory=_ref(f"{LOCAL}:IteratedLocalSearch"),
+                      config=_ref(f"{LOCAL}:IteratedLocalSearchOptions"), applies_to=ONLY,
+                      summary="improver: 2-opt, or-opt and double-bridge kicks (§4.3)"),
+        HeuristicSpec(name="fast_tsp", factory=_ref(f"{LOCAL}:FastTsp"),
+                      config=_ref(f"{LOCAL}:FastTspOptions"), applies_to=ONLY,
+                      requires=("fast_tsp",), extra="fast",
+                      summary="improver: the compiled local search of fast-tsp "
+                              "(symmetric costs)"),
         HeuristicSpec(name="gcn_order", factory=_ref(f"{LEARNED}:GcnOrder"),
                       config=_ref(f"{LEARNED}:GcnOptions"), applies_to=ONLY,
                       uses_model=True, model_architectures=GCN_ARCHITECTURES,

@@ -51,3 +51,21 @@ def test_lp_duals_then_mip_statistics() -> None:
 def test_unknown_option_is_an_error() -> None:
     with pytest.raises(ValueError, match="no_such_option"):
         HighsModel(options={"no_such_option": 1})
+
+
+def test_an_lp_after_a_timed_out_mip_gets_its_own_time() -> None:
+    """HiGHS 1.16 measures the first run after a MIP on a clock that still counts the
+    MIP: an LP of milliseconds given 0.5 s after a 1 s MIP would stop at once with
+    ``time limit``."""
+    rng = np.random.default_rng(0)
+    model = HighsBackend().new_model()
+    count = 300
+    model.add_variables(count, cost=rng.random(count), lower=0.0, upper=1.0, integer=True)
+    for _ in range(150):  # a set cover hard enough not to finish within the MIP's second
+        columns = rng.choice(count, 20, replace=False)
+        model.add_rows(1.0, np.inf, np.array([0]), columns, rng.random(20))
+    mip = model.solve(Budget(time_limit=1.0).start())
+    if mip.status != MilpStatus.TIME_LIMIT:
+        pytest.skip("the MIP finished within its second on this machine")
+    relaxed = model.solve(Budget(time_limit=0.5).start(), relax=True)
+    assert relaxed.status == MilpStatus.OPTIMAL

@@ -90,7 +90,7 @@ class GcnOrder:
     name = "gcn_order"
 
     def __init__(self, options: GcnOptions | None, model: Any) -> None:
-        from maneuver.problems.itinerary.learning.models import GuidedOrder
+        from maneuver.problems.itinerary.learning.models import AGNOSTIC, GuidedOrder
 
         self.options = options or GcnOptions()
         if _head_of(model) != "node":
@@ -99,6 +99,26 @@ class GcnOrder:
                              source=model.location, field="metadata.hyperparameters.head")
         self.model = model
         self.guide = GuidedOrder(model)
+        self.fast = None
+        if model.architecture == AGNOSTIC:
+            from maneuver.problems.itinerary.learning.fast_order import FastGuidedOrder
+
+            self.fast = FastGuidedOrder.from_model(model)
+
+    def step_logits(self, graph: Any, current: int, dest: int,
+                    remaining: np.ndarray) -> Any:
+        """Logits ``(1, n)`` of one step of the recursion (the fast path for the
+        agnostic model: sparse propagation, readout on the remaining nodes; the same
+        choices as the model's own forward pass)."""
+        if self.fast is not None:
+            from maneuver.problems.itinerary.learning.fast_order import graph_inputs
+
+            inputs = graph_inputs(graph, self.fast.device)
+            return self.fast.logits(inputs, np.array([current]), np.array([dest]),
+                                    remaining[None])
+        logits, _ = self.guide.forward(graph, np.array([current]), np.array([dest]),
+                                       remaining[None])
+        return logits
 
     def prepare(self, prepared: PreparedMission) -> PreparedGcnOrder:
         """Check that the model serves this graph (a per-graph model is refused on
@@ -156,9 +176,7 @@ class PreparedGcnOrder:
         current = mission.start_index
         order: list[int] = []
         while remaining.sum() > 1 and not deadline.expired():
-            logits, _ = self.owner.guide.forward(graph, np.array([current]),
-                                                 np.array([mission.dest_index]),
-                                                 remaining[None])
+            logits = self.owner.step_logits(graph, current, mission.dest_index, remaining)
             allowed = torch.from_numpy(remaining[None]).to(logits.device)
             current = int(logits.masked_fill(~allowed, float("-inf")).argmax(dim=1)[0])
             remaining[current] = False

@@ -27,7 +27,15 @@ Steps, each said on stderr as it runs, then a final report on stdout:
      optimum instead of 1.8-8.5% (mean per ``|M|`` = 5..10);
    - ``value-iteration``: no data set: §4.2.1 trains a value head directly
      (``--vi-*`` options), then the relative error of the learned value against
-     exact optima is reported per ``|M|`` (the thesis found it useless past 5).
+     exact optima is reported per ``|M|`` (the thesis found it useless past 5);
+   - ``policy-gradient``: no data set either: Algorithm 3 (§4.3.2) on one graph
+     (:mod:`.policy_gradient`): uniform instances, the GCN's order and a random one
+     both improved by 2-opt, the better converged order's pairs into a FIFO window
+     (``--pg-window``), ``--pg-steps-per-node`` x ``|M|`` Adam steps on batches of
+     ``--pg-batch`` after each instance, until ``--pg-instances`` or
+     ``--train-seconds``.  The agnostic GCN (per-node readout) only; the checkpoint,
+     resume file, window and curves are written every ``--pg-save-every`` instances
+     and on Ctrl-C, and ``--resume`` continues (no ``--data-dir`` needed).
 
    With ``--data-dir`` the data is kept there per graph (``<fingerprint>/...``):
    teacher shards are written as batches finish and a rerun solves only the
@@ -59,11 +67,15 @@ from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
 
-METHODS = ("backwards-astar", "teacher", "backwards-astar+teacher", "value-iteration")
+METHODS = ("backwards-astar", "teacher", "backwards-astar+teacher", "value-iteration",
+           "policy-gradient")
 DEFAULT_METHOD = "backwards-astar+teacher"
 ARCHITECTURE_NAMES = {"per-graph": "gcn-itinerary", "agnostic": "gcn-itinerary-agnostic"}
 HEAD_NAMES = ("next", "first", "value")
 MODULE = "maneuver.problems.itinerary.learning.trainer_cli"
+#: Largest graph of ``--method policy-gradient`` (its all-pairs distance matrix is read:
+#: ``encoding.ALL_PAIRS_MAX_NODES``, kept here so that ``--help`` imports no numpy work).
+MAX_POLICY_NODES = 2000
 
 
 def trainer_specs() -> list[TrainerSpec]:
@@ -131,6 +143,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     vi.add_argument("--vi-eval-missions", type=int, default=50,
                     help="uniform missions per |M| for the error of V against optima")
 
+    pg = parser.add_argument_group("policy gradient (--method policy-gradient)")
+    pg.add_argument("--pg-instances", type=int, default=None, metavar="N",
+                    help="stop after N instances in all (resumed runs included); give "
+                         "this or --train-seconds")
+    pg.add_argument("--pg-window", type=int, default=50000, metavar="PAIRS",
+                    help="FIFO window of (sub-instance, next node) pairs (thesis: 50k)")
+    pg.add_argument("--pg-steps-per-node", type=float, default=10.0, metavar="X",
+                    help="C_t(|M|) = X * |M| Adam steps after each instance (thesis: 10; "
+                         "a CPU needs far fewer, e.g. 0.05)")
+    pg.add_argument("--pg-mandatory", default="300-700", metavar="K or LOW-HIGH",
+                    help="|M| of the uniform training instances, drawn uniformly in the "
+                         "range (clipped to the graph's n - 2; LOW >= 2)")
+    pg.add_argument("--pg-batch", type=int, default=64, metavar="PAIRS",
+                    help="pairs per Adam step, drawn from the window (thesis: 64)")
+    pg.add_argument("--pg-save-every", type=int, default=10, metavar="N",
+                    help="write the checkpoint, resume file, window and curves every N "
+                         "instances (and at the end, and on Ctrl-C)")
+
     model = parser.add_argument_group("model and training")
     model.add_argument("--architecture", choices=list(ARCHITECTURE_NAMES), default=None,
                        help="per-graph (the thesis' model) or agnostic (any graph); "
@@ -150,7 +180,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     model.add_argument("--patience", type=int, default=5,
                        help="stop after this many epochs without a lower validation loss")
     model.add_argument("--train-seconds", type=float, default=None, metavar="SECONDS",
-                       help="start no epoch once training has taken this long")
+                       help="start no epoch once training has taken this long (policy "
+                            "gradient: no instance or gradient step; resumed runs "
+                            "included)")
     model.add_argument("--out", type=Path, default=Path("model.pt"), metavar="FILE",
                        help="the best checkpoint (resume file and curves beside it)")
     model.add_argument("--resume", action="store_true",
@@ -210,10 +242,14 @@ def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
     """Check every option before any work; returns the parsed values."""
     for flag in ("batch_size", "max_epochs", "patience", "width", "depth", "threads",
                  "gamma", "max_mandatory", "min_separation", "vi_steps", "vi_window",
-                 "vi_batch", "vi_max_mandatory", "vi_level_every", "vi_eval_missions"):
+                 "vi_batch", "vi_max_mandatory", "vi_level_every", "vi_eval_missions",
+                 "pg_instances", "pg_window", "pg_batch", "pg_save_every"):
         check_positive(getattr(args, flag), "--" + flag.replace("_", "-"), integer=True)
     for flag in ("astar_seconds", "teacher_time_limit", "train_seconds"):
         check_positive(getattr(args, flag), "--" + flag.replace("_", "-"))
+    if not (args.pg_steps_per_node > 0 and math.isfinite(args.pg_steps_per_node)):
+        raise ConfigError("expected a positive number of steps per mandatory node",
+                          field="--pg-steps-per-node", value=args.pg_steps_per_node)
     if args.generated_graphs is not None:
         check_positive(args.generated_graphs, "--generated-graphs", integer=True)
     if not (0.0 <= args.dropout < 1.0):
@@ -228,6 +264,10 @@ def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
         raise ConfigError("expected a probability in (0, 1]", field="--graph-p",
                           value=args.graph_p)
     deltas = _range(args.mandatory, "--mandatory")
+    pg_mandatory = _range(args.pg_mandatory, "--pg-mandatory")
+    if pg_mandatory[0] < 2:
+        raise ConfigError("expected LOW >= 2 (an instance of one mandatory node teaches "
+                          "no choice)", field="--pg-mandatory", value=args.pg_mandatory)
     sizes = _sizes(args.sizes)
     if args.graph and args.generated_graphs is not None:
         raise ConfigError("give --graph files or --generated-graphs, not both",
@@ -236,7 +276,9 @@ def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
         raise ConfigError("no graph: give --graph FILE (repeatable) or --generated-graphs N",
                           field="--graph")
     count = len(args.graph) if args.graph else args.generated_graphs
-    architecture = args.architecture or ("per-graph" if count == 1 else "agnostic")
+    policy = args.method == "policy-gradient"
+    architecture = args.architecture or ("per-graph" if count == 1 and not policy
+                                         else "agnostic")
     if architecture == "per-graph" and count != 1:
         raise ConfigError(f"a per-graph model trains on one graph, got {count}; use "
                           "--architecture agnostic", field="--architecture")
@@ -250,6 +292,8 @@ def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
         if args.resume:
             raise ConfigError("value iteration cannot be resumed (its replay window is "
                               "not saved); rerun without --resume", field="--resume")
+    if policy:
+        _validate_policy_gradient(args, count, architecture, head)
     for path in args.graph:
         if not path.is_file():
             raise ConfigError("no such graph file", field="--graph", value=str(path))
@@ -263,7 +307,7 @@ def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
     if args.resume:
         from maneuver.problems.itinerary.learning.training import resume_path
 
-        if args.data_dir is None:
+        if args.data_dir is None and not policy:
             raise ConfigError("--resume trains on the data of the interrupted run: give "
                               "the --data-dir it used", field="--resume")
         if not resume_path(out).is_file():
@@ -277,7 +321,31 @@ def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
 
     resolve_device(args.device, source="--device")
     return {"deltas": deltas, "sizes": sizes, "architecture": ARCHITECTURE_NAMES[architecture],
-            "head": head}
+            "head": head, "pg_mandatory": (pg_mandatory[0], pg_mandatory[-1])}
+
+
+def _validate_policy_gradient(args: argparse.Namespace, count: int, architecture: str,
+                              head: str) -> None:
+    """The options only policy gradient has, and what it refuses."""
+    if count != 1:
+        raise ConfigError(f"policy gradient trains on one graph, got {count}",
+                          field="--graph" if args.graph else "--generated-graphs")
+    if architecture != "agnostic":
+        raise ConfigError("policy gradient trains the agnostic GCN (per-node readout): a "
+                          "per-graph flatten readout on 1000 nodes has 100M weights; use "
+                          "--architecture agnostic", field="--architecture",
+                          value=architecture)
+    if head != "next":
+        raise ConfigError("policy gradient trains the next-mandatory head", field="--head",
+                          value=head)
+    if args.pg_instances is None and args.train_seconds is None:
+        raise ConfigError("policy gradient needs a budget: give --pg-instances N or "
+                          "--train-seconds SECONDS", field="--pg-instances")
+    if args.generated_graphs is not None:
+        largest = _sizes(args.sizes)[0]  # one generated graph: the first size
+        if largest > MAX_POLICY_NODES:
+            raise ConfigError(f"policy gradient reads all-pairs distances: at most "
+                              f"{MAX_POLICY_NODES} nodes", field="--sizes", value=args.sizes)
 
 
 # -- the run ---------------------------------------------------------------------------
@@ -395,6 +463,8 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
     graphs = _graphs(args, parsed["sizes"])
     if args.method == "value-iteration":
         return _run_value_iteration(args, graphs[0], parsed, progress)
+    if args.method == "policy-gradient":
+        return _run_policy_gradient(args, graphs[0], parsed, progress)
     data, summaries = [], []
     for name, graph in graphs:
         examples, summary = _make_data(args, name, graph, parsed["deltas"], executor,
@@ -496,4 +566,63 @@ def _run_value_iteration(args: argparse.Namespace, named: tuple[str, Any],
     for k, e in errors.items():
         print(f"  {k:>3}  {e.count:>8}  {e.mean:>7.1%}  {e.median:>7.1%}  {e.worst:>7.1%}")
     print(f"wrote: {path}")
+    return 0
+
+
+def _run_policy_gradient(args: argparse.Namespace, named: tuple[str, Any],
+                         parsed: dict[str, Any], progress: bool) -> int:
+    """Algorithm 3 (§4.3.2) on one graph; a report on stdout."""
+    from maneuver.problems.itinerary.learning.policy_gradient import (
+        PolicyGradientConfig,
+        train_policy_gradient,
+    )
+
+    name, graph = named
+    if graph.n > MAX_POLICY_NODES:
+        raise ConfigError(f"policy gradient reads all-pairs distances: at most "
+                          f"{MAX_POLICY_NODES} nodes, the graph has {graph.n}",
+                          field="--graph", value=name)
+    if graph.n < 4:
+        raise ConfigError(f"policy gradient needs a graph of at least 4 nodes (start, "
+                          f"dest, 2 mandatory), the graph has {graph.n}", field="--graph",
+                          value=name)
+    low, high = parsed["pg_mandatory"]
+    config = PolicyGradientConfig(
+        mandatory=(low, high), window=args.pg_window, steps_per_node=args.pg_steps_per_node,
+        batch=args.pg_batch, lr=args.lr, seed=args.seed,
+        hyperparameters={"width": args.width, "depth": args.depth, "dropout": args.dropout},
+        save_every=args.pg_save_every, max_instances=args.pg_instances,
+        max_seconds=args.train_seconds, device=args.device)
+    if progress:
+        clipped = min(high, graph.n - 2)
+        print(f"policy gradient on {name} ({graph.n} nodes): |M| {min(low, clipped)}-"
+              f"{clipped}, window {args.pg_window}, {args.pg_steps_per_node:g} x |M| steps "
+              f"of batch {args.pg_batch} per instance", file=sys.stderr, flush=True)
+    report = train_policy_gradient(graph, config, checkpoint_path=args.out,
+                                   resume=args.resume, graph_name=name, progress=progress)
+    history = report.history
+    share = report.gcn_better_share
+    print(f"policy gradient on {name} ({graph.n} nodes): {report.instances} instances"
+          + (f" ({report.instances - report.resumed_from} this run, resumed after "
+             f"{report.resumed_from})" if report.resumed_from else "")
+          + f", {report.steps} Adam steps, {report.seconds:.1f} s ({report.stopped}), "
+          f"window {report.window} pairs, device {report.device}")
+    if report.pending_steps:
+        print(f"the last instance has {report.pending_steps} of its steps left (time "
+              "limit): --resume does them first")
+    if report.instances:
+        last = history[-20:]
+        print(f"2-opt from the GCN order beat 2-opt from a random order on "
+              f"{report.gcn_better} of {report.instances} instances ({share:.0%}; ties "
+              f"{report.ties})" + (f"; last {len(last)}: "
+                                   f"{sum(r['gcn_better'] for r in last) / len(last):.0%}"
+                                   if last else ""))
+    if history:
+        per_minute = 60 * len(history) / max(sum(r["seconds"] for r in history), 1e-9)
+        print(f"{per_minute:.2f} instances per minute; mean loss of the last instance "
+              f"{history[-1]['loss']:.3f}")
+    written = [p for p in (report.checkpoint, report.resume_file, report.window_file,
+                           report.curves) if p is not None]
+    print("wrote: " + ", ".join(str(p) for p in written)
+          + ("" if report.curves is not None else " (no curves PNG)"))
     return 0

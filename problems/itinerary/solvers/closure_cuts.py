@@ -149,6 +149,28 @@ def blossom_rows(tour: TourGraph, values: np.ndarray, fixed_zero: np.ndarray):
     return np.array(upper), np.array(starts), np.concatenate(indices)
 
 
+def shrunk_cuts(weights: np.ndarray, threshold: float) -> list[np.ndarray]:
+    """Phase cuts under ``threshold`` after contracting every edge with ``x >= 1``.
+
+    The support graph of a near-tour has long paths of ``x = 1`` edges; contracting
+    them leaves a few dozen super-nodes, where Stoer-Wagner is cheap.  Every set
+    found is a real node set whose cut weight is what the contracted graph says, so
+    each is a violated subtour cut; a cut that splits a contracted path can be missed
+    (:func:`stoer_wagner_cuts` on the whole graph then finds it).
+    """
+    size = weights.shape[0]
+    heavy = csr_matrix(np.triu(weights >= 1 - SUPPORT_EPSILON, 1))
+    count, labels = connected_components(heavy, directed=False)
+    if count <= 1 or count == size:
+        return [] if count <= 1 else stoer_wagner_cuts(weights, threshold)
+    groups = csr_matrix((np.ones(size), (labels, np.arange(size))), shape=(count, size))
+    contracted = (groups @ csr_matrix(weights) @ groups.T).toarray()
+    np.fill_diagonal(contracted, 0.0)
+    members = [np.flatnonzero(labels == label) for label in range(count)]
+    return [np.concatenate([members[g] for g in found])
+            for found in stoer_wagner_cuts(contracted, threshold)]
+
+
 def subtour_rows(tour: TourGraph, node_sets: list[np.ndarray], fixed_zero: np.ndarray):
     """CSR arrays of ``x(E(S)) <= |S| - 1`` for each set (written on its smaller side)."""
     seen: set[tuple[int, ...]] = set()

@@ -57,6 +57,7 @@ from maneuver.problems.itinerary.solvers.closure_cuts import (
     TourGraph,
     blossom_rows,
     components,
+    shrunk_cuts,
     stoer_wagner_cuts,
     subtour_rows,
     support_weights,
@@ -75,6 +76,15 @@ __all__ = ["solve_closure_milp"]
 
 SUPPORT_EPSILON = 1e-6
 CUT_EPSILON = 1e-6
+#: Cheapest edges per terminal in the first LPs (the others are priced in).
+CANDIDATES = 12
+#: LP rounds without a real rise of the bound before the cut loop gives up.
+STALL_ROUNDS = 4
+
+
+def backend_prices(backend: MilpBackend) -> bool:
+    """Whether the backend returns reduced costs (capability ``lp_duals``)."""
+    return "lp_duals" in tuple(getattr(backend, "capabilities", ()))
 
 
 def _trivial(costs: np.ndarray, started: float) -> OrderSolution:
@@ -153,9 +163,12 @@ class _ClosureSolver:
         self.costs, self.tour, self.deadline = costs, tour, deadline
         self.stats = {"lp_solves": 0, "mip_solves": 0, "cuts": 0, "rounds": 0,
                       "fixed_by_reduced_cost": 0}
-        best = nearest_neighbour_two_opt(costs, deadline)
-        if initial is not None and order_cost(costs, initial.order) < best.cost:
+        # a caller's incumbent (a local search's) replaces the quick heuristic, which
+        # would take seconds on hundreds of terminals.
+        if initial is not None and len(initial.order) == costs.shape[0] - 2:
             best = initial
+        else:
+            best = nearest_neighbour_two_opt(costs, deadline)
         self.best_order = tuple(int(t) for t in best.order)
         self.best_cost = order_cost(costs, self.best_order)
         # costs on a grid of 10^-d (integers, or weights given to d decimals): a better
@@ -165,13 +178,61 @@ class _ClosureSolver:
         self.usable = tour.finite[tour.tails, tour.heads].copy()
         if tour.closed_by_dummy and not tour.symmetric:
             self.usable[tour.index[0, tour.dest]] = False  # with dest -> 0, a 2-cycle
-        self.model = _build_model(backend, tour, self.usable.astype(np.float64))
+        self.prices = backend_prices(backend)
+        self.parked = self._parked_edges() if self.prices else np.zeros_like(self.usable)
+        self.model = _build_model(backend, tour, (self.usable & ~self.parked).astype(np.float64))
         self.fixed_zero = ~self.usable
         self.fixed_one = np.zeros_like(self.fixed_zero)
         if tour.closed_by_dummy:
             self.fixed_one[tour.index[tour.dest, 0]] = True
         self.lower_bound = -math.inf
         self.random = np.random.default_rng(0)
+
+    def _parked_edges(self) -> np.ndarray:
+        """Edges left out of the first LPs (upper bound 0): all but each terminal's
+        :data:`CANDIDATES` cheapest and the incumbent's.  Their reduced costs price
+        them: the LP bound is corrected by every negative one (still a valid bound),
+        and those are let back in until none is left, when the restricted LP's value
+        is the full LP's.  Only on models with many edges."""
+        tour = self.tour
+        size = tour.size
+        parked = self.usable.copy()
+        if size <= 2 * CANDIDATES:
+            return np.zeros_like(parked)
+        masked = np.where(tour.finite, tour.costs, np.inf)
+        np.fill_diagonal(masked, np.inf)
+        nearest = np.argpartition(masked, CANDIDATES, axis=1)[:, :CANDIDATES]
+        rows = np.repeat(np.arange(size), CANDIDATES)
+        keep = tour.index[rows, nearest.ravel()]
+        parked[keep[keep >= 0]] = False
+        if tour.symmetric is False:
+            keep = tour.index[nearest.ravel(), rows]
+            parked[keep[keep >= 0]] = False
+        sequence = [0, *self.best_order, self.costs.shape[0] - 1]
+        if size == self.costs.shape[0]:  # closed by the dummy edge dest -> 0
+            sequence.append(0)
+        else:  # a round trip: terminal k + 1 is terminal 0
+            sequence[-1] = 0
+        edges = tour.index[sequence[:-1], sequence[1:]]
+        parked[edges[edges >= 0]] = False
+        if tour.closed_by_dummy:
+            parked[tour.index[tour.dest, 0]] = False
+        return parked
+
+    def priced_bound(self, objective: float, reduced: np.ndarray | None) -> float:
+        """A valid lower bound from a restricted LP: its value plus every negative
+        reduced cost of a parked edge (a dual solution of the full LP)."""
+        if not self.parked.any():
+            return objective
+        if reduced is None:
+            return -math.inf
+        return objective + float(np.minimum(reduced[self.parked], 0.0).sum())
+
+    def unpark(self, columns: np.ndarray) -> None:
+        if columns.size:
+            self.model.set_bounds(columns, 0.0, 1.0)
+            self.parked[columns] = False
+            self.stats["priced_in"] = self.stats.get("priced_in", 0) + int(columns.size)
 
     def proven(self) -> bool:
         gap = self.best_cost - self.lower_bound
@@ -185,15 +246,21 @@ class _ClosureSolver:
         return False
 
     def cut_loop(self) -> bool:
-        """LP rounds until no subtour cut is violated; then fix and seek a better tour."""
+        """LP rounds until no subtour cut is violated (or the bound stalls: tailing-off
+        rounds cost more than the MIP gains from them); then fix and seek a better
+        tour.  False when the LP could not be solved within the budget."""
+        history: list[float] = []
         while not self.deadline.expired():
             solution = self.model.solve(self.deadline, relax=True)
             self.stats["lp_solves"] += 1
             if solution.status != MilpStatus.OPTIMAL or solution.values is None:
                 return False
-            self.lower_bound = max(self.lower_bound, solution.objective)
+            bound = self.priced_bound(solution.objective, solution.reduced_costs)
+            self.lower_bound = max(self.lower_bound, bound)
+            history.append(bound)
             weights = support_weights(self.tour, solution.values)
-            node_sets = components(weights) or stoer_wagner_cuts(weights, 2.0)
+            node_sets = (components(weights) or shrunk_cuts(weights, 2.0)
+                         or stoer_wagner_cuts(weights, 2.0))
             added = _add_cuts(self.model, self.tour, node_sets, self.fixed_zero)
             if added == 0 and self.tour.symmetric:
                 rows = blossom_rows(self.tour, solution.values, self.fixed_zero)
@@ -203,12 +270,31 @@ class _ClosureSolver:
                     added = int(upper.size)
                     self.stats["blossoms"] = self.stats.get("blossoms", 0) + added
             self.stats["cuts"] += added
-            if added == 0:
-                if solution.reduced_costs is not None:
-                    self.lp_greedy(solution.values, solution.reduced_costs)
-                    self.fix(solution.objective, solution.reduced_costs)
-                return True
+            if added and not self._stalled(history):
+                continue
+            if self.parked.any() and solution.reduced_costs is not None:
+                tolerance = 1e-9 * max(1.0, abs(solution.objective))
+                negative = np.flatnonzero(self.parked
+                                          & (solution.reduced_costs < -tolerance))
+                if negative.size:
+                    self.unpark(negative)
+                    continue
+            if added:
+                self.stats["stalled_cut_loops"] = self.stats.get("stalled_cut_loops", 0) + 1
+            if solution.reduced_costs is not None:
+                self.lp_greedy(solution.values, solution.reduced_costs)
+                self.fix(bound, solution.reduced_costs)
+            return True
         return False
+
+    def _stalled(self, history: list[float]) -> bool:
+        """The bound rose by less than a tenth of a cost step (or 1e-6 relative) over
+        the last :data:`STALL_ROUNDS` LP solves."""
+        if len(history) <= STALL_ROUNDS:
+            return False
+        rise = history[-1] - history[-1 - STALL_ROUNDS]
+        scale = max(1.0, abs(history[-1]))
+        return rise < max(0.1 * self.step, 1e-6 * scale)
 
     def lp_greedy(self, values: np.ndarray, reduced: np.ndarray, tries: int = 6) -> None:
         """Upper bounds from greedy tours keyed by reduced cost (then by LP value, cost)."""
@@ -233,10 +319,13 @@ class _ClosureSolver:
             columns = np.flatnonzero(newly)
             self.model.set_bounds(columns, 0.0, 0.0)
             self.fixed_zero[columns] = True
+            self.parked[columns] = False
             self.stats["fixed_by_reduced_cost"] += int(columns.size)
 
     def integer_round(self) -> bool:
         """One MIP solve; True when finished (a single tour, or nothing better exists)."""
+        # every edge not proven useless takes part in the integer solve
+        self.unpark(np.flatnonzero(self.parked))
         self.stats["rounds"] += 1
         solution = self.model.solve(self.deadline)
         self.stats["mip_solves"] += 1
@@ -260,9 +349,9 @@ class _ClosureSolver:
         self.offer(polish(self.costs, patched, self.deadline))
         return self.proven()
 
-    def run(self) -> OrderSolution:
+    def run(self, lp_only: bool = False) -> OrderSolution:
         started = time.perf_counter()
-        if self.cut_loop() and not self.proven():
+        if self.cut_loop() and not self.proven() and not lp_only:
             while not self.deadline.expired():
                 if self.integer_round() or self.deadline.expired():
                     break
@@ -281,6 +370,7 @@ def solve_closure_milp(
     backend: MilpBackend,
     symmetric: bool | None = None,
     initial: OrderSolution | None = None,
+    lp_only: bool = False,
 ) -> OrderSolution:
     """Optimal order of the mandatory terminals of ``C`` by MILP with subtour cuts.
 
@@ -290,7 +380,9 @@ def solve_closure_milp(
     when ``None``).  ``initial`` seeds the upper bound.  On time-out the best order
     known is returned with ``proven_optimal=False`` and the best proven bound.
     ``stats`` counts ``lp_solves``, ``mip_solves``, ``cuts``, ``rounds`` (integer
-    rounds) and ``fixed_by_reduced_cost``.
+    rounds) and ``fixed_by_reduced_cost``.  ``lp_only``: stop after the LP cutting
+    planes (phases 1-2): the bound is the cut LP's, the order the best of ``initial``
+    and the LP-guided tours (a certified gap for a local search, §4.3).
     """
     started = time.perf_counter()
     costs = np.asarray(C, dtype=np.float64)
@@ -306,6 +398,6 @@ def solve_closure_milp(
         working[0, k + 1] = working[k + 1, 0] = 0.0
     finite = np.isfinite(working)
     tour = TourGraph(np.where(finite, working, 0.0), symmetric, not round_trip, finite)
-    solution = _ClosureSolver(costs, tour, deadline, initial, backend).run()
+    solution = _ClosureSolver(costs, tour, deadline, initial, backend).run(lp_only)
     solution.stats["seconds"] = time.perf_counter() - started
     return solution

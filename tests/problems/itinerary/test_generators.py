@@ -287,3 +287,14 @@ def test_uniform_instances_on_a_weak_digraph_are_feasible():
 def test_uniform_instances_bad_size(n_mandatory):
     with pytest.raises(ValueError):
         uniform_instances(random_connected_graph(10, 0.3, 0), 1, n_mandatory, 0)
+
+
+def test_algorithm1_max_instances_is_a_prefix_of_the_full_list() -> None:
+    """``--count`` on a big graph draws only what it writes (a 1000-node graph has
+    ~10^5 kept pairs), and the missions are the first ones of the full list."""
+    from maneuver.problems.itinerary.generators import algorithm1_instances, random_connected_graph
+
+    graph = random_connected_graph(40, 0.2, 1)
+    full = algorithm1_instances(graph, 3, 5, 2)
+    for limit in (1, 4, 7, len(full) + 5):
+        assert algorithm1_instances(graph, 3, 5, 2, max_instances=limit) == full[:limit]

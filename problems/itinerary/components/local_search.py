@@ -1,0 +1,400 @@
+"""The local-search solver ``local`` and its heuristics (thesis §4.3, Figure 4.3).
+
+A stack picks, as ``[[heuristics]]`` entries, where the search starts and what
+improves the order:
+
+- **start orders** (``propose(deadline)``): ``random_order``, ``nearest_neighbour``,
+  ``gcn_order`` (the GCN's recursive order, §4.3.1); the cheapest of them starts the
+  search;
+- **improvers** (prepared objects that also have ``improve(order, deadline,
+  on_improve)``): ``local_search`` (2-opt / or-opt with neighbour lists and iterated
+  double-bridge kicks: :mod:`~maneuver.problems.itinerary.solvers.local_search`)
+  and ``fast_tsp`` (the compiled local search of the ``fast-tsp`` library, extra
+  ``fast``; symmetric matrices only).  Each improver in turn works on the best order
+  so far; improvements are reported as incumbents as they come (``maneuver_incumbent``).
+
+The solver then certifies its answer: within the rest of the budget it runs the
+closure MILP's LP relaxation with its subtour and blossom cuts (``bound = "lp"``),
+whose value is a lower bound on the optimum, so the result carries ``bound`` and
+``gap``; with ``prove = true`` the closure MILP goes on from the local search's
+order until it proves the optimum or the budget ends.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from maneuver.budget import Budget, Deadline
+from maneuver.errors import ConfigError
+from maneuver.problems.itinerary.components.heuristics import share_of
+from maneuver.problems.itinerary.components.milp_solvers import MilpSolver
+from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
+from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_order
+from maneuver.problems.itinerary.solvers.local_search import (
+    LocalSearchSettings,
+    iterated_local_search,
+)
+from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
+from maneuver.protocols import SolveContextLike
+from maneuver.result import Result
+from maneuver.stack import SolverComponents
+
+__all__ = [
+    "FastTsp",
+    "FastTspOptions",
+    "IteratedLocalSearch",
+    "IteratedLocalSearchOptions",
+    "LocalSolver",
+    "LocalSolverOptions",
+    "NearestNeighbour",
+    "RandomOrder",
+    "RandomOrderOptions",
+]
+
+
+def _solution(costs: np.ndarray, order: tuple[int, ...], source: str,
+              stats: dict[str, Any] | None = None) -> OrderSolution:
+    return OrderSolution(order, order_cost(costs, order), False, -math.inf,
+                         {"source": source, **(stats or {})})
+
+
+# -- start orders ----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RandomOrderOptions:
+    """``seed``: the shuffle's seed, combined with the mission's terminals so that two
+    missions get different orders and the same mission the same one."""
+
+    seed: int = 0
+
+
+class RandomOrder:
+    """``[[heuristics]] name = "random_order"``: a shuffled order (the thesis' 2-opt
+    baseline starts there, Table 4.2)."""
+
+    name = "random_order"
+
+    def __init__(self, options: RandomOrderOptions | None = None) -> None:
+        self.options = options or RandomOrderOptions()
+
+    def prepare(self, prepared: PreparedMission) -> _FixedOrder:
+        seeds = [self.options.seed, *(int(t) for t in prepared.terminals)]
+        order = np.random.default_rng(seeds).permutation(np.arange(1, prepared.k + 1))
+        return _FixedOrder(_solution(prepared.costs, tuple(int(t) for t in order),
+                                     self.name))
+
+
+class NearestNeighbour:
+    """``[[heuristics]] name = "nearest_neighbour"``: the cheapest unvisited terminal
+    next, from the start (no improvement: that is the improvers' job)."""
+
+    name = "nearest_neighbour"
+
+    def __init__(self, options: Any = None) -> None:
+        self.options = options
+
+    def prepare(self, prepared: PreparedMission) -> _FixedOrder:
+        return _FixedOrder(_solution(prepared.costs, nearest_neighbour_order(prepared.costs),
+                                     self.name))
+
+
+class _FixedOrder:
+    def __init__(self, solution: OrderSolution) -> None:
+        self.solution = solution
+
+    def propose(self, deadline: Deadline) -> OrderSolution | None:
+        return None if deadline.expired() else self.solution
+
+
+# -- improvers -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class IteratedLocalSearchOptions:
+    """The search of :func:`~maneuver.problems.itinerary.solvers.local_search.
+    iterated_local_search`: ``neighbours`` candidate arcs per terminal; ``or_opt``
+    (False: 2-opt moves only); ``kick_segment``, longest segment a double-bridge kick
+    swaps; ``max_kicks`` (``0``: descent only, the thesis' converged 2-opt; unset:
+    until the time share ends); ``time_share`` of the remaining budget; ``seed``."""
+
+    neighbours: int = 8
+    or_opt: bool = True
+    kick_segment: int = 30
+    max_kicks: int | None = None
+    time_share: float = 1.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        self.settings()  # validates
+        if not 0 < self.time_share <= 1:
+            raise ValueError(f"time_share must be in (0, 1], got {self.time_share}")
+
+    def settings(self) -> LocalSearchSettings:
+        return LocalSearchSettings(self.neighbours, self.or_opt, self.kick_segment,
+                                   self.max_kicks, self.seed)
+
+
+class IteratedLocalSearch:
+    """``[[heuristics]] name = "local_search"``: improves an order by 2-opt, or-opt
+    and double-bridge kicks (alone in a stack: from the nearest-neighbour order)."""
+
+    name = "local_search"
+    #: the ``local`` solver reads this flag: the component improves a given order.
+    improves_orders = True
+
+    def __init__(self, options: IteratedLocalSearchOptions | None = None) -> None:
+        self.options = options or IteratedLocalSearchOptions()
+
+    def prepare(self, prepared: PreparedMission) -> _PreparedSearch:
+        return _PreparedSearch(self, prepared)
+
+
+class _PreparedSearch:
+    def __init__(self, owner: IteratedLocalSearch, prepared: PreparedMission) -> None:
+        self.owner = owner
+        self.costs = prepared.costs
+
+    def improve(self, order: tuple[int, ...], deadline: Deadline,
+                on_improve: Any = None) -> OrderSolution:
+        options = self.owner.options
+        outcome = iterated_local_search(self.costs, order, share_of(deadline, options.time_share),
+                                        options.settings(), on_improve)
+        return OrderSolution(outcome.order, outcome.cost, False, -math.inf,
+                             {"source": self.owner.name, **outcome.stats})
+
+    def propose(self, deadline: Deadline) -> OrderSolution | None:
+        if deadline.expired():
+            return None
+        return self.improve(nearest_neighbour_order(self.costs), deadline)
+
+
+@dataclass(frozen=True)
+class FastTspOptions:
+    """``time_share`` of the remaining budget given to ``fast_tsp.find_tour`` (it
+    uses all of it); ``seconds`` when the solve has no time limit; ``threads``."""
+
+    time_share: float = 1.0
+    seconds: float = 2.0
+    threads: int = 1
+
+    def __post_init__(self) -> None:
+        if not 0 < self.time_share <= 1:
+            raise ValueError(f"time_share must be in (0, 1], got {self.time_share}")
+        if not (math.isfinite(self.seconds) and self.seconds > 0):
+            raise ValueError(f"seconds must be positive, got {self.seconds}")
+        if isinstance(self.threads, bool) or not isinstance(self.threads, int) \
+                or self.threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {self.threads!r}")
+
+
+#: fast-tsp takes integer distances: a matrix is scaled to integers only when every
+#: path cost stays below this (exact in int64 and float64).
+_INTEGER_LIMIT = 2**52
+
+
+class FastTsp:
+    """``[[heuristics]] name = "fast_tsp"`` (extra ``fast``): the compiled local search
+    of the ``fast-tsp`` library on the symmetric closure, the start-to-destination
+    path made a tour by a forced ``dest -> start`` edge.  It builds its own start
+    (its input order is not used).  An asymmetric matrix (a directed graph), or one
+    whose costs are not on a decimal grid, is handed to ``local_search`` instead,
+    which the stats say (``engine``)."""
+
+    name = "fast_tsp"
+    improves_orders = True
+
+    def __init__(self, options: FastTspOptions | None = None) -> None:
+        import fast_tsp  # noqa: F401  (the spec's requires: fails at stack build time)
+
+        self.options = options or FastTspOptions()
+
+    def prepare(self, prepared: PreparedMission) -> _PreparedFastTsp:
+        return _PreparedFastTsp(self, prepared)
+
+
+class _PreparedFastTsp:
+    def __init__(self, owner: FastTsp, prepared: PreparedMission) -> None:
+        self.owner = owner
+        self.costs = prepared.costs
+
+    def _integer_matrix(self) -> np.ndarray | None:
+        from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
+
+        costs = self.costs
+        if not np.isfinite(costs).all() or not np.array_equal(costs, costs.T):
+            return None
+        step = cost_granularity(costs)
+        if step == 0.0 or (costs < 0).any():
+            return None
+        scaled = np.rint(costs / step)
+        size = costs.shape[0]
+        big = float(scaled.max()) * size + 1.0  # above any path: forces dest -> start
+        if big * size >= _INTEGER_LIMIT:
+            return None
+        matrix = scaled + big
+        np.fill_diagonal(matrix, 0.0)
+        matrix[0, size - 1] = matrix[size - 1, 0] = 0.0
+        return matrix.astype(np.int64)
+
+    def improve(self, order: tuple[int, ...], deadline: Deadline,
+                on_improve: Any = None) -> OrderSolution:
+        import fast_tsp
+
+        options = self.owner.options
+        matrix = self._integer_matrix()
+        if matrix is None or len(order) < 3:
+            fallback = iterated_local_search(self.costs, order, share_of(deadline,
+                                                                         options.time_share))
+            return OrderSolution(fallback.order, fallback.cost, False, -math.inf,
+                                 {"source": self.owner.name, "engine": "local_search",
+                                  **fallback.stats})
+        remaining = deadline.remaining()
+        seconds = options.seconds if remaining == math.inf else \
+            max(0.01, remaining * options.time_share)
+        started = time.perf_counter()
+        tour = fast_tsp.find_tour(matrix.tolist(), seconds, max_threads=options.threads)
+        elapsed = time.perf_counter() - started
+        path = _tour_to_path(tour, self.costs.shape[0] - 1)
+        found = tuple(path[1:-1])
+        cost = order_cost(self.costs, found)
+        start_cost = order_cost(self.costs, order)
+        if not cost < start_cost:
+            found, cost = tuple(order), start_cost
+        elif on_improve is not None:
+            on_improve(cost)
+        return OrderSolution(found, cost, False, -math.inf,
+                             {"source": self.owner.name, "engine": "fast_tsp",
+                              "seconds": elapsed})
+
+    def propose(self, deadline: Deadline) -> OrderSolution | None:
+        if deadline.expired():
+            return None
+        return self.improve(nearest_neighbour_order(self.costs), deadline)
+
+
+def _tour_to_path(tour: list[int], dest: int) -> list[int]:
+    """The cyclic ``tour`` opened at the forced ``dest -> start`` edge."""
+    at = tour.index(0)
+    cycle = tour[at:] + tour[:at]
+    if cycle[1] == dest:  # walked the forced edge first: read it backwards
+        cycle = [0, *cycle[1:][::-1]]
+    if cycle[-1] != dest:
+        raise RuntimeError("fast_tsp's tour does not use the forced dest -> start edge")
+    return cycle
+
+
+# -- the solver ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LocalSolverOptions:
+    """``bound``: ``"lp"`` certifies the answer with the closure MILP's cut LP (a lower
+    bound and a gap), ``"none"`` skips it; ``search_share``: the part of the budget
+    the heuristics get when a bound follows (the bound gets the rest); ``prove``:
+    after the LP, go on with the closure MILP's integer rounds from the local
+    search's order until the optimum is proven or the budget ends."""
+
+    bound: Literal["lp", "none"] = "lp"
+    search_share: float = 0.6
+    prove: bool = False
+
+    def __post_init__(self) -> None:
+        if self.bound not in ("lp", "none"):
+            raise ValueError(f"bound must be 'lp' or 'none', got {self.bound!r}")
+        if not 0 < self.search_share <= 1:
+            raise ValueError(f"search_share must be in (0, 1], got {self.search_share}")
+        if self.prove and self.bound != "lp":
+            raise ValueError("prove = true needs bound = 'lp'")
+
+
+class LocalSolver(MilpSolver):
+    """``[solver] name = "local"``: start orders, improvers, then a certified gap."""
+
+    def __init__(self, config: LocalSolverOptions, components: SolverComponents) -> None:
+        super().__init__(config, components)
+        if not any(getattr(h, "improves_orders", False) for h in components.heuristics):
+            raise ConfigError("solver 'local' needs an improver among its [[heuristics]] "
+                              "('local_search' or 'fast_tsp'), after any start order "
+                              "('random_order', 'nearest_neighbour', 'gcn_order')",
+                              field="heuristics")
+
+    def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
+        options = self.config
+        deadline = context.deadline
+        remaining = deadline.remaining()
+        search_deadline = deadline if options.bound == "none" or remaining == math.inf \
+            else Budget(time_limit=max(1e-3, remaining * options.search_share)).start()
+        started = time.perf_counter()
+        best, stats = self._heuristics(prepared, context, search_deadline)
+        stats["search_seconds"] = time.perf_counter() - started
+        if best is None:
+            return self.finish(prepared, OrderSolution((), math.inf, False, -math.inf, {}),
+                               stats)
+        if options.bound == "lp" and not deadline.expired():
+            best = self._certify(prepared, best, context, stats)
+        return self.finish(prepared, best, stats)
+
+    def _heuristics(self, prepared: PreparedMission, context: SolveContextLike,
+                    deadline: Deadline) -> tuple[OrderSolution | None, dict[str, Any]]:
+        """The cheapest start order, then each improver on the best order so far."""
+        best: OrderSolution | None = None
+        stats: dict[str, Any] = {}
+        improvers = []
+        for heuristic in self.components.heuristics:
+            prepared_heuristic = heuristic.prepare(prepared)
+            if getattr(heuristic, "improves_orders", False):
+                improvers.append((heuristic.name, prepared_heuristic))
+                continue
+            proposal = prepared_heuristic.propose(deadline)
+            if proposal is None:
+                continue
+            stats[f"start_cost_{heuristic.name}"] = proposal.cost
+            for key, value in proposal.stats.items():
+                if key.startswith("inference"):
+                    stats[key] = value
+            if best is None or proposal.cost < best.cost:
+                best = proposal
+                context.report_incumbent(proposal.cost, heuristic.name)
+        if improvers and best is None:  # no start order named: the improver's own
+            name, first = improvers.pop(0)
+            best = first.propose(deadline)
+            if best is not None:
+                stats[f"{name}_stats"] = best.stats
+                context.report_incumbent(best.cost, name)
+        if best is not None:
+            stats["start_order"] = best.stats.get("source")
+        for name, improver in improvers:
+            if best is None or deadline.expired():
+                break
+
+            def report(cost: float, source: str = name) -> None:
+                context.report_incumbent(cost, source)
+
+            improved = improver.improve(best.order, deadline, report)
+            stats[f"{name}_stats"] = improved.stats
+            if improved.cost < best.cost:
+                best = improved
+        return best, stats
+
+    def _certify(self, prepared: PreparedMission, best: OrderSolution,
+                 context: SolveContextLike, stats: dict[str, Any]) -> OrderSolution:
+        """The closure MILP's cut LP (and, with ``prove``, its integer rounds) from
+        ``best``: a lower bound, sometimes a better order."""
+        started = time.perf_counter()
+        certified = solve_closure_milp(prepared.costs, context.deadline, self.backend,
+                                       initial=best, lp_only=not self.config.prove)
+        stats["bound_seconds"] = time.perf_counter() - started
+        stats["bound_stats"] = {key: value for key, value in certified.stats.items()
+                                if key != "seconds"}
+        if certified.cost < best.cost:
+            context.report_incumbent(certified.cost, "closure_milp")
+            return certified
+        bound = certified.bound if math.isfinite(certified.bound) else -math.inf
+        proven = bound >= best.cost or (certified.proven_optimal
+                                        and certified.cost <= best.cost)
+        return OrderSolution(best.order, best.cost, proven, best.cost if proven else bound,
+                             best.stats)
