@@ -209,7 +209,13 @@ def maneuver_register_trainers() -> Iterable[TrainerSpec]:
 
 @hookimpl
 def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
-    """``maneuver bench itinerary``: thesis Table 3.5 and the large-|M| scaling table."""
+    """``maneuver bench itinerary``: thesis Table 3.5 and the large-|M| scaling table;
+    ``maneuver bench local-search``: thesis Table 4.2 layout (§4.3.3)."""
     return [BenchmarkSpec(name=PROBLEM, factory=lambda config: None,
                           add_arguments=_ref("bench:add_arguments"), run=_ref("bench:run"),
-                          summary="exact solvers: thesis Table 3.5 layout and scaling")]
+                          summary="exact solvers: thesis Table 3.5 layout and scaling"),
+            BenchmarkSpec(name="local-search", factory=lambda config: None,
+                          add_arguments=_ref("local_search_bench:add_arguments"),
+                          run=_ref("local_search_bench:run"),
+                          summary="local search at hundreds of mandatory nodes: thesis "
+                                  "Table 4.2 layout, LKH-3 and OR-Tools beside")]

@@ -120,7 +120,9 @@ class IteratedLocalSearchOptions:
     iterated_local_search`: ``neighbours`` candidate arcs per terminal; ``or_opt``
     (False: 2-opt moves only); ``kick_segment``, longest segment a double-bridge kick
     swaps; ``max_kicks`` (``0``: descent only, the thesis' converged 2-opt; unset:
-    until the time share ends); ``time_share`` of the remaining budget; ``seed``."""
+    until the time share ends); ``patience``: stop after this many kicks in a row
+    without a better order (unset: never); ``time_share`` of the remaining budget;
+    ``seed``."""
 
     neighbours: int = 8
     or_opt: bool = True
@@ -128,6 +130,7 @@ class IteratedLocalSearchOptions:
     max_kicks: int | None = None
     time_share: float = 1.0
     seed: int = 0
+    patience: int | None = None
 
     def __post_init__(self) -> None:
         self.settings()  # validates
@@ -136,7 +139,7 @@ class IteratedLocalSearchOptions:
 
     def settings(self) -> LocalSearchSettings:
         return LocalSearchSettings(self.neighbours, self.or_opt, self.kick_segment,
-                                   self.max_kicks, self.seed)
+                                   self.max_kicks, self.seed, self.patience)
 
 
 class IteratedLocalSearch:

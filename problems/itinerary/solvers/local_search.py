@@ -63,7 +63,9 @@ class LocalSearchSettings:
     ``neighbours``: candidate arcs per terminal (neighbour lists); ``or_opt``: also
     try or-opt moves (plain 2-opt otherwise); ``kick_segment``: longest segment a
     double-bridge kick swaps; ``max_kicks``: stop after this many kicks (``None``:
-    until the deadline; ``0``: descent only); ``seed``: the kicks' random choices.
+    until the deadline; ``0``: descent only); ``seed``: the kicks' random choices;
+    ``patience``: stop after this many kicks in a row that found nothing better
+    (``None``: never; a solver that certifies the answer next stops wasting time).
     """
 
     neighbours: int = 10
@@ -71,17 +73,19 @@ class LocalSearchSettings:
     kick_segment: int = 30
     max_kicks: int | None = None
     seed: int = 0
+    patience: int | None = None
 
     def __post_init__(self) -> None:
         for name in ("neighbours", "kick_segment"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        kicks = self.max_kicks
-        if kicks is not None and (isinstance(kicks, bool) or not isinstance(kicks, int)
-                                  or kicks < 0):
-            raise ValueError(f"max_kicks must be a non-negative integer (or unset), "
-                             f"got {kicks!r}")
+        for name in ("max_kicks", "patience"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                      or value < 0):
+                raise ValueError(f"{name} must be a non-negative integer (or unset), "
+                                 f"got {value!r}")
 
 
 @dataclass
@@ -301,34 +305,43 @@ class _Descent:
 
     def improve_two_opt(self, a: int) -> bool:
         """Best 2-opt move creating an arc ``a -> c`` or ``c -> a`` with ``c`` a
-        neighbour of ``a``; applied (and True) when it improves."""
+        neighbour of ``a``; applied (and True) when it improves.
+
+        The new arc must be cheaper than one of the two arcs it replaces at ``a``
+        (the usual gain criterion): the sorted neighbour lists are scanned only up
+        to there."""
         state = self.state
-        position, last = state.position, len(state.tour) - 2
+        tour, position, rows = state.tour, state.position, state.rows
+        forward, backward = state.forward, state.backward
+        last = len(tour) - 2
         p = position[a]
-        best, best_i, best_j = -self.epsilon, 0, 0
         symmetric = state.symmetric
-        for c in self.successors[a]:  # a -> c
-            q = position[c]
-            if q > p:
-                candidates = ((p + 1, q), (p, q - 1))
-            elif symmetric:
-                candidates = ((q + 1, p), (q, p - 1))
-            else:
-                continue
-            for i, j in candidates:
-                if 1 <= i < j <= last:
-                    delta = state.reversal_delta(i, j)
-                    if delta < best:
-                        best, best_i, best_j = delta, i, j
-        if not symmetric:
-            for c in self.predecessors[a]:  # c -> a
+        out_arc = rows[a][tour[p + 1]] if p <= last else -math.inf
+        in_arc = rows[tour[p - 1]][a] if p >= 1 else -math.inf
+        limit = max(out_arc, in_arc)
+        best, best_i, best_j = -self.epsilon, 0, 0
+        for lists, outgoing in ((self.successors[a], True),
+                                (() if symmetric else self.predecessors[a], False)):
+            for c in lists:
+                arc = rows[a][c] if outgoing else rows[c][a]
+                if arc >= limit:
+                    break
                 q = position[c]
-                if q < p:
-                    for i, j in ((q + 1, p), (q, p - 1)):
-                        if 1 <= i < j <= last:
-                            delta = state.reversal_delta(i, j)
-                            if delta < best:
-                                best, best_i, best_j = delta, i, j
+                if q > p and outgoing:
+                    candidates = ((p + 1, q), (p, q - 1))
+                elif q < p and (symmetric or not outgoing):
+                    candidates = ((q + 1, p), (q, p - 1))
+                else:
+                    continue
+                for i, j in candidates:
+                    if 1 <= i < j <= last:
+                        before, first, end, after = tour[i - 1], tour[i], tour[j], tour[j + 1]
+                        delta = (rows[before][end] + rows[first][after]
+                                 - rows[before][first] - rows[end][after])
+                        if not symmetric:
+                            delta += (backward[j] - backward[i]) - (forward[j] - forward[i])
+                        if delta < best:
+                            best, best_i, best_j = delta, i, j
         if best_j:
             self._apply_reversal(best_i, best_j, best)
             return True
@@ -438,7 +451,8 @@ def two_opt_descent(costs: np.ndarray, order: Sequence[int], deadline: Deadline 
     settings = settings or LocalSearchSettings(max_kicks=0)
     if settings.max_kicks != 0:
         settings = LocalSearchSettings(settings.neighbours, settings.or_opt,
-                                       settings.kick_segment, 0, settings.seed)
+                                       settings.kick_segment, 0, settings.seed,
+                                       settings.patience)
     return iterated_local_search(costs, order, deadline, settings)
 
 
@@ -476,12 +490,16 @@ def iterated_local_search(costs: np.ndarray, order: Sequence[int],
         kicks_allowed = 10 * k
     rng = random.Random(settings.seed)
     last_report, held_back = time.perf_counter(), False
-    kicks = accepted = improvements = 0
+    kicks = accepted = improvements = fruitless = 0
+    patience = settings.patience
     longest = min(settings.kick_segment, max(1, k // 3))
     while k >= 3 and (kicks_allowed is None or kicks < kicks_allowed):
         if deadline is not None and deadline.expired():
             break
+        if patience is not None and fruitless >= patience:
+            break
         kicks += 1
+        fruitless += 1
         first_length, second_length = rng.randint(1, longest), rng.randint(1, longest)
         if first_length + second_length > k:
             continue
@@ -494,6 +512,7 @@ def iterated_local_search(costs: np.ndarray, order: Sequence[int],
             break
         if state.cost < best_cost - epsilon:
             improvements += 1
+            fruitless = 0
             accepted += 1
             best_tour, best_cost = state.snapshot()
             now = time.perf_counter()

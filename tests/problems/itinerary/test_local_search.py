@@ -239,3 +239,12 @@ def test_parked_edges_give_the_same_optimum(monkeypatch: pytest.MonkeyPatch) -> 
             relaxed = closure_milp.solve_closure_milp(costs, Budget(20).start(),
                                                       HighsBackend(), lp_only=True)
             assert relaxed.bound <= optimum + 1e-6
+
+
+def test_patience_stops_a_search_that_finds_nothing_better() -> None:
+    rng = np.random.default_rng(4)
+    costs = _matrix(rng, 30, symmetric=True)
+    outcome = iterated_local_search(costs, tuple(range(1, 29)), None,
+                                    LocalSearchSettings(max_kicks=100000, patience=50))
+    assert outcome.stats["kicks"] < 100000
+    assert outcome.stats["kicks"] >= 50

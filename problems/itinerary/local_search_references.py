@@ -1,0 +1,166 @@
+"""Reference solvers of ``maneuver bench local-search``: LKH-3 and OR-Tools routing.
+
+Issue 10 part 3 asks for the instances of thesis Table 4.2 (§4.3.3) to be solved by
+two well-known TSP codes as well, so that our costs can be read against the best
+known ones.  Both are optional (extra ``bench``), never runtime dependencies, and
+neither is a ``Stack``: they are yardsticks on the *same* terminal matrix
+(:func:`~maneuver.problems.itinerary.prepared.prepare`), not ways of solving a
+mission, and their orders are re-priced on the real matrix with
+:func:`~maneuver.problems.itinerary.terminals.order_cost`.
+
+- **LKH-3** through ``elkai`` (``DistanceMatrix(matrix).solve_tsp(runs=1)``) solves a
+  closed tour: the open start-to-destination path becomes one by a free
+  ``dest -> start`` edge, every other entry raised by a constant larger than any
+  path (as the ``fast_tsp`` improver of ``components/local_search.py`` does), so
+  the best tour always uses it.  LKH takes no time limit.
+- **OR-Tools routing** models the open path directly (start depot 0, end depot
+  ``k + 1``), first solution by cheapest arc, then guided local search until the
+  time limit (it always uses all of it).
+
+Both libraries take integer costs: the matrix is scaled by its decimal granularity
+(:func:`~maneuver.problems.itinerary.solvers.closure_milp.cost_granularity`); a
+matrix with infinite entries or costs off any decimal grid is not handed over (the
+row says why).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from maneuver.problems.itinerary.terminals import order_cost
+
+__all__ = ["REFERENCES", "ReferenceOutcome", "reference_missing", "solve_reference",
+           "tour_to_path"]
+
+#: Method name in the benchmark -> (module imported, what it is, the extra).
+REFERENCES: dict[str, tuple[str, str]] = {
+    "lkh3": ("elkai", "LKH-3 through elkai"),
+    "ortools": ("ortools.constraint_solver.pywrapcp", "OR-Tools routing (guided local search)"),
+}
+#: Integer costs stay exact in int64 and float64 below this.
+_INTEGER_LIMIT = 2**52
+
+
+class ReferenceOutcome:
+    """What a reference solver returned: the order of terminals ``1..k`` (``None``
+    when it could not run on this matrix), its cost on the real matrix, the seconds of
+    the library call and a note (why it did not run)."""
+
+    def __init__(self, order: tuple[int, ...] | None, cost: float | None, seconds: float,
+                 note: str = "") -> None:
+        self.order = order
+        self.cost = cost
+        self.seconds = seconds
+        self.note = note
+
+
+def reference_missing(method: str) -> str | None:
+    """``None`` when ``method``'s library imports, else the line the report prints."""
+    module, what = REFERENCES[method]
+    try:
+        __import__(module)
+    except ImportError:
+        return f"{method}: not installed ({what}: pip install 'maneuver[bench]')"
+    return None
+
+
+def integer_costs(costs: np.ndarray) -> np.ndarray | None:
+    """``costs`` scaled to exact integers, or ``None`` when that cannot be done (an
+    infinite entry, a negative one, no decimal grid, too large)."""
+    from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
+
+    if not np.isfinite(costs).all() or (costs < 0).any():
+        return None
+    step = cost_granularity(costs)
+    if step == 0.0:
+        return None
+    scaled = np.rint(costs / step)
+    if float(scaled.max(initial=0.0)) * costs.shape[0] ** 2 >= _INTEGER_LIMIT:
+        return None
+    return scaled.astype(np.int64)
+
+
+def open_path_matrix(scaled: np.ndarray) -> np.ndarray:
+    """The closed-tour matrix whose best tour, opened at ``dest -> start``, is the best
+    path: that edge costs 0 and every other one gets a constant above any path (on a
+    symmetric matrix both directions of the edge are free, which keeps it symmetric)."""
+    size = scaled.shape[0]
+    big = int(scaled.max(initial=0)) * size + 1
+    matrix = scaled + big
+    np.fill_diagonal(matrix, 0)
+    matrix[size - 1, 0] = 0
+    if np.array_equal(scaled, scaled.T):
+        matrix[0, size - 1] = 0
+    return matrix
+
+
+def tour_to_path(tour: list[int], dest: int) -> list[int]:
+    """The cyclic ``tour`` (a closing repeat of its first node allowed) opened at the
+    free ``dest -> start`` edge: ``[0, ..., dest]``."""
+    cycle = list(tour[:-1]) if len(tour) > 1 and tour[0] == tour[-1] else list(tour)
+    at = cycle.index(0)
+    cycle = cycle[at:] + cycle[:at]
+    if len(cycle) > 2 and cycle[1] == dest:  # walked the free edge first: read backwards
+        cycle = [0, *cycle[1:][::-1]]
+    if cycle[-1] != dest:
+        raise RuntimeError("the reference tour does not use the free dest -> start edge")
+    return cycle
+
+
+def _lkh3(scaled: np.ndarray, time_limit: float) -> list[int]:
+    import elkai
+
+    matrix = open_path_matrix(scaled)
+    tour = elkai.DistanceMatrix(matrix.tolist()).solve_tsp(runs=1)
+    return tour_to_path([int(t) for t in tour], scaled.shape[0] - 1)
+
+
+def _ortools(scaled: np.ndarray, time_limit: float) -> list[int]:
+    from ortools.constraint_solver import pywrapcp, routing_enums_pb2
+
+    size = scaled.shape[0]
+    manager = pywrapcp.RoutingIndexManager(size, 1, [0], [size - 1])
+    routing = pywrapcp.RoutingModel(manager)
+    transit = routing.RegisterTransitMatrix(scaled.tolist())
+    routing.SetArcCostEvaluatorOfAllVehicles(transit)
+    parameters = pywrapcp.DefaultRoutingSearchParameters()
+    parameters.first_solution_strategy = \
+        routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    parameters.local_search_metaheuristic = \
+        routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
+    parameters.time_limit.FromMilliseconds(max(1, round(time_limit * 1000)))
+    solution = routing.SolveWithParameters(parameters)
+    if solution is None:
+        raise RuntimeError("OR-Tools found no route")
+    index, path = routing.Start(0), []
+    while not routing.IsEnd(index):
+        path.append(manager.IndexToNode(index))
+        index = solution.Value(routing.NextVar(index))
+    path.append(manager.IndexToNode(index))
+    return path
+
+
+_SOLVERS = {"lkh3": _lkh3, "ortools": _ortools}
+
+
+def solve_reference(method: str, costs: np.ndarray, time_limit: float) -> ReferenceOutcome:
+    """Run reference ``method`` on the terminal matrix ``costs`` (its library imported
+    by the caller's check); the order is checked to be a permutation of ``1..k``."""
+    size = costs.shape[0]
+    if size < 4:  # fewer than two mandatory nodes: nothing to order
+        order = tuple(range(1, size - 1))
+        return ReferenceOutcome(order, order_cost(costs, order), 0.0)
+    scaled = integer_costs(costs)
+    if scaled is None:
+        return ReferenceOutcome(None, None, 0.0, "costs are not finite integers on a "
+                                                 "decimal grid")
+    started = time.perf_counter()
+    path = _SOLVERS[method](scaled, time_limit)
+    seconds = time.perf_counter() - started
+    if path[0] != 0 or path[-1] != size - 1 or sorted(path) != list(range(size)):
+        raise RuntimeError(f"{method} returned a path that is not a start-to-destination "
+                           "order of every terminal")
+    order = tuple(int(t) for t in path[1:-1])
+    return ReferenceOutcome(order, order_cost(costs, order), seconds)
