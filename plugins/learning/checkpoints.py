@@ -20,13 +20,11 @@ or worse, guiding it with weights meant for something else.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import io
 import os
 import pickle
 import re
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -35,6 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from maneuver.errors import ModelError
+from maneuver.plugins.learning.atomic import write_atomically
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.locations import resolve_checkpoint
 
@@ -190,22 +189,7 @@ def save_checkpoint(path: str | os.PathLike[str], module_or_state_dict: Any,
         # is what load_state_dict reads back
         "state_dict": state if isinstance(state, dict) else dict(state),
     }
-    target = Path(path).expanduser()
-    target.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                                         dir=target.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            torch.save(payload, stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(temporary)
-        raise
-    return target
+    return write_atomically(path, lambda stream: torch.save(payload, stream))
 
 
 def load_checkpoint(location: str | os.PathLike[str] | Traversable, *, architecture: str,

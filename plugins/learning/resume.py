@@ -13,13 +13,12 @@ options differ from the run's.  Every refusal is an
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.plugins.learning.atomic import write_atomically
 
 
 def resume_path(checkpoint: str | os.PathLike[str]) -> Path:
@@ -39,20 +38,7 @@ def save_resume(payload: dict[str, Any], path: Path) -> None:
     like the checkpoint beside it, so a crash never leaves half a file."""
     import torch
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                         dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            torch.save(payload, stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.chmod(temporary, 0o644)  # mkstemp makes 0600
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temporary)
-        raise
+    write_atomically(path, lambda stream: torch.save(payload, stream))
 
 
 def load_resume(path: Path, *, format_name: str, version: int, config: dict[str, Any],

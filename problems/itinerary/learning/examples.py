@@ -23,10 +23,8 @@ file and the field.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
-import tempfile
 import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -35,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from maneuver.errors import InputError
+from maneuver.plugins.learning.atomic import write_atomically
 
 __all__ = ["FORMAT_VERSION", "SOURCES", "ExampleSet", "write_npz_atomically"]
 
@@ -64,20 +63,7 @@ def write_npz_atomically(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
     A reader (or a resumed run) never sees a half-written file: an interruption
     leaves at most a temporary file beside it, which is removed when it can be.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                         dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            np.savez_compressed(stream, **arrays)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temporary)
-        raise
+    write_atomically(path, lambda stream: np.savez_compressed(stream, **arrays))
 
 
 @dataclass(frozen=True, eq=False)

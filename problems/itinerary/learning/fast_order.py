@@ -63,7 +63,11 @@ from maneuver.errors import ModelError
 from maneuver.plugins.learning.gcn import GcnNetwork
 from maneuver.plugins.learning.models import LoadedModel
 from maneuver.problems.itinerary.learning import encoding
-from maneuver.problems.itinerary.learning.models import AGNOSTIC, graph_adjacency
+from maneuver.problems.itinerary.learning.models import (
+    AGNOSTIC,
+    graph_adjacency,
+    recursive_orders,
+)
 from maneuver.problems.itinerary.model import Graph
 
 __all__ = ["FastGuidedOrder", "GraphInputs", "graph_inputs", "node_scores"]
@@ -214,41 +218,18 @@ class FastGuidedOrder:
         """The order of each mission ``(starts[i], dests[i], mandatory[i])`` on ``graph``
         (node indices); mandatory nodes equal to the start or the destination are
         dropped, as :meth:`~.models.GuidedOrder.orders` does."""
-        count = len(starts)
-        if len(dests) != count or len(mandatory) != count:
-            raise ValueError("starts, dests and mandatory must have the same length")
         inputs = graph_inputs(graph, self.device)
-        current = np.asarray(starts, dtype=np.int64).copy()
-        dest = np.asarray(dests, dtype=np.int64)
-        remaining = np.zeros((count, graph.n), dtype=bool)
-        for i, nodes in enumerate(mandatory):
-            remaining[i, np.asarray(nodes, dtype=np.int64)] = True
-        remaining[np.arange(count), current] = False
-        remaining[np.arange(count), dest] = False
-        result: list[list[int]] = [[] for _ in range(count)]
+
+        def step(current: np.ndarray, dest: np.ndarray, remaining: np.ndarray) -> torch.Tensor:
+            return self.logits(inputs, current, dest, remaining)
+
         was_training = self.module.training
         self.module.eval()
         try:
             with torch.no_grad():
-                while True:
-                    left = remaining.sum(axis=1)
-                    for i in np.flatnonzero(left == 1):  # the only choice: no pass
-                        node = int(np.flatnonzero(remaining[i])[0])
-                        result[i].append(node)
-                        remaining[i, node] = False
-                    active = np.flatnonzero(left > 1)
-                    if not active.size:
-                        break
-                    logits = self.logits(inputs, current[active], dest[active],
-                                         remaining[active])
-                    chosen = logits.argmax(dim=1).cpu().numpy()
-                    for i, node in zip(active, chosen, strict=True):
-                        result[i].append(int(node))
-                        remaining[i, node] = False
-                        current[i] = node
+                return recursive_orders(graph.n, starts, dests, mandatory, step)
         finally:
             self.module.train(was_training)
-        return [np.array(nodes, dtype=np.int64) for nodes in result]
 
     def order(self, graph: Graph, start: int, dest: int,
               mandatory: Sequence[int] | np.ndarray) -> np.ndarray:

@@ -233,35 +233,50 @@ class GuidedOrder(_Inference):
         anyway), as :attr:`Mission.required_indices` does.
         """
         check_graph(self.model, graph)
-        count = len(starts)
-        if len(dests) != count or len(mandatory) != count:
-            raise ValueError("starts, dests and mandatory must have the same length")
-        current = np.asarray(starts, dtype=np.int64).copy()
-        dest = np.asarray(dests, dtype=np.int64)
-        remaining = np.zeros((count, graph.n), dtype=bool)
-        for i, nodes in enumerate(mandatory):
-            remaining[i, np.asarray(nodes, dtype=np.int64)] = True
-        remaining[np.arange(count), current] = False
-        remaining[np.arange(count), dest] = False
-        result: list[list[int]] = [[] for _ in range(count)]
-        while True:
-            left = remaining.sum(axis=1)
-            last = np.flatnonzero(left == 1)  # the only choice: no forward pass
-            for i in last:
-                node = int(np.flatnonzero(remaining[i])[0])
-                result[i].append(node)
-                remaining[i, node] = False
-            active = np.flatnonzero(left > 1)
-            if not active.size:
-                break
-            logits, _ = self.forward(graph, current[active], dest[active], remaining[active])
-            allowed = torch.from_numpy(remaining[active]).to(logits.device)
-            chosen = logits.masked_fill(~allowed, float("-inf")).argmax(dim=1).cpu().numpy()
-            for i, node in zip(active, chosen, strict=True):
-                result[i].append(int(node))
-                remaining[i, node] = False
-                current[i] = node
-        return [np.array(nodes, dtype=np.int64) for nodes in result]
+
+        def step(current: np.ndarray, dest: np.ndarray, remaining: np.ndarray) -> torch.Tensor:
+            logits, _ = self.forward(graph, current, dest, remaining)
+            allowed = torch.from_numpy(remaining).to(logits.device)
+            return logits.masked_fill(~allowed, float("-inf"))
+
+        return recursive_orders(graph.n, starts, dests, mandatory, step)
+
+
+def recursive_orders(n: int, starts: Sequence[int], dests: Sequence[int],
+                     mandatory: Sequence[Sequence[int] | np.ndarray],
+                     step: Any) -> list[np.ndarray]:
+    """The recursion of §3.3.2.2 for several missions of one ``n``-node graph, advanced
+    together: ``step(current, dest, remaining)`` gives the logits ``(B, n)`` of the
+    missions still choosing (``-inf`` outside ``remaining``); the argmax is visited
+    next.  A mission with one node left takes it without a step.  Mandatory nodes
+    equal to the start or the destination are dropped (visited anyway)."""
+    count = len(starts)
+    if len(dests) != count or len(mandatory) != count:
+        raise ValueError("starts, dests and mandatory must have the same length")
+    current = np.asarray(starts, dtype=np.int64).copy()
+    dest = np.asarray(dests, dtype=np.int64)
+    remaining = np.zeros((count, n), dtype=bool)
+    for i, nodes in enumerate(mandatory):
+        remaining[i, np.asarray(nodes, dtype=np.int64)] = True
+    remaining[np.arange(count), current] = False
+    remaining[np.arange(count), dest] = False
+    result: list[list[int]] = [[] for _ in range(count)]
+    while True:
+        left = remaining.sum(axis=1)
+        for i in np.flatnonzero(left == 1):  # the only choice: no forward pass
+            node = int(np.flatnonzero(remaining[i])[0])
+            result[i].append(node)
+            remaining[i, node] = False
+        active = np.flatnonzero(left > 1)
+        if not active.size:
+            break
+        logits = step(current[active], dest[active], remaining[active])
+        chosen = logits.argmax(dim=1).cpu().numpy()
+        for i, node in zip(active, chosen, strict=True):
+            result[i].append(int(node))
+            remaining[i, node] = False
+            current[i] = node
+    return [np.array(nodes, dtype=np.int64) for nodes in result]
 
 
 def first_node_preferences(model: LoadedModel, mission: Mission) -> np.ndarray:

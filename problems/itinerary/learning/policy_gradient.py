@@ -53,12 +53,10 @@ again); ``resume=True`` continues exactly where the files stop.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -69,6 +67,7 @@ import numpy as np
 import torch
 
 from maneuver.errors import InputError
+from maneuver.plugins.learning.atomic import write_atomically
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.resume import (
@@ -194,25 +193,15 @@ class PairWindow:
     def save(self, path: Path) -> Path:
         """Write the window (held pairs, oldest first) as plain arrays, atomically."""
         slots = self.oldest_first()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
-                                             dir=path.parent)
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                np.savez(stream, format=np.array(WINDOW_FORMAT),
-                         capacity=np.int64(self.capacity), n=np.int64(self.n),
-                         added=np.int64(self.added), current=self.current[slots],
-                         dest=self.dest[slots], label=self.label[slots],
-                         masks=self.masks[slots])
-                stream.flush()
-                os.fsync(stream.fileno())
-            os.chmod(temporary, 0o644)
-            os.replace(temporary, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(temporary)
-            raise
-        return path
+
+        def write(stream: Any) -> None:
+            np.savez(stream, format=np.array(WINDOW_FORMAT),
+                     capacity=np.int64(self.capacity), n=np.int64(self.n),
+                     added=np.int64(self.added), current=self.current[slots],
+                     dest=self.dest[slots], label=self.label[slots],
+                     masks=self.masks[slots])
+
+        return write_atomically(path, write)
 
     @classmethod
     def load(cls, path: Path, *, capacity: int, n: int) -> PairWindow:
