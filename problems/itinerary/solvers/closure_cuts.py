@@ -15,6 +15,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from maneuver.budget import Deadline
+
 __all__ = ["CUT_EPSILON", "SUPPORT_EPSILON", "TourGraph", "blossom_rows", "components",
            "stoer_wagner_cuts", "subtour_rows", "support_weights"]
 
@@ -68,12 +70,15 @@ def components(weights: np.ndarray) -> list[np.ndarray]:
     return [np.flatnonzero(labels == label) for label in range(count)] if count > 1 else []
 
 
-def stoer_wagner_cuts(weights: np.ndarray, threshold: float) -> list[np.ndarray]:
+def stoer_wagner_cuts(weights: np.ndarray, threshold: float,
+                      deadline: Deadline | None = None) -> list[np.ndarray]:
     """Node sets whose cut weight is below ``threshold`` (every Stoer-Wagner phase cut).
 
     Stoer-Wagner finds the global minimum cut, and each phase's cut is a genuine
     cut of the graph, so every phase cut under the threshold is a violated subtour
-    cut: an exact separation that yields several cuts per call.
+    cut: an exact separation that yields several cuts per call.  ``deadline``: stop
+    between phases once it has passed, with the cuts found so far (a dense phase
+    costs ``O(n^2)``; hundreds of them take a noticeable share of a 2 s budget).
     """
     size = weights.shape[0]
     work = weights.copy()
@@ -81,6 +86,8 @@ def stoer_wagner_cuts(weights: np.ndarray, threshold: float) -> list[np.ndarray]
     alive = list(range(size))
     found: list[np.ndarray] = []
     while len(alive) > 1:
+        if deadline is not None and len(alive) % 16 == 0 and deadline.expired():
+            break
         active = np.array(alive)
         sub = work[np.ix_(active, active)]
         connection = sub[0].copy()
@@ -149,7 +156,8 @@ def blossom_rows(tour: TourGraph, values: np.ndarray, fixed_zero: np.ndarray):
     return np.array(upper), np.array(starts), np.concatenate(indices)
 
 
-def shrunk_cuts(weights: np.ndarray, threshold: float) -> list[np.ndarray]:
+def shrunk_cuts(weights: np.ndarray, threshold: float,
+                deadline: Deadline | None = None) -> list[np.ndarray]:
     """Phase cuts under ``threshold`` after contracting every edge with ``x >= 1``.
 
     The support graph of a near-tour has long paths of ``x = 1`` edges; contracting
@@ -162,13 +170,13 @@ def shrunk_cuts(weights: np.ndarray, threshold: float) -> list[np.ndarray]:
     heavy = csr_matrix(np.triu(weights >= 1 - SUPPORT_EPSILON, 1))
     count, labels = connected_components(heavy, directed=False)
     if count <= 1 or count == size:
-        return [] if count <= 1 else stoer_wagner_cuts(weights, threshold)
+        return [] if count <= 1 else stoer_wagner_cuts(weights, threshold, deadline)
     groups = csr_matrix((np.ones(size), (labels, np.arange(size))), shape=(count, size))
     contracted = (groups @ csr_matrix(weights) @ groups.T).toarray()
     np.fill_diagonal(contracted, 0.0)
     members = [np.flatnonzero(labels == label) for label in range(count)]
     return [np.concatenate([members[g] for g in found])
-            for found in stoer_wagner_cuts(contracted, threshold)]
+            for found in stoer_wagner_cuts(contracted, threshold, deadline)]
 
 
 def subtour_rows(tour: TourGraph, node_sets: list[np.ndarray], fixed_zero: np.ndarray):

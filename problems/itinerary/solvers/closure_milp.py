@@ -259,8 +259,8 @@ class _ClosureSolver:
             self.lower_bound = max(self.lower_bound, bound)
             history.append(bound)
             weights = support_weights(self.tour, solution.values)
-            node_sets = (components(weights) or shrunk_cuts(weights, 2.0)
-                         or stoer_wagner_cuts(weights, 2.0))
+            node_sets = (components(weights) or shrunk_cuts(weights, 2.0, self.deadline)
+                         or stoer_wagner_cuts(weights, 2.0, self.deadline))
             added = _add_cuts(self.model, self.tour, node_sets, self.fixed_zero)
             if added == 0 and self.tour.symmetric:
                 rows = blossom_rows(self.tour, solution.values, self.fixed_zero)
