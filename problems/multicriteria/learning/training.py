@@ -1,0 +1,344 @@
+"""Training the feasibility MLP and its logistic-regression baseline (thesis §5.2.2).
+
+Both minimise the binary cross-entropy of Eq. 5.1 on the same 80/20 split of a
+:class:`~.dataset.Dataset`.  The split is by mission (a mission's rows share one
+weather, so splitting rows would put near-copies of a validation row in the training
+set), drawn from the seed.  The normalisation is the training part's mean and standard
+deviation, stored in both checkpoints.
+
+- The logistic regression is convex: full-batch L-BFGS to convergence, so the
+  baseline is the best linear model of the five features, not an under-trained one.
+- The MLP: Adam on shuffled mini-batches (thesis: batches of 64, learning rate 1e-4;
+  the defaults of ``maneuver train feasibility`` are 256 and 1e-3, which reach the
+  same accuracy in fewer epochs on a CPU), early stopping on the validation loss, the
+  best epoch's weights as the checkpoint.  Every epoch writes the resume file
+  (``<checkpoint stem>.resume.pt``: weights, optimiser, history, the run's options and
+  the data's digest) through :mod:`maneuver.plugins.learning.resume`, so an
+  interruption loses at most the epoch in progress and ``resume=True`` continues the
+  same run on the same data (the shuffle of epoch ``e`` is drawn from ``[seed, e]``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+import torch
+
+from maneuver.plugins.learning.checkpoints import training_summary
+from maneuver.plugins.learning.resume import load_resume, resume_path, save_resume
+from maneuver.problems.multicriteria.learning.dataset import FEATURES, Dataset
+from maneuver.problems.multicriteria.learning.models import (
+    DEFAULT_DROPOUT,
+    DEFAULT_HIDDEN,
+    LOGREG,
+    MLP,
+    FeasibilityNetwork,
+    build_feasibility_logreg,
+    build_feasibility_mlp,
+    save_feasibility_checkpoint,
+)
+
+RESUME_FORMAT = "maneuver-feasibility-training-resume"
+RESUME_VERSION = 1
+
+
+@dataclass(frozen=True)
+class TrainingOptions:
+    """The options of one training run (the resume file records them)."""
+
+    hidden: tuple[int, ...] = DEFAULT_HIDDEN
+    dropout: float = DEFAULT_DROPOUT
+    lr: float = 1e-3
+    batch_size: int = 256
+    max_epochs: int = 30
+    patience: int = 4
+    seed: int = 0
+    validation_share: float = 0.2
+    max_seconds: float | None = None
+    device: str = "cpu"
+    logreg_iterations: int = 200
+
+
+@dataclass
+class ModelReport:
+    """One model's outcome: losses before and after training (on the training part),
+    the best validation loss and accuracy, seconds, and the checkpoint written."""
+
+    architecture: str
+    initial_train_loss: float
+    train_loss: float
+    validation_loss: float
+    validation_accuracy: float
+    seconds: float
+    epochs: int
+    checkpoint: Path | None
+    stopped: str = "converged"
+    history: list[dict[str, float]] = field(default_factory=list)
+    resumed_from_epoch: int = 0
+
+
+@dataclass
+class FeasibilityReport:
+    """Both models on one split."""
+
+    train_rows: int
+    validation_rows: int
+    success_share: float
+    majority_accuracy: float
+    mlp: ModelReport
+    logreg: ModelReport
+    resume_file: Path | None
+
+    @property
+    def gap(self) -> float:
+        """MLP minus logistic-regression validation accuracy (the §5.2.2 target: >= 0.05)."""
+        return self.mlp.validation_accuracy - self.logreg.validation_accuracy
+
+
+def split_by_mission(dataset: Dataset, share: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(train rows, validation rows)``: ``share`` of the missions, drawn from ``seed``,
+    go to validation (at least one when there are two missions or more)."""
+    if not 0.0 < share < 1.0:
+        raise ValueError(f"validation share must be in (0, 1), got {share!r}")
+    missions = np.unique(dataset.missions)
+    count = min(len(missions) - 1, max(1, round(share * len(missions)))) \
+        if len(missions) > 1 else 0
+    chosen = np.random.default_rng([seed, 3]).permutation(missions)[:count]
+    validation = np.isin(dataset.missions, chosen)
+    return np.flatnonzero(~validation), np.flatnonzero(validation)
+
+
+def _tensors(dataset: Dataset, rows: np.ndarray, device: torch.device
+             ) -> tuple[torch.Tensor, torch.Tensor]:
+    x = torch.as_tensor(dataset.features[rows], dtype=torch.float32, device=device)
+    y = torch.as_tensor(dataset.labels[rows], dtype=torch.float32, device=device)
+    return x, y
+
+
+def _evaluate(module: FeasibilityNetwork, x: torch.Tensor, y: torch.Tensor) -> tuple[float, float]:
+    """``(mean BCE, accuracy of rounding the probability)`` in eval mode."""
+    if not len(y):
+        return math.nan, math.nan
+    module.eval()
+    with torch.no_grad():
+        logits = module.logits(x)
+        loss = torch.nn.functional.binary_cross_entropy_with_logits(logits, y)
+        accuracy = ((logits > 0).float() == y).float().mean()
+    return float(loss), float(accuracy)
+
+
+def _hyperparameters(mean: np.ndarray, std: np.ndarray, **extra: Any) -> dict[str, Any]:
+    return {"features": list(FEATURES), "mean": [float(v) for v in mean],
+            "std": [float(v) for v in std], **extra}
+
+
+def train_logistic_regression(x: torch.Tensor, y: torch.Tensor, x_val: torch.Tensor,
+                              y_val: torch.Tensor, hyper: dict[str, Any], iterations: int,
+                              seed: int) -> tuple[FeasibilityNetwork, ModelReport]:
+    """Full-batch L-BFGS on Eq. 5.1 (convex: converges to the best linear model)."""
+    torch.manual_seed(seed)
+    module = build_feasibility_logreg(**hyper).to(x.device)
+    started = time.perf_counter()
+    initial, _ = _evaluate(module, x, y)
+    optimizer = torch.optim.LBFGS(module.parameters(), lr=1.0, max_iter=iterations,
+                                  tolerance_change=1e-10, history_size=20,
+                                  line_search_fn="strong_wolfe")
+
+    def closure() -> torch.Tensor:
+        optimizer.zero_grad()
+        loss = torch.nn.functional.binary_cross_entropy_with_logits(module.logits(x), y)
+        loss.backward()
+        return loss
+
+    module.train()
+    optimizer.step(closure)
+    train_loss, _ = _evaluate(module, x, y)
+    val_loss, val_accuracy = _evaluate(module, x_val, y_val)
+    return module, ModelReport(architecture=LOGREG, initial_train_loss=initial,
+                               train_loss=train_loss, validation_loss=val_loss,
+                               validation_accuracy=val_accuracy,
+                               seconds=time.perf_counter() - started, epochs=1,
+                               checkpoint=None)
+
+
+def logreg_path(checkpoint: str | os.PathLike[str]) -> Path:
+    """The baseline's checkpoint beside the MLP's: ``model.pt`` -> ``model.logreg.pt``."""
+    path = Path(checkpoint)
+    return path.with_name(f"{path.stem}.logreg.pt")
+
+
+def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
+                      checkpoint_path: str | os.PathLike[str] | None = None,
+                      resume: bool = False, progress: bool = True,
+                      data_summary: dict[str, Any] | None = None,
+                      stream: TextIO | None = None) -> FeasibilityReport:
+    """Train the baseline then the MLP on ``dataset`` (module docstring).
+
+    ``checkpoint_path``: the MLP's best checkpoint (the baseline's at
+    :func:`logreg_path`, the resume file at ``<stem>.resume.pt``).
+    """
+    out = stream if stream is not None else sys.stderr
+    if resume and checkpoint_path is None:
+        raise ValueError("resume needs checkpoint_path (the resume file lies beside it)")
+    device = torch.device(options.device)
+    train_rows, val_rows = split_by_mission(dataset, options.validation_share, options.seed)
+    if not len(train_rows):
+        raise ValueError("no training rows: the data set is empty")
+    mean = dataset.features[train_rows].mean(axis=0)
+    std = dataset.features[train_rows].std(axis=0)
+    x, y = _tensors(dataset, train_rows, device)
+    x_val, y_val = _tensors(dataset, val_rows, device)
+    summary_extra = dict(data_summary or {})
+    summary_extra.update(train_rows=len(train_rows), validation_rows=len(val_rows),
+                         data_digest=dataset.digest(), features=list(FEATURES))
+    checkpoint = None if checkpoint_path is None else Path(checkpoint_path)
+
+    logreg_hyper = _hyperparameters(mean, std)
+    logreg, logreg_report = train_logistic_regression(
+        x, y, x_val, y_val, logreg_hyper, options.logreg_iterations, options.seed)
+    if checkpoint is not None:
+        logreg_report.checkpoint = save_feasibility_checkpoint(
+            logreg_path(checkpoint), logreg, LOGREG, logreg_hyper, training_summary(
+                instances=len(dataset), seconds=round(logreg_report.seconds, 3),
+                seed=options.seed, steps=options.logreg_iterations,
+                validation_loss=logreg_report.validation_loss,
+                validation_accuracy=logreg_report.validation_accuracy, **summary_extra))
+    if progress:
+        out.write(f"logistic regression: validation accuracy "
+                  f"{logreg_report.validation_accuracy:.1%} (loss "
+                  f"{logreg_report.validation_loss:.4f}), {logreg_report.seconds:.1f} s\n")
+        out.flush()
+
+    mlp_hyper = _hyperparameters(mean, std, hidden=[int(h) for h in options.hidden],
+                                 dropout=float(options.dropout))
+    mlp_report = _train_mlp(dataset, options, x, y, x_val, y_val, mlp_hyper, checkpoint,
+                            resume, progress, out, summary_extra)
+    successes = float(dataset.labels[val_rows].mean()) if len(val_rows) else math.nan
+    return FeasibilityReport(
+        train_rows=len(train_rows), validation_rows=len(val_rows),
+        success_share=float(dataset.labels.mean()),
+        majority_accuracy=max(successes, 1 - successes),
+        mlp=mlp_report, logreg=logreg_report,
+        resume_file=None if checkpoint is None else resume_path(checkpoint))
+
+
+def _train_mlp(dataset: Dataset, options: TrainingOptions, x: torch.Tensor, y: torch.Tensor,
+               x_val: torch.Tensor, y_val: torch.Tensor, hyper: dict[str, Any],
+               checkpoint: Path | None, resume: bool, progress: bool, out: TextIO,
+               summary_extra: dict[str, Any]) -> ModelReport:
+    """The MLP's epochs, with early stopping, checkpoint and resume file."""
+    config = {"data": dataset.digest(), "hidden": list(hyper["hidden"]),
+              "dropout": hyper["dropout"], "lr": float(options.lr),
+              "batch_size": int(options.batch_size), "seed": int(options.seed),
+              "validation_share": float(options.validation_share)}
+    torch.manual_seed(options.seed)
+    module = build_feasibility_mlp(**hyper).to(x.device)
+    optimizer = torch.optim.Adam(module.parameters(), lr=options.lr)
+    initial, _ = _evaluate(module, x, y)
+    resume_file = None if checkpoint is None else resume_path(checkpoint)
+    history: list[dict[str, float]] = []
+    best: dict[str, float] = {"loss": math.inf, "accuracy": math.nan, "epoch": 0,
+                              "train_loss": math.nan}
+    bad_epochs, spent, first_epoch, stopped = 0, 0.0, 1, "max_epochs"
+    if resume:
+        payload = load_resume(resume_file, format_name=RESUME_FORMAT, version=RESUME_VERSION,
+                              config=config, what="feasibility training resume file")
+        module.load_state_dict(payload["model"])
+        optimizer.load_state_dict(payload["optimizer"])
+        torch.set_rng_state(payload["torch_rng"])
+        history = [dict(row) for row in payload["history"]]
+        best = dict(payload["best"])
+        bad_epochs, spent = int(payload["bad_epochs"]), float(payload["seconds"])
+        first_epoch = int(payload["epoch"]) + 1
+        stopped = str(payload["stopped"])
+        initial = float(payload["initial_train_loss"])
+    resumed_from = first_epoch - 1
+
+    def write_best(epoch: int) -> None:
+        if checkpoint is None:
+            return
+        save_feasibility_checkpoint(checkpoint, module, MLP, hyper, training_summary(
+            instances=len(dataset), seconds=round(spent, 3), seed=options.seed,
+            epochs=epoch, validation_loss=best["loss"], validation_accuracy=best["accuracy"],
+            lr=float(options.lr), batch_size=int(options.batch_size), **summary_extra))
+
+    def write_resume(epoch: int) -> None:
+        if resume_file is None:
+            return
+        save_resume({"format": RESUME_FORMAT, "version": RESUME_VERSION, "config": config,
+                     "epoch": epoch, "model": module.state_dict(),
+                     "optimizer": optimizer.state_dict(), "torch_rng": torch.get_rng_state(),
+                     "history": history, "best": best, "bad_epochs": bad_epochs,
+                     "seconds": spent, "stopped": stopped,
+                     "initial_train_loss": initial}, resume_file)
+
+    finished = stopped == "early_stopping" or first_epoch > options.max_epochs
+    epoch = first_epoch - 1
+    try:
+        while not finished and epoch < options.max_epochs:
+            if options.max_seconds is not None and spent >= options.max_seconds:
+                stopped = "time_limit"
+                break
+            epoch += 1
+            started = time.perf_counter()
+            module.train()
+            order = torch.as_tensor(
+                np.random.default_rng([options.seed, epoch]).permutation(len(y)),
+                device=x.device)
+            total = 0.0
+            for start in range(0, len(y), options.batch_size):
+                index = order[start:start + options.batch_size]
+                if len(index) < 2:  # batch norm needs two rows
+                    continue
+                loss = torch.nn.functional.binary_cross_entropy_with_logits(
+                    module.logits(x[index]), y[index])
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                optimizer.step()
+                total += float(loss.detach()) * len(index)
+            val_loss, val_accuracy = _evaluate(module, x_val, y_val)
+            seconds = time.perf_counter() - started
+            spent += seconds
+            row = {"epoch": epoch, "train_loss": total / len(y), "validation_loss": val_loss,
+                   "validation_accuracy": val_accuracy, "seconds": seconds}
+            history.append(row)
+            improved = val_loss < best["loss"] or (math.isnan(val_loss) and epoch == 1)
+            if improved:
+                train_loss, _ = _evaluate(module, x, y)
+                best = {"loss": val_loss, "accuracy": val_accuracy, "epoch": epoch,
+                        "train_loss": train_loss}
+                bad_epochs = 0
+                write_best(epoch)
+            else:
+                bad_epochs += 1
+            if bad_epochs >= options.patience:
+                stopped, finished = "early_stopping", True
+            write_resume(epoch)
+            if progress:
+                out.write(f"MLP epoch {epoch}/{options.max_epochs}: train loss "
+                          f"{row['train_loss']:.4f}, validation loss {val_loss:.4f}, "
+                          f"accuracy {val_accuracy:.1%}{' *' if improved else ''} "
+                          f"({seconds:.1f} s)\n")
+                out.flush()
+    except KeyboardInterrupt:
+        where = (f"best checkpoint {checkpoint}, resume file {resume_file} (after epoch "
+                 f"{len(history)}); rerun with --resume to continue"
+                 if checkpoint is not None and history else "nothing saved yet")
+        out.write(f"training interrupted in epoch {epoch}: {where}\n")
+        out.flush()
+        raise
+    if resume and resumed_from >= options.max_epochs and stopped == "max_epochs":
+        stopped = "already_done"
+    return ModelReport(architecture=MLP, initial_train_loss=initial,
+                       train_loss=float(best["train_loss"]),
+                       validation_loss=float(best["loss"]),
+                       validation_accuracy=float(best["accuracy"]), seconds=spent,
+                       epochs=len(history), checkpoint=checkpoint if best["epoch"] else None,
+                       stopped=stopped, history=history, resumed_from_epoch=resumed_from)
