@@ -322,12 +322,27 @@ class _ClosureSolver:
             self.parked[columns] = False
             self.stats["fixed_by_reduced_cost"] += int(columns.size)
 
+    def _cutoff(self) -> float:
+        """Only a strictly better solution is of use: on a cost grid, one at least a step
+        cheaper than the incumbent (HiGHS prunes every node that cannot reach it, and
+        says so, ``OBJECTIVE_BOUND``, when none exists: a proof)."""
+        if self.step > 0:
+            return self.best_cost - self.step + self.tolerance
+        return self.best_cost - self.tolerance
+
+    def _gap(self) -> float:
+        """A relative MIP gap that still proves: on a cost grid, a MIP solution less
+        than one step above the MIP's bound is the MIP's optimum."""
+        if self.step > 0 and math.isfinite(self.best_cost) and self.best_cost > 0:
+            return max(0.0, (self.step - 2 * self.tolerance) / self.best_cost)
+        return 0.0
+
     def integer_round(self) -> bool:
         """One MIP solve; True when finished (a single tour, or nothing better exists)."""
         # every edge not proven useless takes part in the integer solve
         self.unpark(np.flatnonzero(self.parked))
         self.stats["rounds"] += 1
-        solution = self.model.solve(self.deadline)
+        solution = self.model.solve(self.deadline, cutoff=self._cutoff(), gap=self._gap())
         self.stats["mip_solves"] += 1
         if solution.status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
             # fixings only exclude solutions that are no better than the incumbent.
