@@ -1,11 +1,11 @@
-"""The multi-criteria problem's plugin: its problem spec, the ``feasibility`` trainer and
-the ``feasibility_mlp`` model (thesis ch. 5).
+"""The multi-criteria problem's plugin: its problem spec (mission files, stacks), the
+planners ``pco``, ``pcmco`` and ``pareto`` (thesis §5.2.3), the ``feasibility`` trainer
+and the ``feasibility_mlp`` model (thesis ch. 5).
 
 Registered through the same hooks as any plugin.  Every callable is a
 :func:`~maneuver.specs.lazy` reference, so registering the problem imports neither
-numpy nor torch (``maneuver --help`` stays fast).  No solver, stack or benchmark is
-registered yet: the planning of §5.2.3 is not implemented (docs/problems/
-multicriteria.md), so the problem declares no stacks and recognizes no file.
+numpy nor torch (``maneuver --help`` stays fast).  No benchmark is registered yet
+(docs/problems/multicriteria.md).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
-from maneuver.specs import Lazy, ModelSpec, ProblemSpec, TrainerSpec, lazy
+from maneuver.specs import Lazy, ModelSpec, ProblemSpec, SolverSpec, TrainerSpec, lazy
 
 PROBLEM = "multicriteria"
 ONLY = (PROBLEM,)
@@ -34,17 +34,45 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
     return [ProblemSpec(
         name=PROBLEM,
         summary="itinerary minimising distance and human interventions, with a learned "
-                "autonomous feasibility (thesis ch. 5; simulator and learning only so far)",
+                "autonomous feasibility (thesis ch. 5)",
+        load_instance=_ref("mission:load_instance"),
+        recognizes=_ref("mission:recognizes"),
+        format_result=_ref("results:format_result"),
         statuses=("optimal", "feasible", "infeasible", "unknown"),
         depends_on=("itinerary",),
+        stacks_package=f"{PACKAGE}.stacks",
+        default_stack="pco",
     )]
+
+
+@hookimpl
+def maneuver_register_solvers() -> Iterable[SolverSpec]:
+    """The planners of §5.2.3 on the itinerary's flow model, on any ``milp`` backend."""
+    common = {"applies_to": ONLY, "backend_capabilities": ("milp",),
+              "default_backend": "highs"}
+    return [
+        SolverSpec(name="pco", factory=_ref("solvers:PcoSolver"),
+                   config=_ref("solvers:PcoOptions"), exact=True, uses=("backend",),
+                   summary="PCO: shortest walk by the flow model; its expected "
+                           "interventions reported (§5.2.3)", **common),
+        SolverSpec(name="pcmco", factory=_ref("solvers:PcmcoSolver"),
+                   config=_ref("solvers:PcmcoOptions"), exact=True,
+                   uses=("backend", "model"),
+                   summary="PCMCO: distance, then expected interventions at that "
+                           "distance (lexicographic, Pareto-optimal; §5.2.3)", **common),
+        SolverSpec(name="pareto", factory=_ref("solvers:ParetoSolver"),
+                   config=_ref("solvers:ParetoOptions"), exact=True,
+                   uses=("backend", "model"),
+                   summary="the Pareto front distance / expected interventions "
+                           "(ε-constraint, weighted sum), knee point chosen", **common),
+    ]
 
 
 @hookimpl
 def maneuver_register_models() -> Iterable[ModelSpec]:
     """The feasibility MLP of §5.2.2 (extra ``learn``)."""
     return [ModelSpec(name="feasibility_mlp",
-                      factory=_ref("learning.models:load_feasibility_mlp"),
+                      factory=_ref("model_loading:load_feasibility_model"),
                       config=lazy("maneuver.plugins.learning.models:ModelOptions"),
                       applies_to=ONLY, requires=("torch",), extra="learn",
                       architecture=MLP_ARCHITECTURE,

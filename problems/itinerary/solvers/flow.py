@@ -49,6 +49,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -202,6 +203,19 @@ def _force_first_arc(model: _LinearModel, tails: np.ndarray, heads: np.ndarray,
     model.lower[arcs[np.argmin(weights[arcs])]] = 1.0
 
 
+def _add_arc_rows(model: _LinearModel, arcs: int,
+                  rows: Sequence[tuple[np.ndarray, float, float]]) -> None:
+    """Append ``lower <= c . x <= upper`` rows over the arc counts (the first ``arcs``
+    columns; the commodity columns get zeros)."""
+    width = model.cost.size
+    dense = np.zeros((len(rows), width))
+    for i, (coefficients, _, _) in enumerate(rows):
+        dense[i, :arcs] = np.asarray(coefficients, dtype=np.float64)
+    model.matrix = vstack([model.matrix, csr_matrix(dense)]).tocsr()
+    model.row_lower = np.concatenate([model.row_lower, [float(r[1]) for r in rows]])
+    model.row_upper = np.concatenate([model.row_upper, [float(r[2]) for r in rows]])
+
+
 def _euler_walk(n: int, tails: np.ndarray, heads: np.ndarray, counts: np.ndarray,
                 start: int) -> list[int]:
     """Hierholzer's algorithm from ``start`` over arcs used ``counts`` times."""
@@ -253,6 +267,8 @@ def solve_flow_model(
     *,
     incumbent: tuple[list[int], float] | None = None,
     forced_first: int | None = None,
+    arc_costs: np.ndarray | None = None,
+    extra_rows: Sequence[tuple[np.ndarray, float, float]] = (),
 ) -> FlowOutcome:
     """Solve the itinerary ``start -> M -> dest`` with a flow MILP on the graph itself.
 
@@ -265,6 +281,16 @@ def solve_flow_model(
     ``incumbent`` (``(walk, cost)``, a valid walk of the mission) makes ``cost`` the
     cutoff; ``forced_first`` forces the arc from ``start`` to that node (see the
     module docstring).  Both need ``formulation="connected"``.
+
+    ``arc_costs`` (one per arc, >= 0) replaces the MILP's objective (default: the
+    weights) and ``extra_rows`` adds linear rows ``lower <= coefficients . x <= upper``
+    over the arc counts: the multi-criteria problem (thesis §5.2.3) minimises expected
+    interventions and bounds the distance this way (ε-constraint).  The ``x_a <= |M|+1``
+    bound still keeps an optimum: every Pareto-optimal walk is |M|+1 segments that can
+    be made simple without raising any non-negative criterion.  With ``arc_costs``,
+    ``cost`` is still the walk's weight (distance) and ``bound`` / ``proven_optimal``
+    refer to the MILP objective (``stats["objective"]``).  Both need
+    ``formulation="connected"``.
     """
     started = time.perf_counter()
     tails = np.asarray(arc_tails, dtype=np.int64)
@@ -272,12 +298,18 @@ def solve_flow_model(
     weights = np.asarray(arc_weights, dtype=np.float64)
     required = np.unique(np.asarray(mandatory, dtype=np.int64))
     required = required[(required != start) & (required != dest)]
-    if formulation != "connected" and (incumbent is not None or forced_first is not None):
-        raise ValueError("an incumbent or a forced first arc needs formulation='connected'")
+    if formulation != "connected" and (incumbent is not None or forced_first is not None
+                                       or arc_costs is not None or extra_rows):
+        raise ValueError("an incumbent, a forced first arc, arc costs or extra rows need "
+                         "formulation='connected'")
     if formulation == "connected":
         model = _connected_model(n, tails, heads, weights, start, dest, required)
         if forced_first is not None:
             _force_first_arc(model, tails, heads, weights, start, forced_first)
+        if arc_costs is not None:
+            model.cost[: tails.size] = np.asarray(arc_costs, dtype=np.float64)
+        if extra_rows:
+            _add_arc_rows(model, tails.size, extra_rows)
     elif formulation == "thesis":
         model = _thesis_model(n, tails, heads, weights, start, dest, required, undirected)
     else:
@@ -308,6 +340,10 @@ def solve_flow_model(
         stats["model_objective"] = solved.objective
         return FlowOutcome(path, cost, False, -math.inf, stats)
     optimal = solved.status == MilpStatus.OPTIMAL and path is not None
+    if arc_costs is not None:
+        stats["objective"] = solved.objective
+        return FlowOutcome(path, cost, optimal,
+                           solved.objective if optimal else solved.bound, stats)
     bound = cost if optimal else solved.bound
     return FlowOutcome(path, cost, optimal, bound, stats)
 

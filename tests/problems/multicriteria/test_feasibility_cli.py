@@ -22,7 +22,8 @@ def run_cli(mc_host, monkeypatch):
 
 def test_the_problem_trainer_and_model_are_registered(mc_host):
     problem = mc_host.registry.get(ProblemSpec, "multicriteria")
-    assert problem.depends_on == ("itinerary",) and problem.stacks_package is None
+    assert problem.depends_on == ("itinerary",)
+    assert problem.stacks_package == "maneuver.problems.multicriteria.stacks"
     trainer = mc_host.registry.get(TrainerSpec, "feasibility")
     assert trainer.extra == "learn"
     names = [e.spec.name for e in mc_host.registry.entries("model")]

@@ -1,0 +1,29 @@
+"""The ``feasibility_mlp`` model component with a hint for a missing checkpoint.
+
+Why a wrapper: the shipped PCMCO and Pareto stacks name ``checkpoint =
+"feasibility.pt"`` (what ``maneuver train feasibility`` writes by default, relative to
+the current directory) because no checkpoint ships inside the package (it is one
+training run away, thesis §5.2.2).  When that file is missing the message must say how
+to make it, on one line, rather than only that it cannot be read.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from maneuver.errors import ModelError
+
+
+def load_feasibility_model(options: Any) -> Any:
+    """``ModelSpec.factory``: load the checkpoint (learning/models.py), or refuse a
+    missing file naming the command that trains one."""
+    location = str(options.checkpoint)
+    if not location.startswith("package:") and not Path(location).expanduser().exists():
+        raise ModelError("no feasibility checkpoint there; train one with 'maneuver train "
+                         f"feasibility --out {location}' (extra 'learn'), or set "
+                         "[model] checkpoint to an existing file", source=location,
+                         field="model.checkpoint", value=location)
+    from maneuver.problems.multicriteria.learning.models import load_feasibility_mlp
+
+    return load_feasibility_mlp(options)

@@ -1,0 +1,1 @@
+"""The shipped multi-criteria stacks (``multicriteria/<file stem>``)."""
