@@ -56,7 +56,11 @@ __all__ = ["CSV_FIELDS", "METHODS", "add_arguments", "check_arguments", "run", "
 DESCENTS = {"2-opt/random": "random_order", "2-opt/nn": "nearest_neighbour",
             "2-opt/gcn": "gcn_order"}
 NAMED = {"local": "itinerary/local", "local-fast": "itinerary/local-fast",
-         "local-prove": "itinerary/local-prove"}
+         "local-prove": "itinerary/local-prove", "local-fast-prove": "itinerary/local-fast-prove"}
+#: the methods that need fast-tsp (extra ``fast``)
+FAST = ("local-fast", "local-fast-prove")
+#: the methods run on the first ``--prove-sample`` missions only, at ``--prove-time-limit``
+PROVING = ("local-prove", "local-fast-prove")
 #: ``itinerary/local`` started from the GCN's order instead of nearest neighbour.
 LOCAL_GCN = "local/gcn"
 #: the methods that read the GCN checkpoint
@@ -240,12 +244,14 @@ def check_arguments(args: argparse.Namespace, host: Any) -> Plan:
             for method in GUIDED:
                 if method in methods:
                     missing[method] = why.replace("2-opt/gcn", method)
-    if "local-fast" in methods:
+    if any(method in methods for method in FAST):
         try:
             import fast_tsp  # noqa: F401
         except ImportError:
-            missing["local-fast"] = "local-fast: not installed (fast-tsp: pip install " \
-                                    "'maneuver[fast]')"
+            for method in FAST:
+                if method in methods:
+                    missing[method] = f"{method}: not installed (fast-tsp: pip install " \
+                                      "'maneuver[fast]')"
     for method in REFERENCES:
         why = reference_missing(method) if method in methods else None
         if why:
@@ -361,13 +367,13 @@ def make_jobs(plan: Plan, args: argparse.Namespace,
               missions: dict[int, list[Mission]]) -> list[Job]:
     """Every (mission, method) solve, mission after mission so that a partial run
     holds comparable rows."""
-    limits = {"local-prove": args.prove_time_limit, **dict.fromkeys(DESCENTS,
-                                                                    args.descent_time_limit)}
+    limits = {**dict.fromkeys(PROVING, args.prove_time_limit),
+              **dict.fromkeys(DESCENTS, args.descent_time_limit)}
     jobs = []
     for k, ms in missions.items():
         for number, mission in enumerate(ms):
             for method in plan.methods:
-                if method == "local-prove" and number >= args.prove_sample:
+                if method in PROVING and number >= args.prove_sample:
                     continue
                 jobs.append(Job(plan.graph_name, k, number, method, mission,
                                 limits.get(method, args.time_limit),

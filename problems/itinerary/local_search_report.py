@@ -37,7 +37,7 @@ BETTER_THAN = {"2-opt/gcn": ("2-opt/random", "2-opt/nn"), "2-opt/random": ("2-op
 REFERENCE = "lkh3"
 WITHIN = 0.01
 METHOD_ORDER = ("2-opt/random", "2-opt/nn", "2-opt/gcn", "local", "local/gcn", "local-fast",
-                "local-prove", "lkh3", "ortools")
+                "local-prove", "local-fast-prove", "lkh3", "ortools")
 LABELS = {"lkh3": "LKH-3", "ortools": "OR-Tools"}
 
 
@@ -191,8 +191,8 @@ def report_lines(rows: list[dict[str, Any]], setting: Setting) -> list[str]:
         "convergence with O(1) move deltas (the thesis re-prices the whole order per move);",
         "  'better than' = share of missions with a strictly lower cost; the thesis' "
         "2-OPT share is against GCN+2-OPT, its GCN+2-OPT share against 2-OPT;",
-        "  local-prove runs on the first missions of each |M| only (its mean cost is over "
-        "those; its 'vs LKH-3' compares the same missions);",
+        "  local-prove / local-fast-prove run on the first missions of each |M| only "
+        "(their mean cost is over those; their 'vs LKH-3' compares the same missions);",
         "  2-opt/gcn seconds include the GCN inference; cert. gap = (cost - bound) / cost "
         "with the closure MILP's cut LP as bound;",
         "  vs LKH-3 = mean over missions of cost / LKH-3 cost - 1 (same missions);",
@@ -236,10 +236,10 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path | None:
         if not points:
             continue
         panels = ((cost_axis, "mean_cost"), (time_axis, "mean_seconds"))
-        for axis, field in panels[1:] if method == "local-prove" else panels:
+        for axis, field in panels[1:] if method.endswith("-prove") else panels:
             shown = [(k, e[field]) for k, e in points if e[field] is not None]
             if shown:
-                label = _label(method) + (" (first missions)" if method == "local-prove"
+                label = _label(method) + (" (first missions)" if method.endswith("-prove")
                                           else "")
                 axis.plot([p[0] for p in shown], [p[1] for p in shown], marker="o",
                           color=f"C{colour}", label=label)

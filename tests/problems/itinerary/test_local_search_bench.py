@@ -38,6 +38,7 @@ def rows(path):
 def available(method: str) -> bool:
     """Whether the library of ``method`` imports here (the bench measures it then)."""
     module = {"2-opt/gcn": "torch", "local/gcn": "torch", "local-fast": "fast_tsp",
+              "local-fast-prove": "fast_tsp",
               "lkh3": "elkai",
               "ortools": "ortools.constraint_solver.pywrapcp"}.get(method)
     if module is None:
@@ -67,7 +68,7 @@ def test_tiny_run_writes_every_method_row_the_thesis_table_and_a_png(tiny_run, c
     for k, instance in missions:
         here = sorted(r["method"] for r in measured
                       if (r["k"], r["instance"]) == (k, instance))
-        want = [m for m in expected if m != "local-prove" or instance == "0"]
+        want = [m for m in expected if not m.endswith("-prove") or instance == "0"]
         assert here == sorted(want), (k, instance)
     for row in measured:
         assert float(row["cost"]) > 0 and float(row["seconds"]) >= 0, row
@@ -80,7 +81,8 @@ def test_tiny_run_writes_every_method_row_the_thesis_table_and_a_png(tiny_run, c
             assert float(row["cost"]) == best[(row["k"], row["instance"])], row
         if row["method"].startswith("2-opt/"):
             assert row["bound"] == "" and row["status"] == "feasible"
-        if row["method"] in ("local", "local/gcn", "local-fast", "local-prove"):
+        if row["method"] in ("local", "local/gcn", "local-fast", "local-prove",
+                             "local-fast-prove"):
             assert float(row["bound"]) <= float(row["cost"]) + 1e-9
     if available("2-opt/gcn"):
         assert all(float(r["inference_seconds"]) > 0 for r in measured
