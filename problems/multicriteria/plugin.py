@@ -4,8 +4,8 @@ and the ``feasibility_mlp`` model (thesis ch. 5).
 
 Registered through the same hooks as any plugin.  Every callable is a
 :func:`~maneuver.specs.lazy` reference, so registering the problem imports neither
-numpy nor torch (``maneuver --help`` stays fast).  No benchmark is registered yet
-(docs/problems/multicriteria.md).
+numpy nor torch (``maneuver --help`` stays fast).  ``maneuver bench multicriteria``
+is thesis Tables 5.1-5.2 (bench.py).
 """
 
 from __future__ import annotations
@@ -13,7 +13,15 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
-from maneuver.specs import Lazy, ModelSpec, ProblemSpec, SolverSpec, TrainerSpec, lazy
+from maneuver.specs import (
+    BenchmarkSpec,
+    Lazy,
+    ModelSpec,
+    ProblemSpec,
+    SolverSpec,
+    TrainerSpec,
+    lazy,
+)
 
 PROBLEM = "multicriteria"
 ONLY = (PROBLEM,)
@@ -87,3 +95,13 @@ def maneuver_register_trainers() -> Iterable[TrainerSpec]:
     from maneuver.problems.multicriteria.learning.trainer_cli import trainer_specs
 
     return trainer_specs()
+
+
+@hookimpl
+def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
+    """``maneuver bench multicriteria``: PCO vs MLP + PCMCO per weather class, thesis
+    Tables 5.1-5.2 layout (§5.2.4)."""
+    return [BenchmarkSpec(name=PROBLEM, factory=lambda config: None,
+                          add_arguments=_ref("bench:add_arguments"), run=_ref("bench:run"),
+                          summary="PCO vs MLP + PCMCO per weather class: thesis Tables "
+                                  "5.1-5.2 layout, Pareto fronts")]

@@ -1,0 +1,327 @@
+"""``maneuver bench multicriteria``: PCO vs MLP + PCMCO, thesis Tables 5.1-5.2 layout
+(§5.2.4; issue 12 part 5).
+
+A terrain (``--nodes``/``--seed`` through :func:`~.terrain.generate_terrain`, or
+``--graph FILE``); Algorithm 1 missions on it (``--mandatory`` nodes each, longest
+pairs first), ``--per-class`` of them per weather class of :mod:`.weather` (thesis:
+50), each under a weather drawn uniformly within its class (seed ``--seed + mission``).
+Every mission is solved through ``Stack.solve`` by
+
+- ``pco``: the stack ``multicriteria/pco`` (distance only);
+- ``mlp+pcmco``: the solver ``pcmco`` with the feasibility MLP (``--model``, else one
+  trained first for ``--train-batches`` batches and cached in ``--out``) and
+  ``distance_slack = --distance-slack`` (default 0.1).  The strictly lexicographic
+  PCMCO equals PCO on real-valued distances (docs/problems/multicriteria.md); the
+  thesis' Table 5.1 shows MLP + PCMCO 10-30% longer, hence a slack of that order.
+
+Each returned walk is then driven in the simulator (:func:`~.simulator.drive`, seed
+``--seed + mission``, the same draws for both methods) and its failed edges counted:
+the interventions.  Rows go to ``multicriteria.csv`` as jobs finish (``--resume`` keeps
+them); :mod:`.bench_report` prints Table 5.1 and 5.2 with the thesis' figures beside and
+plots the summary and the Pareto fronts of the first ``--fronts`` missions (stack
+``multicriteria/pareto`` with the same model).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
+from maneuver.budget import Budget
+from maneuver.errors import ConfigError, ManeuverError
+from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.problems.itinerary import generators
+from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
+from maneuver.problems.multicriteria.mission import MulticriteriaMission
+from maneuver.problems.multicriteria.terrain import Terrain, generate_terrain, read_terrain
+from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
+from maneuver.problems.multicriteria.weather import sample_weather
+
+__all__ = ["CSV_FIELDS", "METHODS", "add_arguments", "check_arguments", "run", "run_job"]
+
+METHODS = ("pco", "mlp+pcmco")
+#: the weather classes, in the order of weather.py (fine, moderate, difficult)
+CLASSES = tuple(CLASS_RANGES)
+CSV_FIELDS = ("terrain", "weather_class", "instance", "method", "rain", "fog", "wind",
+              "status", "distance", "expected_interventions", "interventions", "edges",
+              "seconds", "time_limit", "note")
+#: how many missions the training data of a cached model holds per batch
+TRAIN_MISSIONS_PER_BATCH = 50
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``maneuver bench multicriteria``."""
+    parser.add_argument("--graph", type=Path, default=None, metavar="FILE",
+                        help="a node-link JSON terrain (default: a generated one)")
+    parser.add_argument("--nodes", type=int, default=60, help="generated terrain: nodes")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seeds the terrain, the missions, weathers and drives")
+    parser.add_argument("--per-class", type=int, default=50,
+                        help="missions per weather class (thesis: 50)")
+    parser.add_argument("--mandatory", type=int, default=3,
+                        help="mandatory nodes per Algorithm 1 mission")
+    parser.add_argument("--model", type=Path, default=None, metavar="CHECKPOINT",
+                        help="the feasibility MLP (default: train one into --out)")
+    parser.add_argument("--train-batches", type=int, default=200,
+                        help="batches of training missions when no --model is given")
+    parser.add_argument("--distance-slack", type=float, default=0.1,
+                        help="PCMCO's distance_slack: the second stage may spend "
+                             "(1 + slack) times the shortest distance")
+    parser.add_argument("--fronts", type=int, default=3,
+                        help="Pareto fronts plotted (first missions; 0: none)")
+    parser.add_argument("--time-limit", type=float, default=60.0,
+                        help="seconds per solve")
+    add_executor_arguments(parser, default_workers=1)
+    parser.add_argument("--out", type=Path, default=Path("bench-out/multicriteria"),
+                        help="folder for the CSV, the report, the PNGs, a trained model")
+    parser.add_argument("--resume", action="store_true",
+                        help="keep the rows already in the CSV and measure only the others")
+
+
+@dataclass
+class Plan:
+    """What the checked options say: the terrain and its name."""
+
+    terrain: Terrain
+    name: str
+
+
+def check_arguments(args: argparse.Namespace) -> Plan:
+    """Refuse a bad option before any work (one-line :class:`ConfigError`)."""
+    check_positive(args.per_class, "--per-class", integer=True)
+    check_positive(args.mandatory, "--mandatory", integer=True)
+    check_positive(args.train_batches, "--train-batches", integer=True)
+    check_positive(args.time_limit, "--time-limit")
+    if isinstance(args.seed, bool) or args.seed < 0:
+        raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
+    if args.fronts < 0:
+        raise ConfigError("expected a count >= 0", field="--fronts", value=args.fronts)
+    if not (math.isfinite(args.distance_slack) and 0.0 <= args.distance_slack <= 10.0):
+        raise ConfigError("expected a slack within 0..10", field="--distance-slack",
+                          value=args.distance_slack)
+    if args.model is not None and not args.model.is_file():
+        raise ConfigError("no such checkpoint file", field="--model", value=str(args.model))
+    check_batch_arguments(args)
+    if args.graph is not None:
+        terrain, name = read_terrain(args.graph, args.seed), args.graph.stem
+        flag, value = "--graph", str(args.graph)
+    else:
+        if isinstance(args.nodes, bool) or args.nodes < 4:
+            raise ConfigError("expected at least 4 nodes", field="--nodes", value=args.nodes)
+        terrain = generate_terrain(args.nodes, args.seed)
+        name, flag, value = f"terrain-{args.nodes}-seed{args.seed}", "--nodes", args.nodes
+    if terrain.graph.n > ALL_PAIRS_MAX_NODES:
+        raise ConfigError(f"Algorithm 1 needs all-pairs shortest paths: at most "
+                          f"{ALL_PAIRS_MAX_NODES} nodes, this terrain has {terrain.graph.n}",
+                          field=flag, value=value)
+    if args.mandatory > terrain.graph.n - 2:
+        raise ConfigError(f"a terrain of {terrain.graph.n} nodes holds at most "
+                          f"{terrain.graph.n - 2} mandatory nodes", field="--mandatory",
+                          value=args.mandatory)
+    return Plan(terrain, name)
+
+
+# -- the model --------------------------------------------------------------------------
+
+def ensure_model(args: argparse.Namespace, plan: Plan) -> Path:
+    """``--model``, else ``<out>/feasibility.pt``, trained first when missing (data in
+    ``<out>/feasibility-data``: the training functions of :mod:`.learning`)."""
+    if args.model is not None:
+        return args.model.resolve()
+    checkpoint = (args.out / "feasibility.pt").resolve()
+    if checkpoint.is_file():
+        return checkpoint
+    from maneuver.problems.multicriteria.learning.dataset import generate_dataset, load_dataset
+    from maneuver.problems.multicriteria.learning.training import (
+        TrainingOptions,
+        train_feasibility,
+    )
+
+    data = args.out / "feasibility-data"
+    print(f"bench multicriteria: training the feasibility MLP ({args.train_batches} "
+          f"batches) into {checkpoint.name}", file=sys.stderr, flush=True)
+    generate_dataset(plan.terrain, data, batches=args.train_batches,
+                     missions_per_batch=TRAIN_MISSIONS_PER_BATCH, seed=args.seed,
+                     progress=False, terrain_name=plan.name)
+    train_feasibility(load_dataset(data), TrainingOptions(seed=args.seed),
+                      checkpoint_path=checkpoint, progress=False)
+    return checkpoint
+
+
+def stack_texts(checkpoint: Path, slack: float, host: Any) -> dict[str, str]:
+    """The TOML of each method and of the front, each assembled once here so that a bad
+    checkpoint is refused before any work (naming ``--model``)."""
+    from maneuver.config import parse_stack_text
+    from maneuver.stack import Stack
+
+    model = (f'\n[model]\nname = "feasibility_mlp"\n'
+             f"checkpoint = {json.dumps(str(checkpoint))}\n")
+    head = 'problem = "multicriteria"\ndescription = "bench multicriteria: {}"\n'
+    texts = {
+        "pco": head.format("PCO") + '\n[solver]\nname = "pco"\n\n[backend]\nname = "highs"\n',
+        "mlp+pcmco": head.format("MLP + PCMCO") + '\n[solver]\nname = "pcmco"\n'
+                     f'probabilities = "model"\ndistance_slack = {float(slack)!r}\n'
+                     '\n[backend]\nname = "highs"\n' + model,
+        "pareto": head.format("front") + '\n[solver]\nname = "pareto"\n'
+                  'probabilities = "model"\n\n[backend]\nname = "highs"\n' + model,
+    }
+    for method, text in texts.items():
+        try:
+            _stacks[text] = Stack(parse_stack_text(text, method), host)
+        except ManeuverError as error:
+            raise ConfigError(str(error), field="--model", value=str(checkpoint)) from None
+    return texts
+
+
+# -- jobs -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Job:
+    """One measured solve and its drive (picklable)."""
+
+    terrain_name: str
+    weather_class: str
+    instance: int
+    method: str
+    mission: MulticriteriaMission
+    drive_seed: int
+    time_limit: float
+    stack_text: str
+
+
+_stacks: dict[str, Any] = {}
+
+
+def stack_of(text: str, name: str) -> Any:
+    """The stack of ``text``, built once per process."""
+    stack = _stacks.get(text)
+    if stack is None:
+        from maneuver.config import parse_stack_text
+        from maneuver.plugin_host import build_plugin_host
+        from maneuver.stack import Stack
+
+        stack = _stacks[text] = Stack(parse_stack_text(text, name), build_plugin_host())
+    return stack
+
+
+def _cell(value: Any) -> Any:
+    return "" if value is None or (isinstance(value, float) and not math.isfinite(value)) \
+        else value
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    """Solve one mission with one method, then drive the walk (same seed for both
+    methods of a mission) and count the failed edges."""
+    from maneuver.problems.multicriteria.simulator import drive
+
+    weather = job.mission.weather
+    row: dict[str, Any] = {"terrain": job.terrain_name, "weather_class": job.weather_class,
+                           "instance": job.instance, "method": job.method,
+                           "rain": weather.rain, "fog": weather.fog, "wind": weather.wind,
+                           "time_limit": job.time_limit, "note": "",
+                           "distance": "", "expected_interventions": "",
+                           "interventions": "", "edges": ""}
+    result = stack_of(job.stack_text, job.method).solve(job.mission,
+                                                        Budget(time_limit=job.time_limit))
+    row.update(status=str(result.status), seconds=result.stats.get("total_seconds", ""))
+    path = (result.solution or {}).get("path") if isinstance(result.solution, dict) else None
+    if not path:
+        row["note"] = "no walk"
+        return row
+    report = drive(job.mission.terrain, path, weather, job.drive_seed)
+    row.update(distance=report.distance, interventions=report.interventions,
+               edges=len(report.traversals),
+               expected_interventions=_cell(
+                   (result.objectives or {}).get("expected_interventions")))
+    return row
+
+
+def _key(row: dict[str, Any]) -> tuple[str, str, int, str]:
+    return (row["terrain"], row["weather_class"], int(row["instance"]), row["method"])
+
+
+def missions_of(plan: Plan, args: argparse.Namespace) -> list[tuple[str, int, Any]]:
+    """``(class, number, MulticriteriaMission)``: Algorithm 1 missions (gamma 1, longest
+    pairs first, seed ``--seed``), dealt to the classes in turn, each with a weather
+    drawn in its class from the seed ``--seed + mission``."""
+    import numpy as np
+
+    graph = plan.terrain.graph
+    wanted = args.per_class * len(CLASSES)
+    paths = shortest_paths(graph)
+    base = generators.algorithm1_instances(graph, gamma=1, delta=args.mandatory,
+                                           seed=args.seed, sp=paths, max_instances=wanted)
+    if len(base) < wanted:
+        more = generators.algorithm1_instances(graph, gamma=-(-wanted // max(len(base), 1)),
+                                               delta=args.mandatory, seed=args.seed,
+                                               sp=paths, max_instances=wanted)
+        base = more if len(more) > len(base) else base
+    if len(base) < wanted:
+        raise ConfigError(f"Algorithm 1 gives {len(base)} missions on this terrain, "
+                          f"{wanted} needed", field="--per-class", value=args.per_class)
+    out = []
+    for index, mission in enumerate(base[:wanted]):
+        name = CLASSES[index % len(CLASSES)]
+        weather = sample_weather(name, np.random.default_rng(args.seed + index))
+        out.append((name, index // len(CLASSES),
+                    MulticriteriaMission(mission, plan.terrain, weather, plan.name)))
+    return out
+
+
+def fronts_of(missions: list[tuple[str, int, Any]], text: str, count: int,
+              time_limit: float) -> list[dict[str, Any]]:
+    """The Pareto fronts (``multicriteria/pareto`` with the bench's model) of the first
+    ``count`` missions, in this process."""
+    fronts = []
+    for name, number, mission in missions[:count]:
+        result = stack_of(text, "pareto").solve(mission, Budget(time_limit=time_limit))
+        points = [(p.objectives["distance"], p.objectives["expected_interventions"])
+                  for p in (result.pareto or [])]
+        fronts.append({"label": f"{name} #{number}", "status": str(result.status),
+                       "points": points})
+    return fronts
+
+
+# -- the command ------------------------------------------------------------------------
+
+def run(args: argparse.Namespace, host: Any) -> int:
+    """Measure, write the CSV row by row, print Tables 5.1-5.2, plot."""
+    from maneuver.problems.multicriteria import bench_report as report
+
+    plan = check_arguments(args)
+    executor = executor_from_args(args, host, defaults={"progress": False})
+    csv_path = args.out / "multicriteria.csv"
+    previous = read_rows(csv_path, CSV_FIELDS, key=_key) if args.resume else []
+    args.out.mkdir(parents=True, exist_ok=True)
+    checkpoint = ensure_model(args, plan)
+    texts = stack_texts(checkpoint, args.distance_slack, host)
+    missions = missions_of(plan, args)
+    done = {_key(row) for row in previous}
+    todo = [Job(plan.name, name, number, method, mission, args.seed + index,
+                args.time_limit, texts[method])
+            for index, (name, number, mission) in enumerate(missions)
+            for method in METHODS if (plan.name, name, number, method) not in done]
+    rows = run_into_csv(executor, run_job, todo, csv_path, CSV_FIELDS, previous=previous,
+                        label="bench multicriteria",
+                        describe=lambda row: f"{row['method']} {row['weather_class']} "
+                                             f"#{row['instance']}")
+    ours = [row for row in rows if row["terrain"] == plan.name]
+    fronts = fronts_of(missions, texts["pareto"], args.fronts, args.time_limit)
+    setting = report.Setting(plan.name, plan.terrain.graph.n, args.per_class,
+                             args.mandatory, args.distance_slack, checkpoint.name,
+                             args.time_limit)
+    lines = report.report_lines(ours, setting, fronts)
+    text_path = args.out / "multicriteria.txt"
+    text_path.write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    pngs = report.plot(ours, fronts, args.out)
+    written = [csv_path, text_path, *pngs]
+    print(f"\nwrote {', '.join(str(p) for p in written)}"
+          + ("" if pngs else " (no PNG: matplotlib missing)"))
+    return 0
