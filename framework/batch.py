@@ -117,6 +117,14 @@ def run_into_csv(executor: Executor, job: Callable[[Any], dict[str, Any]], jobs:
     return rows
 
 
+def csv_cell(value: Any) -> Any:
+    """A value as a CSV cell: empty for ``None`` and for non-finite floats (an
+    unbounded or unknown figure), the value itself otherwise."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return ""
+    return value
+
+
 def check_positive(value: float | None, flag: str, *, integer: bool = False) -> None:
     """Refuse a ``flag`` value that is not a positive finite number (``None``: not given)."""
     if value is None:

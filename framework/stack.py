@@ -395,6 +395,20 @@ def _check_budget(budget: Any) -> None:
                             "maneuver.Budget(time_limit=5))", field="budget", value=budget)
 
 
+_STACKS_FROM_TEXT: dict[str, Stack] = {}
+
+
+def stack_from_text(text: str, source: str, host: PluginHost | None = None) -> Stack:
+    """The stack of a TOML ``text`` (``source`` names it in errors), assembled once per
+    process: benchmarks hand their stacks to worker processes as text, and a worker
+    that solves many missions with one stack builds it (and loads its model) once."""
+    stack = _STACKS_FROM_TEXT.get(text)
+    if stack is None:
+        stack = Stack(parse_stack_text(text, source), host or build_plugin_host())
+        _STACKS_FROM_TEXT[text] = stack
+    return stack
+
+
 def load_stack(name_or_path: str | Path, host: PluginHost | None = None,
                budget: Budget | None = None) -> Stack:
     """Resolve and assemble a stack (a fresh plugin host when none is given).

@@ -32,13 +32,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
+from maneuver.batch import (
+    check_batch_arguments,
+    check_positive,
+    csv_cell,
+    read_rows,
+    run_into_csv,
+)
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError, ManeuverError, ModelError
 from maneuver.executors import add_executor_arguments, executor_from_args
@@ -50,6 +55,7 @@ from maneuver.problems.itinerary.local_search_references import (
 )
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
+from maneuver.stack import stack_from_text
 
 __all__ = ["CSV_FIELDS", "METHODS", "add_arguments", "check_arguments", "run", "run_job"]
 
@@ -265,8 +271,7 @@ def _stack_texts(methods: list[str], seed: int, checkpoint: str | None,
                  host: Any) -> dict[str, str]:
     """The TOML text of each method of ours, every one assembled once here so that a
     bad model is refused before any work (naming ``--model``)."""
-    from maneuver.config import parse_stack_text
-    from maneuver.stack import Stack, named_stacks
+    from maneuver.stack import named_stacks
 
     shipped = named_stacks(host)
     texts = {}
@@ -281,7 +286,7 @@ def _stack_texts(methods: list[str], seed: int, checkpoint: str | None,
         else:
             continue
         try:
-            _stacks[texts[method]] = Stack(parse_stack_text(texts[method], method), host)
+            stack_from_text(texts[method], method, host)
         except ManeuverError as error:
             if method not in GUIDED:
                 raise
@@ -304,25 +309,6 @@ class Job:
     stack_text: str | None
 
 
-_stacks: dict[str, Any] = {}
-
-
-def _stack(text: str, method: str) -> Any:
-    stack = _stacks.get(text)
-    if stack is None:
-        from maneuver.config import parse_stack_text
-        from maneuver.plugin_host import build_plugin_host
-        from maneuver.stack import Stack
-
-        stack = _stacks[text] = Stack(parse_stack_text(text, method), build_plugin_host())
-    return stack
-
-
-def _cell(value: Any) -> Any:
-    return "" if value is None or (isinstance(value, float) and not math.isfinite(value)) \
-        else value
-
-
 def run_job(job: Job) -> dict[str, Any]:
     """Solve one mission with one method, in whatever process the executor picked
     (the graph's shortest paths are computed first: per-graph work, out of timing)."""
@@ -337,15 +323,15 @@ def run_job(job: Job) -> dict[str, Any]:
         if job.method == "lkh3":  # elkai takes no time limit
             row["time_limit"] = ""
         row.update(status="feasible" if outcome.order is not None else "unknown",
-                   cost=_cell(outcome.cost), seconds=outcome.seconds, note=outcome.note)
+                   cost=csv_cell(outcome.cost), seconds=outcome.seconds, note=outcome.note)
         return row
-    result = _stack(job.stack_text, job.method).solve(job.mission,
+    result = stack_from_text(job.stack_text, job.method).solve(job.mission,
                                                       Budget(time_limit=job.time_limit))
     stats = result.stats
-    row.update(status=str(result.status), cost=_cell(result.objective),
-               bound=_cell(result.bound), gap=_cell(result.gap),
+    row.update(status=str(result.status), cost=csv_cell(result.objective),
+               bound=csv_cell(result.bound), gap=csv_cell(result.gap),
                seconds=stats["total_seconds"],
-               inference_seconds=_cell(stats.get("inference_seconds")))
+               inference_seconds=csv_cell(stats.get("inference_seconds")))
     return row
 
 

@@ -32,7 +32,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_batch_arguments, check_positive, read_rows, run_into_csv
+from maneuver.batch import (
+    check_batch_arguments,
+    check_positive,
+    csv_cell,
+    read_rows,
+    run_into_csv,
+)
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError, ManeuverError
 from maneuver.executors import add_executor_arguments, executor_from_args
@@ -42,6 +48,7 @@ from maneuver.problems.multicriteria.mission import MulticriteriaMission
 from maneuver.problems.multicriteria.terrain import Terrain, generate_terrain, read_terrain
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
 from maneuver.problems.multicriteria.weather import sample_weather
+from maneuver.stack import stack_from_text
 
 __all__ = ["CSV_FIELDS", "METHODS", "add_arguments", "check_arguments", "run", "run_job"]
 
@@ -157,8 +164,6 @@ def ensure_model(args: argparse.Namespace, plan: Plan) -> Path:
 def stack_texts(checkpoint: Path, slack: float, host: Any) -> dict[str, str]:
     """The TOML of each method and of the front, each assembled once here so that a bad
     checkpoint is refused before any work (naming ``--model``)."""
-    from maneuver.config import parse_stack_text
-    from maneuver.stack import Stack
 
     model = (f'\n[model]\nname = "feasibility_mlp"\n'
              f"checkpoint = {json.dumps(str(checkpoint))}\n")
@@ -173,7 +178,7 @@ def stack_texts(checkpoint: Path, slack: float, host: Any) -> dict[str, str]:
     }
     for method, text in texts.items():
         try:
-            _stacks[text] = Stack(parse_stack_text(text, method), host)
+            stack_from_text(text, method, host)
         except ManeuverError as error:
             raise ConfigError(str(error), field="--model", value=str(checkpoint)) from None
     return texts
@@ -195,26 +200,6 @@ class Job:
     stack_text: str
 
 
-_stacks: dict[str, Any] = {}
-
-
-def stack_of(text: str, name: str) -> Any:
-    """The stack of ``text``, built once per process."""
-    stack = _stacks.get(text)
-    if stack is None:
-        from maneuver.config import parse_stack_text
-        from maneuver.plugin_host import build_plugin_host
-        from maneuver.stack import Stack
-
-        stack = _stacks[text] = Stack(parse_stack_text(text, name), build_plugin_host())
-    return stack
-
-
-def _cell(value: Any) -> Any:
-    return "" if value is None or (isinstance(value, float) and not math.isfinite(value)) \
-        else value
-
-
 def run_job(job: Job) -> dict[str, Any]:
     """Solve one mission with one method, then drive the walk (same seed for both
     methods of a mission) and count the failed edges."""
@@ -227,7 +212,7 @@ def run_job(job: Job) -> dict[str, Any]:
                            "time_limit": job.time_limit, "note": "",
                            "distance": "", "expected_interventions": "",
                            "interventions": "", "edges": ""}
-    result = stack_of(job.stack_text, job.method).solve(job.mission,
+    result = stack_from_text(job.stack_text, job.method).solve(job.mission,
                                                         Budget(time_limit=job.time_limit))
     row.update(status=str(result.status), seconds=result.stats.get("total_seconds", ""))
     path = (result.solution or {}).get("path") if isinstance(result.solution, dict) else None
@@ -237,7 +222,7 @@ def run_job(job: Job) -> dict[str, Any]:
     report = drive(job.mission.terrain, path, weather, job.drive_seed)
     row.update(distance=report.distance, interventions=report.interventions,
                edges=len(report.traversals),
-               expected_interventions=_cell(
+               expected_interventions=csv_cell(
                    (result.objectives or {}).get("expected_interventions")))
     return row
 
@@ -280,7 +265,7 @@ def fronts_of(missions: list[tuple[str, int, Any]], text: str, count: int,
     ``count`` missions, in this process."""
     fronts = []
     for name, number, mission in missions[:count]:
-        result = stack_of(text, "pareto").solve(mission, Budget(time_limit=time_limit))
+        result = stack_from_text(text, "pareto").solve(mission, Budget(time_limit=time_limit))
         points = [(p.objectives["distance"], p.objectives["expected_interventions"])
                   for p in (result.pareto or [])]
         fronts.append({"label": f"{name} #{number}", "status": str(result.status),
