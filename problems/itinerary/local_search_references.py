@@ -18,7 +18,7 @@ mission, and their orders are re-priced on the real matrix with
   time limit (it always uses all of it).
 
 Both libraries take integer costs: the matrix is scaled by its decimal granularity
-(:func:`~maneuver.problems.itinerary.solvers.closure_milp.cost_granularity`); a
+(:mod:`~maneuver.problems.itinerary.solvers.tour_matrices`); a
 matrix with infinite entries or costs off any decimal grid is not handed over (the
 row says why).
 """
@@ -29,18 +29,20 @@ import time
 
 import numpy as np
 
+from maneuver.problems.itinerary.solvers.tour_matrices import (
+    integer_costs,
+    open_path_matrix,
+    tour_to_path,
+)
 from maneuver.problems.itinerary.terminals import order_cost
 
-__all__ = ["REFERENCES", "ReferenceOutcome", "reference_missing", "solve_reference",
-           "tour_to_path"]
+__all__ = ["REFERENCES", "ReferenceOutcome", "reference_missing", "solve_reference"]
 
 #: Method name in the benchmark -> (module imported, what it is, the extra).
 REFERENCES: dict[str, tuple[str, str]] = {
     "lkh3": ("elkai", "LKH-3 through elkai"),
     "ortools": ("ortools.constraint_solver.pywrapcp", "OR-Tools routing (guided local search)"),
 }
-#: Integer costs stay exact in int64 and float64 below this.
-_INTEGER_LIMIT = 2**52
 
 
 class ReferenceOutcome:
@@ -64,49 +66,6 @@ def reference_missing(method: str) -> str | None:
     except ImportError:
         return f"{method}: not installed ({what}: pip install 'maneuver[bench]')"
     return None
-
-
-def integer_costs(costs: np.ndarray) -> np.ndarray | None:
-    """``costs`` scaled to exact integers, or ``None`` when that cannot be done (an
-    infinite entry, a negative one, no decimal grid, too large)."""
-    from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
-
-    if not np.isfinite(costs).all() or (costs < 0).any():
-        return None
-    step = cost_granularity(costs)
-    if step == 0.0:
-        return None
-    scaled = np.rint(costs / step)
-    if float(scaled.max(initial=0.0)) * costs.shape[0] ** 2 >= _INTEGER_LIMIT:
-        return None
-    return scaled.astype(np.int64)
-
-
-def open_path_matrix(scaled: np.ndarray) -> np.ndarray:
-    """The closed-tour matrix whose best tour, opened at ``dest -> start``, is the best
-    path: that edge costs 0 and every other one gets a constant above any path (on a
-    symmetric matrix both directions of the edge are free, which keeps it symmetric)."""
-    size = scaled.shape[0]
-    big = int(scaled.max(initial=0)) * size + 1
-    matrix = scaled + big
-    np.fill_diagonal(matrix, 0)
-    matrix[size - 1, 0] = 0
-    if np.array_equal(scaled, scaled.T):
-        matrix[0, size - 1] = 0
-    return matrix
-
-
-def tour_to_path(tour: list[int], dest: int) -> list[int]:
-    """The cyclic ``tour`` (a closing repeat of its first node allowed) opened at the
-    free ``dest -> start`` edge: ``[0, ..., dest]``."""
-    cycle = list(tour[:-1]) if len(tour) > 1 and tour[0] == tour[-1] else list(tour)
-    at = cycle.index(0)
-    cycle = cycle[at:] + cycle[:at]
-    if len(cycle) > 2 and cycle[1] == dest:  # walked the free edge first: read backwards
-        cycle = [0, *cycle[1:][::-1]]
-    if cycle[-1] != dest:
-        raise RuntimeError("the reference tour does not use the free dest -> start edge")
-    return cycle
 
 
 def _lkh3(scaled: np.ndarray, time_limit: float) -> list[int]:

@@ -40,6 +40,11 @@ from maneuver.problems.itinerary.solvers.local_search import (
     LocalSearchSettings,
     iterated_local_search,
 )
+from maneuver.problems.itinerary.solvers.tour_matrices import (
+    integer_costs,
+    open_path_matrix,
+    tour_to_path,
+)
 from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
 from maneuver.protocols import SolveContextLike
 from maneuver.result import Result
@@ -195,11 +200,6 @@ class FastTspOptions:
             raise ValueError(f"threads must be a positive integer, got {self.threads!r}")
 
 
-#: fast-tsp takes integer distances: a matrix is scaled to integers only when every
-#: path cost stays below this (exact in int64 and float64).
-_INTEGER_LIMIT = 2**52
-
-
 class FastTsp:
     """``[[heuristics]] name = "fast_tsp"`` (extra ``fast``): the compiled local search
     of the ``fast-tsp`` library on the symmetric closure, the start-to-destination
@@ -226,23 +226,11 @@ class _PreparedFastTsp:
         self.costs = prepared.costs
 
     def _integer_matrix(self) -> np.ndarray | None:
-        from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
-
-        costs = self.costs
-        if not np.isfinite(costs).all() or not np.array_equal(costs, costs.T):
+        """The closed-tour integer matrix of a symmetric closure, or ``None``."""
+        scaled = integer_costs(self.costs)
+        if scaled is None or not np.array_equal(scaled, scaled.T):
             return None
-        step = cost_granularity(costs)
-        if step == 0.0 or (costs < 0).any():
-            return None
-        scaled = np.rint(costs / step)
-        size = costs.shape[0]
-        big = float(scaled.max()) * size + 1.0  # above any path: forces dest -> start
-        if big * size >= _INTEGER_LIMIT:
-            return None
-        matrix = scaled + big
-        np.fill_diagonal(matrix, 0.0)
-        matrix[0, size - 1] = matrix[size - 1, 0] = 0.0
-        return matrix.astype(np.int64)
+        return open_path_matrix(scaled)
 
     def improve(self, order: tuple[int, ...], deadline: Deadline,
                 on_improve: Any = None) -> OrderSolution:
@@ -262,7 +250,7 @@ class _PreparedFastTsp:
         started = time.perf_counter()
         tour = fast_tsp.find_tour(matrix.tolist(), seconds, max_threads=options.threads)
         elapsed = time.perf_counter() - started
-        path = _tour_to_path(tour, self.costs.shape[0] - 1)
+        path = tour_to_path(list(tour), self.costs.shape[0] - 1)
         found = tuple(path[1:-1])
         cost = order_cost(self.costs, found)
         start_cost = order_cost(self.costs, order)
@@ -278,17 +266,6 @@ class _PreparedFastTsp:
         if deadline.expired():
             return None
         return self.improve(nearest_neighbour_order(self.costs), deadline)
-
-
-def _tour_to_path(tour: list[int], dest: int) -> list[int]:
-    """The cyclic ``tour`` opened at the forced ``dest -> start`` edge."""
-    at = tour.index(0)
-    cycle = tour[at:] + tour[:at]
-    if cycle[1] == dest:  # walked the forced edge first: read it backwards
-        cycle = [0, *cycle[1:][::-1]]
-    if cycle[-1] != dest:
-        raise RuntimeError("fast_tsp's tour does not use the forced dest -> start edge")
-    return cycle
 
 
 # -- the solver ------------------------------------------------------------------------

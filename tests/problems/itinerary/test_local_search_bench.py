@@ -13,12 +13,9 @@ import pytest
 
 from maneuver.cli.main import main
 from maneuver.problems.itinerary import local_search_bench, local_search_references
-from maneuver.problems.itinerary.local_search_references import (
-    open_path_matrix,
-    solve_reference,
-    tour_to_path,
-)
+from maneuver.problems.itinerary.local_search_references import solve_reference
 from maneuver.problems.itinerary.local_search_report import bound_violations, summarize
+from maneuver.problems.itinerary.solvers.tour_matrices import open_path_matrix, tour_to_path
 from maneuver.problems.itinerary.terminals import order_cost
 from maneuver.testing import needs_extra
 
