@@ -189,6 +189,16 @@ class ProblemSpec(ComponentSpec):
     - ``add_generate_arguments(parser)`` / ``generate(args, host) -> int``: ``maneuver
       generate <problem>``.
     - ``demo(args, host) -> int``: ``maneuver demo <problem>``.
+    - ``solve_options``: which of ``maneuver solve``'s problem options the problem
+      takes: ``"weight"`` (``--weight ATTR``: the edge attribute that is the cost,
+      passed as ``load_instance(*paths, weight=ATTR)``), ``"plot"`` and ``"geojson"``
+      (``--plot FILE`` / ``--geojson FILE``: ``write_output(kind, instance, result,
+      path)`` after the solve).  An option given for a problem that does not take it is
+      refused in one line before any work.
+    - ``instance_features(instance) -> tuple[str, ...]``: the optional features an
+      instance uses beyond the plain problem (e.g. the itinerary's ``excluded_nodes``,
+      ``max_crossings``); a stack whose solver does not list one in
+      ``SolverSpec.supports`` refuses the instance before any work.
     """
 
     kind: ClassVar[str] = "problem"
@@ -206,6 +216,9 @@ class ProblemSpec(ComponentSpec):
     add_generate_arguments: Callable[[Any], None] | None = None
     generate: Callable[[Any, Any], int] | None = None
     demo: Callable[[Any, Any], int] | None = None
+    instance_features: Callable[[Any], tuple[str, ...]] | None = None
+    solve_options: tuple[str, ...] = ()
+    write_output: Callable[[str, Any, Any, Any], None] | None = None
 
 
 @component_kind
@@ -220,6 +233,8 @@ class SolverSpec(ComponentSpec):
     ``"dtn"``...): a backend lacking one is refused when the stack is built.
     ``default_backend`` is the backend built when the stack names none.  ``exact``:
     the solver proves optimality (the test matrix of exact stacks reads it).
+    ``supports``: the instance features (``ProblemSpec.instance_features``) the solver
+    honours; an instance using any other is refused by ``Stack.check_instance``.
     """
 
     kind: ClassVar[str] = "solver"
@@ -230,6 +245,7 @@ class SolverSpec(ComponentSpec):
     backend_capabilities: tuple[str, ...] = ()
     default_backend: str | None = None
     exact: bool = False
+    supports: tuple[str, ...] = ()
 
 
 @component_kind

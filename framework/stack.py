@@ -327,9 +327,30 @@ class Stack:
         """The solver's name (what results report)."""
         return self.solver_spec.name
 
+    def check_instance(self, instance: Any) -> None:
+        """Refuse an instance that uses a feature the stack's solver does not support
+        (``ProblemSpec.instance_features`` against ``SolverSpec.supports``), naming the
+        feature and the solvers of the problem that support it; nothing is solved."""
+        features_of = self.problem.instance_features
+        if features_of is None:
+            return
+        missing = [f for f in features_of(instance) if f not in self.solver_spec.supports]
+        if not missing:
+            return
+        able = [entry.spec.name for entry in self.host.registry.entries("solver")
+                if set(missing) <= set(entry.spec.supports)
+                and entry.spec.applies(self.problem.name)]
+        hint = (f"; solvers that do: {', '.join(sorted(able))}" if able
+                else "; no installed solver does")
+        raise ConfigError(f"solver {self.name!r} cannot express {', '.join(missing)} "
+                          f"(it supports: {', '.join(self.solver_spec.supports) or 'none'})"
+                          f"{hint}", source=self.config.source, field="solver",
+                          value=self.name)
+
     def solve(self, instance: Any, budget: Budget | None = None) -> Result:
         """Solve one instance within the stack's budget (``budget`` overrides it)."""
         _check_budget(budget)
+        self.check_instance(instance)
         effective = self.config.budget.merged(budget)
         deadline = effective.start()
         context = SolveContext(self, deadline)
@@ -367,6 +388,8 @@ class Stack:
         its configuration in the worker (once per worker process).
         """
         _check_budget(budget)
+        for instance in instances:  # refuse before any work (Stack.check_instance)
+            self.check_instance(instance)
         executor = executor or self.executor()
         if executor is None:
             for index, instance in enumerate(instances):

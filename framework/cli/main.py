@@ -144,15 +144,45 @@ def _default_stack(paths: list[Path], host: PluginHost) -> str:
                         f"({', '.join(s.name for s in claimed)}); choose one with --stack")
 
 
+#: ``maneuver solve``'s problem options (``ProblemSpec.solve_options``): flag -> key.
+PROBLEM_SOLVE_OPTIONS = {"--weight": "weight", "--plot": "plot", "--geojson": "geojson"}
+
+
+def _problem_options(args: argparse.Namespace, stack: Stack) -> dict[str, Any]:
+    """The problem options given on the command line, refused in one line when the
+    stack's problem does not take them (before any work)."""
+    given = {key: getattr(args, key) for key in PROBLEM_SOLVE_OPTIONS.values()
+             if getattr(args, key, None) is not None}
+    for flag, key in PROBLEM_SOLVE_OPTIONS.items():
+        if key in given and key not in stack.problem.solve_options:
+            raise ManeuverError(f"{flag}: problem {stack.problem.name!r} does not take this "
+                                "option")
+    return given
+
+
+def _write_outputs(stack: Stack, instance: Any, result: Result,
+                   options: dict[str, Any]) -> None:
+    """``--plot`` / ``--geojson``: the problem's pictures of the answer."""
+    writer = stack.problem.write_output
+    for kind in ("plot", "geojson"):
+        if kind in options and writer is not None:
+            writer(kind, instance, result, Path(options[kind]))
+
+
 def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
     paths = [Path(p) for p in args.files]
     config = resolve_stack(args.stack or _default_stack(paths, host), host)
     stack = Stack(config, host)
     budget = Budget(time_limit=args.time_limit, node_limit=args.node_limit)
+    options = _problem_options(args, stack)
+    loading = {"weight": options["weight"]} if "weight" in options else {}
+    if stack.problem.load_instances is not None and ("plot" in options
+                                                     or "geojson" in options):
+        raise ManeuverError("--plot and --geojson draw one instance; these files hold many")
     if stack.problem.load_instances is not None:
         # files holding many instances: one result per instance, one JSON per line, in
         # file order, each printed as soon as it and those before it are done
-        instances = stack.problem.load_instances(*paths)
+        instances = stack.problem.load_instances(*paths, **loading)
         done: dict[int, Result] = {}
         printed = 0
         for index, result in stack.solve_many(instances, budget):
@@ -165,12 +195,13 @@ def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
                     print(stack.problem.format_result(instances[printed], ready), flush=True)
                 printed += 1
         return 0
-    instance = stack.problem.load_instance(*paths)
+    instance = stack.problem.load_instance(*paths, **loading)
     result = stack.solve(instance, budget)
     if args.json:
         print(result.to_json(indent=2 if args.pretty else None))
     else:
         print(stack.problem.format_result(instance, result))
+    _write_outputs(stack, instance, result, options)
     return 0
 
 
@@ -288,6 +319,13 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
                             "budget.node_limit)")
     solve.add_argument("--json", action="store_true", help="print the Result as JSON")
     solve.add_argument("--pretty", action="store_true", help="indent the JSON")
+    solve.add_argument("--weight", default=None, metavar="ATTR",
+                       help="graph files: the edge attribute that is the cost (length, "
+                            "travel_time...; default: weight, or length on OSMnx maps)")
+    solve.add_argument("--plot", default=None, metavar="FILE",
+                       help="draw the answer to FILE (.png or .svg; extra 'plot')")
+    solve.add_argument("--geojson", default=None, metavar="FILE",
+                       help="write the answer as GeoJSON (graphs with positions)")
     solve.set_defaults(handler=_cmd_solve)
 
     generate = commands.add_parser("generate", help="generate graphs and instances")

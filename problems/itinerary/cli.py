@@ -21,7 +21,6 @@ from maneuver.problems.itinerary.instance_batches import (
 )
 from maneuver.problems.itinerary.io import (
     read_graph,
-    read_instance,
     read_mission,
     write_graph,
 )
@@ -31,14 +30,36 @@ from maneuver.result import Result, Status
 EXAMPLE_MISSION = "crisis-22.json"
 
 
-def load_instance(*paths: Path) -> Mission:
-    """One mission file, or a graph file and an instance file."""
+def load_instance(*paths: Path, weight: str | None = None) -> Mission:
+    """One mission file, or a graph file (any map format: OSMnx GraphML, OSM XML, TNTP,
+    maneuver's own; ``weight``: the edge attribute that is the cost) and an instance
+    file whose points may be coordinates (map_missions.py)."""
     if len(paths) == 1:
+        if weight not in (None, "weight"):
+            raise InputError("--weight applies to a graph file given with an instance "
+                             "file; a mission file's graph has its 'weight'",
+                             source=str(paths[0]), field="--weight", value=weight)
         return read_mission(paths[0])
     if len(paths) == 2:
-        return read_instance(paths[1], read_graph(paths[0]))
+        from maneuver.problems.itinerary.map_missions import read_map_mission
+
+        return read_map_mission(Path(paths[0]), Path(paths[1]), weight=weight)
     raise InputError("expected a mission file, or a graph file and an instance file",
                      field="files", value=[str(p) for p in paths])
+
+
+def write_output(kind: str, mission: Mission, result: Result, path: Path) -> None:
+    """``maneuver solve --plot FILE`` / ``--geojson FILE`` (pictures/)."""
+    if kind == "plot":
+        from maneuver.problems.itinerary.pictures import plot_itinerary
+
+        plot_itinerary(mission, result, path)
+    elif kind == "geojson":
+        from maneuver.problems.itinerary.pictures import write_geojson
+
+        write_geojson(mission, result, path)
+    else:
+        raise ValueError(f"unknown output kind {kind!r}")
 
 
 def _json_object(path: Path) -> dict[str, Any] | None:
@@ -93,12 +114,34 @@ def format_result(mission: Mission, result: Result) -> str:
         order = result.solution["order"]
         lines.append("mandatory order: " + (" -> ".join(str(v) for v in order) or "(none)"))
         lines.append("path:    " + " ".join(str(v) for v in result.solution["path"]))
+    for line in _snapped_lines(getattr(mission, "snapped", None)):
+        lines.append(line)
     stats = result.stats
     counters = ", ".join(f"{key} {value}" for key, value in stats.items()
                          if isinstance(value, int) and not isinstance(value, bool))
     lines.append(f"solver:  {result.solver}   time: {_seconds(stats.get('total_seconds'))}"
                  + (f"   ({counters})" if counters else ""))
     return "\n".join(lines)
+
+
+def _snapped_lines(snapped: dict[str, Any] | None) -> list[str]:
+    """``snapped: start [lon, lat] -> node 42 (12.3 m)`` for each point of the mission
+    given by coordinates."""
+    if not snapped:
+        return []
+    entries = [(key, snapped[key]) for key in ("start", "dest") if key in snapped]
+    entries += [(f"mandatory[{item.get('index')}]", item)
+                for item in snapped.get("mandatory", [])]
+    lines = []
+    for label, item in entries:
+        metres = item.get("distance_m")
+        away = f"{metres:.1f} m" if metres is not None else f"{item.get('distance', 0):g}"
+        point = ", ".join(f"{c:g}" for c in item["point"])
+        lines.append(f"snapped: {label} [{point}] -> node {item['node']!r} ({away} away)")
+    if snapped.get("no_through_excluded"):
+        lines.append(f"note:    {snapped['no_through_excluded']} zone centroids excluded "
+                     "(no through traffic, TNTP <FIRST THRU NODE>)")
+    return lines
 
 
 def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
@@ -145,6 +188,17 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
                            help="random seed: the same seed gives the same instances")
     instances.add_argument("--missions", action="store_true",
                            help="write self-contained mission files (graph included)")
+    instances.add_argument("--exclude-nodes", type=int, default=0, metavar="N",
+                           dest="excluded_nodes",
+                           help="route constraints (§7.2): N random non-terminal nodes "
+                                "excluded per mission, redrawn until the mission stays "
+                                "feasible (default 0)")
+    instances.add_argument("--exclude-edges", type=int, default=0, metavar="N",
+                           dest="excluded_edges",
+                           help="N random edges excluded per mission (default 0)")
+    instances.add_argument("--max-crossings", type=int, default=None, metavar="L",
+                           help="every edge crossed at most L >= 1 times (default: no "
+                                "limit; only the flow stacks solve such missions)")
     instances.add_argument("-o", "--output", type=Path, required=True, help="folder")
     add_executor_arguments(instances)
 
@@ -171,13 +225,20 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
     count = getattr(args, "count", None)
     if count is not None and count < 1:
         raise InputError("must be at least 1", field="--count", value=count)
+    for flag, value, least in (("--exclude-nodes", args.excluded_nodes, 0),
+                               ("--exclude-edges", args.excluded_edges, 0),
+                               ("--max-crossings", args.max_crossings, 1)):
+        if value is not None and value < least:
+            raise InputError(f"must be at least {least}", field=flag, value=value)
     check_output_folder(args.output, field="--output")
     graphs = [Path(path) for path in args.graph]
     folders = output_folders(graphs, args.output)
     executor = executor_from_args(args, host, defaults={"progress": len(graphs) > 1})
     jobs = [InstanceJob(read_graph(path), str(path), args.method, args.gamma, count,
                         args.mandatory, args.seed, args.missions, folder,
-                        write_all=bool(getattr(args, "write_all", False)))
+                        write_all=bool(getattr(args, "write_all", False)),
+                        excluded_nodes=args.excluded_nodes, excluded_edges=args.excluded_edges,
+                        max_crossings=args.max_crossings)
             for path, folder in zip(graphs, folders, strict=True)]
     kind = "missions" if args.missions else "instances"
     for _, (folder, written) in executor.imap_unordered(generate_for_graph, jobs,

@@ -9,6 +9,8 @@ from its parameters alone.
   the 15-25 node AUGV crisis graphs of §3.2.3 / §3.3.5 and larger terrains.
 - :func:`algorithm1_instances`: the instance generator of Algorithm 1 (§3.2.3.1).
 - :func:`uniform_instances`: uniform instances used for training in §4.3.2.
+- :func:`with_route_constraints`: the same missions with random excluded nodes and
+  edges and a crossing limit (§7.2, future work 1).
 """
 
 from __future__ import annotations
@@ -342,3 +344,56 @@ def uniform_instances(graph: Graph, count: int, n_mandatory: int | tuple[int, in
             raise ValueError(f"no feasible instance found in {max_attempts} draws; the graph "
                              "is too weakly connected for uniform instances")
     return missions
+
+
+def with_route_constraints(missions: list[Mission], seed: Seed, *, excluded_nodes: int = 0,
+                           excluded_edges: int = 0, max_crossings: int | None = None,
+                           max_attempts: int = 100) -> list[Mission]:
+    """The same missions with random route constraints (thesis §7.2, future work 1).
+
+    Per mission, ``excluded_nodes`` nodes other than its terminals and
+    ``excluded_edges`` edges are drawn uniformly, redrawn (at most ``max_attempts``
+    times) until the terminals stay connected on the routing graph (a feasible
+    exclusion: a walk exists); ``max_crossings`` bounds every edge (a mission may then
+    be infeasible, e.g. a mandatory leaf under a limit of 1: the flow model proves it,
+    which is a test of its own).  Seeded like every generator here.
+    """
+    from maneuver.problems.itinerary.constraints import RouteConstraints
+    from maneuver.problems.itinerary.reduction import terminal_nodes
+    from maneuver.problems.itinerary.terminal_paths import TerminalPaths
+
+    excluded_nodes = _count("excluded_nodes", excluded_nodes)
+    excluded_edges = _count("excluded_edges", excluded_edges)
+    if max_crossings is not None and _count("max_crossings", max_crossings) < 1:
+        raise ValueError("max_crossings must be at least 1 (exclude edges instead)")
+    rng = make_rng(seed)
+    constrained = []
+    for mission in missions:
+        graph = mission.graph
+        ids = graph.node_ids
+        terminals = {mission.start_index, mission.dest_index,
+                     *mission.mandatory_indices.tolist()}
+        free = np.array([i for i in range(graph.n) if i not in terminals], dtype=np.int64)
+        if excluded_nodes > free.size or excluded_edges > graph.m:
+            raise ValueError(f"cannot exclude {excluded_nodes} nodes and {excluded_edges} "
+                             f"edges of a graph of {graph.n} nodes and {graph.m} edges whose "
+                             f"mission has {len(terminals)} terminals")
+        for _attempt in range(max_attempts):
+            nodes = rng.choice(free, size=excluded_nodes, replace=False)
+            edges = rng.choice(graph.m, size=excluded_edges, replace=False)
+            constraints = RouteConstraints(
+                tuple(ids[int(v)] for v in nodes),
+                tuple((ids[int(graph.edge_tails[e])], ids[int(graph.edge_heads[e])])
+                      for e in edges),
+                max_crossings)
+            candidate = Mission(graph, mission.start, mission.dest, mission.mandatory,
+                                mission.name, constraints)
+            paths = TerminalPaths(candidate.routing_graph)
+            paths.compute(terminal_nodes(candidate).tolist(), None)
+            if check_feasible(candidate, paths) is None:
+                constrained.append(candidate)
+                break
+        else:
+            raise ValueError(f"no exclusion of {excluded_nodes} nodes and {excluded_edges} "
+                             f"edges keeps the mission feasible in {max_attempts} draws")
+    return constrained

@@ -13,9 +13,13 @@ Formats, by extension:
     [x, y]}], "edges": [{"source": u, "target": v, "weight": w}]}``; the older key
     ``"links"`` is accepted for ``"edges"``.
 ``.graphml``
-    GraphML with a numeric edge attribute ``weight``; node attributes ``x``/``y``
-    become positions; ``id_type="int"`` marks ids that are integers (GraphML ids
-    are strings).
+    GraphML with a numeric edge attribute ``weight`` (or the one ``weight=`` names);
+    node attributes ``x``/``y`` become positions; ``id_type="int"`` marks ids that
+    are integers (GraphML ids are strings).  OSMnx files (string-typed attributes,
+    ``length`` as the default cost, OSM ids as ints) are read too.
+``.osm``, ``.osm.bz2``, ``.xml``, ``*_net.tntp``
+    Road maps: OSM XML through OSMnx, TNTP networks; see
+    :mod:`maneuver.problems.itinerary.maps`.
 ``.edgelist``, ``.txt``, ``.csv``
     One ``u v weight`` per line, separated by whitespace or commas; ``#`` starts a
     comment; a line with a single field declares a node (isolated nodes, node
@@ -35,7 +39,6 @@ from pathlib import Path
 from typing import Any
 
 import networkx as nx
-import numpy as np
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.json_files import (
@@ -251,54 +254,6 @@ def _write_edge_list(graph: Graph, path: Path) -> None:
 
 # -- GraphML ------------------------------------------------------------------------------
 
-def _read_graphml(path: Path, directed: bool | None) -> Graph:
-    source = str(path)
-    try:
-        raw = nx.read_graphml(path)
-    except FileNotFoundError:
-        raise InputError("file not found", source=source) from None
-    except Exception as error:  # any parser failure is bad input, never a traceback
-        raise InputError(f"bad GraphML: {type(error).__name__}: {error}",
-                         source=source) from None
-    relabel: dict[Any, NodeId] = {}
-    for node, data in raw.nodes(data=True):
-        if data.get("id_type") == "int":
-            try:
-                relabel[node] = int(node)
-            except ValueError:
-                raise InputError("id_type is 'int' but the id is not an integer",
-                                 source=source, field="node", value=node) from None
-        else:
-            relabel[node] = node
-    if len(set(relabel.values())) != len(relabel):
-        raise InputError("two nodes have the same id once typed", source=source,
-                         field="node")
-    file_directed = raw.is_directed()
-    target_directed = file_directed if directed is None else directed
-    edges = []
-    for u, v, data in raw.edges(data=True):
-        if "weight" not in data:
-            raise InputError(f"edge {u!r}-{v!r} has no 'weight' attribute", source=source,
-                             field="weight")
-        edges.append((relabel[u], relabel[v], data["weight"]))
-    nodes = [relabel[v] for v in raw.nodes]
-    positions = None
-    coords = [(data.get("x"), data.get("y")) for _, data in raw.nodes(data=True)]
-    if coords and all(x is not None and y is not None for x, y in coords):
-        try:
-            positions = np.array(coords, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError("node attributes x and y must be numbers", source=source,
-                             field="pos") from None
-    for u, v, weight in edges:
-        if isinstance(weight, str):
-            raise InputError(f"edge {u!r}-{v!r}: weight must be a number (declare the key "
-                             "attr.type='double')", source=source, field="weight",
-                             value=weight)
-    return Graph.from_edges(nodes, _reoriented(edges, file_directed, target_directed),
-                            directed=target_directed, positions=positions, source=source)
-
-
 def _write_graphml(graph: Graph, path: Path) -> None:
     out: nx.Graph = nx.DiGraph() if graph.directed else nx.Graph()
     names = [str(v) for v in graph.node_ids]
@@ -333,18 +288,25 @@ def _suffix(path: Path) -> str:
     return suffix
 
 
-def read_graph(path: str | Path, directed: bool | None = None) -> Graph:
+def read_graph(path: str | Path, directed: bool | None = None,
+               weight: str | None = None) -> Graph:
     """Read a graph; the format follows the extension (see the module docstring).
 
-    ``directed=None`` keeps what the file says (edge lists: undirected).
+    ``directed=None`` keeps what the file says (edge lists: undirected).  ``weight``
+    names the edge attribute (or TNTP column) that is the cost; ``None`` keeps each
+    format's default.  Road maps (OSMnx GraphML, OSM XML, TNTP) are read by
+    :func:`maneuver.problems.itinerary.maps.read_map`, which also reports what the
+    reading did (parallel edges dropped, the attribute chosen, zone centroids).
     """
     path = Path(path)
-    suffix = _suffix(path)
-    if suffix in JSON_SUFFIXES:
-        return graph_from_node_link(read_json_file(path), str(path), directed)
-    if suffix in GRAPHML_SUFFIXES:
-        return _read_graphml(path, directed)
-    return _read_edge_list(path, bool(directed))
+    name = path.name.lower()
+    if weight is None and name.endswith(JSON_SUFFIXES + EDGE_LIST_SUFFIXES):
+        if name.endswith(JSON_SUFFIXES):
+            return graph_from_node_link(read_json_file(path), str(path), directed)
+        return _read_edge_list(path, bool(directed))
+    from maneuver.problems.itinerary.maps.loading import read_map
+
+    return read_map(path, weight=weight, directed=directed).graph
 
 
 def write_graph(graph: Graph, path: str | Path) -> None:

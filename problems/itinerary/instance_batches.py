@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from maneuver.errors import InputError
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.io import write_instance, write_mission
@@ -42,6 +44,9 @@ class InstanceJob:
     missions: bool
     output: Path
     write_all: bool = False
+    excluded_nodes: int = 0
+    excluded_edges: int = 0
+    max_crossings: int | None = None
 
 
 def generate_for_graph(job: InstanceJob) -> tuple[str, int]:
@@ -66,6 +71,15 @@ def generate_for_graph(job: InstanceJob) -> tuple[str, int]:
                 f"Algorithm 1 would write {len(missions)} instances, more than "
                 f"{MAX_ALGORITHM1_INSTANCES}: cap them with --count N or pass --all",
                 source=job.source, field="--count", value=None)
+    if job.excluded_nodes or job.excluded_edges or job.max_crossings is not None:
+        try:  # a stream of its own: the same missions with and without constraints
+            missions = generators.with_route_constraints(
+                missions, np.random.default_rng([job.seed, 1]),
+                excluded_nodes=job.excluded_nodes,
+                excluded_edges=job.excluded_edges, max_crossings=job.max_crossings)
+        except ValueError as exc:
+            raise InputError(str(exc), source=job.source, field="--exclude-nodes",
+                             value=job.excluded_nodes) from exc
     job.output.mkdir(parents=True, exist_ok=True)
     for number, mission in enumerate(missions):
         name = f"{'mission' if job.missions else 'instance'}-{number:05d}.json"

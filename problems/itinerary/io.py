@@ -2,7 +2,11 @@
 
 An instance file is ``{"start": id, "dest": id, "mandatory": [ids]}`` (plus an
 optional ``"name"``) for a graph given separately; a mission file is one object that
-also holds the graph: ``{"graph": <node-link>, "start", "dest", "mandatory"}``.
+also holds the graph: ``{"graph": <node-link>, "start", "dest", "mandatory"}``.  Both
+may carry route constraints (thesis §7.2, future work 1): ``"excluded_nodes"``,
+``"excluded_edges"`` (``[u, v]`` pairs), ``"max_crossings"`` (every edge) and
+``"edge_max_crossings"`` (``[u, v, limit]`` triples); see
+:mod:`maneuver.problems.itinerary.constraints`.
 Graph files are read by :mod:`maneuver.problems.itinerary.graph_formats`; every
 problem in a file raises :class:`~maneuver.errors.InputError` naming the file, the
 field and the value.
@@ -16,6 +20,11 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.constraints import (
+    CONSTRAINT_KEYS,
+    constraints_from_dict,
+    constraints_to_dict,
+)
 from maneuver.problems.itinerary.graph_formats import (
     graph_from_node_link,
     graph_to_node_link,
@@ -33,7 +42,7 @@ from maneuver.problems.itinerary.json_files import (
 from maneuver.problems.itinerary.model import Graph, Mission
 
 INSTANCE_KEYS = ("start", "dest", "mandatory")
-OPTIONAL_KEYS = ("name",)
+OPTIONAL_KEYS = ("name", *CONSTRAINT_KEYS)
 
 
 
@@ -73,14 +82,23 @@ def _mission(graph: Graph, data: dict[str, Any], source: str | None) -> Mission:
     name = data.get("name")
     if name is not None and not isinstance(name, str):
         raise InputError("must be a string", source=source, field="name", value=shorten(name))
+    constraints = constraints_from_dict(data, source)
+    for node in constraints.excluded_nodes:
+        parse_node_id(node, source, "excluded_nodes")
+    for key, items in (("excluded_edges", constraints.excluded_edges),
+                       ("edge_max_crossings", constraints.edge_max_crossings)):
+        for item in items:
+            for node in item[:2]:
+                parse_node_id(node, source, key)
     return Mission.create(graph, data["start"], data["dest"], mandatory, source=source,
-                          name=name)
+                          name=name, constraints=constraints)
 
 
 def instance_to_dict(mission: Mission) -> dict[str, Any]:
     """``{"name"?, "start", "dest", "mandatory"}`` of ``mission`` (no graph)."""
     data: dict[str, Any] = {} if mission.name is None else {"name": mission.name}
     data.update(start=mission.start, dest=mission.dest, mandatory=list(mission.mandatory))
+    data.update(constraints_to_dict(mission.constraints))
     return data
 
 
@@ -113,6 +131,7 @@ def mission_to_dict(mission: Mission) -> dict[str, Any]:
     data: dict[str, Any] = {} if mission.name is None else {"name": mission.name}
     data["graph"] = graph_to_node_link(mission.graph)
     data.update(start=mission.start, dest=mission.dest, mandatory=list(mission.mandatory))
+    data.update(constraints_to_dict(mission.constraints))
     return data
 
 

@@ -43,7 +43,7 @@ def mission_paths(mission: Mission, deadline: Deadline | None = None,
     Raises :class:`~maneuver.problems.itinerary.path_table.OutOfTime` when the
     deadline passes before the terminals' rows are all computed.
     """
-    graph = mission.graph
+    graph = mission.routing_graph  # the exclusions removed (constraints.py)
     found = all_pairs.cached_shortest_paths(graph)
     if found is not None:
         return found

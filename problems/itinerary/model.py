@@ -26,6 +26,13 @@ import numpy as np
 import scipy.sparse
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.constraints import (
+    NO_CONSTRAINTS,
+    RouteConstraints,
+    RoutingView,
+    routing_view,
+    validate_constraints,
+)
 
 NodeId = int | str
 """A node id as the user wrote it: JSON ids ``3`` and ``"3"`` are different nodes."""
@@ -401,6 +408,13 @@ class Mission:
 
     Construction validates (start/dest/mandatory must be nodes, no duplicates);
     :meth:`create` does the same and lets errors name the file they came from.
+
+    ``constraints`` (thesis §7.2, future work 1) excludes nodes and edges and limits
+    how often an edge is crossed (:mod:`maneuver.problems.itinerary.constraints`).
+    ``graph`` stays the graph as given; the walk may only use :attr:`routing_graph`
+    (the same nodes, without the excluded edges), on which every shortest path and
+    every solver runs.  ``snapped``: how the points of a mission given by coordinates
+    were snapped to nodes (reported in the result's ``stats["snapped"]``).
     """
 
     graph: Graph
@@ -408,6 +422,8 @@ class Mission:
     dest: NodeId
     mandatory: tuple[NodeId, ...] = ()
     name: str | None = field(default=None, compare=False)
+    constraints: RouteConstraints = NO_CONSTRAINTS
+    snapped: dict[str, Any] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         start, dest, mandatory = _validate(self.graph, self.start, self.dest, self.mandatory,
@@ -415,13 +431,36 @@ class Mission:
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "dest", dest)
         object.__setattr__(self, "mandatory", mandatory)
+        object.__setattr__(self, "constraints", validate_constraints(
+            self.graph, self.constraints, (start, dest, *mandatory), None))
 
     @classmethod
     def create(cls, graph: Graph, start: Any, dest: Any, mandatory: Iterable[Any] = (),
-               source: str | None = None, name: str | None = None) -> Mission:
+               source: str | None = None, name: str | None = None,
+               constraints: RouteConstraints = NO_CONSTRAINTS,
+               snapped: dict[str, Any] | None = None) -> Mission:
         """Validate and build; errors carry ``source`` (a file name) and the field."""
         start, dest, mandatory = _validate(graph, start, dest, mandatory, source)
-        return cls(graph, start, dest, mandatory, name)
+        constraints = validate_constraints(graph, constraints, (start, dest, *mandatory),
+                                           source)
+        return cls(graph, start, dest, mandatory, name, constraints, snapped)
+
+    @cached_property
+    def routing(self) -> RoutingView:
+        """The routing graph, its edges in the given graph and the crossing limits."""
+        return routing_view(self.graph, self.constraints)
+
+    @property
+    def routing_graph(self) -> Graph:
+        """The graph the walk may use: :attr:`graph` itself without constraints."""
+        if not self.constraints:
+            return self.graph
+        return self.routing.graph
+
+    def features(self) -> tuple[str, ...]:
+        """The route-constraint features this mission uses (``ProblemSpec.instance_features``:
+        a stack whose solver does not support one refuses the mission)."""
+        return self.constraints.features()
 
     @cached_property
     def start_index(self) -> int:

@@ -13,6 +13,7 @@ from maneuver.hookspecs import hookimpl
 from maneuver.specs import (
     BenchmarkSpec,
     BoundSpec,
+    CommandSpec,
     HeuristicSpec,
     Lazy,
     ModelSpec,
@@ -37,10 +38,11 @@ def _cli(name: str) -> Lazy:
     return _ref(f"cli:{name}")
 
 #: What a problem building on this one may import (docs/architecture.md, "Problems that
-#: build on problems"): the graph and mission model, their files, the per-graph
-#: shortest paths, the per-mission preparation, and the solver cores.
+#: build on problems"): the graph and mission model, the route constraints, their files,
+#: the per-graph shortest paths, the per-mission preparation, and the solver cores.
 PUBLIC_MODULES = (
     "model",
+    "constraints",
     "io",
     "graph_formats",
     "generators",
@@ -73,10 +75,29 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         add_generate_arguments=_cli("add_generate_arguments"),
         generate=_cli("generate"),
         demo=_cli("demo"),
+        instance_features=_ref("constraints:mission_features"),
+        solve_options=("weight", "plot", "geojson"),
+        write_output=_cli("write_output"),
     )]
 
 
+@hookimpl
+def maneuver_register_commands() -> Iterable[CommandSpec]:
+    """``maneuver import``: road maps in."""
+    return [
+        CommandSpec(name="import", add_arguments=_ref("maps.import_cli:add_arguments"),
+                    run=_ref("maps.import_cli:run"),
+                    summary="convert a road map (OSMnx GraphML, OSM XML, TNTP) into "
+                            "maneuver's graph file"),
+    ]
+
+
 SOLVERS = "components.solvers"
+#: Route constraints (constraints.py; spelled out here so that registering imports no
+#: numpy): every solver honours the exclusions through the routing graph, only the flow
+#: model the crossing limits.
+EXCLUSIONS = ("excluded_nodes", "excluded_edges")
+ROUTE_CONSTRAINTS = (*EXCLUSIONS, "max_crossings")
 MILP_SOLVERS = "components.milp_solvers"
 LOCAL = "components.local_search"
 
@@ -87,38 +108,41 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
     return [
         SolverSpec(name="auto", factory=_ref(f"{MILP_SOLVERS}:AutomaticSolver"),
                    config=_ref(f"{MILP_SOLVERS}:AutomaticOptions"), exact=True,
-                   applies_to=ONLY, uses=("backend",),
+                   applies_to=ONLY, supports=EXCLUSIONS, uses=("backend",),
                    backend_capabilities=("milp", "lp_duals"), default_backend="highs",
                    summary="Held-Karp for few mandatory nodes, closure MILP for many"),
         SolverSpec(name="dp", factory=_ref(f"{SOLVERS}:DynamicProgrammingSolver"),
                    config=_ref(f"{SOLVERS}:DynamicProgrammingOptions"), exact=True,
-                   applies_to=ONLY,
+                   applies_to=ONLY, supports=EXCLUSIONS,
                    summary="Held-Karp dynamic programming over subsets of mandatory nodes"),
         SolverSpec(name="bnb", factory=_ref(f"{SOLVERS}:BranchAndBoundSolver"),
                    config=_ref(f"{SOLVERS}:BranchAndBoundOptions"), exact=True,
-                   applies_to=ONLY, uses=("bound", "heuristics"),
+                   applies_to=ONLY, supports=EXCLUSIONS, uses=("bound", "heuristics"),
                    summary="depth-first branch and bound on the mandatory search tree"),
         SolverSpec(name="astar", factory=_ref(f"{SOLVERS}:AStarSolver"),
                    config=_ref(f"{SOLVERS}:AStarOptions"), exact=True, applies_to=ONLY,
+                   supports=EXCLUSIONS,
                    summary="A* on the planning domain of Table 3.4 with the MST heuristic"),
         # the same A* with a learned h ([[heuristics]] gcn_value, §4.2): not exact.
         SolverSpec(name="astar_guided", factory=_ref(f"{SOLVERS}:AStarSolver"),
                    config=_ref(f"{SOLVERS}:AStarOptions"), exact=False, applies_to=ONLY,
+                   supports=EXCLUSIONS,
                    uses=("heuristics",),
                    summary="A* on the planning domain with a learned value as h (feasible)"),
         SolverSpec(name="flow", factory=_ref(f"{MILP_SOLVERS}:FlowModelSolver"),
                    config=_ref(f"{MILP_SOLVERS}:FlowOptions"), exact=True, applies_to=ONLY,
+                   supports=ROUTE_CONSTRAINTS,
                    uses=("backend", "heuristics"), backend_capabilities=("milp",),
                    default_backend="highs",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),
         SolverSpec(name="local", factory=_ref(f"{LOCAL}:LocalSolver"),
                    config=_ref(f"{LOCAL}:LocalSolverOptions"), exact=False,
-                   applies_to=ONLY, uses=("backend", "heuristics"),
+                   applies_to=ONLY, supports=EXCLUSIONS, uses=("backend", "heuristics"),
                    backend_capabilities=("milp", "lp_duals"), default_backend="highs",
                    summary="local search from a start order, with a certified gap (§4.3)"),
         SolverSpec(name="closure_milp", factory=_ref(f"{MILP_SOLVERS}:ClosureMilpSolver"),
                    config=NoOptions, exact=True,
-                   applies_to=ONLY, uses=("backend", "heuristics"),
+                   applies_to=ONLY, supports=EXCLUSIONS, uses=("backend", "heuristics"),
                    backend_capabilities=("milp", "lp_duals"), default_backend="highs",
                    summary="subtour-cut MILP on the metric closure of the terminals"),
     ]

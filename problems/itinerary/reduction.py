@@ -81,5 +81,5 @@ def check_feasible(mission: Mission, sp: PathTable) -> str | None:
 
 
 def _check_same_graph(mission: Mission, sp: PathTable) -> None:
-    if sp.fingerprint != mission.graph.fingerprint():
+    if sp.fingerprint != mission.routing_graph.fingerprint():
         raise ValueError("these shortest paths were computed for another graph")

@@ -35,12 +35,18 @@ def first_visit_order(prepared: PreparedMission, path: Sequence[int]) -> list[An
 
 
 def path_cost(prepared: PreparedMission, path: Sequence[int]) -> float:
-    """Cost of a node path from the graph's own arc weights.
+    """Cost of a node path from the routing graph's own arc weights.
 
-    Raises ``AssertionError`` when two consecutive nodes are not linked by an arc: a
-    solver returned something that is not a walk, which is a bug, never a user error.
+    Raises ``AssertionError`` when two consecutive nodes are not linked by an arc of the
+    routing graph (the given graph without excluded nodes and edges), or when the path
+    crosses an edge more often than its limit: a solver returned something that is not
+    a walk of the mission, which is a bug, never a user error.
     """
-    graph = prepared.mission.graph
+    mission = prepared.mission
+    graph = mission.routing_graph
+    broken = mission.routing.crossings_within_limits(path) if mission.constraints else None
+    if broken is not None:
+        raise AssertionError(f"the solver's walk breaks a route constraint: {broken}")
     indptr, heads, weights = graph.out_indptr, graph.out_indices, graph.out_weights
     total = 0.0
     for a, b in itertools.pairwise(path):
@@ -86,11 +92,13 @@ def order_result(prepared: PreparedMission, solution: OrderSolution,
                        stats=stats, solver_cost=solution.cost)
 
 
-def infeasible_result(prepared: PreparedMission) -> Result:
-    """No walk exists: status ``infeasible`` with the reason."""
+def infeasible_result(prepared: PreparedMission, reason: str | None = None,
+                      stats: dict[str, Any] | None = None) -> Result:
+    """No walk exists: status ``infeasible`` with the reason (the preparation's, or
+    ``reason`` when a solver proved it, e.g. the flow MILP under crossing limits)."""
     return Result(status=Status.INFEASIBLE, objective=math.inf, bound=math.inf,
-                  stats={"prepare_seconds": prepared.prepare_seconds},
-                  message=prepared.infeasible_reason)
+                  stats={"prepare_seconds": prepared.prepare_seconds, **(stats or {})},
+                  message=reason or prepared.infeasible_reason)
 
 
 def unknown_result(prepared: PreparedMission, stats: dict[str, Any], message: str) -> Result:

@@ -59,10 +59,16 @@ def check_model(model: Any, solver: str) -> None:
 
 
 def arc_edges(instance: MulticriteriaMission) -> np.ndarray:
-    """The canonical edge of every arc of the (undirected) terrain graph: arc ``a`` and
-    arc ``a + m`` are the two directions of edge ``a`` (itinerary ``Graph``)."""
-    graph = instance.terrain.graph
-    return np.arange(graph.arc_tails.size, dtype=np.int64) % graph.m
+    """The terrain's canonical edge of every arc of the mission's routing graph (the
+    terrain without its excluded nodes and edges, itinerary ``constraints``): arc ``a``
+    and arc ``a + m`` are the two directions of routing edge ``a`` (itinerary
+    ``Graph``), which is terrain edge ``routing.edges[a]``."""
+    mission = instance.mission
+    graph = mission.routing_graph
+    local = np.arange(graph.arc_tails.size, dtype=np.int64) % max(graph.m, 1)
+    if not mission.constraints:
+        return local
+    return np.asarray(mission.routing.edges, dtype=np.int64)[local]
 
 
 def arc_interventions(instance: MulticriteriaMission, edge_probability: np.ndarray

@@ -23,17 +23,24 @@ MAX_WALKS = 2_000_000
 
 def enumerate_walks(instance: MulticriteriaMission, edge_probability: np.ndarray,
                     max_steps: int) -> list[PlanPoint]:
-    """Every valid walk of at most ``max_steps`` edges, with its criteria."""
-    graph = instance.terrain.graph
+    """Every valid walk of at most ``max_steps`` edges, with its criteria: on the
+    mission's routing graph (no excluded node or edge), no edge crossed more often than
+    its limit (itinerary ``constraints``)."""
     mission = instance.mission
+    graph = mission.routing_graph
+    terrain_edge = (np.asarray(mission.routing.edges) if mission.constraints
+                    else np.arange(graph.m))
+    limits = mission.routing.edge_limits if mission.constraints else None
     required = set(mission.required_indices.tolist())
     neighbours = [[] for _ in range(graph.n)]
     for k, (t, h) in enumerate(zip(graph.edge_tails.tolist(), graph.edge_heads.tolist(),
                                    strict=True)):
         cost_d = float(graph.edge_weights[k])
-        cost_q = 1.0 - float(edge_probability[k])
-        neighbours[t].append((h, cost_d, cost_q))
-        neighbours[h].append((t, cost_d, cost_q))
+        cost_q = 1.0 - float(edge_probability[terrain_edge[k]])
+        neighbours[t].append((h, k, cost_d, cost_q))
+        neighbours[h].append((t, k, cost_d, cost_q))
+    left = (np.full(graph.m, np.iinfo(np.int64).max, dtype=np.int64) if limits is None
+            else np.where(np.isfinite(limits), limits, np.iinfo(np.int64).max).astype(np.int64))
     found: list[PlanPoint] = []
     walk = [mission.start_index]
     counter = [0]
@@ -47,10 +54,14 @@ def enumerate_walks(instance: MulticriteriaMission, edge_probability: np.ndarray
             found.append(PlanPoint(list(walk), distance, interventions))
         if len(walk) > max_steps:
             return
-        for nxt, cost_d, cost_q in neighbours[node]:
+        for nxt, edge, cost_d, cost_q in neighbours[node]:
+            if left[edge] <= 0:
+                continue
+            left[edge] -= 1
             walk.append(nxt)
             visit(nxt, distance + cost_d, interventions + cost_q, missing - {nxt})
             walk.pop()
+            left[edge] += 1
 
     visit(mission.start_index, 0.0, 0.0, frozenset(required - {mission.start_index}))
     return found

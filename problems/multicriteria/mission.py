@@ -17,6 +17,11 @@ from typing import Any
 
 from maneuver.errors import InputError
 from maneuver.json_data import no_duplicate_keys
+from maneuver.problems.itinerary.constraints import (
+    CONSTRAINT_KEYS,
+    NO_CONSTRAINTS,
+    RouteConstraints,
+)
 from maneuver.problems.itinerary.io import instance_from_dict
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.multicriteria.terrain import (
@@ -28,7 +33,8 @@ from maneuver.problems.multicriteria.terrain import (
 )
 from maneuver.problems.multicriteria.weather import Weather
 
-KEYS = ("terrain", "seed", "weather", "start", "dest", "mandatory", "name")
+KEYS = ("terrain", "seed", "weather", "start", "dest", "mandatory", "name",
+        *CONSTRAINT_KEYS)
 REQUIRED = ("terrain", "weather", "start", "dest")
 GENERATE_KEYS = ("nodes", "seed", "side")
 
@@ -45,10 +51,17 @@ class MulticriteriaMission:
 
     @classmethod
     def create(cls, terrain: Terrain, weather: Weather, start: Any, dest: Any,
-               mandatory: Any = (), source: str | None = None) -> MulticriteriaMission:
-        """Validate the nodes against the terrain and build."""
-        mission = Mission.create(terrain.graph, start, dest, list(mandatory), source=source)
+               mandatory: Any = (), source: str | None = None,
+               constraints: RouteConstraints = NO_CONSTRAINTS) -> MulticriteriaMission:
+        """Validate the nodes (and the route constraints) against the terrain and build."""
+        mission = Mission.create(terrain.graph, start, dest, list(mandatory), source=source,
+                                 constraints=constraints)
         return cls(mission, terrain, weather, source)
+
+
+def mission_features(instance: MulticriteriaMission) -> tuple[str, ...]:
+    """The problem's ``instance_features``: the route constraints of its itinerary."""
+    return instance.mission.features()
 
 
 def _is_int(value: Any) -> bool:
@@ -119,8 +132,9 @@ def mission_from_dict(data: Any, source: str | None = None,
     weather = Weather.from_mapping(data["weather"], source=source)
     itinerary = {"start": data["start"], "dest": data["dest"],
                  "mandatory": data.get("mandatory", [])}
-    if "name" in data:
-        itinerary["name"] = data["name"]
+    for key in ("name", *CONSTRAINT_KEYS):
+        if key in data:
+            itinerary[key] = data[key]
     mission = instance_from_dict(itinerary, terrain.graph, source)
     return MulticriteriaMission(mission, terrain, weather, source)
 

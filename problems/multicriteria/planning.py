@@ -40,6 +40,7 @@ import numpy as np
 
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.milp import MilpBackend
+from maneuver.problems.itinerary.components.milp_solvers import crossing_limits
 from maneuver.problems.itinerary.solvers.flow import FlowOutcome, solve_flow_model
 from maneuver.problems.multicriteria.criteria import arc_interventions, walk_criteria
 from maneuver.problems.multicriteria.mission import MulticriteriaMission
@@ -82,20 +83,28 @@ class FlowPlanner:
                                                              "milp_seconds": 0.0})
 
     def __post_init__(self) -> None:
-        graph = self.instance.terrain.graph
+        graph = self.instance.mission.routing_graph  # exclusions: itinerary constraints
         self.distance = np.asarray(graph.arc_weights, dtype=np.float64)
         self.interventions = arc_interventions(self.instance, self.edge_probability)
+        self.limits = crossing_limits(self.instance.mission)
 
     def solve(self, deadline: Deadline, costs: np.ndarray | None = None,
               rows: Sequence[tuple[np.ndarray, float, float]] = (),
               incumbent: tuple[list[int], float] | None = None) -> FlowOutcome:
-        """One flow MILP (``costs=None``: the distance)."""
-        graph = self.instance.terrain.graph
+        """One flow MILP (``costs=None``: the distance) on the mission's routing graph,
+        with its crossing limits; an incumbent that breaks a limit is not used."""
         mission = self.instance.mission
+        graph = mission.routing_graph
+        if incumbent is not None and self.limits is not None:
+            broken = mission.routing.crossings_within_limits(incumbent[0])
+            if broken is not None:
+                self.stats["incumbent_dropped"] = broken
+                incumbent = None
         outcome = solve_flow_model(
             graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
             mission.start_index, mission.dest_index, mission.required_indices, deadline,
-            self.backend, incumbent=incumbent, arc_costs=costs, extra_rows=rows)
+            self.backend, incumbent=incumbent, arc_costs=costs, extra_rows=rows,
+            crossing_limits=self.limits)
         self.stats["milp_solves"] += 1
         self.stats["milp_seconds"] += float(outcome.stats.get("seconds", 0.0))
         self.stats["last_status"] = outcome.stats.get("status")

@@ -50,14 +50,18 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         depends_on=("itinerary",),
         stacks_package=f"{PACKAGE}.stacks",
         default_stack="pco",
+        instance_features=_ref("mission:mission_features"),
     )]
 
 
 @hookimpl
 def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """The planners of §5.2.3 on the itinerary's flow model, on any ``milp`` backend."""
+    # every planner runs the itinerary's flow model on the routing graph: all the route
+    # constraints of the itinerary problem (its constraints.py) hold
     common = {"applies_to": ONLY, "backend_capabilities": ("milp",),
-              "default_backend": "highs"}
+              "default_backend": "highs",
+              "supports": ("excluded_nodes", "excluded_edges", "max_crossings")}
     return [
         SolverSpec(name="pco", factory=_ref("solvers:PcoSolver"),
                    config=_ref("solvers:PcoOptions"), exact=True, uses=("backend",),

@@ -23,9 +23,12 @@ def preference_walk(instance: MulticriteriaMission, edge_probability: np.ndarray
                     ) -> tuple[list[int], float] | None:
     """``(walk of node indices, its distance)``, or ``None`` when a terminal cannot be
     reached."""
-    graph = instance.terrain.graph
     mission = instance.mission
-    preference = graph.edge_weights * (2.0 - np.asarray(edge_probability))
+    graph = mission.routing_graph  # the terrain without the excluded nodes and edges
+    probability = np.asarray(edge_probability)
+    if mission.constraints:
+        probability = probability[mission.routing.edges]
+    preference = graph.edge_weights * (2.0 - probability)
     matrix = csr_matrix((preference, (graph.edge_tails, graph.edge_heads)),
                         shape=(graph.n, graph.n))
     terminals = [mission.start_index, *mission.required_indices.tolist()]

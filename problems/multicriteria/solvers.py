@@ -177,9 +177,11 @@ def _objectives(point: PlanPoint) -> dict[str, float]:
 
 def _none_found(planner: FlowPlanner, solver: str) -> Result:
     status = planner.stats.get("last_status")
-    if status == "infeasible":
+    if status in ("infeasible", "infeasible_or_unbounded"):  # the flows are bounded
+        limits = " within the crossing limits" if planner.limits is not None else ""
         return Result(status="infeasible", solver=solver,
-                      message="no walk from start to dest visits every mandatory node")
+                      message=f"no walk from start to dest visits every mandatory "
+                              f"node{limits}")
     return Result(status="unknown", solver=solver,
                   message=f"the MILP backend returned no walk (status {status})")
 

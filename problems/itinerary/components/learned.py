@@ -169,7 +169,7 @@ class PreparedGcnOrder:
 
         prepared = self.prepared
         mission = prepared.mission
-        graph = mission.graph
+        graph = mission.routing_graph  # exclusions: no edges at excluded nodes
         terminal_of = {int(node): t for t, node in enumerate(prepared.terminals[1:-1], 1)}
         remaining = np.zeros(graph.n, dtype=bool)
         remaining[list(terminal_of)] = True
@@ -232,7 +232,7 @@ class PreparedGcnValue:
         over the mission's required nodes) in one forward pass."""
         from maneuver.problems.itinerary.learning.models import predict_values
 
-        graph = self.mission.graph
+        graph = self.mission.routing_graph
         count = int(np.asarray(nodes).size)
         mask = np.zeros((count, graph.n), dtype=bool)
         rows, columns = np.nonzero(np.asarray(remaining, dtype=bool))
@@ -240,7 +240,8 @@ class PreparedGcnValue:
         started = time.perf_counter()
         with torch_threads(self.owner.options.threads):
             values = predict_values(self.owner.model, graph, np.asarray(nodes, np.int64),
-                                    np.full(count, self.mission.dest_index, np.int64), mask)
+                                    np.full(count, self.mission.dest_index, np.int64), mask,
+                                    trained_on=self.mission.graph)
         self.inference_seconds += time.perf_counter() - started
         self.batches += 1
         return values

@@ -13,13 +13,16 @@ import time
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numpy as np
+
 from maneuver.errors import ConfigError
 from maneuver.plugins.backends.milp import MilpBackend
 from maneuver.problems.itinerary.components.heuristics import share_of
 from maneuver.problems.itinerary.components.solvers import ItinerarySolver, timed
+from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.prepared import PreparedMission
 from maneuver.problems.itinerary.reduction import expand_order
-from maneuver.problems.itinerary.results import path_result, unknown_result
+from maneuver.problems.itinerary.results import infeasible_result, path_result, unknown_result
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.flow import solve_flow_model
 from maneuver.problems.itinerary.solvers.held_karp import held_karp
@@ -55,6 +58,19 @@ class FlowOptions:
             raise ValueError(f"probe_share must be in (0, 1), got {self.probe_share}")
 
 
+def crossing_limits(mission: Mission) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(edge_of_arc, edge_limits)`` of the mission's routing graph for
+    :func:`~maneuver.problems.itinerary.solvers.flow.solve_flow_model`, or ``None``
+    when no edge has a crossing limit (constraints.py)."""
+    routing = mission.routing if mission.constraints else None
+    if routing is None or routing.edge_limits is None:
+        return None
+    graph = routing.graph
+    edges = np.arange(graph.m, dtype=np.int64)
+    edge_of_arc = edges if graph.directed else np.concatenate([edges, edges])
+    return edge_of_arc, routing.edge_limits
+
+
 class MilpSolver(ItinerarySolver):
     """An itinerary solver that builds its models on the stack's MILP backend."""
 
@@ -79,19 +95,33 @@ class FlowModelSolver(MilpSolver):
                               field="solver.probing", value=config.probing)
 
     def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
-        graph = prepared.mission.graph
+        graph = prepared.mission.routing_graph
         mission = prepared.mission
         started = time.perf_counter()
         incumbent, probe_stats = (self._probe(prepared, context)
                                   if self.config.probing != "none" else (None, {}))
+        limits = crossing_limits(mission)
+        if incumbent is not None and limits is not None:
+            broken = mission.routing.crossings_within_limits(incumbent[0])
+            if broken is not None:  # a walk of shortest paths may cross an edge too often
+                probe_stats["incumbent_dropped"] = broken
+                incumbent = None
+        if limits is not None and self.config.formulation != "connected":
+            raise ConfigError("crossing limits need formulation = 'connected'",
+                              field="solver.formulation", value=self.config.formulation)
         outcome, seconds = timed(
             solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
             mission.start_index, mission.dest_index, mission.required_indices,
             context.deadline, self.backend, formulation=self.config.formulation,
-            incumbent=incumbent)
+            incumbent=incumbent, crossing_limits=limits)
         stats = {**outcome.stats, **probe_stats, "search_seconds": seconds,
                  "total_search_seconds": time.perf_counter() - started}
         if outcome.path is None:
+            if limits is not None and outcome.stats.get("status") in (
+                    "infeasible", "infeasible_or_unbounded"):  # x is bounded: infeasible
+                return infeasible_result(prepared, "no walk visits every mandatory node "
+                                         "within the crossing limits (the flow MILP is "
+                                         "infeasible)", stats)
             return unknown_result(prepared, stats, "the MILP backend returned no walk")
         return path_result(prepared, outcome.path, proven=outcome.proven_optimal,
                            bound=outcome.bound, stats=stats,
@@ -123,12 +153,12 @@ class FlowModelSolver(MilpSolver):
         if len(walk) < 2:  # start = dest and nothing to visit: no first arc to force
             stats["initial_upper_bound"] = guide.cost
             return (walk, guide.cost), stats
-        graph = mission.graph
+        graph = mission.routing_graph
         probe, seconds = timed(
             solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
             mission.start_index, mission.dest_index, mission.required_indices,
             share_of(context.deadline, self.config.probe_share), self.backend,
-            forced_first=walk[1])
+            forced_first=walk[1], crossing_limits=crossing_limits(mission))
         stats.update({"probe_first_node": mission.graph.node_ids[walk[1]],
                       "probe_seconds": seconds, "probe_mip_nodes": probe.stats.get("mip_nodes"),
                       "probe_simplex_iterations": probe.stats.get("simplex_iterations"),

@@ -43,6 +43,12 @@ class ItinerarySolver:
     def solve(self, mission: Mission, context: SolveContextLike) -> Result:
         if not isinstance(mission, Mission):
             raise TypeError(f"itinerary solvers take a Mission, not {type(mission).__name__}")
+        result = self._solve(mission, context)
+        if mission.snapped:  # the points given as coordinates, and the nodes they became
+            result.stats["snapped"] = mission.snapped
+        return result
+
+    def _solve(self, mission: Mission, context: SolveContextLike) -> Result:
         try:
             prepared = prepare(mission, context.deadline)
         except OutOfTime as stop:
@@ -227,7 +233,7 @@ class AStarSolver(ItinerarySolver):
         self.estimator = estimators[0] if estimators else None
 
     def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
-        graph = prepared.mission.graph
+        graph = prepared.mission.routing_graph
         mission = prepared.mission
         started = time.perf_counter()
         learned = None

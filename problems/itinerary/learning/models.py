@@ -223,16 +223,20 @@ class GuidedOrder(_Inference):
     def order(self, mission: Mission) -> np.ndarray:
         """Required mandatory node indices of ``mission`` in the predicted visit order."""
         start, dest, mask = _mission_arrays(mission)
-        return self.orders(mission.graph, [start], [dest], [np.flatnonzero(mask)])[0]
+        return self.orders(mission.routing_graph, [start], [dest], [np.flatnonzero(mask)],
+                           trained_on=mission.graph)[0]
 
     def orders(self, graph: Graph, starts: Sequence[int], dests: Sequence[int],
-               mandatory: Sequence[Sequence[int] | np.ndarray]) -> list[np.ndarray]:
+               mandatory: Sequence[Sequence[int] | np.ndarray], *,
+               trained_on: Graph | None = None) -> list[np.ndarray]:
         """The order of each mission ``(starts[i], dests[i], mandatory[i])`` on ``graph``.
 
         Mandatory nodes equal to the start or the destination are dropped (visited
-        anyway), as :attr:`Mission.required_indices` does.
+        anyway), as :attr:`Mission.required_indices` does.  ``trained_on``: the graph a
+        per-graph model must have been trained for when ``graph`` is a mission's routing
+        graph (the given graph without its excluded nodes' and edges' arcs).
         """
-        check_graph(self.model, graph)
+        check_graph(self.model, trained_on or graph)
 
         def step(current: np.ndarray, dest: np.ndarray, remaining: np.ndarray) -> torch.Tensor:
             logits, _ = self.forward(graph, current, dest, remaining)
@@ -287,8 +291,8 @@ def first_node_preferences(model: LoadedModel, mission: Mission) -> np.ndarray:
     ``start == dest`` and nothing to visit has no first step: all zeros.
     """
     inference = _Inference(model)
-    graph = mission.graph
-    check_graph(model, graph)
+    graph = mission.routing_graph  # the exclusions: no arcs at excluded nodes
+    check_graph(model, mission.graph)
     start, dest, mask = _mission_arrays(mission)
     neighbours = np.array(graph.neighbours(start), dtype=np.int64)  # writable
     out = np.zeros(graph.n, dtype=np.float64)
@@ -301,18 +305,19 @@ def first_node_preferences(model: LoadedModel, mission: Mission) -> np.ndarray:
 
 
 def predict_values(model: LoadedModel, graph: Graph, current: Sequence[int] | np.ndarray,
-                   dest: Sequence[int] | np.ndarray, mandatory: np.ndarray) -> np.ndarray:
+                   dest: Sequence[int] | np.ndarray, mandatory: np.ndarray, *,
+                   trained_on: Graph | None = None) -> np.ndarray:
     """The §4.2 value head: the predicted optimal cost of each (sub)instance
     ``(current[i], dest[i], mandatory[i])`` (``mandatory``: bool ``(N, n)``), float64.
 
     The agnostic model's raw output is in units of the encoding's per-example scale
-    and is multiplied back.
+    and is multiplied back.  ``trained_on``: as in :meth:`GuidedOrder.orders`.
     """
     if getattr(model.module, "head", "value") != "value":
         raise ModelError("the model has no value head (hyperparameter head = 'node')",
                          source=model.location, field="metadata.hyperparameters.head")
     inference = _Inference(model)
-    check_graph(model, graph)
+    check_graph(model, trained_on or graph)
     values, scale = inference.forward(graph, np.asarray(current), np.asarray(dest),
                                       np.asarray(mandatory))
     result = values.double().cpu().numpy()

@@ -216,6 +216,31 @@ def _add_arc_rows(model: _LinearModel, arcs: int,
     model.row_upper = np.concatenate([model.row_upper, [float(r[2]) for r in rows]])
 
 
+def _limit_crossings(model: _LinearModel, edge_of_arc: np.ndarray,
+                     edge_limits: np.ndarray) -> None:
+    """Crossing limits (thesis §7.2, future work 1): ``sum of x_a over the arcs of edge e
+    <= limit_e``.  An edge with one arc (a directed graph) tightens that arc's upper
+    bound; an undirected edge (two arcs) gets a row, both directions counting."""
+    edge_of_arc = np.asarray(edge_of_arc, dtype=np.int64)
+    limits = np.asarray(edge_limits, dtype=np.float64)
+    if edge_of_arc.size != model.cost.size // 2:
+        raise ValueError("edge_of_arc needs one edge index per arc")
+    limited = np.isfinite(limits[edge_of_arc])
+    arcs_per_edge = np.bincount(edge_of_arc, minlength=limits.size)
+    single = limited & (arcs_per_edge[edge_of_arc] == 1)
+    upper = model.upper[: edge_of_arc.size]
+    upper[single] = np.minimum(upper[single], limits[edge_of_arc[single]])
+    shared = np.flatnonzero(limited & (arcs_per_edge[edge_of_arc] > 1))
+    if not shared.size:
+        return
+    edges, rows = np.unique(edge_of_arc[shared], return_inverse=True)
+    block = coo_matrix((np.ones(shared.size), (rows, shared)),
+                       shape=(edges.size, model.cost.size)).tocsr()
+    model.matrix = vstack([model.matrix, block]).tocsr()
+    model.row_lower = np.concatenate([model.row_lower, np.full(edges.size, -np.inf)])
+    model.row_upper = np.concatenate([model.row_upper, limits[edges]])
+
+
 def _euler_walk(n: int, tails: np.ndarray, heads: np.ndarray, counts: np.ndarray,
                 start: int) -> list[int]:
     """Hierholzer's algorithm from ``start`` over arcs used ``counts`` times."""
@@ -269,6 +294,7 @@ def solve_flow_model(
     forced_first: int | None = None,
     arc_costs: np.ndarray | None = None,
     extra_rows: Sequence[tuple[np.ndarray, float, float]] = (),
+    crossing_limits: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> FlowOutcome:
     """Solve the itinerary ``start -> M -> dest`` with a flow MILP on the graph itself.
 
@@ -291,6 +317,13 @@ def solve_flow_model(
     ``cost`` is still the walk's weight (distance) and ``bound`` / ``proven_optimal``
     refer to the MILP objective (``stats["objective"]``).  Both need
     ``formulation="connected"``.
+
+    ``crossing_limits`` (``(edge_of_arc, edge_limits)``: the edge of each arc, and one
+    limit per edge, ``inf`` for none) bounds how often each edge is crossed, both
+    directions of an undirected edge counting together (thesis §7.2, future work 1).
+    The ``x_a <= |M|+1`` bound stays valid: cutting a cycle out of a segment only lowers
+    counts.  An ``incumbent`` must respect the limits (the caller checks).  Needs
+    ``formulation="connected"``.
     """
     started = time.perf_counter()
     tails = np.asarray(arc_tails, dtype=np.int64)
@@ -299,9 +332,10 @@ def solve_flow_model(
     required = np.unique(np.asarray(mandatory, dtype=np.int64))
     required = required[(required != start) & (required != dest)]
     if formulation != "connected" and (incumbent is not None or forced_first is not None
-                                       or arc_costs is not None or extra_rows):
-        raise ValueError("an incumbent, a forced first arc, arc costs or extra rows need "
-                         "formulation='connected'")
+                                       or arc_costs is not None or extra_rows
+                                       or crossing_limits is not None):
+        raise ValueError("an incumbent, a forced first arc, arc costs, extra rows or "
+                         "crossing limits need formulation='connected'")
     if formulation == "connected":
         model = _connected_model(n, tails, heads, weights, start, dest, required)
         if forced_first is not None:
@@ -310,6 +344,8 @@ def solve_flow_model(
             model.cost[: tails.size] = np.asarray(arc_costs, dtype=np.float64)
         if extra_rows:
             _add_arc_rows(model, tails.size, extra_rows)
+        if crossing_limits is not None:
+            _limit_crossings(model, *crossing_limits)
     elif formulation == "thesis":
         model = _thesis_model(n, tails, heads, weights, start, dest, required, undirected)
     else:

@@ -144,7 +144,8 @@ def _generate_args(graph_path, output, **overrides) -> argparse.Namespace:
     values = {"what": "instances", "graph": [graph_path], "method": "algorithm1",
               "gamma": 1, "count": None, "write_all": False, "mandatory": 3, "seed": 0,
               "missions": False, "output": output, "executor": "local",
-              "executor_option": [], "workers": 1}
+              "executor_option": [], "workers": 1, "excluded_nodes": 0, "excluded_edges": 0,
+              "max_crossings": None}
     values.update(overrides)
     return argparse.Namespace(**values)
 
@@ -183,10 +184,7 @@ def test_algorithm1_above_the_limit_is_refused_unless_all(graph_file, tmp_path,
 
 def test_generate_command_caps_and_refuses_a_bad_count(graph_file, tmp_path, capsys):
     args = _generate_args(graph_file, tmp_path / "cli", count=2)
-    try:
-        assert generate(args) == 0
-    except (AttributeError, TypeError) as error:  # executor arguments changed shape
-        pytest.skip(f"executor arguments: {error}")
+    assert generate(args) == 0
     assert len(list((tmp_path / "cli").iterdir())) == 2
     with pytest.raises(InputError, match="--count"):
         generate(_generate_args(graph_file, tmp_path / "zero", count=0))

@@ -1,0 +1,56 @@
+"""A mission on a map file: the cost attribute, points snapped to nodes, no-through
+nodes (thesis §1.1: the online phase on the operator's own map).
+
+``maneuver solve GRAPH INSTANCE --weight ATTR`` reads the graph with
+:func:`~maneuver.problems.itinerary.maps.read_map` (OSMnx GraphML, OSM XML, TNTP,
+maneuver's own files); the instance may give ``start``, ``dest`` and mandatory
+entries as ``[x, y]`` points (``[lon, lat]`` on a geographic map), snapped to the
+nearest node, the report kept on the mission (``Mission.snapped``) and copied into
+the result's ``stats["snapped"]``; the zone centroids of a TNTP network (paths may
+not pass through them unless they end there) become excluded nodes, less the
+mission's own terminals.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from maneuver.problems.itinerary.constraints import RouteConstraints
+from maneuver.problems.itinerary.io import instance_from_dict
+from maneuver.problems.itinerary.json_files import read_json_file
+from maneuver.problems.itinerary.maps import MapGraph, Snapper, read_map, resolve_points
+from maneuver.problems.itinerary.model import Mission
+
+
+def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
+                   snapper: Snapper | None = None) -> Mission:
+    """The mission of an instance object on ``mapped`` (module docstring); ``snapper``:
+    the map's, when the caller keeps one (a service), else one is built here."""
+    graph = mapped.graph
+    if snapper is None and graph.positions is not None:
+        snapper = Snapper(graph, mapped.geographic, source)
+    resolved, report = resolve_points(data, graph, snapper, source)
+    mission = instance_from_dict(resolved, graph, source)
+    terminals = {mission.start, mission.dest, *mission.mandatory}
+    given = mission.constraints
+    through = tuple(v for v in mapped.no_through
+                    if v not in terminals and v not in given.excluded_nodes)
+    if not through and not report:
+        return mission
+    notes: dict[str, Any] = dict(report)
+    constraints = given
+    if through:
+        notes["no_through_excluded"] = len(through)
+        constraints = RouteConstraints((*given.excluded_nodes, *through), given.excluded_edges,
+                                       given.max_crossings, given.edge_max_crossings)
+    return Mission.create(graph, mission.start, mission.dest, mission.mandatory,
+                          source=source, name=mission.name, constraints=constraints,
+                          snapped=notes)
+
+
+def read_map_mission(graph_path: Path, instance_path: Path,
+                     weight: str | None = None) -> Mission:
+    """``maneuver solve GRAPH INSTANCE [--weight ATTR]``."""
+    mapped = read_map(graph_path, weight=weight)
+    return mission_on_map(mapped, read_json_file(instance_path), str(instance_path))

@@ -1,0 +1,89 @@
+"""GraphML road maps: maneuver's own files and those OSMnx writes (``save_graphml``).
+
+networkx's reader (ElementTree, data only) converts every value by the type its
+``<key>`` declares.  OSMnx declares every attribute ``string`` (``length="8.37"``),
+so in an OSMnx file (graph attribute ``created_with`` starting with ``OSMnx``) the
+cost attribute and ``x``/``y`` are parsed as numbers; an attribute that does not
+parse is an error naming it.  In other files a string-typed cost is refused (its key
+should declare ``attr.type="double"``).
+
+Node ids: GraphML ids are strings.  A node with ``id_type="int"`` (maneuver's own
+files) gets an int id; in an OSMnx file every id written as a decimal integer (an
+OSM node id) becomes an int, so users type ``53055512``, not ``"53055512"``.  Other
+ids stay strings.  ``x``/``y`` on every node become positions; they are lon/lat when
+the OSMnx graph's ``crs`` is ``epsg:4326`` (OSMnx's default, unprojected).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+
+from maneuver.errors import InputError
+from maneuver.problems.itinerary.maps.mapgraph import MapGraph
+from maneuver.problems.itinerary.maps.networkx_maps import map_from_networkx
+from maneuver.problems.itinerary.model import NodeId
+
+_DECIMAL = re.compile(r"[+-]?\d+")
+GEOGRAPHIC_CRS = ("epsg:4326", "wgs84", "+proj=longlat")
+
+
+def load_graphml(path: Path) -> nx.Graph:
+    """networkx's reading of ``path``; any failure is an InputError naming the file."""
+    source = str(path)
+    try:
+        return nx.read_graphml(path)
+    except FileNotFoundError:
+        raise InputError("file not found", source=source) from None
+    except Exception as error:  # any parser failure is bad input, never a traceback
+        raise InputError(f"bad GraphML: {type(error).__name__}: {error}",
+                         source=source) from None
+
+
+def is_osmnx(raw: nx.Graph) -> bool:
+    """Whether OSMnx wrote the file (it records ``created_with="OSMnx x.y"``)."""
+    created = raw.graph.get("created_with")
+    return isinstance(created, str) and created.strip().lower().startswith("osmnx")
+
+
+def typed_ids(raw: nx.Graph, osmnx: bool, source: str) -> dict[Any, NodeId]:
+    """The id of each node once typed (see the module docstring)."""
+    relabel: dict[Any, NodeId] = {}
+    for node, data in raw.nodes(data=True):
+        if data.get("id_type") == "int":
+            try:
+                relabel[node] = int(node)
+            except ValueError:
+                raise InputError("id_type is 'int' but the id is not an integer",
+                                 source=source, field="node", value=node) from None
+        elif osmnx and isinstance(node, str) and _DECIMAL.fullmatch(node):
+            relabel[node] = int(node)
+        else:
+            relabel[node] = node
+    if len(set(relabel.values())) != len(relabel):
+        raise InputError("two nodes have the same id once typed", source=source,
+                         field="node")
+    return relabel
+
+
+def read_graphml_map(path: str | Path, weight: str | None = None,
+                     directed: bool | None = None) -> MapGraph:
+    """Read a GraphML file (OSMnx's or maneuver's own) as a :class:`MapGraph`."""
+    path = Path(path)
+    source = str(path)
+    raw = load_graphml(path)
+    osmnx = is_osmnx(raw)
+    crs = str(raw.graph.get("crs", "")).strip().lower()
+    geographic = osmnx and any(crs.startswith(name) for name in GEOGRAPHIC_CRS)
+    stats: dict[str, Any] = {"format": "graphml (OSMnx)" if osmnx else "graphml",
+                             "multigraph": raw.is_multigraph()}
+    if osmnx:
+        stats["created_with"] = raw.graph.get("created_with")
+        stats["crs"] = raw.graph.get("crs")
+    return map_from_networkx(
+        raw, typed_ids(raw, osmnx, source), source=source, weight=weight, directed=directed,
+        osmnx=osmnx, parse_strings=osmnx, geographic=geographic, stats=stats,
+        string_hint="" if osmnx else " (declare the key attr.type='double')")

@@ -1,0 +1,105 @@
+"""``maneuver import SRC OUT``: a road map into maneuver's own graph file.
+
+Reading an OSM extract goes through OSMnx and a GraphML file through XML parsing on
+every solve; importing once gives a node-link JSON file that loads fast, keeps the
+OSM ids and the lon/lat positions, and records under its ``"graph"`` object what the
+map said (the cost attribute, ``geographic``, the TNTP zone centroids a path may not
+pass through), so that :func:`~maneuver.problems.itinerary.maps.read_map` gets the
+same :class:`~maneuver.problems.itinerary.maps.MapGraph` back.  Other output
+extensions (``.graphml``, edge lists) go through ``write_graph`` and keep the graph
+only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from maneuver.errors import InputError
+from maneuver.problems.itinerary.graph_formats import (
+    JSON_SUFFIXES,
+    graph_to_node_link,
+    write_graph,
+)
+from maneuver.problems.itinerary.json_files import format_json, write_text_file
+from maneuver.problems.itinerary.maps.loading import (
+    META_GEOGRAPHIC,
+    META_NO_THROUGH,
+    META_SOURCE,
+    META_WEIGHT,
+    read_map,
+)
+from maneuver.problems.itinerary.maps.mapgraph import MapGraph
+
+HELP = "convert a road map (OSMnx GraphML, OSM XML, TNTP) into maneuver's graph file"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``maneuver import``."""
+    parser.add_argument("src", type=Path,
+                        help="map file: .graphml, .osm, .osm.bz2, .xml, *_net.tntp (or any "
+                             "graph file maneuver reads)")
+    parser.add_argument("out", type=Path,
+                        help="graph file to write: .json (node-link, keeps the map's facts), "
+                             ".graphml, .edgelist, .txt or .csv")
+    parser.add_argument("--weight", metavar="ATTR", default=None,
+                        help="edge attribute (TNTP: column) that is the cost; default "
+                             "'weight', else 'length' for OSMnx and TNTP files")
+    direction = parser.add_mutually_exclusive_group()
+    direction.add_argument("--directed", dest="directed", action="store_true", default=None,
+                           help="read the map as directed (the default for road maps)")
+    direction.add_argument("--undirected", dest="directed", action="store_false",
+                           help="read the map as undirected (opposite arcs: the cheaper "
+                                "is kept)")
+
+
+def map_to_node_link(road: MapGraph, src: Path) -> dict[str, Any]:
+    """Node-link data of the map's graph, the map's facts under ``"graph"``."""
+    data = graph_to_node_link(road.graph)
+    data["graph"] = {META_WEIGHT: road.weight, META_GEOGRAPHIC: road.geographic,
+                     META_NO_THROUGH: list(road.no_through), META_SOURCE: src.name}
+    return data
+
+
+def import_map(src: Path, out: Path, weight: str | None = None,
+               directed: bool | None = None) -> MapGraph:
+    """Read ``src`` and write it to ``out``; returns what was read."""
+    if src.resolve() == out.resolve():
+        raise InputError("the output would overwrite the map being imported",
+                         source=str(out), field="out", value=str(out))
+    road = read_map(src, weight=weight, directed=directed)
+    if out.name.lower().endswith(JSON_SUFFIXES):
+        write_text_file(out, format_json(map_to_node_link(road, src)))
+    else:
+        write_graph(road.graph, out)
+    return road
+
+
+def summary(road: MapGraph, src: Path, out: Path) -> str:
+    """The one line ``maneuver import`` prints."""
+    stats = road.stats
+    kind = "directed" if road.graph.directed else "undirected"
+    parts = [f"{src} -> {out}: {road.graph.n} nodes, {road.graph.m} {kind} edges",
+             f"weight {road.weight!r}",
+             f"{stats.get('parallel_edges_dropped', 0)} parallel edges dropped"]
+    if stats.get("opposite_arcs_merged"):
+        parts.append(f"{stats['opposite_arcs_merged']} opposite arcs merged")
+    if road.no_through:
+        parts.append(f"{len(road.no_through)} no-through zone centroids")
+    parts.append("lon/lat positions" if road.geographic else
+                 "planar positions" if road.graph.positions is not None else "no positions")
+    return ", ".join(parts)
+
+
+def run(args: argparse.Namespace, host: Any = None) -> int:
+    """Import the map; print one line (errors propagate as InputError, exit 2)."""
+    src, out = Path(args.src), Path(args.out)
+    road = import_map(src, out, weight=args.weight, directed=args.directed)
+    print(summary(road, src, out))
+    lost = not out.name.lower().endswith(JSON_SUFFIXES)
+    if lost and road.no_through:
+        print(f"warning: {out.suffix} files cannot record the {len(road.no_through)} "
+              "no-through zone centroids; write .json to keep them", file=sys.stderr)
+    return 0

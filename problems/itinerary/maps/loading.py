@@ -1,0 +1,145 @@
+"""``read_map``: any graph file maneuver reads, as a :class:`MapGraph`.
+
+The format follows the name, then the content where the name leaves it open:
+
+==========================  =========================================================
+``*.graphml``               GraphML, OSMnx's or maneuver's own (:mod:`.graphml`)
+``*.osm``, ``*.osm.bz2``    OSM XML through OSMnx (:mod:`.osm_xml`, the ``osm`` extra)
+``*.xml``                   GraphML when the root is ``<graphml>``, else OSM XML
+``*_net.tntp``              a TNTP network (:mod:`.tntp`)
+``*.json``                  node-link JSON (maneuver's own; ``maneuver import`` writes
+                            it with the map's facts under ``"graph"``)
+``*.edgelist|.txt|.csv``    edge lists (:mod:`..graph_formats`)
+==========================  =========================================================
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from maneuver.errors import InputError
+from maneuver.problems.itinerary import graph_formats
+from maneuver.problems.itinerary.json_files import read_json_file
+from maneuver.problems.itinerary.maps.graphml import read_graphml_map
+from maneuver.problems.itinerary.maps.mapgraph import MapGraph
+from maneuver.problems.itinerary.maps.osm_xml import read_osm_map
+from maneuver.problems.itinerary.maps.tntp import is_tntp_network, read_tntp_map
+from maneuver.problems.itinerary.model import NodeId
+
+#: Keys ``maneuver import`` writes in a node-link file's ``"graph"`` object.
+META_WEIGHT = "weight_attribute"
+META_GEOGRAPHIC = "geographic"
+META_NO_THROUGH = "no_through"
+META_SOURCE = "imported_from"
+
+MAP_SUFFIXES = (".graphml", ".osm", ".osm.bz2", ".xml", "_net.tntp")
+
+
+def map_format(path: Path) -> str:
+    """``graphml``, ``osm``, ``tntp``, ``json`` or ``edgelist`` for ``path``."""
+    name = path.name.lower()
+    if name.endswith(".graphml"):
+        return "graphml"
+    if name.endswith((".osm", ".osm.bz2")):
+        return "osm"
+    if name.endswith(".xml"):
+        try:
+            with path.open("rb") as handle:
+                head = handle.read(4096).lower()
+        except FileNotFoundError:
+            raise InputError("file not found", source=str(path)) from None
+        except OSError as error:
+            raise InputError(f"cannot read file: {error.strerror or error}",
+                             source=str(path)) from None
+        return "graphml" if b"<graphml" in head else "osm"
+    if is_tntp_network(path):
+        return "tntp"
+    if name.endswith(".tntp"):
+        raise InputError("a TNTP file that is not a network: give the '*_net.tntp' file "
+                         "(node coordinates are found beside it)", source=str(path),
+                         value=path.name)
+    if name.endswith(graph_formats.JSON_SUFFIXES):
+        return "json"
+    if name.endswith(graph_formats.EDGE_LIST_SUFFIXES):
+        return "edgelist"
+    known = (*graph_formats.JSON_SUFFIXES, *graph_formats.EDGE_LIST_SUFFIXES, *MAP_SUFFIXES)
+    raise InputError(f"unknown graph file extension; known: {', '.join(known)}",
+                     source=str(path), value=path.suffix or "(none)")
+
+
+def _node_link_map(path: Path, weight: str | None, directed: bool | None) -> MapGraph:
+    source = str(path)
+    data = read_json_file(path)
+    meta: dict[str, Any] = {}
+    if isinstance(data, dict) and isinstance(data.get("graph"), dict):
+        meta = data["graph"]
+    stated = meta.get(META_WEIGHT)
+    if weight is not None and weight != "weight" and isinstance(data, dict):
+        data = _weight_from(data, weight, source)
+    graph = graph_formats.graph_from_node_link(data, source, directed)
+    name = weight or (stated if isinstance(stated, str) else "weight")
+    geographic = meta.get(META_GEOGRAPHIC) is True and graph.positions is not None
+    no_through_raw = meta.get(META_NO_THROUGH, [])
+    if not isinstance(no_through_raw, list):
+        raise InputError("must be a list of node ids", source=source,
+                         field=f"graph.{META_NO_THROUGH}", value=no_through_raw)
+    no_through: list[NodeId] = []
+    for node in no_through_raw:
+        node = graph_formats.parse_node_id(node, source, f"graph.{META_NO_THROUGH}")
+        if node not in graph:
+            raise InputError("unknown node", source=source, field=f"graph.{META_NO_THROUGH}",
+                             value=node)
+        no_through.append(node)
+    stats = {"format": "node-link json", "nodes": graph.n, "edges": graph.m,
+             "directed": graph.directed, "weight": name}
+    if isinstance(meta.get(META_SOURCE), str):
+        stats[META_SOURCE] = meta[META_SOURCE]
+    return MapGraph(graph=graph, weight=name, stats=stats, geographic=geographic,
+                    no_through=tuple(no_through))
+
+
+def _weight_from(data: dict[str, Any], weight: str, source: str) -> dict[str, Any]:
+    """Node-link data whose ``weight`` is each edge's ``weight`` attribute."""
+    key = "links" if "links" in data else "edges"
+    items = data.get(key)
+    if not isinstance(items, list):
+        return data
+    edges = []
+    for i, item in enumerate(items):
+        if isinstance(item, dict):
+            if weight not in item:
+                raise InputError(f"edge has no {weight!r} attribute", source=source,
+                                 field=f"{key}[{i}].{weight}")
+            item = {**item, "weight": item[weight]}
+        edges.append(item)
+    return {**data, key: edges}
+
+
+def read_map(path: str | Path, weight: str | None = None,
+             directed: bool | None = None) -> MapGraph:
+    """Read any graph file maneuver knows as a :class:`MapGraph`.
+
+    ``weight`` names the edge attribute (GraphML, OSM, node-link JSON) or the TNTP
+    column that is the cost; ``None`` takes each format's default (``weight``;
+    ``length`` for OSMnx graphs and TNTP).  ``directed=None`` keeps the file's own
+    direction.
+    """
+    path = Path(path)
+    kind = map_format(path)
+    if kind == "graphml":
+        return read_graphml_map(path, weight, directed)
+    if kind == "osm":
+        return read_osm_map(path, weight, directed)
+    if kind == "tntp":
+        return read_tntp_map(path, weight, directed)
+    if kind == "json":
+        return _node_link_map(path, weight, directed)
+    if weight not in (None, "weight"):
+        raise InputError("an edge list has one cost column: --weight applies to GraphML, "
+                         "OSM, TNTP and node-link JSON files", source=str(path),
+                         field="weight", value=weight)
+    graph = graph_formats.read_graph(path, directed)
+    return MapGraph(graph=graph, weight="weight",
+                    stats={"format": "edge list", "nodes": graph.n, "edges": graph.m,
+                           "directed": graph.directed, "weight": "weight"})

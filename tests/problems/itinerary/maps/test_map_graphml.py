@@ -1,0 +1,215 @@
+"""OSMnx GraphML road maps: West Oakland and the Bavarian extract of ../shared/maps,
+checked against networkx's own reading of the same files, plus bad files."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+from maneuver import Budget
+from maneuver.errors import InputError
+from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.maps import read_map
+from maneuver.problems.itinerary.model import Mission
+from maneuver.stack import load_stack
+
+MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
+OAKLAND = MAPS / "west-oakland.graphml"
+BAVARIA = MAPS / "bavaria-extract.graphml"
+
+
+def need(path: Path) -> Path:
+    if not path.is_file():
+        pytest.skip(f"shared map data absent: {path.name} not in ../shared/maps")
+    return path
+
+
+def reference(path: Path) -> nx.MultiDiGraph:
+    """networkx's reading with the OSMnx conventions applied by hand (int ids, floats)."""
+    raw = nx.read_graphml(path, force_multigraph=True)
+    out = nx.MultiDiGraph()
+    for node, data in raw.nodes(data=True):
+        out.add_node(int(node), x=float(data["x"]), y=float(data["y"]))
+    for u, v, data in raw.edges(data=True):
+        out.add_edge(int(u), int(v), length=float(data["length"]))
+    return out
+
+
+def cheapest(ref: nx.MultiDiGraph) -> dict[tuple[int, int], float]:
+    best: dict[tuple[int, int], float] = {}
+    for u, v, data in ref.edges(data=True):
+        best[(u, v)] = min(best.get((u, v), float("inf")), data["length"])
+    return best
+
+
+def test_west_oakland_loads_with_length_and_keeps_the_cheapest_parallel_edge():
+    path = need(OAKLAND)
+    road = read_map(path)
+    ref = reference(path)
+    best = cheapest(ref)
+    graph = road.graph
+    assert road.weight == "length" and "length" in road.stats["weight_default"]
+    assert graph.n == 47 == ref.number_of_nodes()
+    assert graph.directed
+    assert ref.number_of_edges() == 106 == road.stats["edges_in_file"]
+    assert graph.m == len(best) == 99
+    assert road.stats["parallel_edges_dropped"] == 106 - len(best) == 7
+    ids = graph.node_ids
+    kept = {(ids[t], ids[h]): w for t, h, w in zip(graph.edge_tails.tolist(),
+                                                   graph.edge_heads.tolist(),
+                                                   graph.edge_weights.tolist(), strict=True)}
+    assert kept == pytest.approx(best)
+    # the file has parallel edges of different lengths: keeping any but the cheapest fails
+    unequal = [pair for pair in best
+               if len({d["length"] for d in ref[pair[0]][pair[1]].values()}) > 1]
+    assert unequal
+    for u, v in unequal:
+        assert kept[(u, v)] == min(d["length"] for d in ref[u][v].values())
+
+
+def test_osm_ids_are_ints_and_positions_are_lon_lat():
+    path = need(OAKLAND)
+    road = read_map(path)
+    ref = reference(path)
+    assert all(isinstance(v, int) for v in road.graph.node_ids)
+    assert set(road.graph.node_ids) == set(ref.nodes)
+    assert road.geographic
+    i = road.graph.index[1556168716]
+    assert tuple(road.graph.positions[i]) == (ref.nodes[1556168716]["x"],
+                                              ref.nodes[1556168716]["y"])
+    assert -123 < road.graph.positions[i][0] < -122 and 37 < road.graph.positions[i][1] < 38
+
+
+def test_read_graph_gives_the_map_graph():
+    path = need(OAKLAND)
+    assert read_graph(path) == read_map(path).graph
+    assert read_graph(path, weight="length") == read_map(path).graph
+
+
+def test_undirected_reading_merges_opposite_arcs():
+    path = need(OAKLAND)
+    road = read_map(path, directed=False)
+    ref = reference(path)
+    pairs = {frozenset(pair) for pair in cheapest(ref)}
+    assert not road.graph.directed and road.graph.m == len(pairs)
+    assert road.stats["opposite_arcs_merged"] == len(cheapest(ref)) - len(pairs)
+
+
+def _brute_force(ref: nx.MultiDiGraph, start: int, dest: int, mandatory: list[int]) -> float:
+    dist = {s: nx.single_source_dijkstra_path_length(ref, s, weight="length")
+            for s in [start, *mandatory]}
+    return min(sum(dist[a][b] for a, b in itertools.pairwise([start, *order, dest]))
+               for order in itertools.permutations(mandatory))
+
+
+@pytest.mark.parametrize("path", [OAKLAND, BAVARIA], ids=["west-oakland", "bavaria"])
+def test_a_mission_on_the_map_solves_to_the_brute_force_optimum(path):
+    path = need(path)
+    road = read_map(path)
+    ref = reference(path)
+    component = sorted(max(nx.strongly_connected_components(ref), key=len))
+    assert len(component) >= 6
+    start, dest, *mandatory = component[:6:]
+    mandatory = mandatory[:4]
+    mission = Mission.create(road.graph, start, dest, mandatory)
+    result = load_stack("itinerary/default").solve(mission, Budget(time_limit=30))
+    assert result.status.value == "optimal"
+    expected = _brute_force(ref, start, dest, mandatory)
+    assert result.objective == pytest.approx(expected, rel=1e-9)
+    assert result.solution["path"][0] == start and result.solution["path"][-1] == dest
+    assert set(mandatory) <= set(result.solution["path"])
+
+
+def test_bavaria_extract():
+    path = need(BAVARIA)
+    road = read_map(path)
+    ref = reference(path)
+    assert road.graph.n == 21 and road.stats["edges_in_file"] == 40
+    assert road.graph.m == len(cheapest(ref))
+    assert road.stats["parallel_edges_dropped"] == 40 - len(cheapest(ref))
+    assert road.geographic and set(road.graph.node_ids) == set(ref.nodes)
+
+
+# -- bad files ------------------------------------------------------------------------------
+
+KEYS = """<?xml version='1.0' encoding='utf-8'?>
+<graphml xmlns="http://graphml.graphdrawing.org/xmlns">
+  <key id="d11" for="edge" attr.name="length" attr.type="string" />
+  <key id="d12" for="edge" attr.name="travel_time" attr.type="string" />
+  <key id="d13" for="edge" attr.name="highway" attr.type="string" />
+  <key id="d5" for="node" attr.name="x" attr.type="string" />
+  <key id="d4" for="node" attr.name="y" attr.type="string" />
+  <key id="d1" for="graph" attr.name="created_with" attr.type="string" />
+  <key id="d2" for="graph" attr.name="crs" attr.type="string" />
+  <graph edgedefault="directed">
+    <data key="d1">OSMnx 2.1.2</data>
+    <data key="d2">epsg:4326</data>
+    <node id="11"><data key="d4">37.80</data><data key="d5">-122.30</data></node>
+    <node id="12"><data key="d4">37.81</data><data key="d5">-122.30</data></node>
+"""
+
+
+def osmnx_file(tmp_path: Path, edges: str, created_with: bool = True) -> Path:
+    text = KEYS + edges + "  </graph>\n</graphml>\n"
+    if not created_with:
+        text = text.replace("<data key=\"d1\">OSMnx 2.1.2</data>", "")
+    path = tmp_path / "bad.graphml"
+    path.write_text(text)
+    return path
+
+
+def edge(length: str | None = "5.0", travel: str | None = None, key: int = 0) -> str:
+    data = "" if length is None else f'<data key="d11">{length}</data>'
+    if travel is not None:
+        data += f'<data key="d12">{travel}</data>'
+    return f'    <edge source="11" target="12" id="{key}">{data}<data key="d13">x</data></edge>\n'
+
+
+def test_a_named_weight_attribute_is_used(tmp_path):
+    road = read_map(osmnx_file(tmp_path, edge("5.0", "2.5")), weight="travel_time")
+    assert road.weight == "travel_time" and road.graph.edge_weights.tolist() == [2.5]
+
+
+def test_two_parallel_edges_keep_the_cheaper(tmp_path):
+    road = read_map(osmnx_file(tmp_path, edge("5.0") + edge("3.0", key=1)))
+    assert road.graph.edge_weights.tolist() == [3.0]
+    assert road.stats["parallel_edges_dropped"] == 1
+
+
+@pytest.mark.parametrize(("edges", "weight", "fragments"), [
+    (edge("abc"), None, ["field 'length'", "'abc'", "must be a number"]),
+    (edge("-4"), None, ["field 'length'", "'-4'", ">= 0"]),
+    (edge("nan"), None, ["field 'length'", "'nan'"]),
+    (edge("5.0", None), "travel_time", ["field 'travel_time'", "no 'travel_time' attribute",
+                                        "length"]),
+    (edge(None, "2.0"), None, ["no 'weight' attribute", "travel_time"]),
+])
+def test_bad_osmnx_values_name_file_field_and_value(tmp_path, edges, weight, fragments):
+    path = osmnx_file(tmp_path, edges)
+    with pytest.raises(InputError) as info:
+        read_map(path, weight=weight)
+    message = str(info.value)
+    assert str(path) in message and "\n" not in message
+    for fragment in fragments:
+        assert fragment in message
+
+
+def test_a_foreign_graphml_without_weight_lists_numeric_attributes(tmp_path):
+    path = tmp_path / "plain.graphml"
+    source = nx.DiGraph()
+    source.add_edge("a", "b", length=3.0, lanes=2, name="Main")
+    nx.write_graphml(source, path)
+    with pytest.raises(InputError) as info:
+        read_map(path)
+    assert "numeric edge attributes present: lanes, length" in str(info.value)
+    road = read_map(path, weight="length")
+    assert road.graph.node_ids == ("a", "b") and road.graph.edge_weights.tolist() == [3.0]
+
+
+def test_string_lengths_outside_osmnx_files_are_refused(tmp_path):
+    path = osmnx_file(tmp_path, edge("5.0"), created_with=False)
+    with pytest.raises(InputError, match=r"attr\.type='double'"):
+        read_map(path, weight="length")

@@ -1,0 +1,74 @@
+"""OSM XML extracts through OSMnx, compared with the GraphML that OSMnx wrote of the
+same extracts (../shared/maps)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from maneuver.errors import InputError, MissingDependencyError
+from maneuver.problems.itinerary.maps import read_map
+
+MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
+PAIRS = [("west-oakland.osm.bz2", "west-oakland.graphml"),
+         ("bavaria-extract.osm", "bavaria-extract.graphml")]
+
+
+def need(path: Path) -> Path:
+    if not path.is_file():
+        pytest.skip(f"shared map data absent: {path.name} not in ../shared/maps")
+    return path
+
+
+@pytest.mark.parametrize(("osm", "graphml"), PAIRS, ids=["west-oakland", "bavaria"])
+def test_osm_xml_gives_the_graph_of_the_shipped_graphml(osm, graphml):
+    osmnx = pytest.importorskip("osmnx", reason="OSM XML needs osmnx (the 'osm' extra)")
+    from_xml = read_map(need(MAPS / osm))
+    from_graphml = read_map(need(MAPS / graphml))
+    # The same node set (OSM ids as ints) always: OSMnx keeps intersections and dead
+    # ends whatever its version.
+    assert set(from_xml.graph.node_ids) == set(from_graphml.graph.node_ids)
+    assert from_xml.geographic and from_xml.weight == "length"
+    assert from_xml.stats["edges_in_file"] == from_graphml.stats["edges_in_file"]
+    # The GraphML was written by OSMnx 2.1.2 from these extracts: with the same OSMnx
+    # the edges and lengths agree too (the GraphML stores each length as the repr of
+    # its float).  Another OSMnx version may simplify or measure differently, so the
+    # edges are compared only under the version that wrote the file.
+    if from_graphml.stats["created_with"] != f"OSMnx {osmnx.__version__}":
+        return
+    a, b = from_xml.graph, from_graphml.graph
+    edges_a = {(a.node_ids[t], a.node_ids[h]): w for t, h, w in zip(
+        a.edge_tails.tolist(), a.edge_heads.tolist(), a.edge_weights.tolist(), strict=True)}
+    edges_b = {(b.node_ids[t], b.node_ids[h]): w for t, h, w in zip(
+        b.edge_tails.tolist(), b.edge_heads.tolist(), b.edge_weights.tolist(), strict=True)}
+    assert edges_a.keys() == edges_b.keys()
+    assert edges_a == pytest.approx(edges_b, rel=1e-9)
+    index = {v: i for i, v in enumerate(b.node_ids)}
+    for i, node in enumerate(a.node_ids):
+        assert tuple(a.positions[i]) == pytest.approx(tuple(b.positions[index[node]]))
+
+
+def test_without_osmnx_the_error_names_the_osm_extra(monkeypatch):
+    path = need(MAPS / "bavaria-extract.osm")
+    monkeypatch.setitem(sys.modules, "osmnx", None)  # import osmnx -> ImportError
+    with pytest.raises(MissingDependencyError) as info:
+        read_map(path)
+    message = str(info.value)
+    assert "pip install 'maneuver[osm]'" in message and str(path) in message
+    assert "\n" not in message
+
+
+def test_a_broken_extract_is_an_input_error(tmp_path):
+    pytest.importorskip("osmnx", reason="OSM XML needs osmnx (the 'osm' extra)")
+    path = tmp_path / "broken.osm"
+    path.write_text("<osm version='0.6'><node id='1' lat='48.1' lon='10.0'/>")
+    with pytest.raises(InputError) as info:
+        read_map(path)
+    assert str(path) in str(info.value) and "bad OSM XML" in str(info.value)
+
+
+def test_an_absent_extract_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="file not found"):
+        read_map(tmp_path / "absent.osm.bz2")
