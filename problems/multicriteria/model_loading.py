@@ -1,10 +1,10 @@
 """The ``feasibility_mlp`` model component with a hint for a missing checkpoint.
 
-Why a wrapper: the shipped PCMCO and Pareto stacks name ``checkpoint =
-"feasibility.pt"`` (what ``maneuver train feasibility`` writes by default, relative to
-the current directory) because no checkpoint ships inside the package (it is one
-training run away, thesis §5.2.2).  When that file is missing the message must say how
-to make it, on one line, rather than only that it cannot be read.
+Why a wrapper: a stack may name a checkpoint file of its own (``maneuver train
+feasibility`` writes ``feasibility.pt`` by default, thesis §5.2.2) instead of the one
+shipped in the package (``package:maneuver.problems.multicriteria.learning/
+feasibility-mlp.pt``).  When that file is missing the message must say how to make it,
+on one line, rather than only that it cannot be read.
 """
 
 from __future__ import annotations

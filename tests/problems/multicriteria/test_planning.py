@@ -242,10 +242,44 @@ def test_a_stack_that_needs_the_model_and_names_none_is_refused(mc_host):
 def test_a_missing_checkpoint_says_how_to_train_one(mc_host, tmp_path, monkeypatch):
     pytest.importorskip("torch", reason="needs the 'learn' extra")
     monkeypatch.chdir(tmp_path)
+    text = ('problem = "multicriteria"\n[solver]\nname = "pcmco"\n[model]\n'
+            'name = "feasibility_mlp"\ncheckpoint = "feasibility.pt"\n')
+    with pytest.raises(ModelError, match=r"maneuver train feasibility --out feasibility\.pt"):
+        Stack(parse_stack_text(text, "s.toml"), mc_host)
+
+
+@pytest.mark.parametrize("name", ["multicriteria/pcmco", "multicriteria/pareto"])
+def test_the_shipped_model_serves_the_stacks_from_any_directory(mc_host, tmp_path,
+                                                                monkeypatch, name):
+    """A fresh install plans with the MLP inside the package, and the MLP has learned
+    the simulator's rule: fine weather crosses more edges than a storm."""
+    pytest.importorskip("torch", reason="needs the 'learn' extra")
+    monkeypatch.chdir(tmp_path)
+    from maneuver.problems.multicriteria.criteria import model_probabilities
     from maneuver.stack import resolve_stack
 
-    with pytest.raises(ModelError, match=r"maneuver train feasibility --out feasibility\.pt"):
-        Stack(resolve_stack("multicriteria/pcmco", mc_host), mc_host)
+    stack = Stack(resolve_stack(name, mc_host), mc_host)
+    model = stack.components.model
+    assert model.architecture == "mlp-feasibility"
+    terrain = generate_terrain(30, 2, side=3000)
+    ids = terrain.graph.node_ids
+    fine = MulticriteriaMission.create(terrain, Weather(0, 0, 0), ids[0], ids[1])
+    storm = MulticriteriaMission.create(terrain, Weather(9, 9, 9), ids[0], ids[1])
+    assert model_probabilities(fine, model).mean() > model_probabilities(storm, model).mean()
+    truth = crossing_probability(terrain, STORM)
+    guess = model_probabilities(MulticriteriaMission.create(terrain, STORM, ids[0], ids[1]),
+                                model)
+    assert np.corrcoef(truth, guess)[0, 1] > 0.5
+    instance = _mission(0)
+    result = stack.solve(instance, Budget(time_limit=60))
+    assert result.status == "optimal"
+    path = result.solution["path"]
+    assert path[0] == instance.mission.start and path[-1] == instance.mission.dest
+    assert set(instance.mission.mandatory) <= set(path)
+    index = instance.terrain.graph.index
+    edges = [instance.terrain.edge_index(index[u], index[v])
+             for u, v in itertools.pairwise(path)]
+    assert result.solution["distance"] == pytest.approx(instance.terrain.distance[edges].sum())
 
 
 @pytest.fixture
