@@ -1,4 +1,4 @@
-"""Real road maps in (issue 13, part 1; thesis §1.1, the online phase on a map the user
+"""Real road maps in (thesis §1.1, the online phase on a map the user
 already has).
 
 :func:`read_map` reads OSMnx GraphML, OSM XML (through OSMnx, the ``osm`` extra) and

@@ -5,7 +5,7 @@ holds: which edge attribute was taken as the cost, how many parallel edges were
 reduced to the cheapest (OSMnx graphs are MultiDiGraphs), whether the positions are
 longitude/latitude (snapping then measures great-circle metres), and which nodes a
 path may not pass through (TNTP zone centroids).  :class:`MapGraph` keeps all of it
-beside the graph so the CLI, the service and the tests can report it (issue 13).
+beside the graph so the CLI, the service and the tests can report it.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Snapping points to graph nodes: a mission given as coordinates (issue 13).
+"""Snapping points to graph nodes: a mission given as coordinates.
 
 An operator clicks on a map, a vehicle knows its GPS fix: the online phase (thesis
 §1.1) receives points, not node ids.  Each point goes to the nearest node, and the

@@ -105,3 +105,26 @@ def test_tntp_centroids_are_not_passed_through(tmp_path):
         type(mission).create(mission.graph, 1, 2, [100, 200, 300]))
     assert free.objective <= result.objective
     assert all(b in mission.graph for b in itertools.chain(result.solution["path"]))
+
+
+@pytest.mark.skipif(not (MAPS / "bavaria-extract.graphml").is_file(),
+                    reason="../shared/maps (OSMnx test data) is not beside the repository")
+def test_maneuver_import_then_solve(tmp_path):
+    out = tmp_path / "bavaria.json"
+    done = subprocess.run([sys.executable, "-m", "maneuver.cli.main", "import",
+                           str(MAPS / "bavaria-extract.graphml"), str(out)],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "21 nodes" in done.stdout and "length" in done.stdout
+    from maneuver.problems.itinerary.maps import read_map
+
+    direct = read_map(MAPS / "bavaria-extract.graphml")
+    imported = read_map(out)
+    assert imported.graph == direct.graph and imported.geographic
+    ids = direct.graph.node_ids
+    instance = tmp_path / "i.json"
+    instance.write_text(json.dumps({"start": ids[0], "dest": ids[5], "mandatory": [ids[9]]}))
+    first = json.loads(_solve(str(out), str(instance), "--json").stdout)
+    second = json.loads(_solve(str(MAPS / "bavaria-extract.graphml"), str(instance),
+                               "--json", "--weight", "length").stdout)
+    assert first["solution"] == second["solution"]

@@ -1,4 +1,4 @@
-"""``maneuver import``: its ``run`` called directly (the lead registers the command)."""
+"""``maneuver import``: its ``run`` called directly."""
 
 from __future__ import annotations
 
