@@ -192,9 +192,9 @@ class ProblemSpec(ComponentSpec):
     - ``solve_options``: which of ``maneuver solve``'s problem options the problem
       takes: ``"weight"`` (``--weight ATTR``: the edge attribute that is the cost,
       passed as ``load_instance(*paths, weight=ATTR)``), ``"plot"`` and ``"geojson"``
-      (``--plot FILE`` / ``--geojson FILE``: ``write_output(kind, instance, result,
-      path)`` after the solve).  An option given for a problem that does not take it is
-      refused in one line before any work.
+      (``--plot FILE`` / ``--geojson FILE``: ``check_output(kind, path)`` before the
+      solve, ``write_output(kind, instance, result, path)`` after it).  An option given
+      for a problem that does not take it is refused in one line before any work.
     - ``instance_features(instance) -> tuple[str, ...]``: the optional features an
       instance uses beyond the plain problem (e.g. the itinerary's ``excluded_nodes``,
       ``max_crossings``); a stack whose solver does not list one in
@@ -219,6 +219,7 @@ class ProblemSpec(ComponentSpec):
     instance_features: Callable[[Any], tuple[str, ...]] | None = None
     solve_options: tuple[str, ...] = ()
     write_output: Callable[[str, Any, Any, Any], None] | None = None
+    check_output: Callable[[str, Any], None] | None = None
 
 
 @component_kind

@@ -157,6 +157,10 @@ def _problem_options(args: argparse.Namespace, stack: Stack) -> dict[str, Any]:
         if key in given and key not in stack.problem.solve_options:
             raise ManeuverError(f"{flag}: problem {stack.problem.name!r} does not take this "
                                 "option")
+    check = stack.problem.check_output
+    for kind in ("plot", "geojson"):
+        if kind in given and check is not None:
+            check(kind, Path(given[kind]))  # a bad file name is refused before the solve
     return given
 
 

@@ -48,20 +48,6 @@ def load_instance(*paths: Path, weight: str | None = None) -> Mission:
                      field="files", value=[str(p) for p in paths])
 
 
-def write_output(kind: str, mission: Mission, result: Result, path: Path) -> None:
-    """``maneuver solve --plot FILE`` / ``--geojson FILE`` (pictures/)."""
-    if kind == "plot":
-        from maneuver.problems.itinerary.pictures import plot_itinerary
-
-        plot_itinerary(mission, result, path)
-    elif kind == "geojson":
-        from maneuver.problems.itinerary.pictures import write_geojson
-
-        write_geojson(mission, result, path)
-    else:
-        raise ValueError(f"unknown output kind {kind!r}")
-
-
 def _json_object(path: Path) -> dict[str, Any] | None:
     """The JSON object in ``path``, or ``None`` when it is not one (never raises)."""
     try:

@@ -56,6 +56,8 @@ PUBLIC_MODULES = (
     "solvers",
     "components",
     "learning",
+    "maps",
+    "pictures",
 )
 
 
@@ -77,18 +79,22 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         demo=_cli("demo"),
         instance_features=_ref("constraints:mission_features"),
         solve_options=("weight", "plot", "geojson"),
-        write_output=_cli("write_output"),
+        write_output=_ref("pictures.outputs:write_output"),
+        check_output=_ref("pictures.outputs:check_output"),
     )]
 
 
 @hookimpl
 def maneuver_register_commands() -> Iterable[CommandSpec]:
-    """``maneuver import``: road maps in."""
+    """``maneuver import`` (road maps in), ``maneuver plot`` (pictures out)."""
     return [
         CommandSpec(name="import", add_arguments=_ref("maps.import_cli:add_arguments"),
                     run=_ref("maps.import_cli:run"),
                     summary="convert a road map (OSMnx GraphML, OSM XML, TNTP) into "
                             "maneuver's graph file"),
+        CommandSpec(name="plot", add_arguments=_ref("pictures.plot_cli:add_arguments"),
+                    run=_ref("pictures.plot_cli:run"),
+                    summary="draw a solved itinerary (PNG/SVG) and write it as GeoJSON"),
     ]
 
 

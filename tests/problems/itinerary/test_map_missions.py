@@ -128,3 +128,39 @@ def test_maneuver_import_then_solve(tmp_path):
     second = json.loads(_solve(str(MAPS / "bavaria-extract.graphml"), str(instance),
                                "--json", "--weight", "length").stdout)
     assert first["solution"] == second["solution"]
+
+
+def test_solve_writes_the_picture_and_geojson_or_refuses_before_solving(tmp_path):
+    from maneuver.problems.itinerary.cli import example_mission_path
+
+    mission = str(example_mission_path())
+    png, geo = tmp_path / "it.png", tmp_path / "it.geojson"
+    done = _solve(mission, "--plot", str(png), "--geojson", str(geo), "--json")
+    assert done.returncode == 0, done.stderr
+    answer = json.loads(done.stdout)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    feature = json.loads(geo.read_text())["features"][0]
+    assert feature["properties"]["node_ids"] == answer["solution"]["path"]
+    refused = _solve(mission, "--plot", str(tmp_path / "it.jpg"))
+    assert refused.returncode == 2 and ".jpg" in refused.stderr and refused.stdout == ""
+    missing = _solve(mission, "--geojson", str(tmp_path / "nowhere" / "x.geojson"))
+    assert missing.returncode == 2 and "--geojson" in missing.stderr
+
+
+def test_multicriteria_solve_draws_the_front_beside_the_map(tmp_path):
+    pytest.importorskip("torch")
+    import matplotlib.image
+
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps({"terrain": {"generate": {"nodes": 40, "seed": 0,
+                                                         "side": 4000}},
+                                "weather": {"rain": 8, "fog": 7, "wind": 8},
+                                "start": 0, "dest": 5, "mandatory": [12, 30]}))
+    single, front = tmp_path / "pco.png", tmp_path / "front.png"
+    assert _solve(str(path), "--plot", str(single)).returncode == 0
+    done = _solve(str(path), "--stack", "multicriteria/pareto", "--plot", str(front),
+                  "--json")
+    assert done.returncode == 0, done.stderr
+    assert len(json.loads(done.stdout)["pareto"]) == 4  # a front worth drawing
+    assert (matplotlib.image.imread(front).shape[1]
+            > matplotlib.image.imread(single).shape[1])  # a second panel: the front

@@ -1,0 +1,110 @@
+"""The itinerary as GeoJSON (RFC 7946), for any map viewer: ``maneuver solve ...
+--geojson FILE`` and ``maneuver plot ... --geojson FILE`` (docs/pictures.md).
+
+A ``FeatureCollection`` of, first, the itinerary: a ``LineString`` through the node
+positions of the path (``[x, y]`` read as ``[longitude, latitude]``, the order RFC 7946
+§3.1.1 fixes; the graphs OSMnx writes store ``x`` = longitude and ``y`` = latitude),
+with ``node_ids`` (the path), ``cumulative_cost`` (per vertex, ``0`` first, summed from
+the graph's own arc weights), ``cost``, ``status`` and ``order`` (the mandatory nodes by
+first visit, thesis §3.3.4) as properties.  A path of one node (start = destination, no
+mandatory node) cannot be a LineString, which needs two positions (§3.1.4): it is a
+``Point`` with the same properties.  A result without a path (infeasible, unknown) has
+no itinerary feature.  Then one ``Point`` per terminal: ``role`` (``start``,
+``destination``, ``mandatory``), ``node_id`` and ``visit`` (``0`` for the start, the
+first-visit rank ``1..k`` of a mandatory node, ``k + 1`` for the destination;
+``null`` for a mandatory node of a result without a path), the mandatory nodes in
+visiting order.
+
+A graph without positions is refused: GeoJSON is coordinates, and a made-up layout
+would put the itinerary somewhere on Earth it is not.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+from maneuver.errors import InputError
+from maneuver.problems.itinerary.json_files import write_text_file
+from maneuver.problems.itinerary.pictures.plot import as_mission
+from maneuver.problems.itinerary.pictures.walk import Walk, result_cost, result_walk
+from maneuver.result import Result
+
+
+def _position(positions: Any, index: int) -> list[float]:
+    x, y = positions[index]
+    return [float(x), float(y)]
+
+
+def _number(value: Any) -> float | None:
+    """A JSON-safe number: non-finite ones (an infeasible cost) become ``null``."""
+    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+        return float(value)
+    return None
+
+
+def _itinerary_feature(mission: Any, result: Result, walk: Walk) -> dict[str, Any]:
+    graph = mission.graph
+    ids = graph.node_ids
+    coordinates = [_position(graph.positions, i) for i in walk.path]
+    geometry = ({"type": "LineString", "coordinates": coordinates} if len(coordinates) >= 2
+                else {"type": "Point", "coordinates": coordinates[0]})
+    properties: dict[str, Any] = {
+        "role": "itinerary",
+        "node_ids": [ids[i] for i in walk.path],
+        "cumulative_cost": walk.cumulative_costs,
+        "cost": _number(result_cost(result, walk)),
+        "status": str(result.status),
+        "order": list(walk.order),
+    }
+    if mission.name:
+        properties["name"] = mission.name
+    if result.objectives:
+        properties["objectives"] = {k: _number(v) for k, v in result.objectives.items()}
+    return {"type": "Feature", "geometry": geometry, "properties": properties}
+
+
+def _terminal(mission: Any, index: int, role: str, visit: int | None) -> dict[str, Any]:
+    graph = mission.graph
+    return {"type": "Feature",
+            "geometry": {"type": "Point", "coordinates": _position(graph.positions, index)},
+            "properties": {"role": role, "node_id": graph.node_ids[index], "visit": visit}}
+
+
+def itinerary_geojson(mission: Any, result: Result, *, source: str | None = None) -> dict[str, Any]:
+    """The GeoJSON ``FeatureCollection`` of ``result`` on ``mission`` (module docstring).
+
+    ``mission`` is an itinerary mission or an instance wrapping one as ``.mission``;
+    ``source`` names the result's file in errors.  A graph without positions, or a path
+    that is not a walk of the graph, is an :class:`InputError`.
+    """
+    mission = as_mission(mission)
+    graph = mission.graph
+    if graph.positions is None:
+        raise InputError("the graph has no node positions and GeoJSON needs coordinates "
+                         "(give a graph file with x/y or pos per node)", source=source,
+                         field="positions")
+    walk = result_walk(mission, result, source=source)
+    features: list[dict[str, Any]] = []
+    if walk is not None:
+        features.append(_itinerary_feature(mission, result, walk))
+    index = graph.index
+    rank = {} if walk is None else {index[node]: i for i, node in
+                                    enumerate(walk.order, start=1)}
+    k = len(mission.mandatory_indices)
+    features.append(_terminal(mission, mission.start_index, "start", 0))
+    by_visit = sorted(mission.mandatory_indices.tolist(),
+                      key=lambda node: rank.get(node, k + 1))  # stable: unvisited last
+    for node in by_visit:
+        features.append(_terminal(mission, node, "mandatory", rank.get(node)))
+    features.append(_terminal(mission, mission.dest_index, "destination", k + 1))
+    return {"type": "FeatureCollection", "features": features}
+
+
+def write_geojson(mission: Any, result: Result, path: str | Path, *,
+                  source: str | None = None) -> None:
+    """Write :func:`itinerary_geojson` to ``path`` (UTF-8 JSON, strict: no NaN)."""
+    data = itinerary_geojson(mission, result, source=source)
+    write_text_file(Path(path), json.dumps(data, indent=1, allow_nan=False) + "\n")
