@@ -179,6 +179,8 @@ def validate_constraints(graph: Any, constraints: RouteConstraints, terminals: I
     excluded edge, an edge listed twice) are errors, never silently resolved."""
     if not isinstance(constraints, RouteConstraints):
         raise TypeError("constraints must be a RouteConstraints")
+    if constraints == NO_CONSTRAINTS:  # every mission without any: no per-edge work
+        return constraints
     terminals = set(terminals)
     nodes = []
     seen: set[Any] = set()
@@ -195,7 +197,8 @@ def validate_constraints(graph: Any, constraints: RouteConstraints, terminals: I
                              value=node)
         seen.add(node)
         nodes.append(node)
-    positions = _edge_positions(graph)
+    positions = (_edge_positions(graph)
+                 if constraints.excluded_edges or constraints.edge_max_crossings else {})
     excluded: set[int] = set()
     edges = []
     for edge in constraints.excluded_edges:

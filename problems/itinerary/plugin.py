@@ -86,7 +86,8 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
 
 @hookimpl
 def maneuver_register_commands() -> Iterable[CommandSpec]:
-    """``maneuver import`` (road maps in), ``maneuver plot`` (pictures out)."""
+    """``maneuver import`` (road maps in), ``maneuver plot`` (pictures out), ``maneuver
+    serve`` (the online phase as an HTTP service, thesis §1.1)."""
     return [
         CommandSpec(name="import", add_arguments=_ref("maps.import_cli:add_arguments"),
                     run=_ref("maps.import_cli:run"),
@@ -95,6 +96,11 @@ def maneuver_register_commands() -> Iterable[CommandSpec]:
         CommandSpec(name="plot", add_arguments=_ref("pictures.plot_cli:add_arguments"),
                     run=_ref("pictures.plot_cli:run"),
                     summary="draw a solved itinerary (PNG/SVG) and write it as GeoJSON"),
+        CommandSpec(name="serve", add_arguments=_ref("service.cli:add_arguments"),
+                    run=_ref("service.cli:run"), requires=("fastapi", "uvicorn"),
+                    extra="serve",
+                    summary="answer itinerary requests over HTTP with an operator page "
+                            "(extra 'serve')"),
     ]
 
 
@@ -248,4 +254,10 @@ def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
                           add_arguments=_ref("local_search_bench:add_arguments"),
                           run=_ref("local_search_bench:run"),
                           summary="local search at hundreds of mandatory nodes: thesis "
-                                  "Table 4.2 layout, LKH-3 and OR-Tools beside")]
+                                  "Table 4.2 layout, LKH-3 and OR-Tools beside"),
+            BenchmarkSpec(name="serve", factory=lambda config: None,
+                          add_arguments=_ref("service.load_bench:add_arguments"),
+                          run=_ref("service.load_bench:run"),
+                          requires=("fastapi", "uvicorn", "httpx"), extra="serve",
+                          summary="the HTTP service under concurrent clients: latency "
+                                  "percentiles, errors, answers equal to the CLI's")]

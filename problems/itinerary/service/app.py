@@ -1,0 +1,271 @@
+"""The HTTP service of the online phase: one FastAPI app per set of loaded graphs.
+
+Thesis §1.1: the offline phase prepares (here: the graph files read, their shortest
+paths warmed, every stack assembled, the workers started, all in
+:func:`create_app`), the online phase answers each mission at once.  Endpoints:
+
+- ``POST /v1/itinerary``: a mission -> the Result JSON plus the snapping report;
+- ``GET /v1/graphs``, ``GET /v1/graphs/{name}`` (nodes and edges, for drawing),
+  ``GET /v1/stacks``, ``GET /healthz``;
+- ``GET /trip/v1/{profile}/{coordinates}``: OSRM's trip query shape (:mod:`.osrm`);
+- ``GET /``: the operator page; ``/docs``: FastAPI's OpenAPI page.
+
+Every refusal is JSON ``{"error", "field", "value"}`` with a 4xx status (503 when the
+pool is full, 500 when a solve raised); the body size is checked before parsing.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import HTMLResponse, JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from maneuver.problems.itinerary.service import osrm, worker
+from maneuver.problems.itinerary.service.errors import RequestError
+from maneuver.problems.itinerary.service.graphs import ServedGraph, load_graphs
+from maneuver.problems.itinerary.service.missions import (
+    Limits,
+    SolveJob,
+    parse_json_body,
+    parse_mission,
+)
+from maneuver.problems.itinerary.service.page import operator_page
+from maneuver.problems.itinerary.service.pool import Overloaded, SolveFailed, SolvePool
+from maneuver.problems.itinerary.service.settings import Settings
+from maneuver.stack import Stack
+
+ITINERARY_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "required": ["start", "dest"],
+    "properties": {
+        "graph": {"type": "string", "description": "a graph name (GET /v1/graphs); "
+                                                   "default: the first loaded"},
+        "start": {"description": "a node id, or an [x, y] point ([lon, lat] on a map) that "
+                                 "snaps to the nearest node"},
+        "dest": {"description": "as start"},
+        "mandatory": {"type": "array", "description": "node ids or points"},
+        "stack": {"type": "string", "description": "a stack name (GET /v1/stacks)"},
+        "time_limit": {"type": "number", "description": "seconds, at most the cap"},
+    },
+    "example": {"graph": "crisis", "start": 0, "dest": 9, "mandatory": [3, 5, 7]},
+}
+
+
+async def read_body(request: Request, limit: int) -> bytes:
+    """The body, refused (413) when its declared or streamed size exceeds ``limit``:
+    checked before anything is parsed, and without reading more than ``limit + 1``
+    chunk's worth of bytes."""
+    declared = request.headers.get("content-length")
+    if declared is not None:
+        try:
+            size = int(declared)
+        except ValueError:
+            raise RequestError(400, "not an integer", "Content-Length", declared) from None
+        if size > limit:
+            raise RequestError(413, f"the body is larger than the server's limit of "
+                                    f"{limit} bytes", "body", size)
+    chunks = []
+    total = 0
+    async for chunk in request.stream():
+        total += len(chunk)
+        if total > limit:
+            raise RequestError(413, f"the body is larger than the server's limit of "
+                                    f"{limit} bytes", "body", f"more than {limit} bytes")
+        chunks.append(chunk)
+    return b"".join(chunks)
+
+
+class Service:
+    """What the endpoints share: graphs, stacks, limits and the pool."""
+
+    def __init__(self, settings: Settings, graphs: dict[str, ServedGraph],
+                 stacks: dict[str, Stack]) -> None:
+        self.settings = settings
+        self.graphs = graphs
+        self.stacks = stacks
+        self.limits = Limits(settings.max_mandatory, float(settings.max_time_limit),
+                             tuple(settings.stacks))
+        self.pool = SolvePool(settings.pool, settings.workers, settings.capacity,
+                              {name: served.graph for name, served in graphs.items()},
+                              tuple(settings.stacks))
+
+    async def solve(self, job: SolveJob) -> dict[str, Any]:
+        """Solve in the pool; the answer with the service's timings."""
+        queued = time.monotonic()
+        try:
+            answer = await self.pool.solve(job)
+        except Overloaded as exc:
+            raise RequestError(503, str(exc), None, self.pool.in_flight,
+                               osrm_code="Overloaded") from None
+        except SolveFailed as exc:
+            raise RequestError(500, f"the solve failed: {exc}", None, None,
+                               osrm_code="InternalError") from None
+        result = answer["result"]
+        if "input_error" in result:
+            refused = result["input_error"]
+            raise RequestError(400, refused["error"], refused["field"], refused["value"])
+        result["graph"] = job.graph
+        result["stack"] = job.stack
+        result["service"] = {"queue_seconds": max(0.0, answer["started"] - queued),
+                             "solve_seconds": answer["finished"] - answer["started"]}
+        return result
+
+
+def _error_response(exc: RequestError, osrm_shape: bool = False) -> JSONResponse:
+    headers = {"Retry-After": "1"} if exc.status == 503 else None
+    return JSONResponse(exc.osrm_body() if osrm_shape else exc.body(), status_code=exc.status,
+                        headers=headers)
+
+
+def create_app(settings: Settings, graphs: dict[str, ServedGraph] | None = None) -> FastAPI:
+    """Load the graphs (unless given, already warmed), assemble the stacks, start the
+    pool, and return the app.  Raises ConfigError (or InputError for a bad graph
+    file) before anything is served."""
+    if graphs is None:
+        graphs = load_graphs(settings.graphs, settings.weight)
+    stacks = worker.assemble_stacks(tuple(settings.stacks))
+    for name, stack in stacks.items():
+        if stack.config.problem != "itinerary":
+            from maneuver.errors import ConfigError
+
+            raise ConfigError(f"stack of problem {stack.config.problem!r}; the service "
+                              "solves itineraries", source="maneuver serve",
+                              field="--stack", value=name)
+    service = Service(settings, graphs, stacks)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        yield
+        service.pool.close()
+
+    app = FastAPI(title="maneuver itinerary service", lifespan=lifespan,
+                  description="The online phase (thesis §1.1): shortest walks through "
+                              "mandatory nodes, proven optimal by the default stack.")
+    app.state.service = service
+
+    @app.exception_handler(RequestError)
+    async def request_error(request: Request, exc: RequestError) -> JSONResponse:
+        return _error_response(exc, request.url.path.startswith("/trip/"))
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        return JSONResponse({"error": str(exc.detail), "field": "path",
+                             "value": request.url.path}, status_code=exc.status_code)
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        first = exc.errors()[0] if exc.errors() else {}
+        field = ".".join(str(p) for p in first.get("loc", ())[1:]) or None
+        return JSONResponse({"error": first.get("msg", "invalid request"), "field": field,
+                             "value": json_value(first.get("input"))}, status_code=400)
+
+    @app.exception_handler(Exception)
+    async def crashed(request: Request, exc: Exception) -> JSONResponse:
+        return JSONResponse({"error": f"internal error: {type(exc).__name__}", "field": None,
+                             "value": None}, status_code=500)
+
+    @app.get("/", response_class=HTMLResponse, include_in_schema=False)
+    async def page() -> HTMLResponse:
+        return HTMLResponse(operator_page())
+
+    @app.get("/healthz", summary="liveness and pool counters")
+    async def healthz() -> dict[str, Any]:
+        return {"status": "ok", "graphs": len(graphs), **service.pool.stats()}
+
+    @app.get("/v1/graphs", summary="the loaded graphs")
+    async def list_graphs() -> list[dict[str, Any]]:
+        return [served.summary() for served in graphs.values()]
+
+    @app.get("/v1/graphs/{name}", summary="one graph's nodes (with positions) and edges")
+    async def graph_detail(name: str) -> dict[str, Any]:
+        if name not in graphs:
+            raise RequestError(404, f"unknown graph; loaded: {', '.join(graphs)}", "name",
+                               name)
+        served = graphs[name]
+        drawing = served.drawing()
+        return {**served.summary(), "nodes": drawing["nodes_list"],
+                "edges": drawing["edges_list"]}
+
+    @app.get("/v1/stacks", summary="the stacks a request may name (the first is the default)")
+    async def list_stacks() -> list[dict[str, Any]]:
+        return [{"name": name, "solver": stack.solver_spec.name,
+                 "summary": stack.config.description or stack.solver_spec.summary,
+                 "exact": bool(stack.solver_spec.exact), "default": i == 0}
+                for i, (name, stack) in enumerate(stacks.items())]
+
+    @app.post("/v1/itinerary", summary="solve a mission",
+              openapi_extra={"requestBody": {"required": True, "content": {
+                  "application/json": {"schema": ITINERARY_SCHEMA}}}})
+    async def itinerary(request: Request) -> JSONResponse:
+        raw = await read_body(request, settings.max_body_bytes)
+        job, report = parse_mission(parse_json_body(raw), graphs, service.limits)
+        result = await service.solve(job)
+        result["snapping"] = report
+        return JSONResponse(result)
+
+    @app.get("/trip/v1/{profile}/{coordinates}", summary="OSRM's trip query shape")
+    async def trip(request: Request, profile: str, coordinates: str,
+                   graph: str | None = None) -> JSONResponse:
+        query = dict(request.query_params)
+        options = osrm.check_options(query)
+        name = graph if graph is not None else next(iter(graphs))
+        if name not in graphs:
+            raise RequestError(400, f"unknown graph; loaded: {', '.join(graphs)}", "graph",
+                               name, osrm_code="InvalidOptions")
+        points = osrm.parse_coordinates(coordinates)
+        if len(points) - 2 > settings.max_mandatory:
+            raise RequestError(400, f"{len(points)} coordinates, above the server's cap of "
+                                    f"{settings.max_mandatory + 2}", "coordinates",
+                               len(points), osrm_code="TooBig")
+        served = graphs[name]
+        body = {"graph": name, "start": points[0], "dest": points[-1],
+                "mandatory": points[1:-1]}
+        try:
+            job, report = parse_mission(body, graphs, service.limits)
+        except RequestError as exc:
+            if not str(exc.field).startswith("mandatory[") or "duplicate" not in exc.message:
+                raise
+            job, report = _deduplicated(body, graphs, service)
+        by_field = {entry["field"]: entry for entry in report}
+        report = [by_field["start"],
+                  *(by_field[f"mandatory[{i}]"] for i in range(len(points) - 2)),
+                  by_field["dest"]]
+        terminals = [entry["node"] for entry in report]
+        answer = await service.solve(job)
+        if answer["status"] not in ("optimal", "feasible"):
+            raise RequestError(400, f"no trip: {answer.get('message') or answer['status']}",
+                               "coordinates", coordinates, osrm_code="NoTrips")
+        response = osrm.trip_response(served, answer, terminals, report, options)
+        response["trips"][0]["service"] = answer["service"]
+        return JSONResponse(response)
+
+    return app
+
+
+def _deduplicated(body: dict[str, Any], graphs: dict[str, ServedGraph],
+                  service: Service) -> tuple[SolveJob, list[dict[str, Any]]]:
+    """OSRM points that snap to one node are one mandatory node (the report keeps every
+    point)."""
+    job, report = parse_mission({**body, "mandatory": []}, graphs, service.limits)
+    served = graphs[body["graph"]]
+    nodes: list[Any] = []
+    for i, point in enumerate(body["mandatory"]):
+        snap = served.snapper.snap((point[0], point[1]))
+        report.append({"field": f"mandatory[{i}]", "point": point, "node": snap.node,
+                       "distance": float(snap.distance)})
+        if snap.node not in nodes:
+            nodes.append(snap.node)
+    return job._replace(mandatory=tuple(nodes)), report
+
+
+def json_value(value: Any) -> Any:
+    """A validation error's input, JSON-safe."""
+    from maneuver.problems.itinerary.service.errors import json_safe
+
+    return json_safe(value)

@@ -1,0 +1,123 @@
+"""The bounded solve pool: solves run off the event loop, and overload is a 503.
+
+No request may block the others or take the server down, so a solve never runs on
+the event loop: it goes to a pool of ``workers`` (processes forked after the graphs
+were loaded, or threads), and at most ``capacity`` (workers + queue) solves are in
+flight; one more is refused at once (:class:`Overloaded`, answered 503) instead of
+waiting without bound.  A solve that raises is a :class:`SolveFailed` (answered 500);
+a worker process that dies breaks a process pool, which is then rebuilt.
+
+Processes, not threads, by default: a solve is Python and numpy code that holds the
+GIL most of its time, so with threads the solves and the HTTP loop share one core;
+processes use every core (measured in docs/service.md).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing
+import threading
+import time
+from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from maneuver.problems.itinerary.model import Graph
+from maneuver.problems.itinerary.service import worker
+from maneuver.problems.itinerary.service.missions import SolveJob
+
+
+class Overloaded(Exception):
+    """Every slot (running and queued) is taken."""
+
+
+class SolveFailed(Exception):
+    """The solve raised (a bug in a component, a worker that died)."""
+
+
+def run_job(job: SolveJob) -> dict[str, Any]:
+    """Run in a worker: the result and when the worker started and finished it
+    (``time.monotonic``: one clock for every process of the machine)."""
+    started = time.monotonic()
+    result = worker.solve(job)
+    return {"result": result, "started": started, "finished": time.monotonic()}
+
+
+class SolvePool:
+    """``workers`` solve workers of ``kind`` (``process`` or ``thread``) and a cap of
+    ``capacity`` solves in flight.  :meth:`solve` is called on the event loop only,
+    so the in-flight count needs no lock."""
+
+    def __init__(self, kind: str, workers: int, capacity: int, graphs: dict[str, Graph],
+                 stacks: tuple[str, ...]) -> None:
+        if kind not in ("process", "thread"):
+            raise ValueError(f"pool kind must be process or thread, not {kind!r}")
+        self.kind = kind
+        self.workers = workers
+        self.capacity = max(capacity, workers)
+        self.in_flight = 0
+        self.served = 0
+        self.failed = 0
+        self.refused = 0
+        self._lock = threading.Lock()
+        self._initargs = (graphs, tuple(stacks))
+        self._executor = self._new_executor()
+
+    def _new_executor(self) -> Executor:
+        if self.kind == "thread":
+            executor: Executor = ThreadPoolExecutor(self.workers, thread_name_prefix="solve",
+                                                    initializer=worker.start_worker,
+                                                    initargs=self._initargs)
+        else:
+            # fork: the workers inherit the loaded graphs and warm shortest paths.
+            executor = ProcessPoolExecutor(self.workers,
+                                           mp_context=multiprocessing.get_context("fork"),
+                                           initializer=worker.start_worker,
+                                           initargs=self._initargs)
+        barrier = threading.Barrier(self.workers) if self.kind == "thread" else None
+        futures = [executor.submit(worker.ping, barrier) for _ in range(self.workers)]
+        for future in futures:  # every worker started and its stacks assembled
+            future.result()
+        return executor
+
+    async def solve(self, job: SolveJob) -> dict[str, Any]:
+        """Solve ``job`` in the pool; Overloaded when full, SolveFailed when it raised."""
+        if self.in_flight >= self.capacity:
+            self.refused += 1
+            raise Overloaded(f"{self.in_flight} solves in flight (the server's cap: "
+                             f"{self.workers} workers + {self.capacity - self.workers} "
+                             "queued); retry later")
+        self.in_flight += 1
+        loop = asyncio.get_running_loop()
+        executor = self._executor
+        try:
+            answer = await loop.run_in_executor(executor, run_job, job)
+        except BrokenProcessPool as exc:
+            self.failed += 1
+            self._rebuild(executor)
+            raise SolveFailed(f"a solve worker died ({exc}); the pool was restarted") \
+                from exc
+        except Exception as exc:
+            self.failed += 1
+            raise SolveFailed(f"{type(exc).__name__}: {exc}") from exc
+        finally:
+            self.in_flight -= 1
+        self.served += 1
+        return answer
+
+    def _rebuild(self, broken: Executor) -> None:
+        with self._lock:
+            if self._executor is broken:
+                broken.shutdown(wait=False, cancel_futures=True)
+                self._executor = self._new_executor()
+
+    def stats(self) -> dict[str, Any]:
+        """Counters for ``/healthz``."""
+        return {"pool": self.kind, "workers": self.workers, "capacity": self.capacity,
+                "in_flight": self.in_flight, "served": self.served, "failed": self.failed,
+                "refused": self.refused}
+
+    def close(self) -> None:
+        """Stop the workers: queued solves are cancelled, running ones (bounded by
+        their time limit) finish, then every worker exits."""
+        self._executor.shutdown(wait=True, cancel_futures=True)

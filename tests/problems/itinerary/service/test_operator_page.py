@@ -1,0 +1,127 @@
+"""The operator page in a real headless browser (Debian's chromium through selenium).
+
+A real uvicorn server on a free loopback port serves the page; the browser loads it,
+sets start, destination and one mandatory node by clicking their circles on the SVG,
+presses Solve, and must draw the itinerary the API answers for the same mission.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import socket
+import tempfile
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("fastapi", reason="the serve extra is not installed: pip install "
+                                      "'maneuver[serve]'")
+pytest.importorskip("uvicorn", reason="the serve extra is not installed: pip install "
+                                      "'maneuver[serve]'")
+pytest.importorskip("selenium", reason="selenium not installed: pip install selenium")
+
+import httpx
+import uvicorn
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service as ChromeService
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.by import By
+from selenium.webdriver.support.ui import WebDriverWait
+
+from maneuver.problems.itinerary.service.app import create_app
+from maneuver.problems.itinerary.service.settings import Settings
+
+WAIT_SECONDS = 20
+
+
+def _browser_paths() -> tuple[str, str]:
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    if chromium is None:
+        pytest.skip("chromium not installed: apt-get install chromium chromium-driver")
+    if driver is None:
+        pytest.skip("chromedriver not installed: apt-get install chromium-driver")
+    return chromium, driver
+
+
+@pytest.fixture(scope="module")
+def server(graph_file: Path) -> Iterator[str]:
+    """uvicorn in a thread on a free port; the base URL."""
+    app = create_app(Settings(graphs=(graph_file,), pool="thread", workers=1))
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    config = uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning",
+                            lifespan="on")
+    instance = uvicorn.Server(config)
+    thread = threading.Thread(target=instance.run, daemon=True)
+    thread.start()
+    waited = 0.0
+    while not instance.started and waited < WAIT_SECONDS:
+        time.sleep(0.05)
+        waited += 0.05
+    assert instance.started, "uvicorn did not start"
+    yield f"http://127.0.0.1:{port}"
+    instance.should_exit = True
+    thread.join(WAIT_SECONDS)
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[webdriver.Chrome]:
+    chromium, driver = _browser_paths()
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    profile = tempfile.TemporaryDirectory(prefix="maneuver-chromium-")
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync", "--no-first-run", "--window-size=1200,900",
+                 f"--user-data-dir={profile.name}"):
+        options.add_argument(flag)
+    chrome = webdriver.Chrome(service=ChromeService(executable_path=driver), options=options)
+    chrome.set_page_load_timeout(WAIT_SECONDS)
+    try:
+        yield chrome
+    finally:
+        chrome.quit()
+        profile.cleanup()
+
+
+def _click_node(chrome: webdriver.Chrome, node: int) -> None:
+    circle = chrome.find_element(By.CSS_SELECTOR, f'circle.node[data-id="{node}"]')
+    ActionChains(chrome).move_to_element(circle).click().perform()
+
+
+def test_a_mission_set_by_clicks_is_solved_and_drawn(server: str,
+                                                     browser: webdriver.Chrome) -> None:
+    start, dest, mandatory = 0, 1, 5
+    expected = httpx.post(f"{server}/v1/itinerary",
+                          json={"start": start, "dest": dest, "mandatory": [mandatory]},
+                          timeout=WAIT_SECONDS).json()
+    browser.get(server + "/")
+    WebDriverWait(browser, WAIT_SECONDS).until(
+        lambda b: b.find_element(By.TAG_NAME, "body").get_attribute("data-ready") == "true")
+    circles = browser.find_elements(By.CSS_SELECTOR, "circle.node")
+    assert len(circles) == 40
+    # the order of clicks sets start, then destination, then mandatory nodes
+    for node in (start, dest, mandatory):
+        _click_node(browser, node)
+    assert browser.find_element(By.ID, "start_id").text == str(start)
+    assert browser.find_element(By.ID, "dest_id").text == str(dest)
+    assert browser.find_element(By.ID, "mandatory_ids").text == str(mandatory)
+    marked = browser.find_element(By.CSS_SELECTOR, f'circle.node[data-id="{mandatory}"]')
+    assert "mandatory" in marked.get_attribute("class")
+    browser.find_element(By.ID, "solve").click()
+    line = WebDriverWait(browser, WAIT_SECONDS).until(
+        lambda b: b.find_element(By.ID, "itinerary")
+        if b.find_element(By.ID, "itinerary").get_attribute("data-path") else False)
+    assert json.loads(line.get_attribute("data-path")) == expected["solution"]["path"]
+    points = line.get_attribute("points").split()
+    assert len(points) == len(expected["solution"]["path"])
+    assert browser.find_element(By.ID, "status").text == "optimal"
+    assert float(browser.find_element(By.ID, "cost").text) == pytest.approx(
+        expected["objective"])
+    assert browser.find_element(By.ID, "time").text.endswith("ms")
