@@ -30,12 +30,6 @@ STORM = Weather(8, 7, 8)
 MAX_STEPS = 9
 
 
-def _stack(host, solver: str, **options) -> Stack:
-    lines = ['problem = "multicriteria"', "[solver]", f'name = "{solver}"']
-    lines += [f"{key} = {json.dumps(value)}" for key, value in options.items()]
-    return Stack(parse_stack_text("\n".join(lines) + "\n", "test stack"), host)
-
-
 def _mission(seed: int, nodes: int = 8) -> MulticriteriaMission:
     terrain = generate_terrain(nodes, seed, side=2000)
     ids = terrain.graph.node_ids
@@ -102,9 +96,9 @@ def _check_walk(instance, solution):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 3, 5])  # seed 0: a front of 5 points
-def test_the_front_matches_brute_force_and_has_no_dominated_point(mc_host, seed):
+def test_the_front_matches_brute_force_and_has_no_dominated_point(mc_host, mc_stack, seed):
     instance = _mission(seed)
-    result = _stack(mc_host, "pareto", probabilities="simulator").solve(
+    result = mc_stack("pareto", probabilities="simulator").solve(
         instance, Budget(time_limit=60))
     assert result.status == "optimal"
     walks = _brute_force(instance, MAX_STEPS)
@@ -126,14 +120,14 @@ def test_the_front_matches_brute_force_and_has_no_dominated_point(mc_host, seed)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 3, 5])  # seed 0: a front of 5 points
-def test_pco_is_shortest_and_pcmco_is_pareto_optimal_on_the_front(mc_host, seed):
+def test_pco_is_shortest_and_pcmco_is_pareto_optimal_on_the_front(mc_host, mc_stack, seed):
     instance = _mission(seed)
     walks = _brute_force(instance, MAX_STEPS)
     shortest = min(d for d, _, _ in walks)
-    pco = _stack(mc_host, "pco").solve(instance, Budget(time_limit=60))
+    pco = mc_stack("pco").solve(instance, Budget(time_limit=60))
     assert pco.status == "optimal" and pco.objective == pytest.approx(shortest)
     _check_walk(instance, pco.solution)
-    pcmco = _stack(mc_host, "pcmco", probabilities="simulator").solve(
+    pcmco = mc_stack("pcmco", probabilities="simulator").solve(
         instance, Budget(time_limit=60))
     assert pcmco.status == "optimal"
     _check_walk(instance, pcmco.solution)
@@ -141,7 +135,7 @@ def test_pco_is_shortest_and_pcmco_is_pareto_optimal_on_the_front(mc_host, seed)
     assert not _dominated(point, walks)
     assert point[0] == pytest.approx(shortest)
     assert point[1] <= pco.objectives["expected_interventions"] + 1e-9
-    front = _stack(mc_host, "pareto", probabilities="simulator", choose="distance").solve(
+    front = mc_stack("pareto", probabilities="simulator", choose="distance").solve(
         instance, Budget(time_limit=60))
     first = front.pareto[0].objectives
     assert point == pytest.approx((first["distance"], first["expected_interventions"]))
@@ -149,11 +143,11 @@ def test_pco_is_shortest_and_pcmco_is_pareto_optimal_on_the_front(mc_host, seed)
 
 
 @pytest.mark.parametrize("seed", [0, 3])
-def test_pcmco_with_a_distance_slack_is_pareto_optimal_within_the_slack(mc_host, seed):
+def test_pcmco_with_a_distance_slack_is_pareto_optimal_within_the_slack(mc_host, mc_stack, seed):
     instance = _mission(seed)
     walks = _brute_force(instance, MAX_STEPS)
     shortest = min(d for d, _, _ in walks)
-    result = _stack(mc_host, "pcmco", probabilities="simulator", distance_slack=0.5).solve(
+    result = mc_stack("pcmco", probabilities="simulator", distance_slack=0.5).solve(
         instance, Budget(time_limit=60))
     _check_walk(instance, result.solution)
     point = (result.objectives["distance"], result.objectives["expected_interventions"])
@@ -163,29 +157,29 @@ def test_pcmco_with_a_distance_slack_is_pareto_optimal_within_the_slack(mc_host,
     assert point[1] == pytest.approx(min(within))
 
 
-def test_weighted_sum_and_enumeration_find_points_of_the_front(mc_host):
+def test_weighted_sum_and_enumeration_find_points_of_the_front(mc_host, mc_stack):
     instance = _mission(0)
-    front = _stack(mc_host, "pareto", probabilities="simulator").solve(
+    front = mc_stack("pareto", probabilities="simulator").solve(
         instance, Budget(time_limit=60))
     vectors = [(p.objectives["distance"], p.objectives["expected_interventions"])
                for p in front.pareto]
-    weighted = _stack(mc_host, "pareto", probabilities="simulator", method="weighted_sum",
+    weighted = mc_stack("pareto", probabilities="simulator", method="weighted_sum",
                       weights=9).solve(instance, Budget(time_limit=60))
     for point in weighted.pareto:
         vector = (point.objectives["distance"], point.objectives["expected_interventions"])
         assert any(np.allclose(vector, v, rtol=1e-9, atol=1e-7) for v in vectors), vector
-    enumerated = _stack(mc_host, "pareto", probabilities="simulator", method="enumerate",
+    enumerated = mc_stack("pareto", probabilities="simulator", method="enumerate",
                         max_steps=MAX_STEPS).solve(instance, Budget(time_limit=60))
     assert enumerated.status == "feasible"  # bounded: it proves nothing beyond max_steps
     assert np.allclose([(p.objectives["distance"], p.objectives["expected_interventions"])
                         for p in enumerated.pareto], vectors, rtol=1e-9, atol=1e-7)
 
 
-def test_the_front_on_a_larger_terrain_is_non_dominated_and_knee_is_on_it(mc_host):
+def test_the_front_on_a_larger_terrain_is_non_dominated_and_knee_is_on_it(mc_host, mc_stack):
     terrain = generate_terrain(25, 4, side=3000)
     ids = terrain.graph.node_ids
     instance = MulticriteriaMission.create(terrain, STORM, ids[0], ids[7], [ids[12], ids[20]])
-    result = _stack(mc_host, "pareto", probabilities="simulator").solve(
+    result = mc_stack("pareto", probabilities="simulator").solve(
         instance, Budget(time_limit=120))
     points = [(p.objectives["distance"], p.objectives["expected_interventions"])
               for p in result.pareto]
@@ -232,11 +226,11 @@ def test_a_terrain_file_lacking_slopes_is_refused(tmp_path):
         read_multicriteria_mission(tmp_path / "m.json")
 
 
-def test_a_stack_that_needs_the_model_and_names_none_is_refused(mc_host):
+def test_a_stack_that_needs_the_model_and_names_none_is_refused(mc_host, mc_stack):
     for solver in ("pcmco", "pareto"):
         with pytest.raises(ConfigError, match="maneuver train feasibility"):
-            _stack(mc_host, solver)
-    _stack(mc_host, "pcmco", probabilities="simulator")  # the documented alternative
+            mc_stack(solver)
+    mc_stack("pcmco", probabilities="simulator")  # the documented alternative
 
 
 def test_a_missing_checkpoint_says_how_to_train_one(mc_host, tmp_path, monkeypatch):
@@ -328,12 +322,12 @@ def test_a_bad_mission_file_is_one_line_and_exit_2(run_cli, tmp_path, capsys):
     assert "weather.wind" in err and len(err.splitlines()) == 1
 
 
-def test_an_unreachable_destination_is_infeasible_for_every_solver(mc_host):
+def test_an_unreachable_destination_is_infeasible_for_every_solver(mc_host, mc_stack):
     terrain = {"directed": False, "nodes": [{"id": i} for i in range(4)],
                "edges": [{"source": 0, "target": 1, "weight": 5.0, "max_slope": 3},
                          {"source": 2, "target": 3, "weight": 5.0, "max_slope": 3}]}
     instance = mission_from_dict({**GOOD, "terrain": terrain, "dest": 3, "mandatory": []})
     for solver in ("pco", "pcmco", "pareto"):
         options = {} if solver == "pco" else {"probabilities": "simulator"}
-        result = _stack(mc_host, solver, **options).solve(instance, Budget(time_limit=10))
+        result = mc_stack(solver, **options).solve(instance, Budget(time_limit=10))
         assert result.status == "infeasible" and result.objectives is None

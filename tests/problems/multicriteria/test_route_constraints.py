@@ -6,29 +6,20 @@ applies the constraints itself."""
 from __future__ import annotations
 
 import itertools
-import json
 
 import numpy as np
 import pytest
 
 from maneuver.budget import Budget
-from maneuver.config import parse_stack_text
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.constraints import RouteConstraints
 from maneuver.problems.multicriteria.mission import MulticriteriaMission, mission_from_dict
 from maneuver.problems.multicriteria.simulator import crossing_probability
 from maneuver.problems.multicriteria.terrain import generate_terrain
 from maneuver.problems.multicriteria.weather import Weather
-from maneuver.stack import Stack
 
 STORM = Weather(8, 7, 8)
 MAX_STEPS = 9
-
-
-def _stack(host, solver: str, **options) -> Stack:
-    lines = ['problem = "multicriteria"', "[solver]", f'name = "{solver}"']
-    lines += [f"{key} = {json.dumps(value)}" for key, value in options.items()]
-    return Stack(parse_stack_text("\n".join(lines) + "\n", "test stack"), host)
 
 
 def _constrained(seed: int, limit: int | None) -> MulticriteriaMission:
@@ -115,10 +106,10 @@ def _obeys(instance, path) -> bool:
 
 
 @pytest.mark.parametrize(("seed", "limit"), [(0, None), (1, 1), (3, 2), (5, 1)])
-def test_front_under_constraints_matches_brute_force(mc_host, seed, limit):
+def test_front_under_constraints_matches_brute_force(mc_host, mc_stack, seed, limit):
     instance = _constrained(seed, limit)
     walks = _walks(instance)
-    result = _stack(mc_host, "pareto", probabilities="simulator").solve(
+    result = mc_stack("pareto", probabilities="simulator").solve(
         instance, Budget(time_limit=60))
     assert result.status == "optimal"
     points = []
@@ -129,7 +120,7 @@ def test_front_under_constraints_matches_brute_force(mc_host, seed, limit):
         points.append((point.objectives["distance"],
                        point.objectives["expected_interventions"]))
     assert np.allclose(points, _front(walks), rtol=1e-9, atol=1e-7)
-    enumerated = _stack(mc_host, "pareto", probabilities="simulator", method="enumerate",
+    enumerated = mc_stack("pareto", probabilities="simulator", method="enumerate",
                         max_steps=MAX_STEPS).solve(instance, Budget(time_limit=60))
     assert np.allclose([(p.objectives["distance"], p.objectives["expected_interventions"])
                         for p in enumerated.pareto], _front(walks), rtol=1e-9, atol=1e-7)
@@ -138,14 +129,14 @@ def test_front_under_constraints_matches_brute_force(mc_host, seed, limit):
 
 
 @pytest.mark.parametrize("seed", [1, 3])
-def test_pco_and_pcmco_obey_the_constraints(mc_host, seed):
+def test_pco_and_pcmco_obey_the_constraints(mc_host, mc_stack, seed):
     instance = _constrained(seed, 2)
     walks = _walks(instance)
     shortest = min(d for d, _, _ in walks)
-    pco = _stack(mc_host, "pco").solve(instance, Budget(time_limit=60))
+    pco = mc_stack("pco").solve(instance, Budget(time_limit=60))
     assert pco.status == "optimal" and pco.objective == pytest.approx(shortest)
     assert _obeys(instance, pco.solution["path"])
-    pcmco = _stack(mc_host, "pcmco", probabilities="simulator", probing=True).solve(
+    pcmco = mc_stack("pcmco", probabilities="simulator", probing=True).solve(
         instance, Budget(time_limit=60))
     assert _obeys(instance, pcmco.solution["path"])
     at_shortest = [q for d, q, _ in walks if d <= shortest * (1 + 1e-9) + 1e-7]
@@ -153,7 +144,7 @@ def test_pco_and_pcmco_obey_the_constraints(mc_host, seed):
     assert pcmco.objectives["expected_interventions"] == pytest.approx(min(at_shortest))
 
 
-def test_an_exclusion_that_cuts_the_destination_off_is_infeasible(mc_host):
+def test_an_exclusion_that_cuts_the_destination_off_is_infeasible(mc_host, mc_stack):
     terrain = generate_terrain(12, 0, side=2000)
     graph = terrain.graph
     ids = graph.node_ids
@@ -166,7 +157,7 @@ def test_an_exclusion_that_cuts_the_destination_off_is_infeasible(mc_host):
                                            constraints=RouteConstraints(excluded_nodes=around))
     assert not _walks(instance)  # the independent verdict
     for solver in ("pco", "pareto"):
-        result = _stack(mc_host, solver, **({"probabilities": "simulator"}
+        result = mc_stack(solver, **({"probabilities": "simulator"}
                                             if solver == "pareto" else {})).solve(
             instance, Budget(time_limit=30))
         assert result.status == "infeasible", solver

@@ -187,14 +187,9 @@ def test_two_parallel_edges_keep_the_cheaper(tmp_path):
                                         "length"]),
     (edge(None, "2.0"), None, ["no 'weight' attribute", "travel_time"]),
 ])
-def test_bad_osmnx_values_name_file_field_and_value(tmp_path, edges, weight, fragments):
-    path = osmnx_file(tmp_path, edges)
-    with pytest.raises(InputError) as info:
-        read_map(path, weight=weight)
-    message = str(info.value)
-    assert str(path) in message and "\n" not in message
-    for fragment in fragments:
-        assert fragment in message
+def test_bad_osmnx_values_name_file_field_and_value(tmp_path, edges, weight, fragments,
+                                                     assert_refused):
+    assert_refused(osmnx_file(tmp_path, edges), weight, fragments)
 
 
 def test_a_foreign_graphml_without_weight_lists_numeric_attributes(tmp_path):

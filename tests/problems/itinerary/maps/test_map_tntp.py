@@ -118,14 +118,9 @@ def test_node_file_with_lon_lat_values_is_geographic(tmp_path):
     (GOOD, 5, None, ["field '<NUMBER OF LINKS>'", "holds 3 links", "(got 5)"]),
     (["1\t9\t100\t3\t1"], None, None, ["field '<NUMBER OF NODES>'", "node 9"]),
 ])
-def test_bad_tntp_names_file_field_and_value(tmp_path, rows, links, weight, fragments):
-    path = network(tmp_path, rows, links)
-    with pytest.raises(InputError) as info:
-        read_map(path, weight=weight)
-    message = str(info.value)
-    assert str(path) in message and "\n" not in message
-    for fragment in fragments:
-        assert fragment in message
+def test_bad_tntp_names_file_field_and_value(tmp_path, rows, links, weight, fragments,
+                                              assert_refused):
+    assert_refused(network(tmp_path, rows, links), weight, fragments)
 
 
 def test_node_file_missing_a_node_is_refused(tmp_path):
