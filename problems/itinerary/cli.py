@@ -100,7 +100,7 @@ def format_result(mission: Mission, result: Result) -> str:
         order = result.solution["order"]
         lines.append("mandatory order: " + (" -> ".join(str(v) for v in order) or "(none)"))
         lines.append("path:    " + " ".join(str(v) for v in result.solution["path"]))
-    for line in _snapped_lines(getattr(mission, "snapped", None)):
+    for line in _origin_lines(getattr(mission, "origin", None)):
         lines.append(line)
     stats = result.stats
     counters = ", ".join(f"{key} {value}" for key, value in stats.items()
@@ -110,23 +110,31 @@ def format_result(mission: Mission, result: Result) -> str:
     return "\n".join(lines)
 
 
-def _snapped_lines(snapped: dict[str, Any] | None) -> list[str]:
-    """``snapped: start [lon, lat] -> node 42 (12.3 m)`` for each point of the mission
-    given by coordinates."""
-    if not snapped:
+def _origin_lines(origin: dict[str, Any] | None) -> list[str]:
+    """``snapped: start [lon, lat] -> node 42 (12.3 m away)`` for each point of the
+    mission given by coordinates, and a ``map:`` line saying what the reader did."""
+    if not origin:
         return []
+    lines = []
+    snapped = origin.get("snapped") or {}
     entries = [(key, snapped[key]) for key in ("start", "dest") if key in snapped]
     entries += [(f"mandatory[{item.get('index')}]", item)
                 for item in snapped.get("mandatory", [])]
-    lines = []
     for label, item in entries:
         metres = item.get("distance_m")
         away = f"{metres:.1f} m" if metres is not None else f"{item.get('distance', 0):g}"
         point = ", ".join(f"{c:g}" for c in item["point"])
         lines.append(f"snapped: {label} [{point}] -> node {item['node']!r} ({away} away)")
-    if snapped.get("no_through_excluded"):
-        lines.append(f"note:    {snapped['no_through_excluded']} zone centroids excluded "
-                     "(no through traffic, TNTP <FIRST THRU NODE>)")
+    facts = origin.get("map") or {}
+    said = [f"cost {facts['weight']!r}"] if "weight" in facts else []
+    if facts.get("parallel_edges_dropped"):
+        said.append(f"{facts['parallel_edges_dropped']} parallel edges dropped (the "
+                    "cheapest kept)")
+    if facts.get("no_through_excluded"):
+        said.append(f"{facts['no_through_excluded']} zone centroids excluded (no through "
+                    "traffic)")
+    if said:
+        lines.append("map:     " + ", ".join(said))
     return lines
 
 

@@ -5,8 +5,9 @@ nodes (thesis §1.1: the online phase on the operator's own map).
 :func:`~maneuver.problems.itinerary.maps.read_map` (OSMnx GraphML, OSM XML, TNTP,
 maneuver's own files); the instance may give ``start``, ``dest`` and mandatory
 entries as ``[x, y]`` points (``[lon, lat]`` on a geographic map), snapped to the
-nearest node, the report kept on the mission (``Mission.snapped``) and copied into
-the result's ``stats["snapped"]``; the zone centroids of a TNTP network (paths may
+nearest node; what the reader did (the cost attribute, parallel edges dropped) and
+the snapping report are kept on the mission (``Mission.origin``) and copied into the
+result's ``stats["map"]`` and ``stats["snapped"]``; the zone centroids of a TNTP network (paths may
 not pass through them unless they end there) become excluded nodes, less the
 mission's own terminals.
 """
@@ -22,6 +23,10 @@ from maneuver.problems.itinerary.json_files import read_json_file
 from maneuver.problems.itinerary.maps import MapGraph, Snapper, read_map, resolve_points
 from maneuver.problems.itinerary.model import Mission
 
+#: What the answer repeats of the map reader's stats (``MapGraph.stats``).
+MAP_FACTS = ("format", "weight", "weight_default", "parallel_edges_dropped",
+             "self_loops_dropped", "opposite_arcs_merged")
+
 
 def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
                    snapper: Snapper | None = None) -> Mission:
@@ -36,17 +41,19 @@ def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
     given = mission.constraints
     through = tuple(v for v in mapped.no_through
                     if v not in terminals and v not in given.excluded_nodes)
-    if not through and not report:
-        return mission
-    notes: dict[str, Any] = dict(report)
+    facts = {key: mapped.stats[key] for key in MAP_FACTS if key in mapped.stats}
+    if through:
+        facts["no_through_excluded"] = len(through)
+    origin: dict[str, Any] = {"map": facts}
+    if report:
+        origin["snapped"] = report
     constraints = given
     if through:
-        notes["no_through_excluded"] = len(through)
         constraints = RouteConstraints((*given.excluded_nodes, *through), given.excluded_edges,
                                        given.max_crossings, given.edge_max_crossings)
     return Mission.create(graph, mission.start, mission.dest, mission.mandatory,
                           source=source, name=mission.name, constraints=constraints,
-                          snapped=notes)
+                          origin=origin)
 
 
 def read_map_mission(graph_path: Path, instance_path: Path,

@@ -413,8 +413,9 @@ class Mission:
     how often an edge is crossed (:mod:`maneuver.problems.itinerary.constraints`).
     ``graph`` stays the graph as given; the walk may only use :attr:`routing_graph`
     (the same nodes, without the excluded edges), on which every shortest path and
-    every solver runs.  ``snapped``: how the points of a mission given by coordinates
-    were snapped to nodes (reported in the result's ``stats["snapped"]``).
+    every solver runs.  ``origin``: where a mission read from a map came from
+    (``{"map": what the reader did, "snapped": the points given as coordinates and the
+    nodes they became}``), copied into the result's ``stats``.
     """
 
     graph: Graph
@@ -423,7 +424,7 @@ class Mission:
     mandatory: tuple[NodeId, ...] = ()
     name: str | None = field(default=None, compare=False)
     constraints: RouteConstraints = NO_CONSTRAINTS
-    snapped: dict[str, Any] | None = field(default=None, compare=False)
+    origin: dict[str, Any] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         start, dest, mandatory = _validate(self.graph, self.start, self.dest, self.mandatory,
@@ -438,12 +439,12 @@ class Mission:
     def create(cls, graph: Graph, start: Any, dest: Any, mandatory: Iterable[Any] = (),
                source: str | None = None, name: str | None = None,
                constraints: RouteConstraints = NO_CONSTRAINTS,
-               snapped: dict[str, Any] | None = None) -> Mission:
+               origin: dict[str, Any] | None = None) -> Mission:
         """Validate and build; errors carry ``source`` (a file name) and the field."""
         start, dest, mandatory = _validate(graph, start, dest, mandatory, source)
         constraints = validate_constraints(graph, constraints, (start, dest, *mandatory),
                                            source)
-        return cls(graph, start, dest, mandatory, name, constraints, snapped)
+        return cls(graph, start, dest, mandatory, name, constraints, origin)
 
     @cached_property
     def routing(self) -> RoutingView:

@@ -44,8 +44,8 @@ class ItinerarySolver:
         if not isinstance(mission, Mission):
             raise TypeError(f"itinerary solvers take a Mission, not {type(mission).__name__}")
         result = self._solve(mission, context)
-        if mission.snapped:  # the points given as coordinates, and the nodes they became
-            result.stats["snapped"] = mission.snapped
+        if mission.origin:  # the map's facts, the points snapped to nodes
+            result.stats.update(mission.origin)
         return result
 
     def _solve(self, mission: Mission, context: SolveContextLike) -> Result:

@@ -81,11 +81,14 @@ def test_west_oakland_with_a_lon_lat_point(tmp_path):
     instance.write_text(json.dumps({"start": 1556168716, "dest": 53027357,
                                     "mandatory": [[-122.2822, 37.8145], 53055515]}))
     mission = read_map_mission(MAPS / "west-oakland.graphml", instance, weight="length")
-    assert mission.snapped["mandatory"][0]["node"] == 429454715
-    assert 800 < mission.snapped["mandatory"][0]["distance_m"] < 860
+    snapped = mission.origin["snapped"]
+    assert snapped["mandatory"][0]["node"] == 429454715
+    assert 800 < snapped["mandatory"][0]["distance_m"] < 860
+    assert mission.origin["map"]["parallel_edges_dropped"] == 7
     result = load_stack("itinerary/dp").solve(mission)
     assert str(result.status) == "optimal"
-    assert result.stats["snapped"] == mission.snapped
+    assert result.stats["snapped"] == snapped
+    assert result.stats["map"]["weight"] == "length"
 
 
 @pytest.mark.skipif(not (MAPS / "Anaheim_net.tntp").is_file(),
