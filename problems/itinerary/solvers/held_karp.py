@@ -7,7 +7,11 @@ set ``S`` and stand on ``j ∈ S``::
 
     dp[S, j] = min_{i ∈ S \\ {j}} dp[S \\ {j}, i] + C[i, j]
 
-Subsets are processed by popcount layers, each layer in one numpy pass per ``j``.
+Subsets are processed by popcount layers, each layer in one numpy pass per ``j``; up
+to :data:`ONE_PASS_LAYERS_UP_TO` mandatory nodes in one pass per layer instead, over
+every ``(S, j)`` pair of the layer at once, from index plans computed once per ``k``
+(the online phase solves many small missions: at ``k = 12`` the per-``j`` passes cost
+more in numpy calls than in arithmetic).  Both do the same float operations.
 Columns of ``dp`` are stored in layer order, so a layer reads only the previous
 layer's block (a much smaller working set than the whole table).  The order is
 rebuilt by recomputing the argmin along the optimal path only (``k`` steps of
@@ -17,6 +21,7 @@ parent table would hold, without its memory.
 
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -31,9 +36,28 @@ __all__ = ["DEFAULT_MAX_STATES", "held_karp"]
 #: About 2 GiB: 8 bytes per ``(S, j)`` entry plus 16 bytes of index per subset.
 DEFAULT_MAX_STATES = (2 << 30) // 10
 
+#: Up to this many mandatory nodes a layer is one numpy pass (its ``k x pairs`` scratch
+#: stays under 16 MB at 16); above, one pass per ``j`` keeps the scratch small.
+ONE_PASS_LAYERS_UP_TO = 16
+
 
 def _subsets_by_popcount(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Subsets sorted by size, each size's block boundaries, and each subset's position."""
+    """Subsets sorted by size, each size's block boundaries, and each subset's position
+    (kept for the small ``k`` of the one-pass layers, computed afresh above)."""
+    if k <= ONE_PASS_LAYERS_UP_TO:
+        return _cached_subsets(k)
+    return _compute_subsets(k)
+
+
+@functools.lru_cache(maxsize=ONE_PASS_LAYERS_UP_TO)
+def _cached_subsets(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    arrays = _compute_subsets(k)
+    for array in arrays:
+        array.setflags(write=False)
+    return arrays
+
+
+def _compute_subsets(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     masks = np.arange(1 << k, dtype=np.int64)
     sizes = np.zeros(1 << k, dtype=np.int8)
     for bit in range(k):
@@ -43,6 +67,28 @@ def _subsets_by_popcount(k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     position = np.empty_like(layered)
     position[layered] = np.arange(layered.size)
     return layered, boundaries, position
+
+
+@functools.lru_cache(maxsize=ONE_PASS_LAYERS_UP_TO)
+def _layer_plans(k: int) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]:
+    """Per layer size ``2..k``: for every pair (subset ``S`` of the size, ``j`` in ``S``)
+    the column of ``S \\ {j}``, ``j``, and the column of ``S`` (read-only arrays)."""
+    layered, boundaries, position = _subsets_by_popcount(k)
+    plans = []
+    for size in range(2, k + 1):
+        start = boundaries[size]
+        layer = layered[start:boundaries[size + 1]]
+        previous, owners, targets = [], [], []
+        for j in range(k):
+            holds_j = ((layer >> j) & 1).astype(bool)
+            previous.append(position[layer[holds_j] ^ (1 << j)])
+            owners.append(np.full(int(holds_j.sum()), j, dtype=np.int64))
+            targets.append(start + np.flatnonzero(holds_j))
+        plan = tuple(np.concatenate(part) for part in (previous, owners, targets))
+        for array in plan:
+            array.setflags(write=False)
+        plans.append(plan)
+    return tuple(plans)
 
 
 def _fallback(costs: np.ndarray, deadline: Deadline, reason: str,
@@ -126,6 +172,16 @@ def _held_karp(costs: np.ndarray, deadline: Deadline, k: int) -> OrderSolution:
     for j in range(k):
         dp[j, position[1 << j]] = costs[0, j + 1]
     states = k
+    if k <= ONE_PASS_LAYERS_UP_TO:
+        for previous, owners, targets in _layer_plans(k):
+            if deadline.expired():
+                return _fallback(costs, deadline, "time", states,
+                                 "the time limit ran out during the DP")
+            candidates = dp[:, previous]
+            candidates += arcs[:, owners]
+            dp[owners, targets] = candidates.min(axis=0)
+            states += previous.size
+        return _optimal_order(costs, dp, arcs, position, k, states)
     for size in range(2, k + 1):
         start = boundaries[size]
         layer = layered[start:boundaries[size + 1]]
@@ -139,7 +195,13 @@ def _held_karp(costs: np.ndarray, deadline: Deadline, k: int) -> OrderSolution:
             candidates += arcs[:, j, None]
             dp[j, start + np.flatnonzero(holds_j)] = candidates.min(axis=0)
             states += previous.size
+    return _optimal_order(costs, dp, arcs, position, k, states)
 
+
+def _optimal_order(costs: np.ndarray, dp: np.ndarray, arcs: np.ndarray,
+                   position: np.ndarray, k: int, states: int) -> OrderSolution:
+    """The order of the full table's optimum, rebuilt backwards along its argmins."""
+    dest = k + 1
     full = (1 << k) - 1
     closing = dp[:, position[full]] + costs[1:dest, dest]
     last = int(np.argmin(closing))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 from itertools import product
 
@@ -242,3 +243,26 @@ def test_local_search_respects_an_expired_deadline() -> None:
     costs = random_terminal_costs(np.random.default_rng(1), 30, "asymmetric")
     solution = nearest_neighbour_two_opt(costs, Budget(time_limit=1e-9).start())
     assert_consistent(costs, solution)
+
+
+@pytest.mark.parametrize("k", [2, 3, 6, 9, 12])
+def test_held_karp_one_pass_layers_equal_the_per_node_passes(k, monkeypatch):
+    """The two layer schedules do the same float operations: same order, same cost,
+    also with unreachable entries (directed graphs); both equal brute force."""
+    from maneuver.problems.itinerary.solvers import held_karp as module
+
+    rng = np.random.default_rng(k)
+    for trial in range(4):
+        costs = rng.integers(1, 60, size=(k + 2, k + 2)).astype(float)
+        if trial % 2:
+            costs[rng.random(costs.shape) < 0.15] = np.inf
+            costs[0, 1:] = np.minimum(costs[0, 1:], 500.0)  # keep some walk finite
+        one_pass = module.held_karp(costs, Budget().start())
+        monkeypatch.setattr(module, "ONE_PASS_LAYERS_UP_TO", 0)
+        per_node = module.held_karp(costs, Budget().start())
+        monkeypatch.undo()
+        assert one_pass.order == per_node.order and one_pass.cost == per_node.cost
+        if k <= 9:
+            best = min(order_cost(costs, order)
+                       for order in itertools.permutations(range(1, k + 1)))
+            assert one_pass.cost == best
