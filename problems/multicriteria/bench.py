@@ -1,10 +1,12 @@
 """``maneuver bench multicriteria``: PCO vs MLP + PCMCO, thesis Tables 5.1-5.2 layout
-(§5.2.4; issue 12 part 5).
+(§5.2.4).
 
 A terrain (``--nodes``/``--seed`` through :func:`~.terrain.generate_terrain`, or
-``--graph FILE``); Algorithm 1 missions on it (``--mandatory`` nodes each, longest
-pairs first), ``--per-class`` of them per weather class of :mod:`.weather` (thesis:
-50), each under a weather drawn uniformly within its class (seed ``--seed + mission``).
+``--graph FILE``); ``--instances`` Algorithm 1 missions on it (thesis: 200;
+``--mandatory`` nodes each, longest pairs first), of which ``--per-class`` are drawn
+at random for each weather class of :mod:`.weather` (thesis: 50, "for each weather
+type, we randomly select 50 instances"), each under a weather drawn uniformly within
+its class.
 Every mission is solved through ``Stack.solve`` by
 
 - ``pco``: the stack ``multicriteria/pco`` (distance only);
@@ -15,7 +17,7 @@ Every mission is solved through ``Stack.solve`` by
   thesis' Table 5.1 shows MLP + PCMCO 10-30% longer, hence a slack of that order.
 
 Each returned walk is then driven in the simulator (:func:`~.simulator.drive`, seed
-``--seed + mission``, the same draws for both methods) and its failed edges counted:
+``--seed`` + its rank, the same draws for both methods) and its failed edges counted:
 the interventions.  Rows go to ``multicriteria.csv`` as jobs finish (``--resume`` keeps
 them); :mod:`.bench_report` prints Table 5.1 and 5.2 with the thesis' figures beside and
 plots the summary and the Pareto fronts of the first ``--fronts`` missions (stack
@@ -69,8 +71,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--nodes", type=int, default=60, help="generated terrain: nodes")
     parser.add_argument("--seed", type=int, default=0,
                         help="seeds the terrain, the missions, weathers and drives")
+    parser.add_argument("--instances", type=int, default=200,
+                        help="Algorithm 1 missions generated, the pool each class draws "
+                             "from (thesis: 200)")
     parser.add_argument("--per-class", type=int, default=50,
-                        help="missions per weather class (thesis: 50)")
+                        help="missions drawn at random from the pool per weather class "
+                             "(thesis: 50)")
     parser.add_argument("--mandatory", type=int, default=3,
                         help="mandatory nodes per Algorithm 1 mission")
     parser.add_argument("--model", type=Path, default=None, metavar="CHECKPOINT",
@@ -102,6 +108,11 @@ class Plan:
 def check_arguments(args: argparse.Namespace) -> Plan:
     """Refuse a bad option before any work (one-line :class:`ConfigError`)."""
     check_positive(args.per_class, "--per-class", integer=True)
+    check_positive(args.instances, "--instances", integer=True)
+    if args.per_class > args.instances:
+        raise ConfigError(f"a class draws its missions from the {args.instances} "
+                          "generated ones (--instances)", field="--per-class",
+                          value=args.per_class)
     check_positive(args.mandatory, "--mandatory", integer=True)
     check_positive(args.train_batches, "--train-batches", integer=True)
     check_positive(args.time_limit, "--time-limit")
@@ -232,13 +243,15 @@ def _key(row: dict[str, Any]) -> tuple[str, str, int, str]:
 
 
 def missions_of(plan: Plan, args: argparse.Namespace) -> list[tuple[str, int, Any]]:
-    """``(class, number, MulticriteriaMission)``: Algorithm 1 missions (gamma 1, longest
-    pairs first, seed ``--seed``), dealt to the classes in turn, each with a weather
-    drawn in its class from the seed ``--seed + mission``."""
+    """``(class, number, MulticriteriaMission)``: ``--instances`` Algorithm 1 missions
+    (gamma 1, longest pairs first, seed ``--seed``), ``--per-class`` of them drawn at
+    random for each class (seed ``(--seed, class)``; a mission may serve two classes,
+    as in the thesis' draw), each under a weather drawn in its class from the seed
+    ``(--seed, class, number)``."""
     import numpy as np
 
     graph = plan.terrain.graph
-    wanted = args.per_class * len(CLASSES)
+    wanted = args.instances
     paths = shortest_paths(graph)
     base = generators.algorithm1_instances(graph, gamma=1, delta=args.mandatory,
                                            seed=args.seed, sp=paths, max_instances=wanted)
@@ -249,13 +262,17 @@ def missions_of(plan: Plan, args: argparse.Namespace) -> list[tuple[str, int, An
         base = more if len(more) > len(base) else base
     if len(base) < wanted:
         raise ConfigError(f"Algorithm 1 gives {len(base)} missions on this terrain, "
-                          f"{wanted} needed", field="--per-class", value=args.per_class)
+                          f"{wanted} needed", field="--instances", value=args.instances)
+    pool = base[:wanted]
     out = []
-    for index, mission in enumerate(base[:wanted]):
-        name = CLASSES[index % len(CLASSES)]
-        weather = sample_weather(name, np.random.default_rng(args.seed + index))
-        out.append((name, index // len(CLASSES),
-                    MulticriteriaMission(mission, plan.terrain, weather, plan.name)))
+    for class_index, name in enumerate(CLASSES):
+        picks = np.random.default_rng([args.seed, class_index]).choice(
+            len(pool), size=args.per_class, replace=False)
+        for number, pick in enumerate(picks.tolist()):
+            weather = sample_weather(name, np.random.default_rng(
+                [args.seed, class_index, number]))
+            out.append((name, number, MulticriteriaMission(pool[pick], plan.terrain,
+                                                           weather, plan.name)))
     return out
 
 
@@ -300,7 +317,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
     fronts = fronts_of(missions, texts["pareto"], args.fronts, args.time_limit)
     setting = report.Setting(plan.name, plan.terrain.graph.n, args.per_class,
                              args.mandatory, args.distance_slack, checkpoint.name,
-                             args.time_limit)
+                             args.time_limit, args.instances)
     lines = report.report_lines(ours, setting, fronts)
     text_path = args.out / "multicriteria.txt"
     text_path.write_text("\n".join(lines) + "\n")

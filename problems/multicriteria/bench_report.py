@@ -50,6 +50,7 @@ class Setting:
     slack: float
     model: str
     time_limit: float
+    instances: int | None = None
 
 
 def _number(value: Any) -> float | None:
@@ -104,7 +105,8 @@ def report_lines(rows: list[dict[str, Any]], setting: Setting,
                  fronts: list[dict[str, Any]]) -> list[str]:
     """Table 5.1 and 5.2 as text, the thesis' figures in brackets."""
     lines = [f"maneuver bench multicriteria: terrain {setting.terrain} ({setting.nodes} "
-             f"nodes), {setting.per_class} Algorithm 1 missions per class, "
+             f"nodes), {setting.per_class} Algorithm 1 missions per class"
+             + (f" drawn from {setting.instances}" if setting.instances else "") + ", "
              f"{setting.mandatory} mandatory nodes, MLP {setting.model}, PCMCO "
              f"distance_slack {setting.slack:g}, {setting.time_limit:g} s per solve",
              "", "Table 5.1 layout: distance (m) mean / med / std, interventions "

@@ -114,9 +114,32 @@ def test_the_statistics_on_known_pairs():
     assert chi_cell.startswith("chi2 = ") and "dof 2" in chi_cell
 
 
+def test_each_class_draws_its_missions_from_the_pool_as_the_thesis_did():
+    """Thesis §5.2.4: 200 Algorithm 1 instances, 50 drawn at random per weather type."""
+    import argparse
+
+    from maneuver.problems.multicriteria.bench import missions_of
+    from maneuver.problems.multicriteria.terrain import generate_terrain
+
+    args = argparse.Namespace(instances=12, per_class=5, mandatory=2, seed=3)
+    plan = argparse.Namespace(terrain=generate_terrain(16, 3), name="t")
+    drawn = missions_of(plan, args)
+    assert [name for name, _, _ in drawn] == [c for c in CLASSES for _ in range(5)]
+    per_class = {c: [m.mission for name, _, m in drawn if name == c] for c in CLASSES}
+    pool = {m.mission for _, _, m in drawn}
+    assert len(pool) <= 12
+    for name, missions in per_class.items():
+        assert len(set(missions)) == 5, name  # no mission twice in one class
+    assert len({tuple(map(id, m)) for m in per_class.values()}) == len(CLASSES)
+    again = missions_of(plan, args)
+    assert [(n, k, m.mission, m.weather) for n, k, m in again] == [
+        (n, k, m.mission, m.weather) for n, k, m in drawn]
+
+
 @pytest.mark.parametrize("flag,value", [("--per-class", "0"), ("--distance-slack", "-1"),
+                                        ("--instances", "0"),
                                         ("--nodes", "2"), ("--fronts", "-1"),
-                                        ("--model", "no-such.pt")])
+                                        ("--model", "no-such.pt"), ("--per-class", "300")])
 def test_a_bad_option_is_one_line_and_exit_2(run_cli, tmp_path, capsys, flag, value):
     code = run_cli(["bench", "multicriteria", "--out", str(tmp_path), flag, value])
     err = capsys.readouterr().err.strip()
