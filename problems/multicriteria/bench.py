@@ -278,10 +278,11 @@ def missions_of(plan: Plan, args: argparse.Namespace) -> list[tuple[str, int, An
 
 def fronts_of(missions: list[tuple[str, int, Any]], text: str, count: int,
               time_limit: float) -> list[dict[str, Any]]:
-    """The Pareto fronts (``multicriteria/pareto`` with the bench's model) of the first
-    ``count`` missions, in this process."""
+    """The Pareto fronts (``multicriteria/pareto`` with the bench's model) of ``count``
+    missions, the first of each class in turn, in this process."""
+    by_number = sorted(missions, key=lambda item: (item[1], CLASSES.index(item[0])))
     fronts = []
-    for name, number, mission in missions[:count]:
+    for name, number, mission in by_number[:count]:
         result = stack_from_text(text, "pareto").solve(mission, Budget(time_limit=time_limit))
         points = [(p.objectives["distance"], p.objectives["expected_interventions"])
                   for p in (result.pareto or [])]
