@@ -36,7 +36,12 @@ from maneuver.problems.itinerary.service.missions import (
     parse_mission,
 )
 from maneuver.problems.itinerary.service.page import operator_page
-from maneuver.problems.itinerary.service.pool import Overloaded, SolveFailed, SolvePool
+from maneuver.problems.itinerary.service.pool import (
+    Overloaded,
+    Overran,
+    SolveFailed,
+    SolvePool,
+)
 from maneuver.problems.itinerary.service.settings import Settings
 from maneuver.stack import Stack
 
@@ -103,6 +108,9 @@ class Service:
         except Overloaded as exc:
             raise RequestError(503, str(exc), None, self.pool.in_flight,
                                osrm_code="Overloaded") from None
+        except Overran as exc:
+            raise RequestError(504, str(exc), "time_limit", job.time_limit,
+                               osrm_code="InternalError") from None
         except SolveFailed as exc:
             raise RequestError(500, f"the solve failed: {exc}", None, None,
                                osrm_code="InternalError") from None

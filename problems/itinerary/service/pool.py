@@ -7,6 +7,14 @@ flight; one more is refused at once (:class:`Overloaded`, answered 503) instead 
 waiting without bound.  A solve that raises is a :class:`SolveFailed` (answered 500);
 a worker process that dies breaks a process pool, which is then rebuilt.
 
+Every stack honours its budget, but a solve that overran it anyway (a backend that
+ignores its time limit) must not hold a worker for ever: past ``time_limit +``
+:func:`overrun_grace` the request is answered :class:`Overran` (504) and, in a process
+pool, the workers are stopped and the pool rebuilt, freeing every slot (solves running
+beside it at that moment are answered 500, as for a worker that died).  A thread
+cannot be stopped: a thread pool only answers 504, the thread running on until the
+solve returns.
+
 Processes, not threads, by default: a solve is Python and numpy code that holds the
 GIL most of its time, so with threads the solves and the HTTP loop share one core;
 processes use every core (measured in docs/service.md).
@@ -35,12 +43,28 @@ class SolveFailed(Exception):
     """The solve raised (a bug in a component, a worker that died)."""
 
 
+class Overran(Exception):
+    """The solve ran past its time limit and the grace after it."""
+
+
+def overrun_grace(time_limit: float) -> float:
+    """Seconds a solve may run past its limit before it is stopped: half the limit,
+    at least 2 s (a solve returns its incumbent a little after its deadline)."""
+    return max(2.0, 0.5 * time_limit)
+
+
 def run_job(job: SolveJob) -> dict[str, Any]:
     """Run in a worker: the result and when the worker started and finished it
     (``time.monotonic``: one clock for every process of the machine)."""
     started = time.monotonic()
     result = worker.solve(job)
     return {"result": result, "started": started, "finished": time.monotonic()}
+
+
+def _ignore_outcome(future: asyncio.Future) -> None:
+    """Collect the outcome of a solve nobody waits for any more (its 504 was sent)."""
+    if not future.cancelled():
+        future.exception()
 
 
 class SolvePool:
@@ -90,8 +114,18 @@ class SolvePool:
         self.in_flight += 1
         loop = asyncio.get_running_loop()
         executor = self._executor
+        future = loop.run_in_executor(executor, run_job, job)
+        allowed = job.time_limit + overrun_grace(job.time_limit)
         try:
-            answer = await loop.run_in_executor(executor, run_job, job)
+            answer = await asyncio.wait_for(asyncio.shield(future), timeout=allowed)
+        except TimeoutError:
+            self.failed += 1
+            future.add_done_callback(_ignore_outcome)
+            if self.kind == "process":
+                self._stop_workers(executor)
+                self._rebuild(executor)
+            raise Overran(f"the solve ran {allowed:g} s, past its time limit of "
+                          f"{job.time_limit:g} s; its worker was stopped") from None
         except BrokenProcessPool as exc:
             self.failed += 1
             self._rebuild(executor)
@@ -104,6 +138,13 @@ class SolvePool:
             self.in_flight -= 1
         self.served += 1
         return answer
+
+    @staticmethod
+    def _stop_workers(executor: Executor) -> None:
+        """Terminate the processes of a process pool (the standard library offers no
+        public way to stop one running task)."""
+        for process in list(getattr(executor, "_processes", {}).values()):
+            process.terminate()
 
     def _rebuild(self, broken: Executor) -> None:
         with self._lock:

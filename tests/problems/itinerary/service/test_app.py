@@ -340,6 +340,31 @@ def test_a_dead_worker_process_is_a_500_and_the_pool_restarts(
         assert after.status_code == 200 and after.json()["status"] == "optimal"
 
 
+def test_a_solve_past_its_budget_is_a_504_and_frees_its_worker(
+        graph_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A solve that ignores its time limit (none of ours does: this one is made to) is
+    answered 504 after the grace, its worker process stopped and the pool rebuilt, so
+    the next mission is served by the only worker there is."""
+    real = worker.solve
+
+    def hangs_on_start_0(job: Any) -> dict[str, Any]:
+        if job.start == 0:
+            time.sleep(600)
+        return real(job)
+
+    monkeypatch.setattr(worker, "solve", hangs_on_start_0)  # forked workers inherit it
+    with _client(graph_file, pool="process", workers=1, max_queue=0) as test_client:
+        started = time.monotonic()
+        hung = test_client.post("/v1/itinerary", json={"start": 0, "dest": 1,
+                                                       "time_limit": 0.5})
+        assert hung.status_code == 504
+        assert hung.json()["field"] == "time_limit"
+        assert time.monotonic() - started < 60  # the grace (2 s), never the 600 s sleep
+        after = test_client.post("/v1/itinerary", json={"start": 2, "dest": 1})
+        assert after.status_code == 200 and after.json()["status"] == "optimal"
+        assert test_client.get("/healthz").json()["in_flight"] == 0
+
+
 HOSTILE = [None, True, False, 0, -1, 39, 40, 10**30, 1.5, float("inf"), "", "0", "x" * 500,
            [], [0], [0, 1], [1.0, 2.0], [True, 1], [[0, 1]], {}, {"a": 1}, [0] * 30,
            list(range(30)), [[1.0, 2.0]] * 3, 1e-300, "itinerary/default", "terrain"]
