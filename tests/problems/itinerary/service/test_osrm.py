@@ -103,3 +103,26 @@ def test_bad_and_too_many_coordinates(client: TestClient, graph_file: Path) -> N
     assert one["code"] == "InvalidQuery" and one["field"] == "coordinates"
     many = client.get(TRIP + _coordinates(graph_file, list(range(8)))).json()
     assert (many["code"], many["value"]) == ("TooBig", 8)
+
+
+def test_trip_above_ten_points_is_a_proven_optimum(graph_file: Path) -> None:
+    """OSRM's trip brute-forces up to 10 points and uses farthest insertion above; ours
+    is proven: 14 points (12 mandatory) answered optimal, equal to two other exact
+    solvers (branch and bound, the closure MILP)."""
+    from maneuver.budget import Budget
+    from maneuver.problems.itinerary.model import Mission
+    from maneuver.stack import load_stack
+
+    nodes = [0, 3, 5, 7, 9, 11, 14, 17, 20, 23, 26, 29, 33, 1]
+    settings = Settings(graphs=(graph_file,), pool="thread", workers=1, max_mandatory=20)
+    with TestClient(create_app(settings)) as test_client:
+        answer = test_client.get(TRIP + _coordinates(graph_file, nodes) + "?" + FIXED)
+    assert answer.status_code == 200, answer.text
+    trip = answer.json()["trips"][0]
+    assert trip["status"] == "optimal"
+    graph = read_graph(graph_file)
+    mission = Mission.create(graph, nodes[0], nodes[-1], nodes[1:-1])
+    for stack in ("itinerary/bnb", "itinerary/closure_milp"):
+        other = load_stack(stack).solve(mission, Budget(time_limit=60))
+        assert str(other.status) == "optimal"
+        assert trip["weight"] == pytest.approx(other.objective), stack
