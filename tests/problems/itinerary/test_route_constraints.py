@@ -484,3 +484,31 @@ def test_agnostic_encoding_marks_excluded_nodes_unreachable():
     assert np.isfinite(free_rows[0, excluded])  # on the given graph it is reachable
     adjacency = mission.routing_graph.adjacency_matrix(weighted=False)
     assert adjacency[[excluded]].nnz == 0
+
+
+CONSTRAINT_HOSTILE = [None, True, 0, 1, -1, 2.5, "1", [], [0], [1], [1, 2], [[1, 2]],
+                      [[1, 2, 1]], [[1, 2, 0]], [[1, 2, True]], [[1, 9]], [[[1], 2]],
+                      [{"a": 1}], {"a": 1}, [1, 1], [[1, 2], [2, 1]], 10**30, [2**70]]
+
+
+def test_hostile_constraint_values_are_a_mission_or_one_input_error():
+    """Seeded combinations of hostile values in every constraint key: the reader gives a
+    mission or an InputError naming a constraint key, never another exception."""
+    import random
+
+    rng = random.Random(5)
+    keys = ("excluded_nodes", "excluded_edges", "max_crossings", "edge_max_crossings")
+    outcomes = set()
+    for _ in range(400):
+        data = {"start": 0, "dest": 3, "mandatory": [2],
+                **{key: rng.choice(CONSTRAINT_HOSTILE) for key in keys if rng.random() < 0.6}}
+        try:
+            mission = instance_from_dict(data, GRAPH, "h.json")
+        except InputError as error:
+            assert error.field in keys, (data, error)
+            assert "h.json" in str(error) and "\n" not in str(error)
+            outcomes.add("refused")
+        else:
+            assert set(mission.features()) <= set(ROUTE_FEATURES)
+            outcomes.add("accepted")
+    assert outcomes == {"refused", "accepted"}

@@ -376,7 +376,8 @@ def test_hostile_bodies_are_answered_200_or_400_never_500(client: TestClient) ->
     import random
 
     rng = random.Random(13)
-    keys = ("graph", "start", "dest", "mandatory", "stack", "time_limit", "extra")
+    keys = ("graph", "start", "dest", "mandatory", "stack", "time_limit", "extra",
+            "excluded_nodes", "excluded_edges", "max_crossings", "edge_max_crossings")
     for _ in range(300):
         body = {key: rng.choice(HOSTILE) for key in keys if rng.random() < 0.7}
         content = json.dumps(body, allow_nan=True)
