@@ -44,6 +44,7 @@ NODE_COLOUR = "#8c8c8c"
 MANDATORY_COLOUR = "#1f77b4"
 START_COLOUR = "#2ca02c"
 DEST_COLOUR = "#9467bd"
+EXCLUDED_COLOUR = "#303030"
 #: Picture formats by file suffix.
 FORMATS = {".png": "png", ".svg": "svg"}
 #: Pixels of the map panel; the front panel adds 60% of the width.
@@ -128,6 +129,40 @@ def _draw_graph(axis: Any, mission: Mission, positions: np.ndarray, svg: bool) -
     axis.autoscale_view()
 
 
+def _draw_constraints(axis: Any, mission: Mission, positions: np.ndarray) -> None:
+    """The route constraints (thesis §7.2): excluded edges dashed, excluded nodes
+    crossed, per-edge crossing limits written at their edges' middles, a limit on
+    every edge in a note."""
+    from matplotlib.collections import LineCollection
+
+    constraints = mission.constraints
+    if not constraints:
+        return
+    graph = mission.graph
+    index = graph.index
+    removed = np.setdiff1d(np.arange(graph.m), mission.routing.edges)
+    if removed.size:
+        segments = positions[np.stack([graph.edge_tails[removed], graph.edge_heads[removed]],
+                                      axis=1)]
+        lines = LineCollection(segments, colors=EXCLUDED_COLOUR, linewidths=1.2,
+                               linestyles=(0, (3, 2)), zorder=1.2, label="excluded edges")
+        lines.set_gid("excluded-edges")
+        axis.add_collection(lines)
+    if constraints.excluded_nodes:
+        nodes = [index[v] for v in constraints.excluded_nodes]
+        axis.scatter(positions[nodes, 0], positions[nodes, 1], marker="x", s=60,
+                     color=EXCLUDED_COLOUR, linewidths=1.8, zorder=4,
+                     label=f"excluded nodes ({len(nodes)})", gid="excluded-nodes")
+    for u, v, limit in constraints.edge_max_crossings:
+        middle = (positions[index[u]] + positions[index[v]]) / 2
+        axis.annotate(f"≤{limit}", middle, fontsize=7, color=EXCLUDED_COLOUR, zorder=6,
+                      ha="center", va="bottom", gid="crossing-limit")
+    if constraints.max_crossings is not None:
+        axis.text(0.99, 0.01, f"every edge crossed at most {constraints.max_crossings}x",
+                  transform=axis.transAxes, fontsize=8, ha="right", zorder=8,
+                  gid="crossing-note", bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+
+
 def _draw_repeats(axis: Any, walk: Walk, positions: np.ndarray) -> None:
     """Edges the walk uses more than once: a pale band, wider per use, and ``×k``."""
     from matplotlib.collections import LineCollection
@@ -196,7 +231,7 @@ def _draw_terminals(axis: Any, mission: Mission, walk: Walk | None,
 
 
 def _legend_rank(item: tuple[str, Any]) -> int:
-    order = ("itinerary", "start", "destination", "mandatory")
+    order = ("itinerary", "start", "destination", "mandatory", "excluded")
     return next((i for i, word in enumerate(order) if item[0].startswith(word)), len(order))
 
 
@@ -229,6 +264,7 @@ def draw_itinerary(mission: Any, result: Result, *, title: str | None = None,
         axis.set_aspect("equal", adjustable="datalim")
         axis.tick_params(labelsize=7)
         _draw_graph(axis, mission, positions, svg)
+        _draw_constraints(axis, mission, positions)
         if walk is not None:
             _draw_repeats(axis, walk, positions)
             _draw_walk(axis, walk, positions)
@@ -245,7 +281,7 @@ def draw_itinerary(mission: Any, result: Result, *, title: str | None = None,
         handles = [Line2D([], [], color=EDGE_COLOUR, linewidth=1.0, label="graph edges"),
                    *[handle for label, handle in sorted(drawn.items(), key=_legend_rank)]]
         axis.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.04),
-                    ncol=len(handles), fontsize=8, frameon=False)
+                    ncol=min(len(handles), 5), fontsize=8, frameon=False)
         front_axis = None
         if has_front:
             front_axis = figure.add_axes((share + 0.12 * (1 - share), 0.15,

@@ -253,3 +253,29 @@ def test_a_bad_size_is_refused(crisis, tmp_path):
     mission, result = crisis
     with pytest.raises(InputError, match="size"):
         plot_itinerary(mission, result, tmp_path / "p.png", size=(10, 10))
+
+
+def test_route_constraints_are_drawn(make_grid, make_result, tmp_path):
+    """Excluded nodes crossed, excluded edges (and the edges at excluded nodes) dashed,
+    per-edge limits written, a limit on every edge noted; none of it without
+    constraints."""
+    from maneuver.problems.itinerary.constraints import RouteConstraints
+
+    graph = make_grid()
+    constraints = RouteConstraints(excluded_nodes=(4,), excluded_edges=((0, 1),),
+                                   max_crossings=2, edge_max_crossings=((2, 5, 1),))
+    mission = Mission.create(graph, 0, 8, [2], constraints=constraints)
+    out = tmp_path / "c.svg"
+    plot_itinerary(mission, make_result([0, 3, 6, 7, 8, 5, 2, 5, 8], [2]), out)
+    root = ET.parse(out).getroot()
+    ids = {g.get("id") for g in root.iter(f"{SVG}g")}
+    assert {"excluded-edges", "excluded-nodes", "crossing-note"} <= ids
+    (lines,) = [g for g in root.iter(f"{SVG}g") if g.get("id") == "excluded-edges"]
+    removed = graph.m - mission.routing_graph.m
+    assert len(list(lines.iter(f"{SVG}path"))) == removed == 5  # 0-1 and the 4 at node 4
+    assert "≤1" in "".join(root.itertext())
+    plain = tmp_path / "p.svg"
+    plot_itinerary(Mission.create(graph, 0, 8, [2]), make_result([0, 1, 2, 5, 8], [2]),
+                   plain)
+    assert not {"excluded-edges", "excluded-nodes"} & {
+        g.get("id") for g in ET.parse(plain).getroot().iter(f"{SVG}g")}
