@@ -13,7 +13,10 @@ no itinerary feature.  Then one ``Point`` per terminal: ``role`` (``start``,
 ``destination``, ``mandatory``), ``node_id`` and ``visit`` (``0`` for the start, the
 first-visit rank ``1..k`` of a mandatory node, ``k + 1`` for the destination;
 ``null`` for a mandatory node of a result without a path), the mandatory nodes in
-visiting order.
+visiting order.  Then the route constraints (thesis §7.2), if any: one ``Point`` per
+excluded node (``role`` ``excluded``) and one ``LineString`` per excluded edge
+(``role`` ``excluded_edge``, ``node_ids`` its two ends), so that a viewer shows where
+the vehicle may not go.
 
 A graph without positions is refused: GeoJSON is coordinates, and a made-up layout
 would put the itinerary somewhere on Earth it is not.
@@ -100,7 +103,28 @@ def itinerary_geojson(mission: Any, result: Result, *, source: str | None = None
     for node in by_visit:
         features.append(_terminal(mission, node, "mandatory", rank.get(node)))
     features.append(_terminal(mission, mission.dest_index, "destination", k + 1))
+    features.extend(_exclusions(mission))
     return {"type": "FeatureCollection", "features": features}
+
+
+def _exclusions(mission: Any) -> list[dict[str, Any]]:
+    """Excluded nodes as Points, excluded edges as two-position LineStrings."""
+    constraints = mission.constraints
+    graph = mission.graph
+    positions = graph.positions
+    index = graph.index
+    features = [{"type": "Feature",
+                 "geometry": {"type": "Point",
+                              "coordinates": _position(positions, index[node])},
+                 "properties": {"role": "excluded", "node_id": node}}
+                for node in constraints.excluded_nodes]
+    features += [{"type": "Feature",
+                  "geometry": {"type": "LineString",
+                               "coordinates": [_position(positions, index[u]),
+                                               _position(positions, index[v])]},
+                  "properties": {"role": "excluded_edge", "node_ids": [u, v]}}
+                 for u, v in constraints.excluded_edges]
+    return features
 
 
 def write_geojson(mission: Any, result: Result, path: str | Path, *,

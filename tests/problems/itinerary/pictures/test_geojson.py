@@ -145,3 +145,29 @@ def test_write_geojson_writes_the_same_data(crisis, tmp_path):
     out = tmp_path / "it.geojson"
     write_geojson(mission, result, out)
     assert json.loads(out.read_text(encoding="utf-8")) == itinerary_geojson(mission, result)
+
+
+def test_exclusions_are_features_of_their_own(tmp_path):
+    from maneuver.problems.itinerary.constraints import RouteConstraints
+    from maneuver.problems.itinerary.generators import terrain_graph
+    from maneuver.stack import load_stack
+
+    graph = terrain_graph(30, seed=1)
+    ids = graph.node_ids
+    edge = (ids[int(graph.edge_tails[3])], ids[int(graph.edge_heads[3])])
+    free = [v for v in ids[4:] if v not in edge]
+    mission = Mission.create(graph, ids[0], ids[1], [ids[2]], constraints=RouteConstraints(
+        excluded_nodes=(free[0],), excluded_edges=(edge,)))
+    result = load_stack("itinerary/dp").solve(mission)
+    features = itinerary_geojson(mission, result)["features"]
+    excluded = [f for f in features if f["properties"]["role"] == "excluded"]
+    assert [f["properties"]["node_id"] for f in excluded] == [free[0]]
+    assert excluded[0]["geometry"]["coordinates"] == list(graph.positions[graph.index[free[0]]])
+    (line,) = [f for f in features if f["properties"]["role"] == "excluded_edge"]
+    assert line["properties"]["node_ids"] == list(edge)
+    assert len(line["geometry"]["coordinates"]) == 2
+    plain = itinerary_geojson(Mission.create(graph, ids[0], ids[1], [ids[2]]),
+                              load_stack("itinerary/dp").solve(
+                                  Mission.create(graph, ids[0], ids[1], [ids[2]])))
+    assert not [f for f in plain["features"]
+                if f["properties"]["role"].startswith("excluded")]
