@@ -125,3 +125,31 @@ def test_a_mission_set_by_clicks_is_solved_and_drawn(server: str,
     assert float(browser.find_element(By.ID, "cost").text) == pytest.approx(
         expected["objective"])
     assert browser.find_element(By.ID, "time").text.endswith("ms")
+
+
+def test_a_node_excluded_by_click_is_avoided(server: str, browser: webdriver.Chrome) -> None:
+    """The operator forbids a node on the best walk: the page sends it as an excluded
+    node and draws the API's answer for that constrained mission."""
+    start, dest, mandatory = 0, 1, 5
+    free = httpx.post(f"{server}/v1/itinerary", timeout=WAIT_SECONDS,
+                      json={"start": start, "dest": dest, "mandatory": [mandatory]}).json()
+    inner = [v for v in free["solution"]["path"][1:-1] if v != mandatory]
+    assert inner, "the free walk passes through another node"
+    banned = inner[0]
+    expected = httpx.post(f"{server}/v1/itinerary", timeout=WAIT_SECONDS,
+                          json={"start": start, "dest": dest, "mandatory": [mandatory],
+                                "excluded_nodes": [banned]}).json()
+    assert banned not in expected["solution"]["path"]
+    browser.get(server + "/")
+    WebDriverWait(browser, WAIT_SECONDS).until(
+        lambda b: b.find_element(By.TAG_NAME, "body").get_attribute("data-ready") == "true")
+    for node in (start, dest, mandatory):
+        _click_node(browser, node)
+    browser.find_element(By.CSS_SELECTOR, 'input[name=mode][value="excluded"]').click()
+    _click_node(browser, banned)
+    assert browser.find_element(By.ID, "excluded_ids").text == str(banned)
+    browser.find_element(By.ID, "solve").click()
+    line = WebDriverWait(browser, WAIT_SECONDS).until(
+        lambda b: b.find_element(By.ID, "itinerary")
+        if b.find_element(By.ID, "itinerary").get_attribute("data-path") else False)
+    assert json.loads(line.get_attribute("data-path")) == expected["solution"]["path"]
