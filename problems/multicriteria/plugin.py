@@ -51,6 +51,8 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         stacks_package=f"{PACKAGE}.stacks",
         default_stack="pco",
         instance_features=_ref("mission:mission_features"),
+        add_generate_arguments=_ref("generate_cli:add_generate_arguments"),
+        generate=_ref("generate_cli:generate"),
         # the itinerary's pictures: the map with the chosen walk, the front beside it
         solve_options=("plot", "geojson"),
         write_output=lazy("maneuver.problems.itinerary.pictures.outputs:write_output"),

@@ -1,0 +1,131 @@
+"""``maneuver generate multicriteria``: multi-criteria mission files (thesis §5.2.4).
+
+The benchmark's missions, as files a user can edit and solve: Algorithm 1 (or
+uniform) missions on a generated terrain (``--nodes``/``--side``/``--seed``, written as
+``{"generate": ...}`` so each file rebuilds its terrain alone) or on a terrain file
+(``--terrain``, referred to by a path relative to the output folder), each under a
+weather of the class ``--weather`` (``fine``, ``moderate``, ``difficult``; ``random``:
+the three in turn), with the itinerary's route constraints when asked (§7.2:
+``--exclude-nodes``, ``--exclude-edges``, ``--max-crossings``).  Seeded: the same
+options give the same files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+from maneuver.batch import check_output_folder
+from maneuver.errors import InputError
+from maneuver.problems.itinerary import generators
+from maneuver.problems.itinerary.constraints import constraints_to_dict
+from maneuver.problems.itinerary.io import format_json
+from maneuver.problems.multicriteria.terrain import DEFAULT_SIDE, generate_terrain, read_terrain
+from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
+from maneuver.problems.multicriteria.weather import sample_weather
+
+CLASSES = tuple(CLASS_RANGES)
+WEATHER_CHOICES = (*CLASSES, "random")
+
+
+def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``maneuver generate multicriteria``."""
+    parser.add_argument("--terrain", type=Path, default=None, metavar="FILE",
+                        help="a node-link JSON terrain with the edge attributes of "
+                             "docs/file-formats.md (default: a generated one)")
+    parser.add_argument("--nodes", type=int, default=60,
+                        help="generated terrain: nodes")
+    parser.add_argument("--side", type=float, default=DEFAULT_SIDE,
+                        help="generated terrain: side of its square, metres")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seeds the terrain, the missions, the weathers and the "
+                             "constraints")
+    parser.add_argument("--weather", default="random", choices=WEATHER_CHOICES,
+                        help="the weather class of every mission (random: fine, "
+                             "moderate and difficult in turn)")
+    parser.add_argument("--count", type=int, default=10, help="missions written")
+    parser.add_argument("--mandatory", type=int, default=3,
+                        help="mandatory nodes per mission")
+    parser.add_argument("--method", choices=["algorithm1", "uniform"], default="algorithm1",
+                        help="algorithm1: the longest pairs first (thesis Algorithm 1); "
+                             "uniform: random start, destination and mandatory nodes")
+    parser.add_argument("--exclude-nodes", type=int, default=0, metavar="N",
+                        dest="excluded_nodes",
+                        help="route constraints (§7.2): N random non-terminal nodes "
+                             "excluded per mission, kept feasible")
+    parser.add_argument("--exclude-edges", type=int, default=0, metavar="N",
+                        dest="excluded_edges", help="N random edges excluded per mission")
+    parser.add_argument("--max-crossings", type=int, default=None, metavar="L",
+                        help="every edge crossed at most L >= 1 times")
+    parser.add_argument("-o", "--output", type=Path, required=True, help="folder")
+
+
+def _check(args: argparse.Namespace) -> None:
+    """Every option before any work: one line naming the flag."""
+    for flag, value, least in (("--nodes", args.nodes, 3), ("--count", args.count, 1),
+                               ("--mandatory", args.mandatory, 0), ("--seed", args.seed, 0),
+                               ("--exclude-nodes", args.excluded_nodes, 0),
+                               ("--exclude-edges", args.excluded_edges, 0),
+                               ("--max-crossings", args.max_crossings, 1)):
+        if value is not None and value < least:
+            raise InputError(f"must be at least {least}", field=flag, value=value)
+    if not args.side > 0:
+        raise InputError("must be a positive number of metres", field="--side",
+                         value=args.side)
+    if args.terrain is not None and not args.terrain.is_file():
+        raise InputError("no such terrain file", field="--terrain", value=str(args.terrain))
+    check_output_folder(args.output, field="--output")
+
+
+def generate(args: argparse.Namespace, host: Any = None) -> int:
+    """Write ``--count`` mission files into ``--output`` (module docstring)."""
+    import numpy as np
+
+    _check(args)
+    if args.terrain is not None:
+        terrain = read_terrain(args.terrain, args.seed)
+        folder = args.output.resolve()
+        spec: Any = os.path.relpath(args.terrain.resolve(), folder)
+    else:
+        terrain = generate_terrain(args.nodes, args.seed, side=float(args.side))
+        spec = {"generate": {"nodes": args.nodes, "seed": args.seed, "side": args.side}}
+    graph = terrain.graph
+    if args.mandatory > graph.n - 2:
+        raise InputError(f"a terrain of {graph.n} nodes holds at most {graph.n - 2} "
+                         "mandatory nodes", field="--mandatory", value=args.mandatory)
+    try:
+        if args.method == "algorithm1":
+            missions = generators.algorithm1_instances(graph, 1, args.mandatory, args.seed,
+                                                       max_instances=args.count)
+        else:
+            missions = generators.uniform_instances(graph, args.count, args.mandatory,
+                                                    seed=args.seed)
+        if args.excluded_nodes or args.excluded_edges or args.max_crossings is not None:
+            missions = generators.with_route_constraints(
+                missions, np.random.default_rng([args.seed, 1]),
+                excluded_nodes=args.excluded_nodes, excluded_edges=args.excluded_edges,
+                max_crossings=args.max_crossings)
+    except ValueError as exc:
+        raise InputError(str(exc), field="--mandatory", value=args.mandatory) from exc
+    args.output.mkdir(parents=True, exist_ok=True)
+    for number, mission in enumerate(missions[:args.count]):
+        name = CLASSES[number % len(CLASSES)] if args.weather == "random" else args.weather
+        weather = sample_weather(name, np.random.default_rng([args.seed, 2, number]))
+        data: dict[str, Any] = {
+            "name": f"{name} #{number}", "terrain": spec, "seed": args.seed,
+            "weather": {"rain": weather.rain, "fog": weather.fog, "wind": weather.wind},
+            "start": mission.start, "dest": mission.dest,
+            "mandatory": list(mission.mandatory), **constraints_to_dict(mission.constraints)}
+        path = args.output / f"mission-{number:05d}.json"
+        try:
+            path.write_text(format_json(data), encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"cannot write the file ({exc.strerror or exc})",
+                             source=str(path)) from None
+    written = min(len(missions), args.count)
+    print(f"wrote {written} multi-criteria missions to {args.output}"
+          + (f" (Algorithm 1 gave {len(missions)} on this terrain)"
+             if written < args.count else ""))
+    return 0
