@@ -58,13 +58,7 @@ SEED, NU, TAU = 21, 2, 20.0
 TINY = {"width": 8, "layers": 2, "edge_hidden": 16, "dropout": 0.1}
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """Tiny networks: extra intra-op threads only contend on a shared machine."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

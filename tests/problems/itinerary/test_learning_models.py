@@ -34,15 +34,7 @@ from maneuver.problems.itinerary.learning.models import (  # noqa: E402
 from maneuver.problems.itinerary.model import Graph, Mission  # noqa: E402
 from maneuver.problems.itinerary.shortest_paths import shortest_paths  # noqa: E402
 
-
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """Tiny networks: intra-op threads only contend (on a shared 2-core machine a
-    training step took 100x longer with 2 threads than with 1)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def graph_of(n: int, seed: int) -> Graph:

@@ -51,12 +51,7 @@ from maneuver.testing import plugin_host_for_tests  # noqa: E402
 TINY = {"width": 8, "depth": 2, "dropout": 0.0}
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def spread_network(seed: int, batch_norm: bool = True, width: int = 16, depth: int = 3,
