@@ -44,6 +44,7 @@ PUBLIC_MODULES = (
     "model",
     "constraints",
     "io",
+    "json_files",
     "graph_formats",
     "generators",
     "shortest_paths",

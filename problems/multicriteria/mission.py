@@ -16,13 +16,13 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
-from maneuver.json_data import no_duplicate_keys
 from maneuver.problems.itinerary.constraints import (
     CONSTRAINT_KEYS,
     NO_CONSTRAINTS,
     RouteConstraints,
 )
 from maneuver.problems.itinerary.io import instance_from_dict
+from maneuver.problems.itinerary.json_files import read_json_file
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.multicriteria.terrain import (
     DEFAULT_SIDE,
@@ -139,24 +139,10 @@ def mission_from_dict(data: Any, source: str | None = None,
     return MulticriteriaMission(mission, terrain, weather, source)
 
 
-def _read_json(path: Path) -> Any:
-    source = str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read the file ({exc.strerror or exc})",
-                         source=source) from None
-    try:
-        return json.loads(text, object_pairs_hook=no_duplicate_keys)
-    except (ValueError, json.JSONDecodeError) as exc:
-        raise InputError(f"not valid JSON ({' '.join(str(exc).split())})",
-                         source=source) from None
-
-
 def read_multicriteria_mission(path: str | Path) -> MulticriteriaMission:
     """Read a multi-criteria mission file."""
     file = Path(path)
-    return mission_from_dict(_read_json(file), str(file), folder=file.parent)
+    return mission_from_dict(read_json_file(file), str(file), folder=file.parent)
 
 
 def load_instance(*paths: Path) -> MulticriteriaMission:

@@ -22,7 +22,6 @@ reproducible from its file (or generator parameters) and its seed.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from maneuver.errors import InputError
-from maneuver.json_data import no_duplicate_keys
 from maneuver.problems.itinerary.generators import make_rng, terrain_graph
 from maneuver.problems.itinerary.graph_formats import graph_from_node_link
+from maneuver.problems.itinerary.json_files import read_json_file
 from maneuver.problems.itinerary.model import Graph
 
 SURFACES = ("paved", "gravel", "dirt", "clay")
@@ -199,17 +198,7 @@ def read_terrain(path: str | Path, seed: int) -> Terrain:
     if file.suffix.lower() != ".json":
         raise InputError("a terrain file is node-link JSON (.json): other graph formats "
                          "carry no slopes", source=source, value=file.suffix or file.name)
-    try:
-        text = file.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read the file ({exc.strerror or exc})",
-                         source=source) from None
-    try:
-        data = json.loads(text, object_pairs_hook=no_duplicate_keys)
-    except (ValueError, json.JSONDecodeError) as exc:
-        raise InputError(f"not valid JSON ({' '.join(str(exc).split())})",
-                         source=source) from None
-    return terrain_from_node_link(data, seed, source=source)
+    return terrain_from_node_link(read_json_file(file), seed, source=source)
 
 
 def terrain_to_node_link(terrain: Terrain) -> dict[str, Any]:
