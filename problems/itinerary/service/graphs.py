@@ -22,11 +22,10 @@ from typing import Any
 
 from maneuver.errors import ConfigError
 from maneuver.problems.itinerary.maps import Snapper, read_map
-from maneuver.problems.itinerary.maps.snapping import EARTH_RADIUS_M
 from maneuver.problems.itinerary.model import Graph
 from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
 
-__all__ = ["EARTH_RADIUS_M", "ServedGraph", "load_graphs", "read_served_graph",
+__all__ = ["ServedGraph", "load_graphs", "read_served_graph",
            "served_graph", "warm"]
 
 @dataclass

@@ -21,6 +21,7 @@ from maneuver.problems.itinerary.constraints import (
     RouteConstraints,
     constraints_from_dict,
 )
+from maneuver.problems.itinerary.maps.snapping import point_problem
 from maneuver.problems.itinerary.service.errors import RequestError
 from maneuver.problems.itinerary.service.graphs import ServedGraph
 
@@ -57,27 +58,18 @@ def parse_json_body(raw: bytes) -> Any:
         raise RequestError(400, f"the body is not valid JSON: {exc}", "body") from None
 
 
-def _is_point(value: Any) -> bool:
-    return (isinstance(value, list) and len(value) == 2
-            and all(not isinstance(v, bool) and isinstance(v, int | float) for v in value))
-
-
 def _terminal(value: Any, field: str, served: ServedGraph,
               report: list[dict[str, Any]]) -> Any:
     """A node id of the graph for ``value`` (snapping a point, recorded in ``report``)."""
     graph = served.graph
     if isinstance(value, list):
-        if not _is_point(value) or not all(math.isfinite(float(v)) for v in value):
-            raise RequestError(400, "a point must be a node id or an [x, y] pair of finite "
-                                    "numbers ([lon, lat] on a map)", field, value)
+        problem = point_problem(value, served.geographic)  # the map readers' own check
+        if problem is not None:
+            raise RequestError(400, f"{problem} (or a node id)", field, value)
         if served.snapper is None:
             raise RequestError(400, f"graph {served.name!r} has no node positions: give "
                                     "node ids", field, value)
-        try:
-            snap = served.snapper.snap((float(value[0]), float(value[1])))
-        except InputError as exc:  # e.g. a latitude outside [-90, 90] on a map
-            message = str(exc).split(": ", 1)[-1] if exc.field else str(exc)
-            raise RequestError(400, message, field, value) from None
+        snap = served.snapper.snap((float(value[0]), float(value[1])))
         report.append({"field": field, "point": [float(v) for v in value],
                        "node": snap.node, "distance": float(snap.distance)})
         return snap.node

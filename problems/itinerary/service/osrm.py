@@ -19,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from maneuver.problems.itinerary.maps.snapping import EARTH_RADIUS_M
 from maneuver.problems.itinerary.service.errors import RequestError
-from maneuver.problems.itinerary.service.graphs import EARTH_RADIUS_M, ServedGraph
+from maneuver.problems.itinerary.service.graphs import ServedGraph
 
 SUPPORTED = {"source": "first", "destination": "last", "roundtrip": "false"}
 GEOMETRIES = ("polyline", "polyline6", "geojson")
