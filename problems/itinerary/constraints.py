@@ -86,6 +86,21 @@ class RouteConstraints:
 NO_CONSTRAINTS = RouteConstraints()
 
 
+def with_no_through(constraints: RouteConstraints, no_through: Iterable[Any],
+                    terminals: Iterable[Any]) -> tuple[RouteConstraints, int]:
+    """``constraints`` with the no-through nodes of a map (TNTP zone centroids: a path
+    may start or end there, never pass through) excluded, but for the mission's own
+    terminals; and how many were added."""
+    terminals = set(terminals)
+    through = tuple(v for v in no_through
+                    if v not in terminals and v not in constraints.excluded_nodes)
+    if not through:
+        return constraints, 0
+    return RouteConstraints((*constraints.excluded_nodes, *through),
+                            constraints.excluded_edges, constraints.max_crossings,
+                            constraints.edge_max_crossings), len(through)
+
+
 def mission_features(mission: Any) -> tuple[str, ...]:
     """The itinerary problem's ``instance_features``: what a mission's constraints use."""
     return mission.features()

@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from maneuver.problems.itinerary.constraints import RouteConstraints
+from maneuver.problems.itinerary.constraints import with_no_through
 from maneuver.problems.itinerary.io import instance_from_dict
 from maneuver.problems.itinerary.json_files import read_json_file
 from maneuver.problems.itinerary.maps import MapGraph, Snapper, read_map, resolve_points
@@ -37,20 +37,14 @@ def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
         snapper = Snapper(graph, mapped.geographic, source)
     resolved, report = resolve_points(data, graph, snapper, source)
     mission = instance_from_dict(resolved, graph, source)
-    terminals = {mission.start, mission.dest, *mission.mandatory}
-    given = mission.constraints
-    through = tuple(v for v in mapped.no_through
-                    if v not in terminals and v not in given.excluded_nodes)
+    constraints, added = with_no_through(mission.constraints, mapped.no_through,
+                                         (mission.start, mission.dest, *mission.mandatory))
     facts = {key: mapped.stats[key] for key in MAP_FACTS if key in mapped.stats}
-    if through:
-        facts["no_through_excluded"] = len(through)
+    if added:
+        facts["no_through_excluded"] = added
     origin: dict[str, Any] = {"map": facts}
     if report:
         origin["snapped"] = report
-    constraints = given
-    if through:
-        constraints = RouteConstraints((*given.excluded_nodes, *through), given.excluded_edges,
-                                       given.max_crossings, given.edge_max_crossings)
     return Mission.create(graph, mission.start, mission.dest, mission.mandatory,
                           source=source, name=mission.name, constraints=constraints,
                           origin=origin)

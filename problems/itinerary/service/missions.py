@@ -20,6 +20,7 @@ from maneuver.problems.itinerary.constraints import (
     NO_CONSTRAINTS,
     RouteConstraints,
     constraints_from_dict,
+    with_no_through,
 )
 from maneuver.problems.itinerary.maps.snapping import point_problem
 from maneuver.problems.itinerary.service.errors import RequestError
@@ -166,9 +167,4 @@ def _constraints(data: dict[str, Any], served: ServedGraph,
     except InputError as exc:
         raise RequestError(400, str(exc).split(": ", 1)[-1] if exc.field else str(exc),
                            exc.field or "body", exc.value) from None
-    through = tuple(v for v in served.no_through
-                    if v not in terminals and v not in given.excluded_nodes)
-    if not through:
-        return given
-    return RouteConstraints((*given.excluded_nodes, *through), given.excluded_edges,
-                            given.max_crossings, given.edge_max_crossings)
+    return with_no_through(given, served.no_through, terminals)[0]
