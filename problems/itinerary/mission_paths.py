@@ -18,6 +18,12 @@ are used:
    computes them.
 
 The answers are the same either way: every row comes from the same Dijkstra run.
+
+A mission with exclusions routes on a graph of its own (its routing graph, see
+:mod:`~maneuver.problems.itinerary.constraints`), which few other missions share: for
+it only the terminals' rows are computed (unless that graph's all-pairs matrices are
+already in memory or on disk), so a constrained mission never pays for, nor evicts the
+cache with, an all-pairs table nobody else will read.
 """
 
 from __future__ import annotations
@@ -52,6 +58,10 @@ def mission_paths(mission: Mission, deadline: Deadline | None = None,
         loaded = all_pairs.load_cached(graph, Path(cache_dir))
         if loaded is not None:
             return loaded
+    if graph is not mission.graph:  # a mission's own routing graph: its terminals only
+        table = TerminalPaths(graph)
+        table.compute(terminal_nodes(mission).tolist(), deadline)
+        return table
     if small and (deadline is None or math.isinf(deadline.remaining())):
         return all_pairs.shortest_paths(graph, cache_dir=cache_dir)
     table = TerminalPaths(graph)

@@ -512,3 +512,26 @@ def test_hostile_constraint_values_are_a_mission_or_one_input_error():
             assert set(mission.features()) <= set(ROUTE_FEATURES)
             outcomes.add("accepted")
     assert outcomes == {"refused", "accepted"}
+
+
+def test_a_routing_graph_gets_terminal_rows_not_an_all_pairs_table():
+    """Per-graph work stays per graph: a mission's own routing graph is not worth an
+    all-pairs matrix (nor its room in the cache), even without a time limit."""
+    from maneuver.problems.itinerary.shortest_paths import cached_shortest_paths
+    from maneuver.problems.itinerary.terminal_paths import TerminalPaths
+
+    graph = generators.terrain_graph(60, seed=8)
+    ids = graph.node_ids
+    mission = Mission.create(graph, ids[0], ids[1], [ids[2], ids[3]],
+                             constraints=RouteConstraints(excluded_nodes=(ids[10],)))
+    from maneuver.problems.itinerary.prepared import prepare
+
+    prepared = prepare(mission)
+    assert isinstance(prepared.paths, TerminalPaths)
+    assert cached_shortest_paths(mission.routing_graph) is None
+    free = prepare(Mission.create(graph, ids[0], ids[1], [ids[2], ids[3]]))
+    assert not isinstance(free.paths, TerminalPaths)  # the shared graph keeps its table
+    result = load_stack("itinerary/dp").solve(mission)
+    other = load_stack("itinerary/flow").solve(mission, Budget(time_limit=60))
+    assert str(result.status) == str(other.status) == "optimal"
+    assert result.objective == pytest.approx(other.objective)
