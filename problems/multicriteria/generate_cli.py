@@ -22,6 +22,7 @@ from maneuver.errors import InputError
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.constraints import constraints_to_dict
 from maneuver.problems.itinerary.io import format_json
+from maneuver.problems.itinerary.json_files import write_text_file
 from maneuver.problems.multicriteria.terrain import DEFAULT_SIDE, generate_terrain, read_terrain
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
 from maneuver.problems.multicriteria.weather import sample_weather
@@ -118,12 +119,7 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
             "weather": {"rain": weather.rain, "fog": weather.fog, "wind": weather.wind},
             "start": mission.start, "dest": mission.dest,
             "mandatory": list(mission.mandatory), **constraints_to_dict(mission.constraints)}
-        path = args.output / f"mission-{number:05d}.json"
-        try:
-            path.write_text(format_json(data), encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot write the file ({exc.strerror or exc})",
-                             source=str(path)) from None
+        write_text_file(args.output / f"mission-{number:05d}.json", format_json(data))
     written = min(len(missions), args.count)
     print(f"wrote {written} multi-criteria missions to {args.output}"
           + (f" (Algorithm 1 gave {len(missions)} on this terrain)"
