@@ -17,7 +17,6 @@ import json
 import pickle
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -459,7 +458,6 @@ def test_brute_force_itself_on_a_hand_instance():
     assert brute_force(graph, limited) == (7.0, [0, 1, 2, 3, 2, 0])
     cut = Mission.create(graph, 0, 0, [3], constraints=RouteConstraints(max_crossings=1))
     assert brute_force(graph, cut) is None
-    assert Path(__file__).name.startswith("test_")
 
 
 def test_agnostic_encoding_marks_excluded_nodes_unreachable():
