@@ -16,9 +16,19 @@ SpecT = TypeVar("SpecT", bound=ComponentSpec)
 
 
 def suggest(name: str, known: list[str]) -> str | None:
-    """Closest known name, if any is close enough to be a typo."""
-    matches = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
-    return matches[0] if matches else None
+    """Closest known name, if any is close enough to be a typo.
+
+    Case is ignored (``itinerary/BNB`` suggests ``itinerary/bnb``): a name that
+    differs only in case is the best match, then the closest in lower case.
+    """
+    by_lower: dict[str, str] = {}
+    for known_name in known:
+        by_lower.setdefault(known_name.lower(), known_name)
+    lowered = name.lower()
+    if lowered in by_lower:
+        return by_lower[lowered]
+    matches = difflib.get_close_matches(lowered, list(by_lower), n=1, cutoff=0.6)
+    return by_lower[matches[0]] if matches else None
 
 
 class Registry:

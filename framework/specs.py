@@ -195,6 +195,8 @@ class ProblemSpec(ComponentSpec):
       (``--plot FILE`` / ``--geojson FILE``: ``check_output(kind, path)`` before the
       solve, ``write_output(kind, instance, result, path)`` after it).  An option given
       for a problem that does not take it is refused in one line before any work.
+    - ``examples_package`` / ``examples_folder``: where the problem's example files
+      lie inside the package (``maneuver examples``, ``maneuver solve --example``).
     - ``instance_features(instance) -> tuple[str, ...]``: the optional features an
       instance uses beyond the plain problem (e.g. the itinerary's ``excluded_nodes``,
       ``max_crossings``); a stack whose solver does not list one in
@@ -210,6 +212,8 @@ class ProblemSpec(ComponentSpec):
     statuses: tuple[str, ...] = ("optimal", "feasible", "infeasible", "unknown")
     stacks_package: str | None = None
     default_stack: str = "default"
+    examples_package: str | None = None
+    examples_folder: str = "examples"
     depends_on: tuple[str, ...] = ()
     public_modules: tuple[str, ...] = ()
     format_result: Callable[[Any, Any], str] = lambda instance, result: str(result)

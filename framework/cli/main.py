@@ -14,7 +14,9 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from maneuver.budget import Budget
+from maneuver.cli import examples as examples_cli
 from maneuver.errors import ManeuverError, PluginError
+from maneuver.examples import find_example
 from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.result import Result
 from maneuver.specs import (
@@ -32,20 +34,32 @@ from maneuver.stack import Stack, named_stacks, resolve_stack, stack_aliases
 
 
 class _HelpFormatter(argparse.HelpFormatter):
-    """Every option's help line ends with its default (unless the line already states
-    it, or the option is a flag)."""
+    """Every option's help line ends with its default, unless the line already
+    states it: a flag's is ``off`` (``on`` for a flag that turns a thing off), an
+    option with nothing by default says ``none``."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
         if action.help is argparse.SUPPRESS:
             return action.help
-        flag = action.nargs == 0  # store_true, store_false, count, help, version
-        if (not action.option_strings and action.nargs not in ("?", "*")) or flag \
+        if not action.option_strings and action.nargs not in ("?", "*"):
+            return text  # a required positional argument has no default
+        if isinstance(action, argparse._HelpAction | argparse._VersionAction) \
                 or "default" in text.lower() or action.default is argparse.SUPPRESS:
             return text
-        if action.default is None or action.default == []:
-            return text
-        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+        default = _default_words(action)
+        return f"{text} (default: {default})" if text else f"(default: {default})"
+
+
+def _default_words(action: argparse.Action) -> str:
+    """How an option's default reads in its help line."""
+    if isinstance(action, argparse._StoreTrueAction):
+        return "off"
+    if isinstance(action, argparse._StoreFalseAction):
+        return "on"
+    if action.default is None or action.default == []:
+        return "none"
+    return "%(default)s"
 
 
 class ManeuverArgumentParser(argparse.ArgumentParser):
@@ -87,9 +101,9 @@ class ManeuverArgumentParser(argparse.ArgumentParser):
     def add_argument(self, *args: Any, **kwargs: Any) -> argparse.Action:
         action = super().add_argument(*args, **kwargs)
         # an option without a help text still shows its default
-        if action.help is None and action.option_strings and action.nargs != 0 \
-                and action.default not in (None, argparse.SUPPRESS, []):
-            action.help = "(default: %(default)s)"
+        if action.help is None and action.option_strings \
+                and action.default is not argparse.SUPPRESS:
+            action.help = f"(default: {_default_words(action)})"
         return action
 
     def error(self, message: str) -> NoReturn:
@@ -173,8 +187,24 @@ def _write_outputs(stack: Stack, instance: Any, result: Result,
             writer(kind, instance, result, Path(options[kind]))
 
 
+def _solve_paths(args: argparse.Namespace, host: PluginHost) -> list[Path]:
+    """The files to solve: the named examples, then FILES; a missing file is said
+    first, before any problem is asked to read it."""
+    paths = [find_example(name, host) for name in args.example]
+    paths += [Path(p) for p in args.files]
+    if not paths:
+        raise ManeuverError("solve: give a file, or a shipped example with --example NAME "
+                            "(see 'maneuver examples')")
+    for path in paths:
+        if not path.exists():
+            raise ManeuverError(f"{path}: file not found")
+        if not path.is_file():
+            raise ManeuverError(f"{path}: not a file")
+    return paths
+
+
 def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
-    paths = [Path(p) for p in args.files]
+    paths = _solve_paths(args, host)
     config = resolve_stack(args.stack or _default_stack(paths, host), host)
     stack = Stack(config, host)
     budget = Budget(time_limit=args.time_limit, node_limit=args.node_limit)
@@ -311,8 +341,11 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     solve = commands.add_parser("solve", help="solve an instance with a solver stack")
-    solve.add_argument("files", nargs="+",
+    solve.add_argument("files", nargs="*",
                        help="a mission file, or a graph file and an instance file")
+    solve.add_argument("--example", action="append", default=[], metavar="NAME",
+                       help="a shipped example file (see 'maneuver examples'), placed "
+                            "before FILES; repeatable (default: none)")
     solve.add_argument("--stack", default=None,
                        help="a shipped stack name (see 'maneuver stacks') or a TOML file "
                             "(default: the default stack of the problem the files belong to)")
@@ -363,6 +396,11 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
         sub = trainers.add_parser(entry.spec.name, help=entry.spec.summary)
         sub.defer(entry.spec.add_arguments)
     train.set_defaults(handler=_cmd_train)
+
+    examples = commands.add_parser("examples", help="list, locate or copy the shipped "
+                                                    "example files")
+    examples.defer(examples_cli.add_arguments)
+    examples.set_defaults(handler=examples_cli.run)
 
     demo = commands.add_parser("demo", help="solve a shipped example and print it")
     demo.add_argument("problem", nargs="?", default=None,

@@ -41,6 +41,7 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         load_instances=_ref("cli:load_instances"),
         recognizes=_ref("cli:recognizes"),
         stacks_package="maneuver.problems.dtnu.stacks",
+        examples_package="maneuver.problems.dtnu",
         default_stack="ts",
         format_result=_ref("cli:format_result"),
         statuses=STATUSES,

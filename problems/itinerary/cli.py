@@ -200,6 +200,7 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
 def generate(args: argparse.Namespace, host: Any = None) -> int:
     """Run ``maneuver generate itinerary ...``."""
     if args.what == "graph":
+        check_output_folder(args.output.parent, field="--output")
         if args.nodes < 2:
             raise InputError("need at least 2 nodes", field="--nodes", value=args.nodes)
         if args.kind == "random":
@@ -213,6 +214,7 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
                 raise InputError("terrain graphs are undirected; --directed applies to "
                                  "--kind random", field="--directed", value=True)
             graph = generators.terrain_graph(args.nodes, seed=args.seed, method=args.method)
+        args.output.parent.mkdir(parents=True, exist_ok=True)
         write_graph(graph, args.output)
         print(f"wrote {args.output}: {graph.n} nodes, {graph.m} edges")
         return 0

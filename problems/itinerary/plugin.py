@@ -73,6 +73,7 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         statuses=("optimal", "feasible", "infeasible", "unknown"),
         public_modules=PUBLIC_MODULES,
         stacks_package="maneuver.problems.itinerary.stacks",
+        examples_package="maneuver.problems.itinerary",
         default_stack="default",
         format_result=_cli("format_result"),
         add_generate_arguments=_cli("add_generate_arguments"),
