@@ -79,8 +79,7 @@ def test_copy_brings_a_folders_notes_along(tmp_path, host):
     with_notes = [name for name, path in examples.items()
                   if any(p.name.lower().startswith(("readme", "attribution"))
                          for p in path.parent.iterdir())]
-    if not with_notes:
-        pytest.skip("no shipped example folder carries a note")
+    assert with_notes, "the shipped maps carry their attribution"
     written = copy_examples([with_notes[0]], tmp_path, host)
     assert len(written) >= 2
     assert any(p.name.lower().startswith(("readme", "attribution")) for p in written)

@@ -10,12 +10,29 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from maneuver.errors import InputError
+
 MAX_VALUE_CHARS = 120
+
+
+def _short_int(value: int) -> int | str:
+    """An integer as itself, or, when it has more digits than a value may show, its
+    first digits and its length (a JSON number may have thousands of digits)."""
+    if value.bit_length() < 3 * MAX_VALUE_CHARS:  # below about 0.9 * MAX_VALUE_CHARS digits
+        return value
+    try:
+        text = str(value)
+    except ValueError:  # beyond Python's int-to-text digit limit
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    digits = len(text.lstrip("-"))
+    return f"{text[:20]}... ({digits} digits)"
 
 
 def json_safe(value: Any) -> Any:
     """``value`` if it is small plain JSON, else a shortened ``repr``."""
-    if value is None or isinstance(value, bool | int | str):
+    if isinstance(value, int) and not isinstance(value, bool):
+        return _short_int(value)
+    if value is None or isinstance(value, bool | str):
         return value if not isinstance(value, str) or len(value) <= MAX_VALUE_CHARS \
             else value[:MAX_VALUE_CHARS - 3] + "..."
     if isinstance(value, float):
@@ -25,6 +42,21 @@ def json_safe(value: Any) -> Any:
         return [json_safe(v) for v in value]
     text = repr(value)
     return text if len(text) <= MAX_VALUE_CHARS else text[:MAX_VALUE_CHARS - 3] + "..."
+
+
+def input_error_text(exc: InputError) -> str:
+    """``exc``'s message, with the value it quotes shortened as :func:`json_safe`
+    shortens it (the full value of a hostile request would make a huge message)."""
+    text = str(exc)
+    if exc.value is None:
+        return text
+    try:
+        quoted = f" (got {exc.value!r})"
+    except ValueError:  # an integer beyond Python's int-to-text digit limit
+        return text
+    if len(quoted) <= MAX_VALUE_CHARS or not text.endswith(quoted):
+        return text
+    return f"{text[:-len(quoted)]} (got {json_safe(exc.value)})"
 
 
 class RequestError(Exception):
@@ -42,9 +74,10 @@ class RequestError(Exception):
 
     def body(self) -> dict[str, Any]:
         """The JSON body of the answer."""
-        return {"error": self.message, "field": self.field, "value": json_safe(self.value)}
+        return {"error": self.message, "field": json_safe(self.field),
+                "value": json_safe(self.value)}
 
     def osrm_body(self) -> dict[str, Any]:
         """OSRM's error shape (``code``, ``message``) with our field and value beside."""
-        return {"code": self.osrm_code, "message": self.message, "field": self.field,
-                "value": json_safe(self.value)}
+        return {"code": self.osrm_code, "message": self.message,
+                "field": json_safe(self.field), "value": json_safe(self.value)}

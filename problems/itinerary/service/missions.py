@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from typing import Any, NamedTuple
 
 from maneuver.errors import InputError
@@ -23,10 +24,16 @@ from maneuver.problems.itinerary.constraints import (
     with_no_through,
 )
 from maneuver.problems.itinerary.maps.snapping import point_problem
-from maneuver.problems.itinerary.service.errors import RequestError
+from maneuver.problems.itinerary.service.errors import RequestError, input_error_text
 from maneuver.problems.itinerary.service.graphs import ServedGraph
 
 KEYS = ("graph", "start", "dest", "mandatory", "stack", "time_limit", *CONSTRAINT_KEYS)
+
+MAX_CROSSING_LIMIT = 2 ** 53
+"""The largest crossing limit a request may give: the solvers hold limits in doubles,
+which count integers exactly up to 2**53 (a JSON integer may have hundreds of
+digits, and one beyond a double's range would crash the solve instead of being
+refused)."""
 
 
 class SolveJob(NamedTuple):
@@ -64,7 +71,9 @@ def _terminal(value: Any, field: str, served: ServedGraph,
     """A node id of the graph for ``value`` (snapping a point, recorded in ``report``)."""
     graph = served.graph
     if isinstance(value, list):
-        problem = point_problem(value, served.geographic)  # the map readers' own check
+        problem = (point_problem(value, served.geographic)  # the map readers' own check
+                   if not any(_beyond_double(v) for v in value)
+                   else "a point's coordinates must be finite")
         if problem is not None:
             raise RequestError(400, f"{problem} (or a node id)", field, value)
         if served.snapper is None:
@@ -83,15 +92,22 @@ def _terminal(value: Any, field: str, served: ServedGraph,
     return graph.node_ids[graph.index[value]]
 
 
+def _beyond_double(value: Any) -> bool:
+    """Whether ``value`` is a JSON integer too large for a float (``float()`` of it
+    raises OverflowError rather than giving a number to check)."""
+    return (isinstance(value, int) and not isinstance(value, bool)
+            and abs(value) > sys.float_info.max)
+
+
 def _time_limit(data: dict[str, Any], limits: Limits) -> float:
     if "time_limit" not in data or data["time_limit"] is None:
         return limits.max_time_limit
     value = data["time_limit"]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            math.isfinite(float(value)) and value > 0):
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0 or (
+            isinstance(value, float) and not math.isfinite(value)):
         raise RequestError(400, "must be a positive, finite number of seconds",
                            "time_limit", value)
-    if value > limits.max_time_limit:
+    if value > limits.max_time_limit:  # exact for an integer of any size: no float()
         raise RequestError(400, f"above the server's cap of {limits.max_time_limit:g} s",
                            "time_limit", value)
     return float(value)
@@ -165,6 +181,15 @@ def _constraints(data: dict[str, Any], served: ServedGraph,
     try:
         given = constraints_from_dict(data, None)
     except InputError as exc:
-        raise RequestError(400, str(exc).split(": ", 1)[-1] if exc.field else str(exc),
+        text = input_error_text(exc)
+        raise RequestError(400, text.split(": ", 1)[-1] if exc.field else text,
                            exc.field or "body", exc.value) from None
+    limited = [("max_crossings", given.max_crossings, given.max_crossings)]
+    limited += [("edge_max_crossings", item[2], list(item))
+                for item in given.edge_max_crossings]
+    for field, limit, value in limited:
+        if isinstance(limit, int) and not isinstance(limit, bool) \
+                and limit > MAX_CROSSING_LIMIT:
+            raise RequestError(400, "a crossing limit must be an integer from 1 to 2**53 "
+                                    "(omit it for no limit)", field, value)
     return with_no_through(given, served.no_through, terminals)[0]

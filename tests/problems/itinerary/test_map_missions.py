@@ -16,9 +16,14 @@ import pytest
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.io import write_graph
 from maneuver.problems.itinerary.map_missions import read_map_mission
+from maneuver.problems.itinerary.maps import example_map, read_map
 from maneuver.stack import load_stack
 
+#: The TNTP networks (academic research only) are not shipped: they lie in the
+#: project's shared data folder beside the repository.
 MAPS = Path(__file__).resolve().parents[3] / ".." / "shared" / "maps"
+OAKLAND = example_map("west-oakland.graphml")
+BAVARIA = example_map("bavaria-extract.graphml")
 
 
 def _solve(*args: str) -> subprocess.CompletedProcess:
@@ -74,13 +79,11 @@ def test_weight_on_a_mission_file_and_problem_options_elsewhere_are_refused(tmp_
     assert not (tmp_path / "x.png").exists()
 
 
-@pytest.mark.skipif(not (MAPS / "west-oakland.graphml").is_file(),
-                    reason="../shared/maps (OSMnx test data) is not beside the repository")
 def test_west_oakland_with_a_lon_lat_point(tmp_path):
     instance = tmp_path / "i.json"
     instance.write_text(json.dumps({"start": 1556168716, "dest": 53027357,
                                     "mandatory": [[-122.2822, 37.8145], 53055515]}))
-    mission = read_map_mission(MAPS / "west-oakland.graphml", instance, weight="length")
+    mission = read_map_mission(OAKLAND, instance, weight="length")
     snapped = mission.origin["snapped"]
     assert snapped["mandatory"][0]["node"] == 429454715
     assert 800 < snapped["mandatory"][0]["distance_m"] < 860
@@ -92,7 +95,8 @@ def test_west_oakland_with_a_lon_lat_point(tmp_path):
 
 
 @pytest.mark.skipif(not (MAPS / "Anaheim_net.tntp").is_file(),
-                    reason="../shared/maps (TNTP networks) is not beside the repository")
+                    reason="Anaheim_net.tntp (a TNTP network, academic use only, not "
+                           "shipped) is not in ../shared/maps beside the repository")
 def test_tntp_centroids_are_not_passed_through(tmp_path):
     instance = tmp_path / "i.json"
     # two zone centroids as the ends, thru nodes to visit
@@ -110,25 +114,21 @@ def test_tntp_centroids_are_not_passed_through(tmp_path):
     assert all(b in mission.graph for b in itertools.chain(result.solution["path"]))
 
 
-@pytest.mark.skipif(not (MAPS / "bavaria-extract.graphml").is_file(),
-                    reason="../shared/maps (OSMnx test data) is not beside the repository")
 def test_maneuver_import_then_solve(tmp_path):
     out = tmp_path / "bavaria.json"
     done = subprocess.run([sys.executable, "-m", "maneuver.cli.main", "import",
-                           str(MAPS / "bavaria-extract.graphml"), str(out)],
+                           str(BAVARIA), str(out)],
                           capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
     assert "21 nodes" in done.stdout and "length" in done.stdout
-    from maneuver.problems.itinerary.maps import read_map
-
-    direct = read_map(MAPS / "bavaria-extract.graphml")
+    direct = read_map(BAVARIA)
     imported = read_map(out)
     assert imported.graph == direct.graph and imported.geographic
     ids = direct.graph.node_ids
     instance = tmp_path / "i.json"
     instance.write_text(json.dumps({"start": ids[0], "dest": ids[5], "mandatory": [ids[9]]}))
     first = json.loads(_solve(str(out), str(instance), "--json").stdout)
-    second = json.loads(_solve(str(MAPS / "bavaria-extract.graphml"), str(instance),
+    second = json.loads(_solve(str(BAVARIA), str(instance),
                                "--json", "--weight", "length").stdout)
     assert first["solution"] == second["solution"]
 

@@ -10,15 +10,18 @@ import pytest
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.graph_formats import read_graph
-from maneuver.problems.itinerary.maps import import_cli, read_map
+from maneuver.problems.itinerary.maps import example_map, import_cli, read_map
 
-MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
+#: The TNTP networks (academic research only) are not shipped: they lie in the
+#: project's shared data folder beside the repository.
+SHARED_MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
 
 
-def need(name: str) -> Path:
-    path = MAPS / name
+def need_tntp(name: str) -> Path:
+    path = SHARED_MAPS / name
     if not path.is_file():
-        pytest.skip(f"shared map data absent: {name} not in ../shared/maps")
+        pytest.skip(f"{name} (a TNTP network, academic use only, not shipped) is not in "
+                    f"{SHARED_MAPS.resolve()}")
     return path
 
 
@@ -29,7 +32,7 @@ def parse(*argv: str) -> argparse.Namespace:
 
 
 def test_import_graphml_to_json_and_back(tmp_path, capsys):
-    src = need("west-oakland.graphml")
+    src = example_map("west-oakland.graphml")
     out = tmp_path / "oakland.json"
     assert import_cli.run(parse(str(src), str(out)), None) == 0
     line = capsys.readouterr().out.strip()
@@ -47,7 +50,7 @@ def test_import_graphml_to_json_and_back(tmp_path, capsys):
 
 
 def test_import_tntp_keeps_the_zone_centroids(tmp_path, capsys):
-    src = need("Anaheim_net.tntp")
+    src = need_tntp("Anaheim_net.tntp")
     out = tmp_path / "anaheim.json"
     assert import_cli.run(parse(str(src), str(out), "--weight", "free_flow_time"), None) == 0
     assert "38 no-through zone centroids" in capsys.readouterr().out
@@ -57,7 +60,7 @@ def test_import_tntp_keeps_the_zone_centroids(tmp_path, capsys):
 
 
 def test_undirected_import(tmp_path, capsys):
-    src = need("bavaria-extract.graphml")
+    src = example_map("bavaria-extract.graphml")
     out = tmp_path / "bavaria.json"
     import_cli.run(parse(str(src), str(out), "--undirected"), None)
     assert "undirected edges" in capsys.readouterr().out

@@ -1,5 +1,5 @@
-"""OSMnx GraphML road maps: West Oakland and the Bavarian extract of ../shared/maps,
-checked against networkx's own reading of the same files, plus bad files."""
+"""OSMnx GraphML road maps: West Oakland and the Bavarian extract shipped with the
+package, checked against networkx's own reading of the same files, plus bad files."""
 
 from __future__ import annotations
 
@@ -12,19 +12,12 @@ import pytest
 from maneuver import Budget
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.graph_formats import read_graph
-from maneuver.problems.itinerary.maps import read_map
+from maneuver.problems.itinerary.maps import example_map, read_map
 from maneuver.problems.itinerary.model import Mission
 from maneuver.stack import load_stack
 
-MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
-OAKLAND = MAPS / "west-oakland.graphml"
-BAVARIA = MAPS / "bavaria-extract.graphml"
-
-
-def need(path: Path) -> Path:
-    if not path.is_file():
-        pytest.skip(f"shared map data absent: {path.name} not in ../shared/maps")
-    return path
+OAKLAND = example_map("west-oakland.graphml")
+BAVARIA = example_map("bavaria-extract.graphml")
 
 
 def reference(path: Path) -> nx.MultiDiGraph:
@@ -46,7 +39,7 @@ def cheapest(ref: nx.MultiDiGraph) -> dict[tuple[int, int], float]:
 
 
 def test_west_oakland_loads_with_length_and_keeps_the_cheapest_parallel_edge():
-    path = need(OAKLAND)
+    path = OAKLAND
     road = read_map(path)
     ref = reference(path)
     best = cheapest(ref)
@@ -71,7 +64,7 @@ def test_west_oakland_loads_with_length_and_keeps_the_cheapest_parallel_edge():
 
 
 def test_osm_ids_are_ints_and_positions_are_lon_lat():
-    path = need(OAKLAND)
+    path = OAKLAND
     road = read_map(path)
     ref = reference(path)
     assert all(isinstance(v, int) for v in road.graph.node_ids)
@@ -84,13 +77,13 @@ def test_osm_ids_are_ints_and_positions_are_lon_lat():
 
 
 def test_read_graph_gives_the_map_graph():
-    path = need(OAKLAND)
+    path = OAKLAND
     assert read_graph(path) == read_map(path).graph
     assert read_graph(path, weight="length") == read_map(path).graph
 
 
 def test_undirected_reading_merges_opposite_arcs():
-    path = need(OAKLAND)
+    path = OAKLAND
     road = read_map(path, directed=False)
     ref = reference(path)
     pairs = {frozenset(pair) for pair in cheapest(ref)}
@@ -107,7 +100,6 @@ def _brute_force(ref: nx.MultiDiGraph, start: int, dest: int, mandatory: list[in
 
 @pytest.mark.parametrize("path", [OAKLAND, BAVARIA], ids=["west-oakland", "bavaria"])
 def test_a_mission_on_the_map_solves_to_the_brute_force_optimum(path):
-    path = need(path)
     road = read_map(path)
     ref = reference(path)
     component = sorted(max(nx.strongly_connected_components(ref), key=len))
@@ -124,7 +116,7 @@ def test_a_mission_on_the_map_solves_to_the_brute_force_optimum(path):
 
 
 def test_bavaria_extract():
-    path = need(BAVARIA)
+    path = BAVARIA
     road = read_map(path)
     ref = reference(path)
     assert road.graph.n == 21 and road.stats["edges_in_file"] == 40

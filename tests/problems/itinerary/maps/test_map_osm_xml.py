@@ -1,32 +1,24 @@
 """OSM XML extracts through OSMnx, compared with the GraphML that OSMnx wrote of the
-same extracts (../shared/maps)."""
+same extracts (both shipped with the package)."""
 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import pytest
 
 from maneuver.errors import InputError, MissingDependencyError
-from maneuver.problems.itinerary.maps import read_map
+from maneuver.problems.itinerary.maps import example_map, read_map
 
-MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
 PAIRS = [("west-oakland.osm.bz2", "west-oakland.graphml"),
          ("bavaria-extract.osm", "bavaria-extract.graphml")]
-
-
-def need(path: Path) -> Path:
-    if not path.is_file():
-        pytest.skip(f"shared map data absent: {path.name} not in ../shared/maps")
-    return path
 
 
 @pytest.mark.parametrize(("osm", "graphml"), PAIRS, ids=["west-oakland", "bavaria"])
 def test_osm_xml_gives_the_graph_of_the_shipped_graphml(osm, graphml):
     osmnx = pytest.importorskip("osmnx", reason="OSM XML needs osmnx (the 'osm' extra)")
-    from_xml = read_map(need(MAPS / osm))
-    from_graphml = read_map(need(MAPS / graphml))
+    from_xml = read_map(example_map(osm))
+    from_graphml = read_map(example_map(graphml))
     # The same node set (OSM ids as ints) always: OSMnx keeps intersections and dead
     # ends whatever its version.
     assert set(from_xml.graph.node_ids) == set(from_graphml.graph.node_ids)
@@ -51,7 +43,7 @@ def test_osm_xml_gives_the_graph_of_the_shipped_graphml(osm, graphml):
 
 
 def test_without_osmnx_the_error_names_the_osm_extra(monkeypatch):
-    path = need(MAPS / "bavaria-extract.osm")
+    path = example_map("bavaria-extract.osm")
     monkeypatch.setitem(sys.modules, "osmnx", None)  # import osmnx -> ImportError
     with pytest.raises(MissingDependencyError) as info:
         read_map(path)

@@ -13,12 +13,15 @@ from maneuver.errors import InputError
 from maneuver.problems.itinerary.graph_formats import read_graph
 from maneuver.problems.itinerary.maps import read_map
 
+#: The TNTP networks (academic research only) are not shipped: they lie in the
+#: project's shared data folder beside the repository.
 MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
 
 
 def need(path: Path) -> Path:
     if not path.is_file():
-        pytest.skip(f"shared map data absent: {path.name} not in ../shared/maps")
+        pytest.skip(f"{path.name} (a TNTP network, academic use only, not shipped) is not "
+                    f"in {MAPS.resolve()}")
     return path
 
 

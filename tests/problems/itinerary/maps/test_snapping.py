@@ -4,24 +4,19 @@ missions whose start, destination and mandatory nodes are given as points."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.io import instance_from_dict
-from maneuver.problems.itinerary.maps import Snapper, read_map, resolve_points
+from maneuver.problems.itinerary.maps import Snapper, example_map, read_map, resolve_points
 from maneuver.problems.itinerary.model import Graph
-
-MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
-OAKLAND = MAPS / "west-oakland.graphml"
 
 
 def oakland():
-    if not OAKLAND.is_file():
-        pytest.skip("shared map data absent: west-oakland.graphml not in ../shared/maps")
-    return read_map(OAKLAND)
+    """The West Oakland map shipped with the package."""
+    return read_map(example_map("west-oakland.graphml"))
 
 
 def haversine(a, b, radius=6_371_008.8):
