@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import ConfigError, InputError
+from maneuver.outputs import prepare_output_folder
 from maneuver.progress import Progress
 from maneuver.protocols import Executor
 
@@ -155,16 +156,12 @@ def check_stacks(names: list[str], problem: str, host: Any = None) -> None:
 
 
 def check_output_folder(path: Path | str, *, field: str) -> None:
-    """Refuse a folder to be written that is a file, or lies under one (one line
-    naming ``field``), before any work starts; a folder that does not exist yet is fine.
+    """Refuse a folder to be written that cannot be (a file is in the way, no
+    permission), in one line naming ``field``, before any work starts; a folder that
+    does not exist yet must be creatable, and is left for its writer to create
+    (:func:`maneuver.outputs.prepare_output_folder` with ``keep=False``).
     """
-    out = Path(path)
-    for folder in (out, *out.parents):
-        if folder.exists():
-            if not folder.is_dir():
-                raise ConfigError(f"{folder} is a file, not a folder", field=field,
-                                  value=str(out))
-            return
+    prepare_output_folder(path, field=field, keep=False)
 
 
 def check_batch_arguments(args: Any) -> None:

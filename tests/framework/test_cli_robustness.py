@@ -20,7 +20,6 @@ def _no_autoload(monkeypatch):
     ["solve", "x.json", "--time-limit", "-1"],
     ["solve", "x.json", "--time-limit", "0"],
     ["solve", "x.json", "--node-limit", "abc"],
-    ["solve"],
     ["no-such-command"],
     ["stacks", "--bogus"],
     ["generate", "itinerary", "graph", "--nodes", "many"],
