@@ -72,7 +72,7 @@ def _beatable_below(upper: float) -> float:
     """Costs at or above this value cannot improve on ``upper`` (``inf`` stays ``inf``)."""
     if upper == float("inf"):
         return upper
-    return upper - _TOLERANCE * max(1.0, abs(upper))
+    return upper - _TOLERANCE * abs(upper)  # relative only: costs may be tiny
 
 
 class _ZeroBound:

@@ -43,7 +43,6 @@ import numpy as np
 from scipy.sparse import csr_matrix
 
 from maneuver.budget import Deadline
-from maneuver.plugins.backends.highs import mute_banner
 from maneuver.plugins.backends.interrupts import (
     SolveInterrupt,
     capturing_highs,
@@ -58,7 +57,9 @@ from maneuver.plugins.backends.milp import (
     RowsFromLists,
     as_float_array,
     csr_row_arrays,
+    respect_cutoff,
 )
+from maneuver.plugins.backends.quiet import native_output_silenced
 
 __all__ = ["CvxpyBackend", "CvxpyModel", "CvxpyOptions", "available", "require"]
 
@@ -116,8 +117,16 @@ def _solve_problem(cp: Any, problem: Any, settings: dict[str, Any]) -> None:
 
     There it runs on the solver thread with every ``Highs`` cvxpy creates attached
     to a :class:`~maneuver.plugins.backends.interrupts.SolveInterrupt`; elsewhere no
-    signal can reach the caller and it runs here, untouched.
+    signal can reach the caller and it runs here, untouched.  Either way HiGHS' own
+    logging is off (``settings``) and the output descriptors are silenced for the
+    call (:func:`~maneuver.plugins.backends.quiet.native_output_silenced`): whatever
+    a version prints never reaches stdout or stderr.
     """
+    with native_output_silenced():
+        _solve_problem_here(cp, problem, settings)
+
+
+def _solve_problem_here(cp: Any, problem: Any, settings: dict[str, Any]) -> None:
     def solve() -> None:
         problem.solve(solver=cp.HIGHS, verbose=False, **settings)
 
@@ -264,7 +273,7 @@ class CvxpyModel(RowsFromLists):
         time-out or a solver error comes back as a status, never as an exception;
         Ctrl-C in the main thread stops HiGHS and raises ``KeyboardInterrupt``.
         """
-        settings: dict[str, Any] = {"output_flag": False}
+        settings: dict[str, Any] = {"output_flag": False, "log_to_console": False}
         if deadline is not None:
             remaining = deadline.remaining()
             if remaining <= 0:
@@ -280,7 +289,6 @@ class CvxpyModel(RowsFromLists):
             return MilpSolution(MilpStatus.OPTIMAL, 0.0, 0.0, np.zeros(0), 0.0,
                                 np.zeros(0), np.zeros(self._num_rows))
         cp = require()
-        mute_banner()
         is_mip = bool(self._integer.any()) and not relax
         problem, parts, sides = self._problem(cp, is_mip)
         try:
@@ -291,7 +299,8 @@ class CvxpyModel(RowsFromLists):
             return MilpSolution(MilpStatus.ERROR, math.nan, -INF, None,
                                 time.perf_counter() - started, stats={"cvxpy_status": str(error)})
         seconds = time.perf_counter() - started
-        return self._read_back(cp, problem, parts, sides, is_mip, deadline, cutoff, seconds)
+        return respect_cutoff(self._read_back(cp, problem, parts, sides, is_mip, deadline,
+                                              cutoff, seconds), cutoff)
 
     def _problem(self, cp: Any, is_mip: bool) -> tuple[Any, list, list]:
         """The cvxpy problem: one variable per kind of column, rows split by side."""

@@ -24,14 +24,11 @@ HiGHS polls a stop flag through its simplex, IPM and MIP interrupt callbacks, an
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
 import math
-import os
-import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,10 +48,12 @@ from maneuver.plugins.backends.milp import (
     RowsFromLists,
     as_float_array,
     csr_row_arrays,
+    respect_cutoff,
 )
+from maneuver.plugins.backends.quiet import native_output_silenced
 
 __all__ = ["HighsBackend", "HighsModel", "HighsOptions", "MilpSolution", "MilpStatus",
-           "mute_banner", "require"]
+           "require"]
 
 REQUIRED_MODULES: tuple[str, ...] = ("highspy",)
 """Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
@@ -74,48 +73,17 @@ def require() -> None:
         raise ImportError("the HiGHS backend needs highspy: pip install highspy")
 
 
-_banner_shown = False
-
-
-@contextlib.contextmanager
-def _stdout_muted() -> Iterator[None]:
-    """Silence file descriptor 1 (HiGHS prints its banner from C++ on first use)."""
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError, AttributeError):
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
-            yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-
-
 def _new_highs() -> Any:
-    """A silent ``highspy.Highs`` (the first one is created with stdout muted)."""
-    global _banner_shown
+    """A silent ``highspy.Highs``: created with the output descriptors silenced (some
+    versions print their banner there) and with every logging option off."""
     require()
     import highspy
 
-    if _banner_shown:
+    with native_output_silenced():
         solver = highspy.Highs()
-    else:
-        with _stdout_muted():
-            solver = highspy.Highs()
-        _banner_shown = True
-    solver.setOptionValue("output_flag", False)
+        solver.setOptionValue("output_flag", False)
+        solver.setOptionValue("log_to_console", False)
     return solver
-
-
-def mute_banner() -> None:
-    """Create the process' first ``Highs`` with stdout muted, so that libraries which
-    create their own (cvxpy) print no banner either."""
-    if not _banner_shown:
-        _new_highs()
 
 
 @dataclass(frozen=True)
@@ -301,7 +269,8 @@ class HighsModel(RowsFromLists):
             self.set_option("time_limit", float(self._highs.getRunTime())
                             + deadline.remaining())
             self._run()
-        return self._read_back(is_mip, time.perf_counter() - started)
+        return respect_cutoff(self._read_back(is_mip, time.perf_counter() - started),
+                              cutoff)
 
     def _stopped_by_stale_clock(self, deadline: Deadline, started: float) -> bool:
         """The run stopped on its time limit with budget left (a stale clock)."""
@@ -322,8 +291,13 @@ class HighsModel(RowsFromLists):
         Ctrl-C makes HiGHS return (status ``Interrupted``, the model intact, the
         next solve starts afresh) and the ``KeyboardInterrupt`` is re-raised here.
         Elsewhere no signal can reach the caller, so ``run()`` is called directly,
-        with no callback to poll.
+        with no callback to poll.  Either way the output descriptors are silenced
+        for the call (:func:`~maneuver.plugins.backends.quiet.native_output_silenced`).
         """
+        with native_output_silenced():
+            self._run_native()
+
+    def _run_native(self) -> None:
         if not interruptible_here():
             self._highs.run()
             return

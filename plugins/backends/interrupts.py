@@ -262,6 +262,9 @@ def _capturing_init(original: Callable[..., None]) -> Callable[..., None]:
         original(self, *args, **kwargs)
         interrupt = getattr(_capture, "interrupt", None)
         if interrupt is not None:
+            # logging off first: HiGHS 1.16 prints its banner when a callback of a
+            # logging instance is unsubscribed (the detach at the end of the capture).
+            self.setOptionValue("output_flag", False)
             interrupt.attach(self)
 
     __init__.__wrapped__ = original  # type: ignore[attr-defined]

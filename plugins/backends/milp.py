@@ -49,6 +49,7 @@ __all__ = [
     "as_float_array",
     "csr_row_arrays",
     "list_rows_to_csr",
+    "respect_cutoff",
 ]
 
 MILP = "milp"
@@ -103,6 +104,23 @@ class MilpSolution:
     def has_solution(self) -> bool:
         """True when ``values`` holds a primal point."""
         return self.values is not None
+
+
+def respect_cutoff(solution: MilpSolution, cutoff: float | None) -> MilpSolution:
+    """``solution`` as the cutoff contract says: no point that is not better than it.
+
+    Why: HiGHS applies ``objective_bound`` in its branch and bound only, so a model its
+    presolve solves outright (or a time-out's incumbent) can come back with a point no
+    better than the cutoff.  An optimal one proves that nothing beats the cutoff
+    (``OBJECTIVE_BOUND``); a time-out's is dropped and the time-out kept.
+    """
+    if cutoff is None or not solution.has_solution or not solution.objective >= cutoff:
+        return solution
+    if solution.status is MilpStatus.OPTIMAL:
+        return MilpSolution(MilpStatus.OBJECTIVE_BOUND, math.nan, INF, None,
+                            solution.seconds, stats=solution.stats)
+    return MilpSolution(solution.status, math.nan, solution.bound, None, solution.seconds,
+                        stats=solution.stats)
 
 
 @runtime_checkable

@@ -78,8 +78,25 @@ def _seconds(value: Any) -> str:
     return f"{value * 1000:.1f} ms" if value < 1 else f"{value:.2f} s"
 
 
+#: Lists longer than this are abbreviated in the text output (``--json`` keeps all).
+TEXT_LIST_LIMIT = 20
+#: How many items an abbreviated list shows at each end.
+TEXT_LIST_ENDS = 5
+
+
+def abbreviate(items: list[Any], separator: str, noun: str) -> str:
+    """``items`` joined by ``separator``; a long list shows its first and last
+    :data:`TEXT_LIST_ENDS` items and its length (``3 8 12 ... 901 950 (700 nodes)``),
+    so that a mission with hundreds of mandatory nodes still reads on one screen."""
+    words = [str(item) for item in items]
+    if len(words) <= TEXT_LIST_LIMIT:
+        return separator.join(words)
+    shown = [*words[:TEXT_LIST_ENDS], "...", *words[-TEXT_LIST_ENDS:]]
+    return f"{separator.join(shown)}   ({len(words)} {noun}; --json has them all)"
+
+
 def format_result(mission: Mission, result: Result) -> str:
-    """The itinerary as a person reads it."""
+    """The itinerary as a person reads it (long lists abbreviated: :func:`abbreviate`)."""
     lines = [f"status:  {result.status!s}"]
     if result.message:
         lines.append(f"reason:  {result.message}")
@@ -93,13 +110,14 @@ def format_result(mission: Mission, result: Result) -> str:
         bound = result.bound
         gap = result.gap
         extra = ""
-        if result.status == Status.FEASIBLE and bound is not None:
-            extra = f"   (proven lower bound {bound:g}, gap {100 * (gap or 0):.2f}%)"
+        if result.status == Status.FEASIBLE and bound is not None and gap is not None:
+            extra = f"   (proven lower bound {bound:g}, gap {100 * gap:.2f}%)"
         lines.append(f"cost:    {cost:g}{extra}")
         # the mandatory nodes only, as in the JSON's "order" (the path has the rest)
         order = result.solution["order"]
-        lines.append("mandatory order: " + (" -> ".join(str(v) for v in order) or "(none)"))
-        lines.append("path:    " + " ".join(str(v) for v in result.solution["path"]))
+        lines.append("mandatory order: " + (abbreviate(order, " -> ", "mandatory nodes")
+                                            or "(none)"))
+        lines.append("path:    " + abbreviate(result.solution["path"], " ", "nodes"))
     for line in _origin_lines(getattr(mission, "origin", None)):
         lines.append(line)
     stats = result.stats

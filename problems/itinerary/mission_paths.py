@@ -12,8 +12,9 @@ are used:
 4. otherwise the terminals' rows run first, one Dijkstra each under the deadline
    (rows memoized from earlier missions are not rerun).  On a small graph the
    remaining rows follow when the time they will take (estimated from the
-   terminals' fresh runs) is at most half of what is left of the budget, and they
-   get at most that half; the all-pairs matrices are then cached.  Else the solve
+   terminals' fresh runs) is at most :data:`ALL_PAIRS_BUDGET_SHARE` of what is left
+   of the budget, and they get at most that share: the search keeps most of the
+   budget.  The all-pairs matrices are then cached.  Else the solve
    goes on with the terminals' rows alone and a later mission with more time
    computes them.
 
@@ -38,8 +39,9 @@ from maneuver.problems.itinerary.path_table import OutOfTime, PathTable
 from maneuver.problems.itinerary.reduction import terminal_nodes
 from maneuver.problems.itinerary.terminal_paths import TerminalPaths
 
-#: Share of the remaining budget the rest of the all-pairs rows may take on a small graph.
-ALL_PAIRS_BUDGET_SHARE = 0.5
+#: Share of the remaining budget the rest of the all-pairs rows may take on a small graph
+#: (they serve later missions; this one's search needs the budget more).
+ALL_PAIRS_BUDGET_SHARE = 0.2
 
 
 def mission_paths(mission: Mission, deadline: Deadline | None = None,
@@ -76,4 +78,4 @@ def mission_paths(mission: Mission, deadline: Deadline | None = None,
                                         deadline=Budget(time_limit=left).start(),
                                         known=table.forward_rows())
     except OutOfTime:
-        return table  # the estimate was off: half the budget is left for the search
+        return table  # the estimate was off: most of the budget is left for the search

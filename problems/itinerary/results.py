@@ -61,7 +61,10 @@ def path_cost(prepared: PreparedMission, path: Sequence[int]) -> float:
 def path_result(prepared: PreparedMission, path: Sequence[int], *, proven: bool,
                 bound: float | None, stats: dict[str, Any],
                 solver_cost: float | None = None) -> Result:
-    """A result for a full node path (``optimal`` when proven, else ``feasible``)."""
+    """A result for a full node path (``optimal`` when proven, else ``feasible``).
+
+    A non-finite ``bound`` (an order search's ``-inf``) becomes ``None``: it proves
+    nothing, so neither the JSON nor the text shows a bound or a gap for it."""
     ids = prepared.mission.graph.node_ids
     cost = path_cost(prepared, path)
     if solver_cost is not None and not math.isclose(cost, solver_cost, rel_tol=1e-9,
@@ -70,6 +73,8 @@ def path_result(prepared: PreparedMission, path: Sequence[int], *, proven: bool,
     stats = {"prepare_seconds": prepared.prepare_seconds, **stats}
     if proven:
         bound = cost
+    elif bound is not None and not math.isfinite(bound):
+        bound = None  # ``-inf`` is what a solver without a bound carries: no bound
     return Result(
         status=Status.OPTIMAL if proven else Status.FEASIBLE,
         solution={

@@ -19,6 +19,7 @@ data keep calling :func:`shortest_paths` on their (small) graphs directly.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 import threading
 import time
@@ -177,7 +178,54 @@ def _load(path: Path, graph: Graph) -> ShortestPaths | None:
         return None
     if n and not ((pred == NO_PREDECESSOR) | ((pred >= 0) & (pred < n))).all():
         return None
+    problem = shortest_path_problem(graph, dist, pred)
+    if problem is not None:
+        print(f"maneuver: warning: the shortest-path cache {path} does not hold this "
+              f"graph's shortest paths ({problem}): recomputed", file=sys.stderr)
+        return None
     return ShortestPaths(dist, pred, graph.fingerprint())
+
+
+#: Matrix entries compared per block when a cache file is verified (memory bound).
+_VERIFY_BLOCK = 1 << 22
+
+
+def shortest_path_problem(graph: Graph, dist: np.ndarray, pred: np.ndarray) -> str | None:
+    """Why ``dist``/``pred`` are not ``graph``'s all-pairs shortest paths, or ``None``.
+
+    Why verify a file whose fingerprint matches: the fingerprint says which graph the
+    file claims to be for, not that its numbers are right (a damaged or edited file
+    keeps it).  Two conditions certify exact distances, and both are checked on
+    every entry: each finite ``dist[s, v]`` is ``dist[s, p] + w(p, v)`` for its
+    predecessor ``p`` over an arc of the graph (so it is the length of a real walk,
+    never shorter than the true distance), and no arc ``u -> v`` offers a shortcut,
+    ``dist[s, v] <= dist[s, u] + w(u, v)`` (so it is never longer).  The first holds
+    exactly when the predecessors form trees; a loop of predecessors over arcs of
+    weight 0 could pass it, which the solve's own check of every answer's cost
+    against the graph still catches.
+    """
+    n = graph.n
+    weights = np.full((n, n), np.inf)
+    tails = np.asarray(graph.arc_tails, dtype=np.int64)
+    heads = np.asarray(graph.arc_heads, dtype=np.int64)
+    arc_weights = np.asarray(graph.arc_weights, dtype=np.float64)
+    np.minimum.at(weights, (tails, heads), arc_weights)
+    off_diagonal = ~np.eye(n, dtype=bool)
+    if not np.array_equal(np.isfinite(dist) & off_diagonal, (pred != NO_PREDECESSOR)):
+        return "reachable pairs without a predecessor, or the other way round"
+    sources, targets = np.nonzero(pred != NO_PREDECESSOR)
+    before = pred[sources, targets].astype(np.int64)
+    walked = dist[sources, before] + weights[before, targets]
+    if not np.allclose(walked, dist[sources, targets], rtol=1e-9, atol=0.0):
+        return "a distance that is not its predecessor's plus an arc"
+    into = np.ascontiguousarray(dist.T)  # into[v, s] = dist[s, v]: rows gather fast
+    step = max(1, _VERIFY_BLOCK // max(n, 1))
+    for start in range(0, tails.size, step):
+        u, v = tails[start:start + step], heads[start:start + step]
+        through = into[u] + arc_weights[start:start + step, None]
+        if (into[v] > through * (1 + 1e-9)).any():
+            return "an arc that shortens a distance"
+    return None
 
 
 def _save(path: Path, paths: ShortestPaths) -> None:

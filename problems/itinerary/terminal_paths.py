@@ -10,8 +10,9 @@ terminal on the reversed graph for a directed one.
 
 Rows are memoized per ``(graph fingerprint, direction, source)`` in an in-memory LRU
 bounded by bytes (:data:`ROW_CACHE_BYTES`), so the next mission on the same graph
-reruns only the terminals it does not share with the previous ones.  Runs go one
-source at a time and stop between two of them once the solve's deadline has passed
+reruns only the terminals it does not share with the previous ones.  Runs go in
+small batches (one ``dijkstra`` call each, sized from the measured time per row) and
+stop between two batches once the solve's deadline has passed
 (:class:`~maneuver.problems.itinerary.path_table.OutOfTime`).
 """
 
@@ -30,11 +31,18 @@ from maneuver.budget import Deadline
 from maneuver.problems.itinerary.model import Graph
 from maneuver.problems.itinerary.path_table import PathTable, check_deadline
 
-__all__ = ["ROW_CACHE_BYTES", "TerminalPaths", "clear_row_cache"]
+__all__ = ["BATCH_ENTRIES", "BATCH_SECONDS", "ROW_CACHE_BYTES", "TerminalPaths", "clear_row_cache"]
 
 #: Bytes of rows the in-memory cache keeps across missions (least recently used
 #: dropped first): about 100 forward rows of a 200 000-node graph.
 ROW_CACHE_BYTES = 256 * 2**20
+
+#: Seconds one batched ``dijkstra`` call of :meth:`TerminalPaths.compute` aims at:
+#: the deadline is checked between calls, so it is overrun by about this much.
+BATCH_SECONDS = 0.05
+#: Distance entries (sources x nodes) one batched call may hold before its rows are
+#: copied out: 12 MB of distances and predecessors.
+BATCH_ENTRIES = 1 << 20
 
 _FORWARD, _BACKWARD = "forward", "backward"
 
@@ -148,17 +156,49 @@ class TerminalPaths(PathTable):
         return found
 
     def compute(self, sources: Iterable[int], deadline: Deadline | None = None) -> None:
-        """Forward rows of ``sources``, one Dijkstra run each, stopping between two runs
-        once ``deadline`` has passed (:class:`OutOfTime`)."""
+        """Forward rows of ``sources``, stopping between two Dijkstra calls once
+        ``deadline`` has passed (:class:`OutOfTime`).
+
+        Sources go in batches, one ``dijkstra`` call each: a call costs a fixed
+        validation of the whole graph on top of its runs, which on a dense graph is
+        about half of a run, so one source per call wastes a third of the budget.  The
+        first call runs one source; later batches are sized from the measured time
+        per row to take about :data:`BATCH_SECONDS` (so the deadline is overrun by
+        that at most) and :data:`BATCH_ENTRIES` entries of memory."""
         started = time.perf_counter()
+        todo = []
         for source in dict.fromkeys(int(s) for s in sources):
             if source in self._forward:
                 continue
-            if _cached((self.fingerprint, _FORWARD, source)) is None:
-                check_deadline(deadline, started, time.perf_counter())
-            dist, pred = self._run(source, _FORWARD)
-            assert pred is not None
-            self._forward[source] = (dist, pred)
+            found = _cached((self.fingerprint, _FORWARD, source))
+            if found is not None and found[1] is not None:
+                self._forward[source] = (found[0], found[1])
+            else:
+                todo.append(source)
+        batch, position = 1, 0
+        most = max(1, BATCH_ENTRIES // max(1, self.n))
+        while position < len(todo):
+            check_deadline(deadline, started, time.perf_counter())
+            sources_now = todo[position:position + batch]
+            seconds = self._run_forward(sources_now)
+            position += len(sources_now)
+            per_row = seconds / len(sources_now)
+            batch = max(1, min(most, int(BATCH_SECONDS / max(per_row, 1e-6))))
+
+    def _run_forward(self, sources: list[int]) -> float:
+        """One ``dijkstra`` call for ``sources`` (none held or memoized); its seconds."""
+        begun = time.perf_counter()
+        dist, pred = dijkstra(self._matrix(_FORWARD), directed=True, indices=sources,
+                              return_predecessors=True)
+        pred = pred.astype(np.int32, copy=False)
+        for index, source in enumerate(sources):
+            found = (_readonly(dist[index].copy()), _readonly(pred[index].copy()))
+            _store((self.fingerprint, _FORWARD, source), found)
+            self._forward[source] = found
+        seconds = time.perf_counter() - begun
+        self.runs += len(sources)
+        self.run_seconds += seconds
+        return seconds
 
     def row(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """``(dist, pred)`` from node index ``i`` (computed now if not held)."""

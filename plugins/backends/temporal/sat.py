@@ -17,6 +17,7 @@ import importlib.util
 from typing import Any
 
 from maneuver.budget import Deadline
+from maneuver.plugins.backends.quiet import native_output_silenced
 from maneuver.plugins.backends.temporal.leaves import prepare_leaf
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
 
@@ -61,7 +62,8 @@ def solve_dtn_sat(dtn: DTN, deadline: Deadline | None = None, *,
     from pysat.solvers import Solver
 
     pool = prepared.pool
-    with Solver(name=solver) as sat:
+    # the SAT library is native code: nothing it may print reaches stdout/stderr.
+    with native_output_silenced(), Solver(name=solver) as sat:
         for group in prepared.groups:
             sat.add_clause([pool_index + 1 for pool_index, _ in group])
         while True:

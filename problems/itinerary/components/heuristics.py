@@ -57,8 +57,7 @@ class _PreparedLocalSearch:
         self.time_share = time_share
 
     def propose(self, deadline: Deadline) -> OrderSolution | None:
-        """An order of the terminals, or ``None`` when the budget is already spent."""
-        if deadline.expired():
-            return None
+        """An order of the terminals: past the deadline the nearest-neighbour order
+        unimproved (computed in milliseconds), so a solve out of time still answers."""
         return nearest_neighbour_two_opt(self.prepared.costs,
                                          share_of(deadline, self.time_share))

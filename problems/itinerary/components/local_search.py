@@ -41,8 +41,7 @@ from maneuver.problems.itinerary.solvers.local_search import (
     iterated_local_search,
 )
 from maneuver.problems.itinerary.solvers.tour_matrices import (
-    integer_costs,
-    open_path_matrix,
+    bounded_tour_matrix,
     tour_to_path,
 )
 from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
@@ -67,6 +66,10 @@ def _solution(costs: np.ndarray, order: tuple[int, ...], source: str,
               stats: dict[str, Any] | None = None) -> OrderSolution:
     return OrderSolution(order, order_cost(costs, order), False, -math.inf,
                          {"source": source, **(stats or {})})
+
+
+#: Part of the improver's time that fast-tsp gets; the exact-cost polish has the rest.
+FAST_TSP_SHARE = 0.9
 
 
 # -- start orders ----------------------------------------------------------------------
@@ -114,7 +117,9 @@ class _FixedOrder:
         self.solution = solution
 
     def propose(self, deadline: Deadline) -> OrderSolution | None:
-        return None if deadline.expired() else self.solution
+        """The order computed in ``prepare``, even past the deadline: it is at hand, and
+        a solve whose budget the shortest paths took answers ``feasible`` with it."""
+        return self.solution
 
 
 # -- improvers -------------------------------------------------------------------------
@@ -176,9 +181,12 @@ class _PreparedSearch:
                              {"source": self.owner.name, **outcome.stats})
 
     def propose(self, deadline: Deadline) -> OrderSolution | None:
+        """Improved from the nearest-neighbour order; past the deadline that order
+        itself (milliseconds), so that a solve out of time still has an answer."""
+        start = nearest_neighbour_order(self.costs)
         if deadline.expired():
-            return None
-        return self.improve(nearest_neighbour_order(self.costs), deadline)
+            return _solution(self.costs, start, self.owner.name)
+        return self.improve(start, deadline)
 
 
 @dataclass(frozen=True)
@@ -203,10 +211,13 @@ class FastTspOptions:
 class FastTsp:
     """``[[heuristics]] name = "fast_tsp"`` (extra ``fast``): the compiled local search
     of the ``fast-tsp`` library on the symmetric closure, the start-to-destination
-    path made a tour by a forced ``dest -> start`` edge.  It builds its own start
-    (its input order is not used).  An asymmetric matrix (a directed graph), or one
-    whose costs are not on a decimal grid, is handed to ``local_search`` instead,
-    which the stats say (``engine``)."""
+    path made a tour by a forced ``dest -> start`` edge.  fast-tsp takes 16-bit
+    distances: the matrix is scaled into them, the tour re-priced in the true costs
+    and polished by the exact-cost descent.  It builds its own start (the input
+    order only sets the forcing constant and is kept when nothing better is found).
+    An asymmetric matrix (a directed graph), or one whose cost ratio is too large for
+    16 bits, is handed to ``local_search`` instead, which the stats say (``engine``,
+    ``fallback_reason``)."""
 
     name = "fast_tsp"
     improves_orders = True
@@ -225,47 +236,59 @@ class _PreparedFastTsp:
         self.owner = owner
         self.costs = prepared.costs
 
-    def _integer_matrix(self) -> np.ndarray | None:
-        """The closed-tour integer matrix of a symmetric closure, or ``None``."""
-        scaled = integer_costs(self.costs)
-        if scaled is None or not np.array_equal(scaled, scaled.T):
-            return None
-        return open_path_matrix(scaled)
+    def _fallback(self, order: tuple[int, ...], deadline: Deadline,
+                  reason: str) -> OrderSolution:
+        """The Python local search on the true costs, the stats saying why."""
+        fallback = iterated_local_search(self.costs, order,
+                                         share_of(deadline, self.owner.options.time_share))
+        return OrderSolution(fallback.order, fallback.cost, False, -math.inf,
+                             {"source": self.owner.name, "engine": "local_search",
+                              "fallback_reason": reason, **fallback.stats})
 
     def improve(self, order: tuple[int, ...], deadline: Deadline,
                 on_improve: Any = None) -> OrderSolution:
+        """fast-tsp on the matrix scaled into its 16-bit range, its tour re-priced in
+        the true costs and polished by the exact-cost 2-opt / or-opt descent (the
+        scaling rounds costs, so its local optimum need not be ours)."""
         import fast_tsp
 
         options = self.owner.options
-        matrix = self._integer_matrix()
-        if matrix is None or len(order) < 3:
-            fallback = iterated_local_search(self.costs, order, share_of(deadline,
-                                                                         options.time_share))
-            return OrderSolution(fallback.order, fallback.cost, False, -math.inf,
-                                 {"source": self.owner.name, "engine": "local_search",
-                                  **fallback.stats})
+        start_cost = order_cost(self.costs, order)
+        if len(order) < 3:
+            return self._fallback(order, deadline, "fewer than 3 mandatory nodes")
+        bounded = bounded_tour_matrix(self.costs, start_cost)
+        if bounded.matrix is None:
+            return self._fallback(order, deadline, bounded.reason)
         remaining = deadline.remaining()
         seconds = options.seconds if remaining == math.inf else \
-            max(0.01, remaining * options.time_share)
+            max(0.01, remaining * options.time_share * FAST_TSP_SHARE)
         started = time.perf_counter()
-        tour = fast_tsp.find_tour(matrix.tolist(), seconds, max_threads=options.threads)
+        tour = fast_tsp.find_tour(bounded.matrix.tolist(), seconds,
+                                  max_threads=options.threads)
         elapsed = time.perf_counter() - started
-        path = tour_to_path(list(tour), self.costs.shape[0] - 1)
-        found = tuple(path[1:-1])
-        cost = order_cost(self.costs, found)
-        start_cost = order_cost(self.costs, order)
+        try:
+            found = tuple(tour_to_path(list(tour), self.costs.shape[0] - 1)[1:-1])
+        except RuntimeError:  # a tour worse than the start order: keep the order
+            found = tuple(order)
+        polished = iterated_local_search(self.costs, found, deadline,
+                                         LocalSearchSettings(max_kicks=0))
+        found, cost = polished.order, polished.cost
         if not cost < start_cost:
             found, cost = tuple(order), start_cost
         elif on_improve is not None:
             on_improve(cost)
         return OrderSolution(found, cost, False, -math.inf,
                              {"source": self.owner.name, "engine": "fast_tsp",
-                              "seconds": elapsed})
+                              "scale": bounded.scale, "seconds": elapsed,
+                              "polish_moves": polished.stats.get("moves", 0)})
 
     def propose(self, deadline: Deadline) -> OrderSolution | None:
+        """Improved from the nearest-neighbour order; past the deadline that order
+        itself (milliseconds), so that a solve out of time still has an answer."""
+        start = nearest_neighbour_order(self.costs)
         if deadline.expired():
-            return None
-        return self.improve(nearest_neighbour_order(self.costs), deadline)
+            return _solution(self.costs, start, self.owner.name)
+        return self.improve(start, deadline)
 
 
 # -- the solver ------------------------------------------------------------------------

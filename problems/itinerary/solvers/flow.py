@@ -46,6 +46,7 @@ optimum.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -180,18 +181,38 @@ def _thesis_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndar
     )
 
 
+def objective_scale(cost: np.ndarray) -> float:
+    """The factor that brings the largest objective coefficient to 1.
+
+    Why: MILP codes stop at an *absolute* gap too (HiGHS' ``mip_abs_gap`` is 1e-6),
+    so on costs around 1e-8 every walk would be "optimal", and on costs around 1e9
+    the tolerances would be lost in the magnitudes.  The model is solved on the
+    scaled objective and its objective and bound are scaled back."""
+    largest = float(np.max(np.abs(cost), initial=0.0))
+    return 1.0 / largest if 0.0 < largest < math.inf else 1.0
+
+
 def _solve(model: _LinearModel, backend: MilpBackend, deadline: Deadline,
            cutoff: float | None = None) -> MilpSolution:
-    """Hand the arrays to a fresh model of ``backend`` and solve it under ``deadline``."""
+    """Hand the arrays to a fresh model of ``backend`` and solve it under ``deadline``
+    (on the objective scaled by :func:`objective_scale`, its figures scaled back)."""
+    scale = objective_scale(model.cost)
     milp = backend.new_model()
-    milp.add_variables(model.cost.size, cost=model.cost, lower=model.lower,
+    milp.add_variables(model.cost.size, cost=model.cost * scale, lower=model.lower,
                        upper=model.upper, integer=model.integer)
     matrix = model.matrix
     milp.add_rows(model.row_lower, model.row_upper, matrix.indptr[:-1], matrix.indices,
                   matrix.data)
-    if cutoff is None:
-        return milp.solve(deadline)
-    return milp.solve(deadline, cutoff=cutoff)
+    solved = (milp.solve(deadline) if cutoff is None
+              else milp.solve(deadline, cutoff=cutoff * scale))
+    if scale == 1.0:
+        return solved
+    return dataclasses.replace(solved, objective=solved.objective / scale,
+                               bound=solved.bound / scale,
+                               reduced_costs=None if solved.reduced_costs is None
+                               else solved.reduced_costs / scale,
+                               row_duals=None if solved.row_duals is None
+                               else solved.row_duals / scale)
 
 
 def _force_first_arc(model: _LinearModel, tails: np.ndarray, heads: np.ndarray,
@@ -401,5 +422,5 @@ def _with_incumbent(solved: MilpSolution, path: list[int] | None, cost: float,
         optimal = solved.status == MilpStatus.OPTIMAL
         return FlowOutcome(path, cost, optimal, cost if optimal else solved.bound, stats)
     bound = solved.bound if not math.isnan(solved.bound) else -math.inf
-    optimal = bound >= walk_cost - 1e-7 * max(1.0, abs(walk_cost))
+    optimal = bound >= walk_cost - 1e-7 * abs(walk_cost)  # relative: costs may be tiny
     return FlowOutcome(walk, walk_cost, optimal, walk_cost if optimal else bound, stats)

@@ -4,20 +4,34 @@ Compiled TSP codes (fast-tsp, LKH-3, OR-Tools) take integer distances and solve
 closed tours.  The terminal matrix becomes one: scaled to exact integers on its
 decimal grid, every entry but the ``dest -> start`` edge raised by a constant larger
 than any path, so that the best tour uses that edge, and the tour opened there is the
-best path.  Used by the ``fast_tsp`` improver and by the reference columns of
-``maneuver bench local-search``.
+best path.  Used by the reference columns of ``maneuver bench local-search``.
+
+fast-tsp takes 16-bit distances only (``0..65535``), where exact integers rarely
+fit: :func:`bounded_tour_matrix` scales the matrix into that range instead (the
+answer is then re-priced in the true costs and polished by the exact-cost local
+search), and refuses when the scaling would blur the costs too much.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
 
-__all__ = ["integer_costs", "open_path_matrix", "tour_to_path"]
+__all__ = ["BoundedTourMatrix", "bounded_tour_matrix", "integer_costs", "open_path_matrix",
+           "tour_to_path"]
 
 #: Integer costs stay exact in int64 and float64 below this.
 INTEGER_LIMIT = 2**52
+
+#: The largest distance fast-tsp accepts (unsigned 16 bits).
+UINT16_LIMIT = 65535
+
+#: The cheapest positive cost must scale to at least this many units: below it,
+#: rounding changes it by more than an eighth and distinct costs start to merge.
+MIN_RESOLUTION = 4.0
 
 
 def integer_costs(costs: np.ndarray) -> np.ndarray | None:
@@ -59,3 +73,55 @@ def tour_to_path(tour: list[int], dest: int) -> list[int]:
     if cycle[-1] != dest:
         raise RuntimeError("the tour does not use the free dest -> start edge")
     return cycle
+
+
+@dataclass(frozen=True)
+class BoundedTourMatrix:
+    """A closed-tour matrix in ``0..limit`` (``matrix``) and the factor the costs were
+    multiplied by (``scale``), or why none was made (``reason``, ``matrix`` None)."""
+
+    matrix: np.ndarray | None
+    scale: float
+    reason: str = ""
+
+
+def bounded_tour_matrix(costs: np.ndarray, path_cost: float,
+                        limit: int = UINT16_LIMIT) -> BoundedTourMatrix:
+    """The closed-tour matrix of the symmetric ``costs``, scaled so that every entry
+    fits in ``0..limit``.
+
+    The forcing constant only has to exceed the scaled cost of a path as good as
+    ``path_cost`` (a known order's cost): a tour through the free ``dest -> start``
+    edge pays the constant once less than any other tour, so every tour at least as
+    good as that order uses it.  An entry is a cost plus the constant, so the
+    largest cost plus ``path_cost`` (plus rounding slack) is mapped to ``limit``.
+    Refused (``matrix`` None, with the reason) when the costs are not finite,
+    non-negative and symmetric, or when the cheapest positive cost would get fewer
+    than :data:`MIN_RESOLUTION` units (the ratio of costs is too large for 16 bits).
+    """
+    costs = np.asarray(costs, dtype=np.float64)
+    size = costs.shape[0]
+    if not np.isfinite(costs).all() or (costs < 0).any():
+        return BoundedTourMatrix(None, 0.0, "infinite or negative costs")
+    if not np.allclose(costs, costs.T, rtol=1e-12, atol=0.0):
+        return BoundedTourMatrix(None, 0.0, "asymmetric costs")
+    symmetric = (costs + costs.T) / 2.0
+    largest = float(symmetric.max(initial=0.0))
+    if largest == 0.0:
+        return BoundedTourMatrix(np.zeros((size, size), dtype=np.int64), 1.0)
+    # rounding moves a path of ``size - 1`` arcs by at most ``size / 2`` units: slack
+    scale = (limit - size - 2) / (largest + max(path_cost, largest))
+    positive = symmetric[symmetric > 0]
+    if scale <= 0 or float(positive.min()) * scale < MIN_RESOLUTION:
+        ratio = (largest + max(path_cost, largest)) / float(positive.min())
+        return BoundedTourMatrix(None, 0.0, f"cost ratio {ratio:.3g} too large for "
+                                            f"{limit + 1} integer levels")
+    scaled = np.rint(symmetric * scale).astype(np.int64)
+    big = int(np.rint(path_cost * scale)) + size + 1
+    matrix = scaled + big
+    np.fill_diagonal(matrix, 0)
+    matrix[size - 1, 0] = 0
+    matrix[0, size - 1] = 0
+    if int(matrix.max()) > limit:  # pragma: no cover - the scale leaves the slack
+        return BoundedTourMatrix(None, 0.0, "scaled costs exceed the integer range")
+    return BoundedTourMatrix(matrix, scale)

@@ -29,7 +29,7 @@ from maneuver.problems.itinerary.solvers.branch_and_bound import (
     solve_branch_and_bound,
 )
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
-from maneuver.problems.itinerary.solvers.flow import solve_flow_model
+from maneuver.problems.itinerary.solvers.flow import objective_scale, solve_flow_model
 from maneuver.problems.itinerary.terminals import order_cost
 from maneuver.result import Status
 from maneuver.stack import load_stack, resolve_stack
@@ -314,7 +314,9 @@ def test_a_cut_off_solve_proves_the_incumbent():
                                mission.start_index, mission.dest_index,
                                mission.required_indices, Budget().start(), backend,
                                incumbent=(walk, cost))
-    assert backend.cutoffs == [cost]
+    # the MILP sees the objective scaled to a largest coefficient of 1 (objective_scale)
+    scale = objective_scale(np.asarray(graph.arc_weights, dtype=np.float64))
+    assert backend.cutoffs == pytest.approx([cost * scale], rel=1e-12)
     assert outcome.proven_optimal and outcome.path == walk and outcome.cost == cost
     assert outcome.stats["incumbent_proven"]
 

@@ -178,6 +178,48 @@ def test_corrupt_disk_cache_is_recomputed(tmp_path, damage):
     assert sp_module._load(path, graph) is not None
 
 
+@pytest.mark.parametrize("tamper", ["shorter", "longer", "row", "pred", "unreachable"])
+def test_a_tampered_cache_with_a_valid_fingerprint_is_recomputed_with_a_warning(
+        tmp_path, capsys, tamper):
+    """Wrong numbers under the right fingerprint: verified against the graph, discarded,
+    recomputed and rewritten, with one warning line; the solve answers as without."""
+    graph = random_graph(5, 14, 40, False)
+    clear_memory_cache()
+    good = shortest_paths(graph, cache_dir=tmp_path)
+    path = cache_file(graph, tmp_path)
+    dist, pred = good.dist.copy(), good.pred.copy()
+    far = int(np.argmax(dist[0]))
+    if tamper == "shorter":
+        dist[0, far] *= 0.5
+    elif tamper == "longer":
+        dist[0, far] += 1.0
+    elif tamper == "row":
+        dist[3] *= 1.5
+        dist[3, 3] = 0.0
+    elif tamper == "pred":
+        pred[0, far] = next(v for v in range(graph.n) if v not in (far, pred[0, far]))
+    else:
+        dist[0, far], pred[0, far] = np.inf, sp_module.NO_PREDECESSOR
+    _write_npz(path, dist=dist, pred=pred, fingerprint=np.array(good.fingerprint),
+               version=np.array(sp_module.CACHE_FORMAT_VERSION))
+    clear_memory_cache()
+    capsys.readouterr()
+    again = shortest_paths(graph, cache_dir=tmp_path)
+    warning = capsys.readouterr().err
+    assert "does not hold this graph's shortest paths" in warning and str(path) in warning
+    assert warning.count("\n") == 1
+    assert np.array_equal(again.dist, good.dist) and np.array_equal(again.pred, good.pred)
+    clear_memory_cache()
+    assert sp_module._load(path, graph) is not None  # rewritten with the right numbers
+
+
+def test_the_verification_accepts_every_computed_table() -> None:
+    for seed in range(6):
+        graph = random_graph(seed, 12, 30, seed % 2 == 0)
+        found = sp_module.compute_shortest_paths(graph)
+        assert sp_module.shortest_path_problem(graph, found.dist, found.pred) is None
+
+
 # -- reduction ------------------------------------------------------------------------------
 
 def line_graph() -> Graph:
