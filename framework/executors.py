@@ -8,6 +8,11 @@ the executor's config dataclass like any stack table.  On the command line that 
 ``address=tcp://host:8786`` a string); ``--workers N`` stays as a shortcut for
 ``--executor-option workers=N``.
 
+A worker count is capped at :data:`WORKERS_PER_CPU` times the CPUs this process may
+run on (:func:`usable_cpus`), with one warning line on stderr: more processes
+than that only share the same CPUs, and a typing slip (``workers=100000``) must not
+fork a hundred thousand processes.
+
 No thesis section: executors are infrastructure, not part of the methods.
 """
 
@@ -15,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import sys
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
@@ -31,11 +38,38 @@ OPTION_FLAG = "--executor-option"
 _DEFAULT_WORKERS = "executor_default_workers"
 #: A value starting with one of these is meant as TOML and must parse as TOML.
 _TOML_OPENERS = ('"', "'", "[", "{")
+#: Worker processes allowed per usable CPU (jobs that wait on I/O may use a few more
+#: processes than CPUs; beyond this factor they only compete for the same CPUs).
+WORKERS_PER_CPU = 4
 
 
 class JobLostError(ManeuverError):
     """A job whose worker process died on every attempt (a crash, ``os._exit``, the
     out-of-memory killer): the batch stops, with every finished output kept."""
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on: its affinity mask where the OS has one (a
+    container or ``taskset`` limits it below ``os.cpu_count()``), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # no affinity masks on this platform
+        return os.cpu_count() or 1
+
+
+def worker_count(requested: int, *, executor: str) -> int:
+    """The worker processes an executor starts for ``requested`` (0: one per usable
+    CPU), capped at ``WORKERS_PER_CPU`` per usable CPU with one line on stderr."""
+    cpus = usable_cpus()
+    if requested == 0:
+        return cpus
+    cap = WORKERS_PER_CPU * cpus
+    if requested > cap:
+        print(f"maneuver: warning: executor {executor!r}: workers={requested} is more "
+              f"than this machine can run ({cpus} CPU(s), at most {WORKERS_PER_CPU} "
+              f"workers each): using {cap}", file=sys.stderr)
+        return cap
+    return requested
 
 
 def outputs_in_order(executor: Executor, fn: Callable[[Any], Any], jobs: Iterable[Any], *,

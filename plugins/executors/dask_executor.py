@@ -4,8 +4,11 @@ By default it starts a ``distributed.LocalCluster`` of ``workers`` processes of 
 thread each for the batch and shuts it down when the batch ends, however it ends
 (exhausted, an error, ``KeyboardInterrupt``, the caller closing the generator);
 with ``address`` it connects to a running scheduler (``tcp://host:8786``) and
-leaves that cluster running.  ``with DaskExecutor(...) as executor:`` keeps one
-cluster (or connection) for every batch run inside the block.
+leaves that cluster running.  The address is checked when the options are
+(``scheme://host:port`` or ``host:port``), and a scheduler that does not answer
+within ``timeout`` seconds (default 10) is a one-line error, not a long wait.
+``with DaskExecutor(...) as executor:`` keeps one cluster (or connection) for every
+batch run inside the block.
 
 Jobs are submitted with ``pure=False`` (two equal jobs are two solves, never one
 cached result), a window of them at a time, and come back as they finish
@@ -26,13 +29,15 @@ No thesis section: infrastructure.
 
 from __future__ import annotations
 
-import os
+import gc
+import re
+import sys
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from maneuver.errors import ConfigError
-from maneuver.executors import JobLostError, outputs_in_order
+from maneuver.executors import JobLostError, outputs_in_order, worker_count
 from maneuver.progress import Progress
 
 JobT = TypeVar("JobT")
@@ -43,26 +48,78 @@ LOCAL_SCHEDULER_CONFIG = {
     "distributed.scheduler.allowed-failures": 1,
     "distributed.scheduler.worker-saturation": 1.0,
 }
+#: ``scheme://host:port`` or ``host:port``; the host a name, an IPv4 address or an
+#: IPv6 one in brackets (``tcp://[::1]:8786``).
+_ADDRESS = re.compile(r"(?:[a-z][a-z0-9+.-]*://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+)"
+                      r":(?P<port>[0-9]{1,5})")
+
+
+def check_address(address: str) -> None:
+    """Refuse a scheduler address Dask could not connect to (ValueError)."""
+    match = _ADDRESS.fullmatch(address)
+    if match is None or not 0 < int(match["port"]) < 65536:
+        raise ValueError("address must be scheme://host:port or host:port with a port "
+                         f"of 1-65535, e.g. tcp://sched:8786, got {address!r}")
 
 
 @dataclass(frozen=True)
 class DaskExecutorConfig:
     """``address``: a scheduler to connect to (empty: start a LocalCluster);
     ``workers``: processes of that LocalCluster (0 = one per CPU; ignored with an
-    address); ``retries``: reruns of a job that raised; ``max_pending``: jobs
-    submitted at once (0 = four per worker thread)."""
+    address; capped like ``local``); ``retries``: reruns of a job that raised;
+    ``max_pending``: jobs submitted at once (0 = four per worker thread);
+    ``timeout``: seconds to wait for the scheduler at ``address`` to answer."""
 
     address: str = ""
     workers: int = 0
     retries: int = 1
     progress: bool = True
     max_pending: int = 0
+    timeout: float = 10.0
 
     def __post_init__(self) -> None:
         for name in ("workers", "retries", "max_pending"):
             value = getattr(self, name)
             if value < 0:
                 raise ValueError(f"{name} must be >= 0, got {value}")
+        if not 0 < self.timeout < float("inf"):
+            raise ValueError(f"timeout must be a positive number of seconds, got "
+                             f"{self.timeout}")
+        if self.address:
+            check_address(self.address)
+
+
+def _ignore_unraisable(_unraisable: Any) -> None:
+    """Drop an exception raised in a ``__del__`` (see :func:`_connect`)."""
+
+
+def _connect(client_class: Any, config: DaskExecutorConfig) -> Any:
+    """A client of the scheduler at ``config.address``, or a one-line ConfigError.
+
+    Any failure is the address's fault from the user's side: nothing listens there
+    (OSError), nothing answers in time (TimeoutError), or something else does (an
+    HTTP server's bytes read as a Dask frame header ask for exabytes: MemoryError).
+    The half-made ``Client`` then fails once more when it is collected (its
+    ``__del__`` waits for a close that cannot happen); that second report is
+    dropped, so the error stays one line."""
+    hook = sys.unraisablehook
+    sys.unraisablehook = _ignore_unraisable
+    try:
+        try:
+            return client_class(config.address, set_as_default=False,
+                                timeout=config.timeout)
+        except Exception as exc:  # every failure is the address's, reported alike
+            reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:200]
+            if isinstance(exc, MemoryError):
+                reason = "something other than a Dask scheduler answers there"
+            kind = type(exc).__name__
+        gc.collect()  # the half-made client goes now, its report dropped
+    finally:
+        sys.unraisablehook = hook
+    raise ConfigError(f"cannot reach the Dask scheduler within {config.timeout:g} s "
+                      f"(executor option timeout): {kind}: {reason}",
+                      source="executor 'dask'", field="executor.address",
+                      value=config.address)
 
 
 class _Session:
@@ -73,19 +130,12 @@ class _Session:
         self.cluster = cluster
 
     @classmethod
-    def open(cls, config: DaskExecutorConfig) -> _Session:
+    def open(cls, config: DaskExecutorConfig, workers: int) -> _Session:
         import dask
         from distributed import Client, LocalCluster
 
         if config.address:
-            try:
-                return cls(Client(config.address, set_as_default=False))
-            except (OSError, TimeoutError) as exc:
-                reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-                raise ConfigError(f"cannot reach the Dask scheduler: {reason}",
-                                  source="executor 'dask'", field="executor.address",
-                                  value=config.address) from exc
-        workers = config.workers or os.cpu_count() or 1
+            return cls(_connect(Client, config))
         with dask.config.set(LOCAL_SCHEDULER_CONFIG):
             # ":0": any free port for the scheduler's HTTP routes, never a clash on 8787
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
@@ -114,10 +164,13 @@ class DaskExecutor:
     def __init__(self, config: DaskExecutorConfig | None = None) -> None:
         self.config = config or DaskExecutorConfig()
         self._session: _Session | None = None
+        #: processes of the LocalCluster (an address keeps its cluster's own workers)
+        self.workers = 0 if self.config.address else worker_count(self.config.workers,
+                                                                  executor="dask")
 
     def __enter__(self) -> DaskExecutor:
         if self._session is None:
-            self._session = _Session.open(self.config)
+            self._session = _Session.open(self.config, self.workers)
         return self
 
     def __exit__(self, *exc_info: object) -> None:
@@ -143,7 +196,7 @@ class DaskExecutor:
         try:
             if not job_list:
                 return
-            session = self._session or _Session.open(self.config)
+            session = self._session or _Session.open(self.config, self.workers)
             for index, output in self._run(session, fn, job_list):
                 progress.advance()
                 yield index, output

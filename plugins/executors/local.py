@@ -14,13 +14,27 @@ the retry tells the culprit apart: a job that breaks its own pool as well raises
 batch then goes on in a fresh shared pool.  Outputs finished before a break are
 kept.  With one worker, jobs run in this process, unprotected.
 
+Workers die with their caller.  A forked worker otherwise outlives it: it waits on
+a job queue that its siblings keep open, forever.  Each worker asks Linux to kill
+it when its parent dies (``prctl(PR_SET_PDEATHSIG)``) and, on every platform,
+runs a watchdog thread that exits once its parent has changed (the caller died,
+even by SIGKILL).  SIGTERM to the caller, while a batch runs in its main thread
+with Python's default SIGTERM action, terminates the workers at once and exits
+with code 143 (128 + SIGTERM) rather than waiting for the jobs in flight.
+
 No thesis section: infrastructure.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import multiprocessing
 import os
+import signal
 import sys
+import threading
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -28,30 +42,84 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-from maneuver.executors import JobLostError, outputs_in_order
+from maneuver.executors import JobLostError, outputs_in_order, worker_count
 from maneuver.progress import Progress
 
 JobT = TypeVar("JobT")
 OutT = TypeVar("OutT")
 
+_PR_SET_PDEATHSIG = 1
+#: Seconds between two looks of a worker's watchdog at its parent.
+WATCHDOG_SECONDS = 0.5
 
-def worker_start() -> None:
-    """Run first in every worker process (forked from the caller).
+
+def _watch_parent(parent: int) -> None:
+    """A worker's watchdog: exit at once when the parent process has changed."""
+    while os.getppid() == parent:
+        time.sleep(WATCHDOG_SECONDS)
+    os._exit(1)
+
+
+def _die_with_caller(caller: int) -> None:
+    """Make this worker die with ``caller``, even if the caller is killed by SIGKILL."""
+    if sys.platform.startswith("linux"):
+        # no prctl (another libc): the watchdog still applies
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL,
+                                                    0, 0, 0)
+    parent = os.getppid()  # read after prctl: a death in between is seen here
+    forked = multiprocessing.get_start_method(allow_none=True) != "forkserver"
+    if forked and parent != caller:
+        os._exit(1)  # the caller died before this worker started
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                     name="maneuver-parent-watchdog").start()
+
+
+def worker_start(caller: int | None = None) -> None:
+    """Run first in every worker process (forked from the caller, whose process id
+    is ``caller``: the worker dies with it, see the module doc).
 
     A process forked after torch has run a parallel operation inherits an OpenMP
     thread pool it cannot use: its first parallel torch call waits forever (a learned
     child order loaded by the caller for an option check was enough).  Jobs are one
     per process, so a worker uses one torch thread; parallelism comes from the workers.
     """
+    if caller is not None:
+        _die_with_caller(caller)
     torch = sys.modules.get("torch")
     if torch is not None:
         torch.set_num_threads(1)
 
 
+@contextlib.contextmanager
+def _sigterm_stops(terminate: Callable[[], None]) -> Iterator[None]:
+    """While the block runs, SIGTERM calls ``terminate`` then exits (code 143).
+
+    Only in the main thread (the only one that may set handlers) and only over
+    Python's default action: a handler the program installed itself is kept."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL):
+        yield
+        return
+
+    def stop(signum: int, _frame: object) -> None:
+        terminate()
+        raise SystemExit(128 + signum)
+
+    signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        with contextlib.suppress(ValueError):  # closed from another thread: left set
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 @dataclass(frozen=True)
 class LocalExecutorConfig:
     """``workers``: processes to use (0 = one per CPU; 1 = run in this process);
-    ``max_pending``: jobs handed to the pool at once (0 = four per worker)."""
+    ``max_pending``: jobs handed to the pool at once (0 = four per worker).  Above
+    :data:`~maneuver.executors.WORKERS_PER_CPU` per usable CPU, ``workers`` is capped
+    (one warning line)."""
 
     workers: int = 0
     progress: bool = True
@@ -75,11 +143,12 @@ class LocalExecutor:
 
     def __init__(self, config: LocalExecutorConfig | None = None) -> None:
         self.config = config or LocalExecutorConfig()
+        self._workers = worker_count(self.config.workers, executor="local")
 
     @property
     def workers(self) -> int:
         """Number of worker processes this executor uses."""
-        return self.config.workers or os.cpu_count() or 1
+        return self._workers
 
     def imap_unordered(self, fn: Callable[[JobT], OutT], jobs: Iterable[JobT], *,
                        label: str = "") -> Iterator[tuple[int, OutT]]:
@@ -118,25 +187,52 @@ class _PoolRun:
         self.queue: deque[int] = deque(range(len(job_list)))
         self.pending: dict[Future[Any], int] = {}
         self.pool: ProcessPoolExecutor | None = None
+        self.live_pools: set[ProcessPoolExecutor] = set()  # every pool not shut down
         self.empty_breaks = 0  # breaks in a row with no job in flight
+
+    def new_pool(self, workers: int) -> ProcessPoolExecutor:
+        """A pool whose workers die with this process (see :func:`worker_start`)."""
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=worker_start,
+                                   initargs=(os.getpid(),))
+        self.live_pools.add(pool)
+        return pool
+
+    def close_pool(self, pool: ProcessPoolExecutor) -> None:
+        self.live_pools.discard(pool)
+        pool.shutdown(wait=True, cancel_futures=True)
+
+    def terminate(self) -> None:
+        """Stop every worker now (SIGTERM, Ctrl-C): the jobs in flight are lost,
+        nothing waits for them to finish."""
+        for pool in list(self.live_pools):
+            processes = getattr(pool, "_processes", None) or {}
+            for process in list(processes.values()):
+                with contextlib.suppress(OSError, ValueError):
+                    process.terminate()
 
     def outputs(self) -> Iterator[tuple[int, Any]]:
         """``(index, output)`` as jobs finish; every pool is shut down however this ends."""
-        try:
-            while self.queue or self.pending:
-                if self.pool is None:
-                    self.pool = ProcessPoolExecutor(max_workers=self.workers,
-                                                    initializer=worker_start)
-                if self._fill():
-                    finished, _ = wait(self.pending, return_when=FIRST_COMPLETED)
-                    if not any(_broke(future) for future in finished):
-                        for future in finished:
-                            index = self.pending.pop(future)
-                            yield index, future.result()
-                        continue
-                yield from self._recover()
-        finally:
-            self._shutdown()
+        with _sigterm_stops(self.terminate):
+            try:
+                yield from self._outputs()
+            except (KeyboardInterrupt, SystemExit):
+                self.terminate()
+                raise
+            finally:
+                self._shutdown()
+
+    def _outputs(self) -> Iterator[tuple[int, Any]]:
+        while self.queue or self.pending:
+            if self.pool is None:
+                self.pool = self.new_pool(self.workers)
+            if self._fill():
+                finished, _ = wait(self.pending, return_when=FIRST_COMPLETED)
+                if not any(_broke(future) for future in finished):
+                    for future in finished:
+                        index = self.pending.pop(future)
+                        yield index, future.result()
+                    continue
+            yield from self._recover()
 
     def _fill(self) -> bool:
         """Hand queued jobs to the pool up to the window; False if the pool broke."""
@@ -180,12 +276,12 @@ class _PoolRun:
             while queue or running:
                 while queue and len(running) < self.workers:
                     index = queue.popleft()
-                    pool = ProcessPoolExecutor(max_workers=1, initializer=worker_start)
+                    pool = self.new_pool(1)
                     running[pool.submit(self.fn, self.job_list[index])] = (index, pool)
                 finished, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in sorted(finished, key=lambda f: running[f][0]):
                     index, pool = running.pop(future)
-                    pool.shutdown(wait=True)
+                    self.close_pool(pool)
                     if _broke(future):
                         lost.append(index)
                     else:
@@ -193,7 +289,7 @@ class _PoolRun:
         finally:
             for future, (_, pool) in running.items():
                 future.cancel()
-                pool.shutdown(wait=True, cancel_futures=True)
+                self.close_pool(pool)
         if lost:
             raise JobLostError(
                 f"job(s) {', '.join(map(str, sorted(lost)))} of {len(self.job_list)} killed "
@@ -205,5 +301,5 @@ class _PoolRun:
             return
         for future in self.pending:
             future.cancel()
-        self.pool.shutdown(wait=True, cancel_futures=True)
+        self.close_pool(self.pool)
         self.pool = None

@@ -108,7 +108,7 @@ def test_an_interrupted_batch_keeps_its_rows_and_stops_its_cluster(tmp_path):
     assert set(multiprocessing.active_children()) <= before
 
 
-# -- the issue's acceptance: both benchmarks on dask give the rows they give on local -----
+# -- both benchmarks on dask give the rows they give on local -----
 
 def bench_rows(name: str, out: Path, *argv: str) -> list[dict[str, str]]:
     assert main(["bench", name, "--out", str(out), *argv]) == 0
@@ -153,10 +153,76 @@ def test_an_address_connects_to_a_running_scheduler_and_leaves_it_running(dask_e
     assert dask_executor.map(slow_square, [2]) == [4]  # still up
 
 
-def test_an_unreachable_scheduler_is_a_config_error():
-    import dask
-
-    executor = DaskExecutor(DaskExecutorConfig(address="tcp://127.0.0.1:9", progress=False))
-    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), \
-            pytest.raises(ConfigError, match=r"executor\.address.*cannot reach"):
+def test_an_unreachable_scheduler_is_a_config_error_after_the_timeout():
+    executor = DaskExecutor(DaskExecutorConfig(address="tcp://127.0.0.1:9", timeout=0.5,
+                                               progress=False))
+    with pytest.raises(ConfigError, match=r"executor\.address.*cannot reach.*within 0\.5 s"):
         executor.map(slow_square, [1])
+
+
+def test_an_unreachable_scheduler_is_one_line_in_the_cli(tmp_path, capsys):
+    argv = ["bench", "dtnu", "--generate", "--benchmarks", "B1", "--sample", "1",
+            "--out", str(tmp_path), "--executor", "dask", "--executor-option",
+            "address=127.0.0.1:9", "--executor-option", "timeout=0.5"]
+    assert main(argv) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "timeout" in lines[0] and "'127.0.0.1:9'" in lines[0]
+
+
+@pytest.mark.parametrize("address", ["not a url", "tcp://sched", "sched:http",
+                                     "tcp://sched:70000", "tcp://:8786"])
+def test_a_malformed_address_is_refused_before_any_connection(tmp_path, capsys, address):
+    argv = ["bench", "dtnu", "--generate", "--benchmarks", "B1", "--sample", "1",
+            "--out", str(tmp_path), "--executor", "dask", "--executor-option",
+            f"address={address}"]
+    assert main(argv) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "--executor-option" in lines[0] and "address" in lines[0]
+    assert repr(address) in lines[0]
+
+
+@pytest.mark.parametrize("address", ["tcp://sched:8786", "sched:8786", "tls://10.0.0.1:8786",
+                                     "tcp://[::1]:8786"])
+def test_well_formed_addresses_are_accepted(address):
+    assert DaskExecutorConfig(address=address).address == address
+
+
+@pytest.mark.parametrize("timeout", [0, -1.0, float("inf")])
+def test_a_timeout_that_is_not_a_positive_time_is_refused(timeout):
+    with pytest.raises(ValueError, match="timeout"):
+        DaskExecutorConfig(address="tcp://sched:8786", timeout=timeout)
+
+
+def test_a_server_that_is_not_a_dask_scheduler_is_one_line(tmp_path):
+    """An HTTP server's reply read as a Dask frame asks for exabytes (MemoryError); the
+    half-made client's failing ``__del__`` must not add lines either."""
+    import socket
+    import subprocess
+    import sys
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    port = server.getsockname()[1]
+
+    def answer() -> None:
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                return
+            connection.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n" * 8)
+
+    threading.Thread(target=answer, daemon=True).start()
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "maneuver.cli.main", "bench", "dtnu", "--generate",
+             "--benchmarks", "B1", "--sample", "1", "--out", str(tmp_path), "--executor",
+             "dask", "--executor-option", f"address=tcp://127.0.0.1:{port}",
+             "--executor-option", "timeout=2"], capture_output=True, text=True, timeout=120)
+    finally:
+        server.close()
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "executor.address" in lines[0], done.stderr
