@@ -16,6 +16,7 @@ pool is full, 500 when a solve raised); the body size is checked before parsing.
 
 from __future__ import annotations
 
+import asyncio
 import time
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -62,27 +63,55 @@ ITINERARY_SCHEMA: dict[str, Any] = {
 }
 
 
+#: Seconds a request may take to send the next part of its body: a Content-Length
+#: larger than the body sent would otherwise hold the connection for ever.
+BODY_SECONDS = 10.0
+
+
+def _declared_size(declared: str, limit: int) -> int:
+    """The ``Content-Length`` a parser let through, checked as the service reads it:
+    decimal digits only (``int`` would also take ``+5``, ``1_0`` or other scripts'
+    digits), at most ``limit``."""
+    if not (declared.isascii() and declared.strip().isdigit()):
+        raise RequestError(400, "must be a non-negative integer: the size of the body in "
+                                "bytes", "Content-Length", declared)
+    size = int(declared)
+    if size > limit:
+        raise RequestError(413, f"the body is larger than the server's limit of "
+                                f"{limit} bytes", "body", size)
+    return size
+
+
 async def read_body(request: Request, limit: int) -> bytes:
     """The body, refused (413) when its declared or streamed size exceeds ``limit``:
     checked before anything is parsed, and without reading more than ``limit + 1``
-    chunk's worth of bytes."""
+    chunk's worth of bytes.  A body that stops short of its ``Content-Length`` is a
+    408 after :data:`BODY_SECONDS` without data (or nothing, the client gone)."""
     declared = request.headers.get("content-length")
-    if declared is not None:
-        try:
-            size = int(declared)
-        except ValueError:
-            raise RequestError(400, "not an integer", "Content-Length", declared) from None
-        if size > limit:
-            raise RequestError(413, f"the body is larger than the server's limit of "
-                                    f"{limit} bytes", "body", size)
+    size = None if declared is None else _declared_size(declared, limit)
     chunks = []
     total = 0
-    async for chunk in request.stream():
+    while True:
+        try:
+            message = await asyncio.wait_for(request.receive(), BODY_SECONDS)
+        except TimeoutError:
+            raise RequestError(408, f"the body stopped at {total} bytes, short of its "
+                                    f"Content-Length, for {BODY_SECONDS:g} s",
+                               "Content-Length", declared) from None
+        if message["type"] == "http.disconnect":
+            raise RequestError(400, f"the connection closed after {total} bytes of the "
+                                    "body, short of its Content-Length", "Content-Length",
+                               declared)
+        chunk = message.get("body", b"")
         total += len(chunk)
         if total > limit:
             raise RequestError(413, f"the body is larger than the server's limit of "
                                     f"{limit} bytes", "body", f"more than {limit} bytes")
         chunks.append(chunk)
+        if not message.get("more_body", False):
+            break
+    if size is not None and total != size:  # a parser frames the body by its length
+        raise RequestError(400, f"the body has {total} bytes", "Content-Length", declared)
     return b"".join(chunks)
 
 
@@ -126,7 +155,9 @@ class Service:
 
 
 def _error_response(exc: RequestError, osrm_shape: bool = False) -> JSONResponse:
-    headers = {"Retry-After": "1"} if exc.status == 503 else None
+    headers = {"Retry-After": "1"} if exc.status == 503 else {}
+    if exc.field == "Content-Length":  # the framing is lost: the next bytes are no request
+        headers["Connection"] = "close"
     return JSONResponse(exc.osrm_body() if osrm_shape else exc.body(), status_code=exc.status,
                         headers=headers)
 

@@ -10,10 +10,12 @@ the CLI prints on one line with exit code 2.
 from __future__ import annotations
 
 import argparse
+import errno
+import socket
 from pathlib import Path
 from typing import Any
 
-from maneuver.errors import MissingDependencyError
+from maneuver.errors import ConfigError, MissingDependencyError
 from maneuver.problems.itinerary.service.settings import ENVIRONMENT, POOL_KINDS
 
 
@@ -66,26 +68,66 @@ def _require_serve_extra() -> None:
             raise MissingDependencyError("maneuver serve", module, "serve") from None
 
 
+def bind_socket(host: str, port: int) -> socket.socket:
+    """A TCP socket bound to ``host:port`` and listening, or a ConfigError naming the
+    flag at fault and its value.
+
+    The server is handed this very socket (no second bind, so no race with another
+    process taking the port in between), and it is bound before any graph is loaded:
+    a port in use or an address this machine does not have is one line and exit 2 at
+    once, not a uvicorn log line after a long warm-up."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host.strip("[]"), port))
+        sock.listen(2048)
+    except OSError as exc:
+        sock.close()
+        reason = exc.strerror or str(exc)
+        if exc.errno == errno.EADDRINUSE:
+            raise ConfigError(f"cannot listen on {host}:{port}: {reason} (another server "
+                              "holds the port; choose another)", source="maneuver serve",
+                              field=" / ".join(ENVIRONMENT["port"]), value=port) from None
+        if isinstance(exc, socket.gaierror) or exc.errno in (errno.EADDRNOTAVAIL,
+                                                               errno.EAFNOSUPPORT):
+            raise ConfigError(f"cannot listen on {host}:{port}: {reason} (not an address "
+                              "of this machine)", source="maneuver serve",
+                              field=" / ".join(ENVIRONMENT["host"]), value=host) from None
+        raise ConfigError(f"cannot listen on {host}:{port}: {reason}",
+                          source="maneuver serve", field="--host / --port",
+                          value=f"{host}:{port}") from None
+    sock.set_inheritable(False)
+    return sock
+
+
 def run(args: argparse.Namespace, host: Any = None) -> int:
     """Start the service; returns when it is stopped (Ctrl-C)."""
     _require_serve_extra()
     import uvicorn
 
     from maneuver.problems.itinerary.service.app import create_app
+    from maneuver.problems.itinerary.service.protocol import json_error_protocol
     from maneuver.problems.itinerary.service.settings import settings_from_args
 
     settings = settings_from_args(args)
-    app = create_app(settings)
-    service = app.state.service
-    for served in service.graphs.values():
-        print(f"graph {served.name}: {served.graph.n} nodes, {served.graph.m} edges, "
-              f"warmed in {served.warm_seconds:.2f} s", flush=True)
-    print(f"stacks: {', '.join(settings.stacks)}; {settings.workers} {settings.pool} "
-          f"workers, {settings.max_queue} queued at most", flush=True)
-    print(f"serving on http://{settings.host}:{settings.port}/ (operator page), "
-          f"/docs (API)", flush=True)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="warning",
-                access_log=False)
+    sock = bind_socket(settings.host, settings.port)
+    try:
+        app = create_app(settings)
+        service = app.state.service
+        for served in service.graphs.values():
+            print(f"graph {served.name}: {served.graph.n} nodes, {served.graph.m} edges, "
+                  f"warmed in {served.warm_seconds:.2f} s", flush=True)
+        print(f"stacks: {', '.join(settings.stacks)}; {settings.workers} {settings.pool} "
+              f"workers, {settings.max_queue} queued at most", flush=True)
+        port = sock.getsockname()[1]
+        print(f"serving on http://{settings.host}:{port}/ (operator page), "
+              f"/docs (API)", flush=True)
+        config = uvicorn.Config(app, log_level="warning", access_log=False,
+                                http=json_error_protocol())
+        uvicorn.Server(config).run(sockets=[sock])
+    finally:
+        sock.close()
     return 0
 
 

@@ -10,22 +10,15 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from maneuver.errors import InputError
+from maneuver.errors import InputError, short_int
 
 MAX_VALUE_CHARS = 120
 
 
 def _short_int(value: int) -> int | str:
-    """An integer as itself, or, when it has more digits than a value may show, its
-    first digits and its length (a JSON number may have thousands of digits)."""
-    if value.bit_length() < 3 * MAX_VALUE_CHARS:  # below about 0.9 * MAX_VALUE_CHARS digits
-        return value
-    try:
-        text = str(value)
-    except ValueError:  # beyond Python's int-to-text digit limit
-        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
-    digits = len(text.lstrip("-"))
-    return f"{text[:20]}... ({digits} digits)"
+    """An integer as itself, or its first digits and its length
+    (:func:`maneuver.errors.short_int`, which the CLI's messages use too)."""
+    return short_int(value)
 
 
 def json_safe(value: Any) -> Any:

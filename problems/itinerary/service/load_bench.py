@@ -95,6 +95,47 @@ def _check(args: argparse.Namespace) -> None:
     if not (math.isfinite(args.duration) and args.duration > 0):
         raise ConfigError("must be > 0 seconds", source="maneuver bench serve",
                           field="--duration", value=args.duration)
+    if args.seed < 0:
+        raise ConfigError("must be an integer >= 0", source="maneuver bench serve",
+                          field="--seed", value=args.seed)
+    if args.workers is not None and not 1 <= args.workers <= 64:
+        raise ConfigError("must be an integer >= 1 and <= 64 (the server's limit)",
+                          source="maneuver bench serve", field="--workers",
+                          value=args.workers)
+
+
+def _check_stack(name: str, host: Any) -> None:
+    """Refuse a stack the server would refuse, before the graph is built and the server
+    started (its refusal would otherwise come back as the server's log)."""
+    from maneuver.errors import UnknownComponentError
+    from maneuver.plugin_host import PluginHost, build_plugin_host
+    from maneuver.registry import suggest
+    from maneuver.stack import named_stacks, resolve_stack
+
+    host = host if isinstance(host, PluginHost) else build_plugin_host()
+    try:
+        config = resolve_stack(name, host)
+    except UnknownComponentError:
+        known = sorted(stack for stack, (problem, _) in named_stacks(host).items()
+                       if problem == "itinerary")
+        close = suggest(name, known)
+        hint = f"did you mean {close!r}? " if close else ""
+        raise ConfigError(f"unknown stack; {hint}itinerary stacks: {', '.join(known)}",
+                          source="maneuver bench serve", field="--stack",
+                          value=name) from None
+    if config.problem != "itinerary":
+        raise ConfigError(f"not an itinerary stack (its problem is {config.problem!r}); "
+                          "the service solves itineraries (see 'maneuver stacks')",
+                          source="maneuver bench serve", field="--stack", value=name)
+
+
+def _prepare_out(folder: Path) -> None:
+    """The output folder and its three files, proven writable before any work."""
+    from maneuver.outputs import prepare_output_file, prepare_output_folder
+
+    prepare_output_folder(folder, field="--out")
+    for name in ("serve.csv", "serve.json", "serve.png"):
+        prepare_output_file(folder / name, field="--out")
 
 
 def make_missions(node_ids: Any, count: int, mandatory: int, seed: int,
@@ -139,6 +180,15 @@ def tree_cpu_seconds(pid: int) -> float | None:
     return total
 
 
+def _last_line(log: Path) -> str:
+    """The server's last log line (its one-line error), shortened: what a refusal at
+    start says, on the benchmark's one line."""
+    lines = [line.strip() for line in log.read_text(errors="replace").splitlines()
+             if line.strip()]
+    last = lines[-1].removeprefix("maneuver: error: ") if lines else "(no output)"
+    return last if len(last) <= 400 else last[:397] + "..."
+
+
 def start_server(graph_file: Path, port: int, args: argparse.Namespace,
                  log: Path) -> subprocess.Popen[bytes]:
     """``maneuver serve`` in a subprocess; returns once ``/healthz`` answers."""
@@ -159,9 +209,9 @@ def start_server(graph_file: Path, port: int, args: argparse.Namespace,
     deadline = time.monotonic() + STARTUP_SECONDS
     while time.monotonic() < deadline:
         if server.poll() is not None:
-            raise ConfigError(f"the server stopped at start: {log.read_text()[-400:]}",
-                              source="maneuver bench serve", field="server",
-                              value=server.returncode)
+            raise ConfigError(f"the server stopped at start (exit {server.returncode}): "
+                              f"{_last_line(log)}", source="maneuver bench serve",
+                              field="server")
         try:
             if httpx.get(f"http://127.0.0.1:{port}/healthz", timeout=1.0).status_code == 200:
                 return server
@@ -329,10 +379,11 @@ def _plot(path: Path, latencies: Any, title: str) -> bool:
 def run(args: argparse.Namespace, host: Any = None) -> int:
     """Run the load test; exit 0 when there was no error and every cost matched."""
     _check(args)
+    _check_stack(args.stack, host)
+    _prepare_out(args.out)
     from maneuver.problems.itinerary import generators
     from maneuver.problems.itinerary.io import write_graph
 
-    args.out.mkdir(parents=True, exist_ok=True)
     if args.graph is not None:
         from maneuver.problems.itinerary.service.graphs import read_served_graph
 

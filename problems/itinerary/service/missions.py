@@ -18,6 +18,7 @@ from maneuver.errors import InputError
 from maneuver.json_data import no_duplicate_keys
 from maneuver.problems.itinerary.constraints import (
     CONSTRAINT_KEYS,
+    MAX_CROSSING_LIMIT,
     NO_CONSTRAINTS,
     RouteConstraints,
     constraints_from_dict,
@@ -29,11 +30,6 @@ from maneuver.problems.itinerary.service.graphs import ServedGraph
 
 KEYS = ("graph", "start", "dest", "mandatory", "stack", "time_limit", *CONSTRAINT_KEYS)
 
-MAX_CROSSING_LIMIT = 2 ** 53
-"""The largest crossing limit a request may give: the solvers hold limits in doubles,
-which count integers exactly up to 2**53 (a JSON integer may have hundreds of
-digits, and one beyond a double's range would crash the solve instead of being
-refused)."""
 
 
 class SolveJob(NamedTuple):
