@@ -7,6 +7,41 @@ the field and the offending value.
 
 from __future__ import annotations
 
+import math
+
+#: A value's text in a message is cut to this many characters (a 400-digit number or
+#: a megabyte string must not fill the terminal, and must not fail to print).
+VALUE_TEXT_LIMIT = 80
+
+
+def short_int(value: int) -> int | str:
+    """An integer as itself, or, when it has about 100 digits or more, its first digits
+    and its length (a JSON number may have thousands of digits, and Python refuses to
+    write ints above 4300 digits as text)."""
+    if value.bit_length() < 3 * 120:
+        return value
+    try:
+        text = str(value)
+    except ValueError:  # beyond Python's int-to-text digit limit
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    return f"{text[:20]}... ({len(text.lstrip('-'))} digits)"
+
+
+def value_text(value: object) -> str:
+    """``repr(value)`` for a message, shortened past :data:`VALUE_TEXT_LIMIT`
+    characters (huge ints as :func:`short_int` writes them)."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        shown = short_int(value)
+        if isinstance(shown, str):
+            return shown
+    try:
+        text = repr(value)
+    except (ValueError, RecursionError):
+        return f"<a {type(value).__name__} that cannot be shown>"
+    if len(text) <= VALUE_TEXT_LIMIT:
+        return text
+    return f"{text[:VALUE_TEXT_LIMIT - 20]}...{text[-10:]} ({len(text)} characters)"
+
 
 class ManeuverError(Exception):
     """Base of every error maneuver raises on purpose."""
@@ -28,7 +63,7 @@ class InputError(ManeuverError):
         prefix = ": ".join(parts)
         text = f"{prefix}: {message}" if prefix else message
         if value is not None:
-            text += f" (got {value!r})"
+            text += f" (got {value_text(value)})"
         super().__init__(text)
 
 
@@ -81,7 +116,7 @@ class ModelError(ManeuverError):
         parts = [str(part) for part in (source, f"field '{field}'" if field else None) if part]
         text = f"{': '.join(parts)}: {message}" if parts else message
         if value is not None:
-            text += f" (got {value!r})"
+            text += f" (got {value_text(value)})"
         super().__init__(text)
 
 

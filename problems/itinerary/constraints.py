@@ -106,8 +106,15 @@ def mission_features(mission: Any) -> tuple[str, ...]:
     return mission.features()
 
 
+MAX_CROSSING_LIMIT = 2 ** 53
+"""The largest crossing limit a mission may give: the solvers hold limits in doubles,
+which count integers exactly up to 2**53 (a JSON integer may have hundreds of digits,
+and one beyond a double's range would crash the solve instead of being refused)."""
+
+
 def _is_limit(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool) and value >= 1
+    return (isinstance(value, int) and not isinstance(value, bool)
+            and 1 <= value <= MAX_CROSSING_LIMIT)
 
 
 @dataclass(frozen=True)
@@ -225,7 +232,7 @@ def validate_constraints(graph: Any, constraints: RouteConstraints, terminals: I
         edges.append((graph.node_ids[graph.index[edge[0]]],
                       graph.node_ids[graph.index[edge[1]]]))
     if constraints.max_crossings is not None and not _is_limit(constraints.max_crossings):
-        raise InputError("a crossing limit must be an integer >= 1 (exclude the edge "
+        raise InputError("a crossing limit must be an integer from 1 to 2**53 (exclude the edge "
                          "instead of a limit of 0)", source=source, field="max_crossings",
                          value=constraints.max_crossings)
     limited: set[int] = set()
@@ -237,8 +244,9 @@ def validate_constraints(graph: Any, constraints: RouteConstraints, terminals: I
         u, v, limit = item
         k = _edge_index(graph, positions, (u, v), "edge_max_crossings", source)
         if not _is_limit(limit):
-            raise InputError(f"edge {u!r}-{v!r}: a crossing limit must be an integer >= 1",
-                             source=source, field="edge_max_crossings", value=limit)
+            raise InputError(f"edge {u!r}-{v!r}: a crossing limit must be an integer "
+                             "from 1 to 2**53", source=source, field="edge_max_crossings",
+                             value=limit)
         if k in excluded:
             raise InputError(f"edge {u!r}-{v!r} is excluded and limited at once",
                              source=source, field="edge_max_crossings", value=list(item))
@@ -314,9 +322,11 @@ def constraints_from_dict(data: dict[str, Any], source: str | None) -> RouteCons
             raise InputError("expected [u, v, limit] triples", source=source,
                              field="edge_max_crossings", value=item)
     limit = data.get("max_crossings")
-    if limit is not None and not _is_limit(limit):
-        raise InputError("a crossing limit must be an integer >= 1", source=source,
-                         field="max_crossings", value=limit)
+    if "max_crossings" in data and not _is_limit(limit):
+        shown = "null" if limit is None else limit  # InputError shows no None value
+        raise InputError("a crossing limit must be an integer from 1 to 2**53 (omit the "
+                         "key for no limit)", source=source, field="max_crossings",
+                         value=shown)
     return RouteConstraints(tuple(nodes), tuple(tuple(e) for e in edges), limit,
                             tuple(tuple(item) for item in limited))
 

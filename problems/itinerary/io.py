@@ -70,7 +70,8 @@ def instance_from_dict(data: Any, graph: Graph, source: str | None = None) -> Mi
     return _mission(graph, data, source)
 
 
-def _mission(graph: Graph, data: dict[str, Any], source: str | None) -> Mission:
+def _mission(graph: Graph, data: dict[str, Any], source: str | None,
+             origin: dict[str, Any] | None = None) -> Mission:
     for key in ("start", "dest"):
         parse_node_id(data[key], source, key)
     mandatory = data["mandatory"]
@@ -91,7 +92,7 @@ def _mission(graph: Graph, data: dict[str, Any], source: str | None) -> Mission:
             for node in item[:2]:
                 parse_node_id(node, source, key)
     return Mission.create(graph, data["start"], data["dest"], mandatory, source=source,
-                          name=name, constraints=constraints)
+                          name=name, constraints=constraints, origin=origin)
 
 
 def instance_to_dict(mission: Mission) -> dict[str, Any]:
@@ -123,7 +124,31 @@ def mission_from_dict(data: Any, source: str | None = None) -> Mission:
     data = _check_keys(data, ("graph", *INSTANCE_KEYS, *OPTIONAL_KEYS),
                        ("graph", *INSTANCE_KEYS), source, "mission")
     graph = graph_from_node_link(data["graph"], source, prefix="graph.")
-    return _mission(graph, data, source)
+    data, report = _snap_points(data, graph, source)
+    return _mission(graph, data, source, {"snapped": report} if report else None)
+
+
+def _snap_points(data: dict[str, Any], graph: Graph,
+                 source: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``[x, y]`` points of a self-contained mission snapped to their nearest nodes, as
+    for a mission on a separate graph file (:mod:`..map_missions`): the graph is the
+    same node-link object either way, lon/lat when its ``"graph"`` metadata says
+    ``"geographic": true``."""
+    from maneuver.problems.itinerary.maps.loading import META_GEOGRAPHIC, check_geographic
+    from maneuver.problems.itinerary.maps.snapping import Snapper, is_point, resolve_points
+
+    mandatory = data.get("mandatory")
+    entries = [data.get("start"), data.get("dest"),
+               *(mandatory if isinstance(mandatory, list) else [])]
+    if not any(is_point(entry) for entry in entries):
+        return data, {}
+    meta = data["graph"].get("graph") if isinstance(data["graph"], dict) else None
+    geographic = (isinstance(meta, dict) and meta.get(META_GEOGRAPHIC) is True
+                  and graph.positions is not None)
+    if geographic:
+        check_geographic(graph, source, prefix="graph.")
+    snapper = Snapper(graph, geographic, source) if graph.positions is not None else None
+    return resolve_points(data, graph, snapper, source)
 
 
 def mission_to_dict(mission: Mission) -> dict[str, Any]:

@@ -35,7 +35,8 @@ def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
     graph = mapped.graph
     if snapper is None and graph.positions is not None:
         snapper = Snapper(graph, mapped.geographic, source)
-    resolved, report = resolve_points(data, graph, snapper, source)
+    resolved, report = resolve_points(data, graph, snapper, source,
+                                      no_positions=mapped.stats.get("positions_missing"))
     mission = instance_from_dict(resolved, graph, source)
     constraints, added = with_no_through(mission.constraints, mapped.no_through,
                                          (mission.start, mission.dest, *mission.mandatory))

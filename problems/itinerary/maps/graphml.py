@@ -19,6 +19,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import networkx as nx
 
@@ -27,20 +28,65 @@ from maneuver.problems.itinerary.maps.mapgraph import MapGraph
 from maneuver.problems.itinerary.maps.networkx_maps import map_from_networkx
 from maneuver.problems.itinerary.model import NodeId
 
-_DECIMAL = re.compile(r"[+-]?\d+")
+_DECIMAL = re.compile(r"[+-]?[0-9]+")
 GEOGRAPHIC_CRS = ("epsg:4326", "wgs84", "+proj=longlat")
+
+
+def _local(tag: str) -> str:
+    return tag.rsplit("}", 1)[-1]
+
+
+def check_structure(path: Path, source: str) -> None:
+    """Refuse what networkx's reader would silently repair.
+
+    networkx merges a second ``<node id="a">`` into the first (its data overwrites the
+    first's positions) and adds any node an edge names without declaring it (a node
+    without ``x``/``y``, so every position is lost).  Both are broken files: the first
+    duplicate id, or the first edge end that no ``<node>`` declares, is named.
+    """
+    declared: set[str] = set()
+    ends: list[tuple[str, str, str]] = []
+    for _, element in ElementTree.iterparse(path):
+        kind = _local(element.tag)
+        if kind == "node":
+            node = element.get("id", "")
+            if node in declared:
+                raise InputError("two <node> elements have the same id", source=source,
+                                 field="node id", value=node)
+            declared.add(node)
+        elif kind == "edge":
+            label = element.get("id") or f"{element.get('source')}->{element.get('target')}"
+            ends += [(label, "source", element.get("source", "")),
+                     (label, "target", element.get("target", ""))]
+        if kind in ("node", "edge"):
+            element.clear()
+    for label, end, node in ends:
+        if node not in declared:
+            raise InputError(f"edge {label!r}: its {end} is not a declared <node>",
+                             source=source, field=f"edge {end}", value=node)
 
 
 def load_graphml(path: Path) -> nx.Graph:
     """networkx's reading of ``path``; any failure is an InputError naming the file."""
     source = str(path)
     try:
-        return nx.read_graphml(path)
+        raw = nx.read_graphml(path)
     except FileNotFoundError:
         raise InputError("file not found", source=source) from None
     except Exception as error:  # any parser failure is bad input, never a traceback
         raise InputError(f"bad GraphML: {type(error).__name__}: {error}",
                          source=source) from None
+    check_structure(path, source)
+    return raw
+
+
+def _int64(node: Any) -> int | None:
+    """``node`` as an int when it is an ASCII decimal within 64 bits, else ``None``
+    (``int()`` alone takes other scripts' digits and thousand-digit strings)."""
+    if not isinstance(node, str) or not _DECIMAL.fullmatch(node) or len(node) > 20:
+        return None
+    value = int(node)
+    return value if -(2**63) <= value < 2**63 else None
 
 
 def is_osmnx(raw: nx.Graph) -> bool:
@@ -53,14 +99,14 @@ def typed_ids(raw: nx.Graph, osmnx: bool, source: str) -> dict[Any, NodeId]:
     """The id of each node once typed (see the module docstring)."""
     relabel: dict[Any, NodeId] = {}
     for node, data in raw.nodes(data=True):
+        number = _int64(node)
         if data.get("id_type") == "int":
-            try:
-                relabel[node] = int(node)
-            except ValueError:
-                raise InputError("id_type is 'int' but the id is not an integer",
-                                 source=source, field="node", value=node) from None
-        elif osmnx and isinstance(node, str) and _DECIMAL.fullmatch(node):
-            relabel[node] = int(node)
+            if number is None:
+                raise InputError("id_type is 'int' but the id is not a 64-bit integer",
+                                 source=source, field="node", value=node)
+            relabel[node] = number
+        elif osmnx and number is not None:
+            relabel[node] = number
         else:
             relabel[node] = node
     if len(set(relabel.values())) != len(relabel):

@@ -22,10 +22,10 @@ from maneuver.errors import InputError
 from maneuver.problems.itinerary import graph_formats
 from maneuver.problems.itinerary.json_files import read_json_file
 from maneuver.problems.itinerary.maps.graphml import read_graphml_map
-from maneuver.problems.itinerary.maps.mapgraph import MapGraph
+from maneuver.problems.itinerary.maps.mapgraph import MapGraph, check_lonlat_positions
 from maneuver.problems.itinerary.maps.osm_xml import read_osm_map
 from maneuver.problems.itinerary.maps.tntp import is_tntp_network, read_tntp_map
-from maneuver.problems.itinerary.model import NodeId
+from maneuver.problems.itinerary.model import Graph, NodeId
 
 #: Keys ``maneuver import`` writes in a node-link file's ``"graph"`` object.
 META_WEIGHT = "weight_attribute"
@@ -68,6 +68,11 @@ def map_format(path: Path) -> str:
                      source=str(path), value=path.suffix or "(none)")
 
 
+def check_geographic(graph: Graph, source: str | None, prefix: str = "") -> None:
+    """A node-link graph marked ``"geographic": true`` must hold lon/lat degrees."""
+    check_lonlat_positions(graph.node_ids, graph.positions, source, f"{prefix}nodes")
+
+
 def _node_link_map(path: Path, weight: str | None, directed: bool | None) -> MapGraph:
     source = str(path)
     data = read_json_file(path)
@@ -80,6 +85,8 @@ def _node_link_map(path: Path, weight: str | None, directed: bool | None) -> Map
     graph = graph_formats.graph_from_node_link(data, source, directed)
     name = weight or (stated if isinstance(stated, str) else "weight")
     geographic = meta.get(META_GEOGRAPHIC) is True and graph.positions is not None
+    if geographic:
+        check_geographic(graph, source)
     no_through_raw = meta.get(META_NO_THROUGH, [])
     if not isinstance(no_through_raw, list):
         raise InputError("must be a list of node ids", source=source,

@@ -70,6 +70,25 @@ def lonlat_in_range(positions: np.ndarray | None) -> bool:
     return bool(np.all(np.abs(positions[:, 0]) <= 180) and np.all(np.abs(positions[:, 1]) <= 90))
 
 
+def check_lonlat_positions(nodes: Sequence[NodeId], positions: Any, source: str | None,
+                           prefix: str | None = None) -> None:
+    """A map read as lon/lat must hold degrees: name the first node out of range in the
+    map file (snapping a mission later would otherwise blame the mission).  The field
+    is ``x``/``y`` (GraphML attributes), or ``{prefix}[k].pos[i]`` for node-link data
+    whose k-th node is out of range."""
+    array = np.asarray(positions, dtype=np.float64)
+    bad = np.flatnonzero((np.abs(array[:, 0]) > 180) | (np.abs(array[:, 1]) > 90))
+    if bad.size:
+        k = int(bad[0])
+        lon, lat = float(array[k, 0]), float(array[k, 1])
+        field, value, limit = ("y", lat, 90) if abs(lat) > 90 else ("x", lon, 180)
+        name = "latitude" if field == "y" else "longitude"
+        raise InputError(f"node {nodes[k]!r}: the map is lon/lat but its {name} is not in "
+                         f"[-{limit}, {limit}]", source=source,
+                         field=f"{prefix}[{k}].pos[{'xy'.index(field)}]" if prefix else field,
+                         value=value)
+
+
 def build_map(nodes: Sequence[NodeId], edges: Sequence[tuple[NodeId, NodeId, float]], *,
               file_directed: bool, directed: bool | None, positions: Any, source: str,
               weight: str, stats: dict[str, Any], geographic: bool,
@@ -80,6 +99,8 @@ def build_map(nodes: Sequence[NodeId], edges: Sequence[tuple[NodeId, NodeId, flo
     undirected file as directed gives both arcs of each edge, reading a directed file
     as undirected merges opposite arcs (the cheaper is kept, as for parallel edges).
     """
+    if geographic and positions is not None:
+        check_lonlat_positions(nodes, positions, source)
     target = file_directed if directed is None else directed
     loops = sum(1 for u, v, _ in edges if u == v)
     pairs = {(u, v) if file_directed else frozenset((u, v)) for u, v, _ in edges if u != v}

@@ -30,16 +30,34 @@ OSMNX_DEFAULT_WEIGHT = "length"
 ID_ATTRIBUTES = frozenset({"id", "key", "osmid"})
 
 
-def numeric_edge_attributes(raw: nx.Graph, *, parse_strings: bool) -> list[str]:
-    """Edge attributes whose every present value is a number (candidates for --weight)."""
+def numeric_edge_attributes(raw: nx.Graph, *,
+                            parse_strings: bool) -> tuple[list[str], list[str]]:
+    """Numeric edge attributes: those every edge has (candidates for --weight), and
+    those only some edges have (``--weight`` on them fails on the first edge lacking
+    it, so they are named apart)."""
     found: dict[str, bool] = {}
+    count: dict[str, int] = {}
+    edges = 0
     for _, _, data in raw.edges(data=True):
+        edges += 1
         for key, value in data.items():
             if key in ID_ATTRIBUTES:
                 continue
             ok = number_value(value, parse_strings=parse_strings) is not None
             found[key] = found.get(key, True) and ok
-    return sorted(key for key, ok in found.items() if ok)
+            count[key] = count.get(key, 0) + 1
+    numeric = sorted(key for key, ok in found.items() if ok)
+    return ([key for key in numeric if count[key] == edges],
+            [key for key in numeric if count[key] < edges])
+
+
+def describe_numeric(raw: nx.Graph, *, parse_strings: bool) -> str:
+    """``numeric edge attributes present: a, b`` (and those on some edges only)."""
+    every, some = numeric_edge_attributes(raw, parse_strings=parse_strings)
+    text = f"numeric edge attributes present: {', '.join(every) or 'none'}"
+    if some:
+        text += f"; on some edges only: {', '.join(some)}"
+    return text
 
 
 def choose_weight(raw: nx.Graph, weight: str | None, *, osmnx: bool, parse_strings: bool,
@@ -59,31 +77,41 @@ def choose_weight(raw: nx.Graph, weight: str | None, *, osmnx: bool, parse_strin
             "weight_default": f"'{OSMNX_DEFAULT_WEIGHT}' (an OSMnx graph; {lacking} of "
                               f"{len(edges)} edges have no 'weight')",
             "edges_without_weight": lacking}
-    numeric = numeric_edge_attributes(raw, parse_strings=parse_strings)
     u, v, _ = next((u, v, d) for u, v, d in edges if "weight" not in d)
-    choices = ", ".join(numeric) if numeric else "none"
     raise InputError(f"edge {u!r}-{v!r} has no 'weight' attribute ({lacking} of {len(edges)} "
                      f"edges lack it); name the cost attribute with --weight / weight=; "
-                     f"numeric edge attributes present: {choices}",
+                     f"{describe_numeric(raw, parse_strings=parse_strings)}",
                      source=source, field="weight")
 
 
-def positions_of(raw: nx.Graph, relabel: dict[Any, NodeId], source: str) -> np.ndarray | None:
-    """``x``/``y`` of every node (strings parsed), or ``None`` when some node lacks them."""
+def positions_of(raw: nx.Graph, relabel: dict[Any, NodeId],
+                 source: str) -> tuple[np.ndarray | None, str | None]:
+    """``x``/``y`` of every node (strings parsed), or ``None`` when some node lacks them;
+    then also which node lacks what (``"node 'c' has no 'x' (1 of 3 nodes)"``), so a
+    later "no node positions" error can say why."""
     coords = []
+    lacking: list[tuple[NodeId, str]] = []
     for node, data in raw.nodes(data=True):
-        x, y = data.get("x"), data.get("y")
-        if x is None or y is None:
-            return None
+        missing = [name for name in ("x", "y") if data.get(name) is None]
+        if missing:
+            lacking.append((relabel[node], "/".join(repr(name) for name in missing)))
+            continue
         pair = []
-        for name, value in (("x", x), ("y", y)):
+        for name in ("x", "y"):
+            value = data[name]
             number = number_value(value, parse_strings=True)
             if number is None or not np.isfinite(number):
                 raise InputError(f"node {relabel[node]!r}: attribute {name!r} must be a "
                                  "finite number", source=source, field=name, value=value)
             pair.append(number)
         coords.append(pair)
-    return np.array(coords, dtype=np.float64) if coords else None
+    if lacking and coords:
+        node, names = lacking[0]
+        return None, (f"node {node!r} has no {names} ({len(lacking)} of "
+                      f"{len(lacking) + len(coords)} nodes lack positions)")
+    if lacking or not coords:
+        return None, None
+    return np.array(coords, dtype=np.float64), None
 
 
 def map_from_networkx(raw: nx.Graph, relabel: dict[Any, NodeId], *, source: str,
@@ -100,15 +128,16 @@ def map_from_networkx(raw: nx.Graph, relabel: dict[Any, NodeId], *, source: str,
     edges = []
     for u, v, data in raw.edges(data=True):
         if name not in data:
-            numeric = ", ".join(numeric_edge_attributes(raw, parse_strings=parse_strings))
             raise InputError(f"edge {relabel[u]!r}-{relabel[v]!r} has no {name!r} attribute "
-                             f"(numeric edge attributes present: {numeric or 'none'})",
+                             f"({describe_numeric(raw, parse_strings=parse_strings)})",
                              source=source, field=name)
         hint = string_hint if isinstance(data[name], str) else ""
         edges.append((relabel[u], relabel[v],
                       checked_weight(data[name], relabel[u], relabel[v], name, source,
                                      parse_strings=parse_strings, hint=hint)))
-    positions = positions_of(raw, relabel, source)
+    positions, partial = positions_of(raw, relabel, source)
+    if partial:
+        chosen = {**chosen, "positions_missing": partial}
     return build_map([relabel[v] for v in raw.nodes], edges, file_directed=raw.is_directed(),
                      directed=directed, positions=positions, source=source, weight=name,
                      stats={**stats, **chosen}, geographic=geographic and positions is not None)

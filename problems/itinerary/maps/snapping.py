@@ -45,6 +45,12 @@ def _unit_vectors(lonlat: np.ndarray) -> np.ndarray:
                             np.sin(lat)])
 
 
+#: The largest coordinate a point may have: far beyond any map (1e15 metres), and far
+#: below where squared distances overflow a double (about 1e154), so the nearest-node
+#: query always has an answer.
+MAX_COORDINATE = 1e15
+
+
 def point_problem(point: Any, geographic: bool) -> str | None:
     """Why ``point`` is not a usable ``[x, y]`` (``[lon, lat]``) pair, or ``None``."""
     if not isinstance(point, list | tuple | np.ndarray) or len(point) != 2:
@@ -53,8 +59,13 @@ def point_problem(point: Any, geographic: bool) -> str | None:
         if isinstance(value, bool | np.bool_) or not isinstance(
                 value, int | float | np.integer | np.floating):
             return "a point's coordinates must be numbers"
+        if isinstance(value, int | np.integer) and not -MAX_COORDINATE <= value <= \
+                MAX_COORDINATE:  # compared as an int: float() of a 400-digit int overflows
+            return f"a point's coordinates must be within +-{MAX_COORDINATE:g}"
         if not math.isfinite(float(value)):
             return "a point's coordinates must be finite"
+        if abs(float(value)) > MAX_COORDINATE:
+            return f"a point's coordinates must be within +-{MAX_COORDINATE:g}"
     if geographic:
         lon, lat = float(point[0]), float(point[1])
         if not -90 <= lat <= 90:
@@ -78,8 +89,11 @@ class Snapper:
         self.geographic = bool(geographic)
         positions = np.asarray(graph.positions, dtype=np.float64)
         if self.geographic and not lonlat_in_range(positions):
-            raise InputError("positions are not (lon, lat) degrees", source=source,
-                             field="pos")
+            k = int(np.flatnonzero((np.abs(positions[:, 0]) > 180)
+                                   | (np.abs(positions[:, 1]) > 90))[0])
+            raise InputError(f"the graph's positions are not (lon, lat) degrees: node "
+                             f"{graph.node_ids[k]!r} is at {positions[k].tolist()}",
+                             field="pos", value=positions[k].tolist())
         self._tree = cKDTree(_unit_vectors(positions) if self.geographic else positions)
 
     @property
@@ -130,7 +144,8 @@ def _entry(snap: Snap, point: Any, snapper: Snapper) -> dict[str, Any]:
 
 
 def resolve_points(data: dict[str, Any], graph: Graph, snapper: Snapper | None,
-                   source: str | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
+                   source: str | None = None, *,
+                   no_positions: str | None = None) -> tuple[dict[str, Any], dict[str, Any]]:
     """Replace ``[x, y]`` points of an instance dict by the nearest node ids.
 
     ``start``, ``dest`` and each ``mandatory`` entry may be a node id or a point.
@@ -140,7 +155,7 @@ def resolve_points(data: dict[str, Any], graph: Graph, snapper: Snapper | None,
     graph's units on a planar graph).  Two mandatory entries that land on one node
     are an error naming both: merging them silently would change the mission.
     ``snapper`` may be ``None`` only for a graph without positions (then any point is
-    an error saying so).
+    an error saying so, and ``no_positions``, the map reader's reason, when it has one).
     """
     if not isinstance(data, dict):
         raise InputError("an instance must be a JSON object", source=source)
@@ -157,9 +172,10 @@ def resolve_points(data: dict[str, Any], graph: Graph, snapper: Snapper | None,
     if not slots:
         return out, report
     if snapper is None or graph.positions is None:
-        raise InputError("the graph has no node positions, so points cannot be snapped "
-                         "to nodes: give node ids", source=source, field=slots[0][0],
-                         value=list(slots[0][1]))
+        why = f" ({no_positions})" if no_positions else ""
+        raise InputError(f"the graph has no node positions{why}, so points cannot be "
+                         "snapped to nodes: give node ids", source=source,
+                         field=slots[0][0], value=list(slots[0][1]))
     if snapper.graph is not graph and snapper.graph != graph:
         raise ValueError("the snapper was built for another graph")
     for field, point in slots:

@@ -35,7 +35,11 @@ DEFAULT_COLUMNS = ("init_node", "term_node", "capacity", "length", "free_flow_ti
                    "power", "speed", "toll", "link_type")
 DEFAULT_WEIGHT = "length"
 _METADATA = re.compile(r"<([^>]+)>\s*(.*)")
-_INTEGER = re.compile(r"[+-]?\d+")
+#: ASCII digits only: ``\d``, ``int()`` and ``float()`` also take other scripts' digits
+#: (a fullwidth "１" would be read as node 1).
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?"
+                     r"|[+-]?(inf|infinity|nan)", re.IGNORECASE)
 _ID_KEYS = ("id", "node", "node_id", "nodeid")
 
 
@@ -44,21 +48,44 @@ def is_tntp_network(path: Path) -> bool:
     return path.name.lower().endswith(TNTP_SUFFIX)
 
 
+#: The largest node number or count read: TNTP numbers nodes 1..n, and a bound keeps
+#: ``int()`` away from thousand-digit tokens (Python refuses above 4300 digits).
+MAX_NUMBER = 2**63 - 1
+
+
+def _bounded_int(text: str) -> int | None:
+    """``text`` as an int in ``[0, MAX_NUMBER]``, else ``None``."""
+    if not _INTEGER.fullmatch(text) or len(text) > 20:
+        return None
+    value = int(text)
+    return value if 0 <= value <= MAX_NUMBER else None
+
+
 def _metadata_int(metadata: dict[str, str], key: str, source: str) -> int | None:
     if key not in metadata:
         return None
     text = metadata[key].split()[0] if metadata[key].split() else ""
-    if not _INTEGER.fullmatch(text):
-        raise InputError("must be an integer", source=source, field=f"<{key}>",
-                         value=metadata[key])
-    return int(text)
+    value = _bounded_int(text)
+    if value is None:
+        raise InputError(f"must be an integer from 0 to {MAX_NUMBER}", source=source,
+                         field=f"<{key}>", value=metadata[key])
+    return value
 
 
 def _node_id(token: str, source: str, number: int, column: str) -> int:
-    if not _INTEGER.fullmatch(token) or int(token) <= 0:
-        raise InputError(f"line {number}: a node number must be a positive integer",
-                         source=source, field=column, value=token)
-    return int(token)
+    value = _bounded_int(token)
+    if value is None or value == 0:
+        raise InputError(f"line {number}: a node number must be an integer from 1 to "
+                         f"{MAX_NUMBER}", source=source, field=column, value=token)
+    return value
+
+
+def _number(token: str) -> float:
+    """``token`` as a float; a ValueError unless it is a plain ASCII decimal number
+    (``float()`` alone would also take ``1_000`` and non-ASCII digits)."""
+    if not _NUMBER.fullmatch(token):
+        raise ValueError(token)
+    return float(token)
 
 
 def _parse_links(text: str, source: str) -> tuple[dict[str, str], tuple[str, ...], bool,
@@ -131,7 +158,7 @@ def _read_node_tntp(path: Path) -> dict[int, tuple[float, float]]:
                              field="node", value=raw.strip())
         node = _node_id(tokens[0], source, number, "node")
         try:
-            x, y = float(tokens[1]), float(tokens[2])
+            x, y = _number(tokens[1]), _number(tokens[2])
         except ValueError:
             raise InputError(f"line {number}: node {node}: coordinates must be numbers",
                              source=source, field="x y", value=" ".join(tokens[1:3])) from None
@@ -150,14 +177,26 @@ def _feature_id(feature: dict[str, Any], source: str, i: int) -> int:
     lowered = {str(k).lower(): v for k, v in properties.items()} if isinstance(
         properties, dict) else {}
     value = next((lowered[k] for k in _ID_KEYS if k in lowered), feature.get("id"))
-    if isinstance(value, str) and _INTEGER.fullmatch(value.strip()):
-        value = int(value)
+    if isinstance(value, str) and _bounded_int(value.strip()) is not None:
+        value = _bounded_int(value.strip())
     if isinstance(value, float) and value.is_integer():
         value = int(value)
     if isinstance(value, bool) or not isinstance(value, int):
         raise InputError("a node Point needs an integer 'id' property", source=source,
                          field=f"features[{i}].properties.id", value=value)
     return value
+
+
+def _check_lonlat(point: list, node: int, source: str, field: str) -> None:
+    """GeoJSON positions are ``[lon, lat]`` degrees (RFC 7946 §3.1.1): a value out of
+    range is this file's error, not the mission's that later snaps to it."""
+    lon, lat = float(point[0]), float(point[1])
+    if not -90 <= lat <= 90:
+        raise InputError(f"node {node}: latitude (second value) must be in [-90, 90]",
+                         source=source, field=f"{field}[1]", value=point[1])
+    if not -180 <= lon <= 180:
+        raise InputError(f"node {node}: longitude (first value) must be in [-180, 180]",
+                         source=source, field=f"{field}[0]", value=point[0])
 
 
 def _read_node_geojson(path: Path) -> dict[int, tuple[float, float]]:
@@ -181,6 +220,7 @@ def _read_node_geojson(path: Path) -> dict[int, tuple[float, float]]:
             raise InputError("coordinates must be [lon, lat] numbers", source=source,
                              field=f"features[{i}].geometry.coordinates", value=point)
         node = _feature_id(feature, source, i)
+        _check_lonlat(point, node, source, f"features[{i}].geometry.coordinates")
         if node in coords:
             raise InputError("node listed twice", source=source,
                              field=f"features[{i}].properties.id", value=node)
@@ -188,14 +228,20 @@ def _read_node_geojson(path: Path) -> dict[int, tuple[float, float]]:
     return coords
 
 
-def _positions(nodes: list[int], path: Path | None) -> tuple[np.ndarray | None, bool, dict]:
+def _positions(nodes: list[int], declared: int | None,
+               path: Path | None) -> tuple[np.ndarray | None, bool, dict]:
+    """Positions of ``nodes`` (the link ends) from the coordinate file, if any.
+
+    A coordinate file may also list nodes the header declares but no link touches:
+    they are not part of the graph, so their coordinates are skipped.
+    """
     if path is None:
         return None, False, {}
     geojson = path.name.lower().endswith(".geojson")
     coords = _read_node_geojson(path) if geojson else _read_node_tntp(path)
     known = set(nodes)
     for node in coords:
-        if node not in known:
+        if node not in known and not (declared is not None and 1 <= node <= declared):
             raise InputError("the network has no such node", source=str(path), field="node",
                              value=node)
     for node in nodes:
@@ -206,6 +252,26 @@ def _positions(nodes: list[int], path: Path | None) -> tuple[np.ndarray | None, 
     geographic = geojson or lonlat_in_range(positions)
     kind = "lon/lat" if geographic else "planar"
     return positions, geographic, {"coordinates": f"{path.name} ({kind})"}
+
+
+def _network_nodes(edges: list[tuple[int, int, float]], count: int | None,
+                   source: str) -> list[int]:
+    """The nodes of the graph: the ends of the links read, never the header's count.
+
+    ``<NUMBER OF NODES>`` is only checked against the links (no link may name a node
+    above it); sizing the graph from it would let a one-line header claim millions of
+    nodes.  Declared nodes that no link touches cannot lie on any path, so they are
+    left out (the stats count them).
+    """
+    ends = sorted({u for u, _, _ in edges} | {v for _, v, _ in edges})
+    if not ends:
+        raise InputError("the network has no links (an empty or zero-node network)",
+                         source=source, field="links",
+                         value=None if count is None else f"<NUMBER OF NODES> {count}")
+    if count is not None and ends[-1] > count:
+        raise InputError(f"a link names node {ends[-1]}", source=source,
+                         field="<NUMBER OF NODES>", value=count)
+    return ends
 
 
 def read_tntp_map(path: str | Path, weight: str | None = None,
@@ -225,7 +291,7 @@ def read_tntp_map(path: str | Path, weight: str | None = None,
         u = _node_id(tokens[0], source, number, columns[0])
         v = _node_id(tokens[1], source, number, columns[1])
         try:
-            cost = float(tokens[col])
+            cost = _number(tokens[col])
         except ValueError:
             raise InputError(f"line {number}: link {u}-{v}: not a number", source=source,
                              field=columns[col], value=tokens[col]) from None
@@ -238,24 +304,19 @@ def read_tntp_map(path: str | Path, weight: str | None = None,
         raise InputError(f"the file holds {len(edges)} links (truncated or edited?)",
                          source=source, field="<NUMBER OF LINKS>", value=links)
     count = _metadata_int(metadata, "NUMBER OF NODES", source)
-    ends = {u for u, _, _ in edges} | {v for _, v, _ in edges}
-    if count is not None:
-        above = [v for v in ends if v > count]
-        if above:
-            raise InputError(f"a link names node {max(above)}", source=source,
-                             field="<NUMBER OF NODES>", value=count)
-        nodes = list(range(1, count + 1))
-    else:
-        nodes = sorted(ends)
+    nodes = _network_nodes(edges, count, source)
     first_thru = _metadata_int(metadata, "FIRST THRU NODE", source)
     no_through = [v for v in nodes if first_thru is not None and v < first_thru]
     coords_path = coordinate_file(path)
-    positions, geographic, coord_stats = _positions(nodes, coords_path)
+    positions, geographic, coord_stats = _positions(nodes, count, coords_path)
     stats: dict[str, Any] = {"format": "tntp", "columns": list(columns),
                              "header": "from the file" if named else "TNTP default",
                              "zones": _metadata_int(metadata, "NUMBER OF ZONES", source),
                              "first_thru_node": first_thru, "no_through": len(no_through),
                              **coord_stats}
+    if count is not None and count > len(nodes):
+        stats["nodes_declared"] = count
+        stats["nodes_without_links"] = count - len(nodes)
     if weight is None:
         stats["weight_default"] = f"'{DEFAULT_WEIGHT}' (the TNTP default)"
     return build_map(nodes, edges, file_directed=True, directed=directed, positions=positions,

@@ -167,3 +167,46 @@ def test_multicriteria_solve_draws_the_front_beside_the_map(tmp_path):
     assert len(json.loads(done.stdout)["pareto"]) == 4  # a front worth drawing
     assert (matplotlib.image.imread(front).shape[1]
             > matplotlib.image.imread(single).shape[1])  # a second panel: the front
+
+
+@pytest.mark.parametrize("geographic", [False, True])
+def test_a_self_contained_mission_snaps_points_as_a_separate_graph_does(tmp_path, geographic):
+    from maneuver.problems.itinerary.graph_formats import graph_to_node_link
+    from maneuver.problems.itinerary.io import read_mission
+
+    graph = generators.terrain_graph(30, seed=5)
+    if geographic:  # scale into lon/lat degrees
+        graph = type(graph).from_arrays(graph.node_ids, graph.edge_tails, graph.edge_heads,
+                                        graph.edge_weights, positions=graph.positions / 100)
+    node_link = graph_to_node_link(graph)
+    node_link.setdefault("graph", {})["geographic"] = geographic
+    points = {"start": (graph.positions[2] + 0.01).tolist(), "dest": graph.node_ids[5],
+              "mandatory": [(graph.positions[8] - 0.01).tolist(), graph.node_ids[11]]}
+    graph_file, instance, mission_file = (tmp_path / n for n in ("g.json", "i.json", "m.json"))
+    graph_file.write_text(json.dumps(node_link))
+    instance.write_text(json.dumps(points))
+    mission_file.write_text(json.dumps({"graph": node_link, **points}))
+    separate = read_map_mission(graph_file, instance)
+    inside = read_mission(mission_file)
+    assert (inside.start, inside.dest, inside.mandatory) == (
+        separate.start, separate.dest, separate.mandatory)
+    assert inside.origin["snapped"] == separate.origin["snapped"]
+    assert inside.start == graph.node_ids[2]
+    if not geographic:  # the CLI reports the snapping of a mission file too
+        done = _solve(str(mission_file))
+        assert done.returncode == 0, done.stderr
+        assert "snapped: start" in done.stdout
+
+
+def test_a_self_contained_mission_out_of_lon_lat_range_blames_the_graph(tmp_path):
+    from maneuver.errors import InputError
+    from maneuver.problems.itinerary.io import read_mission
+
+    node_link = {"directed": False, "graph": {"geographic": True},
+                 "nodes": [{"id": 1, "pos": [10, 45]}, {"id": 2, "pos": [10, 148]}],
+                 "links": [{"source": 1, "target": 2, "weight": 1}]}
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps({"graph": node_link, "start": [10, 45], "dest": 2,
+                                "mandatory": []}))
+    with pytest.raises(InputError, match=r"field 'graph\.nodes\[1\]\.pos\[1\]'.*got 148"):
+        read_mission(path)

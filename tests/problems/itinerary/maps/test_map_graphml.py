@@ -200,3 +200,54 @@ def test_string_lengths_outside_osmnx_files_are_refused(tmp_path):
     path = osmnx_file(tmp_path, edge("5.0"), created_with=False)
     with pytest.raises(InputError, match=r"attr\.type='double'"):
         read_map(path, weight="length")
+
+
+def test_a_duplicate_node_id_is_refused(tmp_path, assert_refused):
+    twice = '    <node id="11"><data key="d4">1.0</data><data key="d5">2.0</data></node>\n'
+    assert_refused(osmnx_file(tmp_path, twice + edge()), None,
+                   ["field 'node id'", "same id", "(got '11')"])
+
+
+def test_an_edge_to_an_undeclared_node_is_refused(tmp_path, assert_refused):
+    stray = '    <edge source="12" target="99" id="7"><data key="d11">1.0</data></edge>\n'
+    assert_refused(osmnx_file(tmp_path, edge() + stray), None,
+                   ["edge '7'", "target is not a declared <node>", "(got '99')"])
+
+
+def test_a_node_without_x_is_named_when_points_are_snapped(tmp_path):
+    from maneuver.problems.itinerary.map_missions import mission_on_map
+
+    path = osmnx_file(tmp_path, edge() + '    <node id="13"><data key="d4">37.8</data></node>'
+                      '\n' + '    <edge source="12" target="13" id="1">'
+                      '<data key="d11">2.0</data></edge>\n')
+    road = read_map(path)
+    assert road.graph.positions is None
+    assert road.stats["positions_missing"] == "node 13 has no 'x' (1 of 3 nodes lack positions)"
+    assert mission_on_map(road, {"start": 11, "dest": 13, "mandatory": []}).dest == 13
+    with pytest.raises(InputError, match=r"no node positions \(node 13 has no 'x'"):
+        mission_on_map(road, {"start": [-122.3, 37.8], "dest": 13, "mandatory": []}, "m.json")
+
+
+def test_numeric_attributes_some_edges_lack_are_listed_apart(tmp_path):
+    path = tmp_path / "plain.graphml"
+    source = nx.DiGraph()
+    source.add_edge("a", "b", length=3.0, lanes=2)
+    source.add_edge("b", "c", length=1.0)
+    nx.write_graphml(source, path)
+    with pytest.raises(InputError) as info:
+        read_map(path)
+    assert "numeric edge attributes present: length; on some edges only: lanes" in str(
+        info.value)
+
+
+def test_lon_lat_out_of_range_blames_the_map_file(tmp_path, assert_refused):
+    path = osmnx_file(tmp_path, edge())
+    path.write_text(path.read_text().replace("<data key=\"d4\">37.81</data>",
+                                             "<data key=\"d4\">148</data>"))
+    assert_refused(path, None, ["node 12", "latitude", "field 'y'", "(got 148.0)"])
+
+
+def test_non_ascii_digit_ids_stay_strings(tmp_path):
+    path = osmnx_file(tmp_path, edge())
+    path.write_text(path.read_text().replace('"12"', '"\uff11\uff12"'))
+    assert read_map(path).graph.node_ids == (11, "\uff11\uff12")

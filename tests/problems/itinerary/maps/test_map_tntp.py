@@ -178,3 +178,68 @@ def test_a_mission_on_chicago_solves_to_the_brute_force_optimum():
         Mission.create(graph, start, dest, mandatory), Budget(time_limit=30))
     assert result.status.value == "optimal"
     assert result.objective == pytest.approx(expected, rel=1e-9)
+
+
+def test_a_header_claiming_millions_of_nodes_sizes_nothing(tmp_path):
+    """The graph is the links' nodes: a header's count alone allocates nothing."""
+    path = network(tmp_path, GOOD)
+    path.write_text(path.read_text().replace("<NUMBER OF NODES> 3",
+                                             "<NUMBER OF NODES> 50000000"))
+    road = read_map(path)
+    assert road.graph.node_ids == (1, 2, 3)
+    assert road.stats["nodes_declared"] == 50_000_000
+    assert road.stats["nodes_without_links"] == 50_000_000 - 3
+
+
+def test_declared_nodes_without_links_may_have_coordinates(tmp_path):
+    path = network(tmp_path, GOOD)
+    path.write_text(path.read_text().replace("<NUMBER OF NODES> 3", "<NUMBER OF NODES> 4"))
+    (tmp_path / "Tiny_node.tntp").write_text(
+        "node\tX\tY\t;\n1\t0\t0\t;\n2\t1\t0\t;\n3\t1\t1\t;\n4\t2\t2\t;\n")
+    road = read_map(path)
+    assert road.graph.node_ids == (1, 2, 3) and road.graph.positions.shape == (3, 2)
+
+
+@pytest.mark.parametrize("nodes", ["0", "3"])
+def test_a_network_without_links_is_refused(tmp_path, nodes, assert_refused):
+    path = network(tmp_path, [])
+    path.write_text(path.read_text().replace("<NUMBER OF NODES> 3",
+                                             f"<NUMBER OF NODES> {nodes}"))
+    assert_refused(path, None, ["no links", f"<NUMBER OF NODES> {nodes}"])
+
+
+def test_an_empty_file_is_refused(tmp_path, assert_refused):
+    path = tmp_path / "Empty_net.tntp"
+    path.write_text("")
+    assert_refused(path, None, ["no links"])
+
+
+@pytest.mark.parametrize(("rows", "fragments"), [
+    (["\uff11\t2\t100\t2.5\t1", *GOOD[1:]], ["field 'init_node'", "'\uff11'"]),
+    (["1\t2\t100\t\uff12.5\t1", *GOOD[1:]], ["field 'length'", "'\uff12.5'"]),
+    (["1\t2\t100\t2_5\t1", *GOOD[1:]], ["field 'length'", "'2_5'"]),
+    (["1\t" + "9" * 400 + "\t100\t2.5\t1"], ["field 'term_node'", "from 1 to"]),
+])
+def test_only_ascii_numbers_are_read(tmp_path, rows, fragments, assert_refused):
+    assert_refused(network(tmp_path, rows), None, fragments)
+
+
+def test_a_huge_node_count_is_refused(tmp_path, assert_refused):
+    path = network(tmp_path, GOOD)
+    path.write_text(path.read_text().replace("<NUMBER OF NODES> 3",
+                                             "<NUMBER OF NODES> " + "9" * 5000))
+    assert_refused(path, None, ["field '<NUMBER OF NODES>'", "must be an integer"])
+
+
+def test_a_geojson_latitude_out_of_range_blames_the_node_file(tmp_path):
+    path = network(tmp_path, GOOD)
+    nodes = tmp_path / "tiny_nodes.geojson"
+    nodes.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"id": i},
+         "geometry": {"type": "Point", "coordinates": [10.0, 148 if i == 2 else 45.0]}}
+        for i in (1, 2, 3)]}))
+    with pytest.raises(InputError) as info:
+        read_map(path)
+    message = str(info.value)
+    assert message.startswith(str(nodes))
+    assert "features[1].geometry.coordinates[1]" in message and "(got 148)" in message
