@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from maneuver.errors import ConfigError
+from maneuver.errors import ConfigError, ModelError
 from maneuver.problems.multicriteria.mission import MulticriteriaMission
 from maneuver.problems.multicriteria.simulator import crossing_probability
 
@@ -46,6 +46,16 @@ def model_probabilities(instance: MulticriteriaMission, model: Any) -> np.ndarra
 
     probabilities = np.asarray(predict(model.module, edge_features(instance)),
                                dtype=np.float64).reshape(-1)
+    # a NaN cost reaches HiGHS unchecked (and np.clip keeps NaN): refuse it here
+    bad = ~np.isfinite(probabilities)
+    if bad.any():
+        edge = int(np.flatnonzero(bad)[0])
+        raise ModelError(f"the model predicted {int(bad.sum())} non-finite crossing "
+                         f"probabilities (first: edge {edge}) under weather "
+                         f"{instance.weather.as_tuple()}; retrain the model or use "
+                         "another checkpoint",
+                         source=str(getattr(model, "location", "the stack's [model]")),
+                         field="prediction", value=float(probabilities[edge]))
     return np.clip(probabilities, 0.0, 1.0)
 
 

@@ -23,7 +23,12 @@ from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.constraints import constraints_to_dict
 from maneuver.problems.itinerary.io import format_json
 from maneuver.problems.itinerary.json_files import write_text_file
-from maneuver.problems.multicriteria.terrain import DEFAULT_SIDE, generate_terrain, read_terrain
+from maneuver.problems.multicriteria.terrain import (
+    DEFAULT_SIDE,
+    generate_terrain,
+    read_terrain,
+    side_problem,
+)
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
 from maneuver.problems.multicriteria.weather import sample_weather
 
@@ -72,9 +77,9 @@ def _check(args: argparse.Namespace) -> None:
                                ("--max-crossings", args.max_crossings, 1)):
         if value is not None and value < least:
             raise InputError(f"must be at least {least}", field=flag, value=value)
-    if not args.side > 0:
-        raise InputError("must be a positive number of metres", field="--side",
-                         value=args.side)
+    problem = side_problem(args.side)
+    if problem is not None:
+        raise InputError(problem, field="--side", value=args.side)
     if args.terrain is not None and not args.terrain.is_file():
         raise InputError("no such terrain file", field="--terrain", value=str(args.terrain))
     check_output_folder(args.output, field="--output")

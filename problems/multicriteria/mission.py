@@ -29,6 +29,7 @@ from maneuver.problems.multicriteria.terrain import (
     Terrain,
     generate_terrain,
     read_terrain,
+    side_problem,
     terrain_from_node_link,
 )
 from maneuver.problems.multicriteria.weather import Weather
@@ -86,9 +87,10 @@ def _generated(spec: Any, source: str | None) -> Terrain:
         raise InputError("expected a non-negative integer", source=source,
                          field="terrain.generate.seed", value=seed)
     side = spec.get("side", DEFAULT_SIDE)
-    if isinstance(side, bool) or not isinstance(side, int | float) or not side > 0:
-        raise InputError("expected a positive number of metres", source=source,
-                         field="terrain.generate.side", value=side)
+    problem = side_problem(side)
+    if problem is not None:
+        raise InputError(problem, source=source, field="terrain.generate.side",
+                         value=side)
     return generate_terrain(nodes, seed, side=float(side))
 
 

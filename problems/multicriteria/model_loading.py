@@ -4,7 +4,9 @@ Why a wrapper: a stack may name a checkpoint file of its own (``maneuver train
 feasibility`` writes ``feasibility.pt`` by default, thesis §5.2.2) instead of the one
 shipped in the package (``package:maneuver.problems.multicriteria.learning/
 feasibility-mlp.pt``).  When that file is missing the message must say how to make it,
-on one line, rather than only that it cannot be read.
+on one line, rather than only that it cannot be read.  A checkpoint whose weights hold NaN or inf
+(a diverged training, a damaged file) is refused here too: its predictions would reach
+the MILP backend as non-finite costs, which HiGHS does not reject but may spin on.
 """
 
 from __future__ import annotations
@@ -26,4 +28,20 @@ def load_feasibility_model(options: Any) -> Any:
                          field="model.checkpoint", value=location)
     from maneuver.problems.multicriteria.learning.models import load_feasibility_mlp
 
-    return load_feasibility_mlp(options)
+    model = load_feasibility_mlp(options)
+    check_finite_weights(model)
+    return model
+
+
+def check_finite_weights(model: Any) -> None:
+    """Refuse a loaded model whose parameters or buffers hold NaN or inf, naming the
+    checkpoint and the first such tensor."""
+    import torch
+
+    for name, tensor in model.module.state_dict().items():
+        if not torch.is_floating_point(tensor) or bool(torch.isfinite(tensor).all()):
+            continue
+        kind = "NaN" if bool(torch.isnan(tensor).any()) else "inf"
+        raise ModelError(f"the weights hold {kind} values, so every prediction would; "
+                         "retrain the model or use another checkpoint",
+                         source=str(model.location), field=f"weights.{name}", value=kind)

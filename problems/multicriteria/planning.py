@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from maneuver.budget import Deadline
+from maneuver.errors import InputError
 from maneuver.plugins.backends.milp import MilpBackend
 from maneuver.problems.itinerary.components.milp_solvers import crossing_limits
 from maneuver.problems.itinerary.solvers.flow import FlowOutcome, solve_flow_model
@@ -51,15 +52,28 @@ ABS_TOL = 1e-6
 DEFAULT_STEP = 1e-5
 
 
+#: The stages of a lexicographic point, named in ``unproven_stage``.
+STAGES = ("distance", "interventions", "distance_at_interventions")
+
+
 @dataclass
 class PlanPoint:
     """A walk (node indices) and its two criteria; ``proven``: every MILP behind it
-    was solved to optimality."""
+    was solved to optimality.  ``unproven_stage``: the first stage (``STAGES``) whose
+    MILP did not prove its part, when one did not: a point is only as proven as the
+    weakest stage that produced it."""
 
     walk: list[int]
     distance: float
     interventions: float
     proven: bool = True
+    unproven_stage: str | None = None
+
+    def unprove(self, stage: str) -> None:
+        """Record that ``stage`` did not prove its part (the first such stage is kept)."""
+        if self.proven:
+            self.proven = False
+            self.unproven_stage = stage
 
     def dominates(self, other: PlanPoint, tol: float = 1e-9) -> bool:
         """No worse in both criteria and better in one (beyond ``tol``, relative)."""
@@ -87,6 +101,12 @@ class FlowPlanner:
         self.distance = np.asarray(graph.arc_weights, dtype=np.float64)
         self.interventions = arc_interventions(self.instance, self.edge_probability)
         self.limits = crossing_limits(self.instance.mission)
+        for name, values in (("distance", self.distance),
+                             ("expected_interventions", self.interventions)):
+            if not np.isfinite(values).all():  # never handed to a MILP backend
+                raise InputError(f"a non-finite {name} cost on an arc of the routing graph",
+                                 source=self.instance.source, field=name,
+                                 value=float(values[~np.isfinite(values)][0]))
 
     def solve(self, deadline: Deadline, costs: np.ndarray | None = None,
               rows: Sequence[tuple[np.ndarray, float, float]] = (),
@@ -117,6 +137,19 @@ class FlowPlanner:
                                                 self.edge_probability)
         return PlanPoint(list(outcome.path), distance, interventions, proven)
 
+    def staged(self, outcome: FlowOutcome, stage: str,
+               before: PlanPoint | None = None) -> PlanPoint | None:
+        """The point of one stage's outcome, unproven when this stage or the stage it
+        was built on (``before``) did not prove its part."""
+        found = self.point(outcome, True)
+        if found is None:
+            return None
+        if before is not None and not before.proven:
+            found.unprove(before.unproven_stage or stage)
+        if not outcome.proven_optimal:
+            found.unprove(stage)
+        return found
+
     def distance_row(self, limit: float) -> tuple[np.ndarray, float, float]:
         return (self.distance, -math.inf, limit * (1.0 + REL_TOL) + ABS_TOL)
 
@@ -126,8 +159,7 @@ class FlowPlanner:
     def shortest(self, deadline: Deadline,
                  incumbent: tuple[list[int], float] | None = None) -> PlanPoint | None:
         """PCO: the flow model's distance optimum."""
-        outcome = self.solve(deadline, incumbent=incumbent)
-        return self.point(outcome, outcome.proven_optimal)
+        return self.staged(self.solve(deadline, incumbent=incumbent), "distance")
 
     def lexicographic(self, deadline: Deadline,
                       rows: Sequence[tuple[np.ndarray, float, float]] = (),
@@ -136,26 +168,32 @@ class FlowPlanner:
         """Distance first, then expected interventions at that distance (PCMCO); ``rows``
         restrict every stage (the ε-constraint).  ``slack > 0`` lets the second stage
         spend up to ``(1 + slack) D*``, and a third stage then takes the shortest walk
-        of those interventions, so the answer stays Pareto-optimal."""
+        of those interventions, so the answer stays Pareto-optimal.  The point is
+        ``proven`` only when every stage proved its part: a stage stopped by the
+        deadline leaves it unproven, naming that stage (``unproven_stage``)."""
         first = self.solve(deadline, rows=rows, incumbent=incumbent)
-        if first.path is None:
+        shortest = self.staged(first, "distance")
+        if shortest is None:
             return None
-        shortest = self.point(first, first.proven_optimal)
-        assert shortest is not None
         limit = (shortest.distance if first.proven_optimal else first.cost) * (1.0 + slack)
         second = self.solve(deadline, costs=self.interventions,
                             rows=[*rows, self.distance_row(limit)])
-        best = self.point(second, first.proven_optimal and second.proven_optimal)
+        best = self.staged(second, "interventions", before=shortest)
         if best is None or best.interventions > shortest.interventions:
-            shortest.proven = shortest.proven and best is not None
+            # a proven second stage never does worse than the shortest walk (it is
+            # feasible there): this stage ran out before finding as good a walk
+            if not second.proven_optimal:
+                shortest.unprove("interventions")
             return shortest
         if slack > 0.0:
             third = self.solve(deadline, rows=[*rows, self.interventions_row(
                 best.interventions * (1.0 + REL_TOL) + ABS_TOL)])
-            final = self.point(third, best.proven and third.proven_optimal)
+            final = self.staged(third, "distance_at_interventions", before=best)
             if final is not None and final.distance <= best.distance \
                     and final.interventions <= best.interventions + ABS_TOL:
                 return final
+            if not third.proven_optimal:  # a shorter walk of those interventions may exist
+                best.unprove("distance_at_interventions")
         return best
 
     def front(self, deadline: Deadline, step: float = DEFAULT_STEP,

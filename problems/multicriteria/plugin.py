@@ -70,7 +70,8 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
               "supports": ("excluded_nodes", "excluded_edges", "max_crossings")}
     return [
         SolverSpec(name="pco", factory=_ref("solvers:PcoSolver"),
-                   config=_ref("solvers:PcoOptions"), exact=True, uses=("backend",),
+                   config=_ref("solvers:PcoOptions"), exact=True,
+                   uses=("backend", "model"),  # with probabilities = "model"
                    summary="PCO: shortest walk by the flow model; its expected "
                            "interventions reported (§5.2.3)", **common),
         SolverSpec(name="pcmco", factory=_ref("solvers:PcmcoSolver"),

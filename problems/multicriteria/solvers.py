@@ -7,7 +7,9 @@ the stack's ``[model]`` (the feasibility MLP of §5.2.2: ``probabilities = "mode
 the default of ``pcmco`` and ``pareto``) or from the simulator's true probability
 (``probabilities = "simulator"``: for tests and as a reference; it reads the terrain's
 hidden traits, which a real planner cannot).  A stack that asks for the model without
-naming one is refused when it is built, saying how to train a checkpoint.
+naming one is refused when it is built, saying how to train a checkpoint; one that
+names a ``[model]`` its solver does not use (``probabilities = "simulator"``) is
+refused too, rather than loading a checkpoint for nothing.
 """
 
 from __future__ import annotations
@@ -54,7 +56,8 @@ def _check_provider(value: str) -> None:
 class PcoOptions:
     """``probabilities``: what the reported expected interventions are computed with
     (PCO itself plans on the distance only): ``simulator`` (default: needs no model)
-    or ``model``."""
+    or ``model`` (the stack's ``[model]``, as for ``pcmco``: PCO's walk judged by the
+    predictions the other planners trade against)."""
 
     probabilities: Provider = "simulator"
 
@@ -134,6 +137,11 @@ class MulticriteriaSolver:
                                   f"with a feasibility model and the stack names no "
                                   f"[model]; {TRAIN_HINT}", field="model")
             check_model(self.model, self.name)
+        elif self.model is not None:  # a model loaded for nothing is a stack mistake
+            raise ConfigError(f"solver {self.name!r} takes its crossing probabilities "
+                              "from the simulator (probabilities = \"simulator\") and "
+                              "uses no [model]; set probabilities = \"model\" in [solver] "
+                              "or remove the [model] table", field="model")
 
     def solve(self, instance: MulticriteriaMission, context: SolveContextLike) -> Result:
         if not isinstance(instance, MulticriteriaMission):
@@ -175,6 +183,14 @@ def _objectives(point: PlanPoint) -> dict[str, float]:
     return {"distance": point.distance, "expected_interventions": point.interventions}
 
 
+def _proof_stats(result: Result, points: list[PlanPoint]) -> Result:
+    """Say which stage did not prove its part (the first unproven point's), if any."""
+    stage = next((p.unproven_stage for p in points if not p.proven), None)
+    if stage is not None:
+        result.stats["unproven_stage"] = stage
+    return result
+
+
 def _none_found(planner: FlowPlanner, solver: str) -> Result:
     status = planner.stats.get("last_status")
     if status in ("infeasible", "infeasible_or_unbounded"):  # the flows are bounded
@@ -197,10 +213,11 @@ class PcoSolver(MulticriteriaSolver):
         point = planner.shortest(context.deadline)
         if point is None:
             return _none_found(planner, self.name)
-        return Result(status="optimal" if point.proven else "feasible",
-                      solution=_solution(instance, point), objective=point.distance,
-                      bound=point.distance if point.proven else None, solver=self.name,
-                      objectives=_objectives(point))
+        return _proof_stats(Result(
+            status="optimal" if point.proven else "feasible",
+            solution=_solution(instance, point), objective=point.distance,
+            bound=point.distance if point.proven else None, solver=self.name,
+            objectives=_objectives(point)), [point])
 
 
 class PcmcoSolver(MulticriteriaSolver):
@@ -215,11 +232,14 @@ class PcmcoSolver(MulticriteriaSolver):
                                       slack=float(self.config.distance_slack))
         if point is None:
             return _none_found(planner, self.name)
-        return Result(status="optimal" if point.proven else "feasible",
-                      solution=_solution(instance, point), objective=point.distance,
-                      bound=point.distance if point.proven else None, solver=self.name,
-                      objectives=_objectives(point),
-                      pareto=[ParetoPoint(_objectives(point), _solution(instance, point))])
+        # optimal only when every stage (distance, interventions, and with a slack
+        # the shortest walk of those interventions) proved its part
+        return _proof_stats(Result(
+            status="optimal" if point.proven else "feasible",
+            solution=_solution(instance, point), objective=point.distance,
+            bound=point.distance if point.proven else None, solver=self.name,
+            objectives=_objectives(point),
+            pareto=[ParetoPoint(_objectives(point), _solution(instance, point))]), [point])
 
 
 class ParetoSolver(MulticriteriaSolver):
@@ -256,4 +276,4 @@ class ParetoSolver(MulticriteriaSolver):
             pareto=[ParetoPoint(_objectives(p), _solution(instance, p)) for p in points])
         result.stats.update({"front_size": len(points), "chosen_index": index,
                              "method": config.method, "front_complete": proven})
-        return result
+        return _proof_stats(result, points)

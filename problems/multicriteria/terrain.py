@@ -47,6 +47,21 @@ MAX_SLOPE = 90.0
 #: Side of the square of a generated terrain, in metres: with the default 300 nodes the
 #: Delaunay edges are about 100-900 m long (median about 330 m).
 DEFAULT_SIDE = 6000.0
+#: The sides a generated terrain may have, in metres (1 m to 10,000 km): outside them
+#: the points' coordinates lose the precision the Delaunay triangulation needs
+#: (Qhull fails on 1e-300 and on 1e308, whose squares overflow).
+MIN_SIDE = 1.0
+MAX_SIDE = 1e7
+
+
+def side_problem(value: Any) -> str | None:
+    """Why ``value`` cannot be a generated terrain's side, or ``None`` when it can."""
+    reason = f"expected a number of metres from {MIN_SIDE:g} to {MAX_SIDE:g}"
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return reason
+    if isinstance(value, int) and not -10**9 < value < 10**9:  # float() may overflow
+        return reason
+    return None if MIN_SIDE <= float(value) <= MAX_SIDE else reason
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,7 +135,8 @@ def draw_traits(m: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
 
 def generate_terrain(n: int, seed: int, side: float = DEFAULT_SIDE) -> Terrain:
     """A terrain of ``n`` nodes: the itinerary's Delaunay terrain graph on a ``side`` x
-    ``side`` metre square (seed ``seed``), traits drawn from ``[seed, 1]``."""
+    ``side`` metre square (seed ``seed``), traits drawn from ``[seed, 1]``.  The
+    callers check ``side`` with :func:`side_problem` first."""
     graph = terrain_graph(n, seed=seed, scale=side)
     return Terrain(graph, **draw_traits(graph.m, trait_rng(seed)))
 

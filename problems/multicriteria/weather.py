@@ -44,6 +44,10 @@ def check_intensity(value: Any, field: str, source: str | None = None) -> float:
         hint = " (got None)" if value is None else ""  # InputError shows no None value
         raise InputError(f"expected a number from 0 to 10{hint}", source=source, field=field,
                          value=value)
+    if isinstance(value, int | np.integer) and not LOW <= value <= HIGH:
+        # float() of an int of hundreds of digits overflows: compare it as an int
+        raise InputError("expected a number from 0 to 10", source=source, field=field,
+                         value=value)
     number = float(value)
     if not (math.isfinite(number) and LOW <= number <= HIGH):
         raise InputError("expected a number from 0 to 10", source=source, field=field,

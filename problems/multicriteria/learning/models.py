@@ -36,7 +36,8 @@ from maneuver.plugins.learning.checkpoints import (
     load_checkpoint,
     save_checkpoint,
 )
-from maneuver.plugins.learning.models import model_factory
+from maneuver.plugins.learning.models import build_network, model_factory
+from maneuver.problems.multicriteria.learning.dataset import FEATURES
 
 PROBLEM = "multicriteria"
 MLP = "mlp-feasibility"
@@ -68,6 +69,9 @@ class FeasibilityNetwork(torch.nn.Module):
     def __init__(self, features: Sequence[str], mean: Sequence[float], std: Sequence[float],
                  body: torch.nn.Module) -> None:
         super().__init__()
+        if tuple(features) != FEATURES:
+            # the edge features are computed in this order (``criteria.edge_features``)
+            raise ValueError(f"features must be {list(FEATURES)}, got {list(features)}")
         if not (len(features) == len(mean) == len(std)):
             raise ValueError("features, mean and std must have the same length")
         self.features = tuple(features)
@@ -126,7 +130,7 @@ def load_feasibility_checkpoint(location: str | os.PathLike[str], architecture: 
     architecture or problem: a ModelError naming the file and the field)."""
     state, metadata = load_checkpoint(location, architecture=architecture, problem=PROBLEM,
                                       device=device)
-    module = BUILDERS[architecture](**metadata.hyperparameters)
+    module = build_network(BUILDERS[architecture], metadata, str(location), state)
     module.load_state_dict(state)
     return module.to(device).eval()
 

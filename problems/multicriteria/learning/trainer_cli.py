@@ -26,9 +26,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_output_folder, check_positive
+from maneuver.batch import check_positive
 from maneuver.errors import ConfigError, MissingDependencyError
 from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.outputs import prepare_output_folder
+from maneuver.plugins.learning.trainer_checks import (
+    check_seed,
+    check_threads,
+    prepare_training_outputs,
+)
 from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
@@ -111,12 +117,14 @@ def _hidden(text: str) -> tuple[int, ...]:
 def _validate(args: argparse.Namespace) -> tuple[int, ...]:
     """Check every option before any work; returns the hidden widths."""
     for flag in ("nodes", "batches", "missions_per_batch", "max_walk_steps", "batch_size",
-                 "max_epochs", "patience", "threads"):
+                 "max_epochs", "patience"):
         check_positive(getattr(args, flag), "--" + flag.replace("_", "-"), integer=True)
     check_positive(args.train_seconds, "--train-seconds")
-    if not (args.side > 0 and math.isfinite(args.side)):
-        raise ConfigError("expected a positive number of metres", field="--side",
-                          value=args.side)
+    from maneuver.problems.multicriteria.terrain import side_problem
+
+    problem = side_problem(args.side)
+    if problem is not None:
+        raise ConfigError(problem, field="--side", value=args.side)
     if not 0.0 <= args.dropout < 1.0:
         raise ConfigError("expected a drop rate in [0, 1)", field="--dropout",
                           value=args.dropout)
@@ -127,12 +135,17 @@ def _validate(args: argparse.Namespace) -> tuple[int, ...]:
                           value=args.validation_share)
     if args.graph is not None and not args.graph.is_file():
         raise ConfigError("no such terrain file", field="--graph", value=str(args.graph))
-    check_output_folder(args.data_dir, field="--data-dir")
-    if args.out.is_dir():
-        raise ConfigError("expected a checkpoint file, found a folder", field="--out",
-                          value=str(args.out))
-    check_output_folder(args.out.parent, field="--out")
-    return _hidden(args.hidden)
+    check_seed(args.seed)
+    check_threads(args.threads)
+    hidden = _hidden(args.hidden)
+    from maneuver.plugins.learning.devices import resolve_device
+
+    resolve_device(args.device, source="--device")  # a CUDA device out of reach: one line
+    out = Path(args.out)  # the files last: every other option is fine by now
+    prepare_training_outputs(out, resume=args.resume,
+                             beside=[out.with_name(f"{out.stem}.logreg.pt")])  # logreg_path
+    prepare_output_folder(args.data_dir, field="--data-dir")
+    return hidden
 
 
 def run(args: argparse.Namespace, host: Any = None) -> int:
@@ -142,9 +155,6 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
     except ImportError:
         raise MissingDependencyError("trainer 'feasibility'", "torch", "learn") from None
     hidden = _validate(args)
-    from maneuver.plugins.learning.devices import resolve_device
-
-    resolve_device(args.device, source="--device")  # a CUDA device out of reach: one line
     from maneuver.problems.multicriteria.learning.dataset import generate_dataset, load_dataset
     from maneuver.problems.multicriteria.learning.training import (
         TrainingOptions,

@@ -44,9 +44,12 @@ from maneuver.problems.multicriteria.learning.models import (
     build_feasibility_mlp,
     save_feasibility_checkpoint,
 )
+from maneuver.progress import Progress, clock
 
 RESUME_FORMAT = "maneuver-feasibility-training-resume"
 RESUME_VERSION = 1
+#: A progress line of a pass (an epoch, the baseline's fit) goes to a log at most this often.
+PROGRESS_SECONDS = 10.0
 
 
 @dataclass(frozen=True)
@@ -141,8 +144,11 @@ def _hyperparameters(mean: np.ndarray, std: np.ndarray, **extra: Any) -> dict[st
 
 def train_logistic_regression(x: torch.Tensor, y: torch.Tensor, x_val: torch.Tensor,
                               y_val: torch.Tensor, hyper: dict[str, Any], iterations: int,
-                              seed: int) -> tuple[FeasibilityNetwork, ModelReport]:
-    """Full-batch L-BFGS on Eq. 5.1 (convex: converges to the best linear model)."""
+                              seed: int, *, progress: bool = False,
+                              stream: TextIO | None = None,
+                              ) -> tuple[FeasibilityNetwork, ModelReport]:
+    """Full-batch L-BFGS on Eq. 5.1 (convex: converges to the best linear model);
+    ``progress``: its iterations and loss on ``stream`` (stderr)."""
     torch.manual_seed(seed)
     module = build_feasibility_logreg(**hyper).to(x.device)
     started = time.perf_counter()
@@ -151,14 +157,25 @@ def train_logistic_regression(x: torch.Tensor, y: torch.Tensor, x_val: torch.Ten
                                   tolerance_change=1e-10, history_size=20,
                                   line_search_fn="strong_wolfe")
 
+    bar = Progress(iterations, "logistic regression (L-BFGS evaluations)", stream=stream,
+                   enabled=progress, min_interval=PROGRESS_SECONDS)
+    last = [math.nan]
+
     def closure() -> torch.Tensor:
         optimizer.zero_grad()
         loss = torch.nn.functional.binary_cross_entropy_with_logits(module.logits(x), y)
         loss.backward()
+        last[0] = float(loss.detach())
+        if bar.done < iterations:  # a line search may evaluate a few times more
+            bar.advance(note=f"loss {last[0]:.4f}")
         return loss
 
     module.train()
     optimizer.step(closure)
+    if bar.done < iterations:  # converged early: the last line says where it stopped
+        bar.total = bar.done
+        bar.advance(0, note=f"loss {last[0]:.4f}, converged")
+    bar.close()
     train_loss, _ = _evaluate(module, x, y)
     val_loss, val_accuracy = _evaluate(module, x_val, y_val)
     return module, ModelReport(architecture=LOGREG, initial_train_loss=initial,
@@ -200,9 +217,18 @@ def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
                          data_digest=dataset.digest(), features=list(FEATURES))
     checkpoint = None if checkpoint_path is None else Path(checkpoint_path)
 
+    mlp_hyper = _hyperparameters(mean, std, hidden=[int(h) for h in options.hidden],
+                                 dropout=float(options.dropout))
+    payload = None
+    if resume and checkpoint is not None:  # before the baseline: refused at once
+        payload = load_resume(resume_path(checkpoint), format_name=RESUME_FORMAT,
+                              version=RESUME_VERSION,
+                              config=_mlp_config(dataset, options, mlp_hyper),
+                              what="feasibility training resume file")
     logreg_hyper = _hyperparameters(mean, std)
     logreg, logreg_report = train_logistic_regression(
-        x, y, x_val, y_val, logreg_hyper, options.logreg_iterations, options.seed)
+        x, y, x_val, y_val, logreg_hyper, options.logreg_iterations, options.seed,
+        progress=progress, stream=out)
     if checkpoint is not None:
         logreg_report.checkpoint = save_feasibility_checkpoint(
             logreg_path(checkpoint), logreg, LOGREG, logreg_hyper, training_summary(
@@ -216,10 +242,8 @@ def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
                   f"{logreg_report.validation_loss:.4f}), {logreg_report.seconds:.1f} s\n")
         out.flush()
 
-    mlp_hyper = _hyperparameters(mean, std, hidden=[int(h) for h in options.hidden],
-                                 dropout=float(options.dropout))
     mlp_report = _train_mlp(dataset, options, x, y, x_val, y_val, mlp_hyper, checkpoint,
-                            resume, progress, out, summary_extra)
+                            payload, progress, out, summary_extra)
     successes = float(dataset.labels[val_rows].mean()) if len(val_rows) else math.nan
     return FeasibilityReport(
         train_rows=len(train_rows), validation_rows=len(val_rows),
@@ -229,15 +253,33 @@ def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
         resume_file=None if checkpoint is None else resume_path(checkpoint))
 
 
+def _time_left(spent: float, epoch: int, options: TrainingOptions, finished: bool) -> str:
+    """``", ~MM:SS left at most"`` after an epoch (none after the last)."""
+    if finished or epoch >= options.max_epochs:
+        return ""
+    left = spent / epoch * (options.max_epochs - epoch)
+    if options.max_seconds is not None:
+        left = min(left, max(0.0, options.max_seconds - spent))
+    return f", ~{clock(left)} left at most"
+
+
+def _mlp_config(dataset: Dataset, options: TrainingOptions,
+                hyper: dict[str, Any]) -> dict[str, Any]:
+    """What a resume file must have recorded to continue this MLP training."""
+    return {"data": dataset.digest(), "hidden": list(hyper["hidden"]),
+            "dropout": hyper["dropout"], "lr": float(options.lr),
+            "batch_size": int(options.batch_size), "seed": int(options.seed),
+            "validation_share": float(options.validation_share)}
+
+
 def _train_mlp(dataset: Dataset, options: TrainingOptions, x: torch.Tensor, y: torch.Tensor,
                x_val: torch.Tensor, y_val: torch.Tensor, hyper: dict[str, Any],
-               checkpoint: Path | None, resume: bool, progress: bool, out: TextIO,
-               summary_extra: dict[str, Any]) -> ModelReport:
-    """The MLP's epochs, with early stopping, checkpoint and resume file."""
-    config = {"data": dataset.digest(), "hidden": list(hyper["hidden"]),
-              "dropout": hyper["dropout"], "lr": float(options.lr),
-              "batch_size": int(options.batch_size), "seed": int(options.seed),
-              "validation_share": float(options.validation_share)}
+               checkpoint: Path | None, payload: dict[str, Any] | None, progress: bool,
+               out: TextIO, summary_extra: dict[str, Any]) -> ModelReport:
+    """The MLP's epochs, with early stopping, checkpoint and resume file (``payload``:
+    the resume file's content, read and checked by the caller)."""
+    config = _mlp_config(dataset, options, hyper)
+    resume = payload is not None
     torch.manual_seed(options.seed)
     module = build_feasibility_mlp(**hyper).to(x.device)
     optimizer = torch.optim.Adam(module.parameters(), lr=options.lr)
@@ -247,9 +289,7 @@ def _train_mlp(dataset: Dataset, options: TrainingOptions, x: torch.Tensor, y: t
     best: dict[str, float] = {"loss": math.inf, "accuracy": math.nan, "epoch": 0,
                               "train_loss": math.nan}
     bad_epochs, spent, first_epoch, stopped = 0, 0.0, 1, "max_epochs"
-    if resume:
-        payload = load_resume(resume_file, format_name=RESUME_FORMAT, version=RESUME_VERSION,
-                              config=config, what="feasibility training resume file")
+    if payload is not None:
         module.load_state_dict(payload["model"])
         optimizer.load_state_dict(payload["optimizer"])
         torch.set_rng_state(payload["torch_rng"])
@@ -292,17 +332,22 @@ def _train_mlp(dataset: Dataset, options: TrainingOptions, x: torch.Tensor, y: t
             order = torch.as_tensor(
                 np.random.default_rng([options.seed, epoch]).permutation(len(y)),
                 device=x.device)
-            total = 0.0
+            total, seen = 0.0, 0
+            bar = Progress(math.ceil(len(y) / options.batch_size),
+                           f"MLP training epoch {epoch}/{options.max_epochs}", stream=out,
+                           enabled=progress, min_interval=PROGRESS_SECONDS)
             for start in range(0, len(y), options.batch_size):
                 index = order[start:start + options.batch_size]
-                if len(index) < 2:  # batch norm needs two rows
-                    continue
-                loss = torch.nn.functional.binary_cross_entropy_with_logits(
-                    module.logits(x[index]), y[index])
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                optimizer.step()
-                total += float(loss.detach()) * len(index)
+                if len(index) >= 2:  # batch norm needs two rows
+                    loss = torch.nn.functional.binary_cross_entropy_with_logits(
+                        module.logits(x[index]), y[index])
+                    optimizer.zero_grad(set_to_none=True)
+                    loss.backward()
+                    optimizer.step()
+                    total += float(loss.detach()) * len(index)
+                    seen += len(index)
+                bar.advance(note=f"loss {total / max(seen, 1):.4f}")
+            bar.close()
             val_loss, val_accuracy = _evaluate(module, x_val, y_val)
             seconds = time.perf_counter() - started
             spent += seconds
@@ -325,7 +370,8 @@ def _train_mlp(dataset: Dataset, options: TrainingOptions, x: torch.Tensor, y: t
                 out.write(f"MLP epoch {epoch}/{options.max_epochs}: train loss "
                           f"{row['train_loss']:.4f}, validation loss {val_loss:.4f}, "
                           f"accuracy {val_accuracy:.1%}{' *' if improved else ''} "
-                          f"({seconds:.1f} s)\n")
+                          f"({seconds:.1f} s{_time_left(spent, epoch, options, finished)})"
+                          "\n")
                 out.flush()
     except KeyboardInterrupt:
         where = (f"best checkpoint {checkpoint}, resume file {resume_file} (after epoch "
