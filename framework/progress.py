@@ -1,7 +1,9 @@
 """A dependency-free progress line for long work (data generation, training, benchmarks).
 
 On a terminal it redraws one line; otherwise (CI, log files) it prints at most
-about twenty lines per task so logs stay readable.
+about twenty lines per task so logs stay readable, and a task repeated many times (a
+training epoch) may ask for its lines to be at least ``min_interval`` seconds apart:
+a short epoch then logs only its last line, a long one a line every so often.
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ import time
 from typing import TextIO
 
 
-def _clock(seconds: float) -> str:
+def clock(seconds: float) -> str:
+    """``MM:SS`` (``H:MM:SS`` from an hour): how every progress line writes a duration."""
     seconds = max(0, int(seconds))
     hours, rest = divmod(seconds, 3600)
     minutes, secs = divmod(rest, 60)
@@ -22,8 +25,9 @@ class Progress:
     """Counts finished units of work and shows rate and time left."""
 
     def __init__(self, total: int | None, label: str = "", *, stream: TextIO | None = None,
-                 enabled: bool = True) -> None:
+                 enabled: bool = True, min_interval: float = 0.0) -> None:
         self.total = total
+        self.min_interval = min_interval
         self.label = label
         self.done = 0
         self.stream = stream if stream is not None else sys.stderr
@@ -44,10 +48,10 @@ class Progress:
         head = f"{self.label}: " if self.label else ""
         if self.total:
             left = elapsed / self.done * (self.total - self.done) if self.done else 0.0
-            text = (f"{head}{self.done}/{self.total} [{_clock(elapsed)} elapsed, "
-                    f"~{_clock(left)} left]")
+            text = (f"{head}{self.done}/{self.total} [{clock(elapsed)} elapsed, "
+                    f"~{clock(left)} left]")
         else:
-            text = f"{head}{self.done} [{_clock(elapsed)} elapsed]"
+            text = f"{head}{self.done} [{clock(elapsed)} elapsed]"
         return f"{text} {note}".rstrip()
 
     def _show(self, note: str) -> None:
@@ -60,9 +64,10 @@ class Progress:
                 self._last_print = now
             return
         fraction = self.done / self.total if self.total else 0.0
-        if finished or fraction - self._last_fraction >= 0.05 or (
-            not self.total and now - self._last_print > 10
-        ):
+        due = now - max(self._last_print, self.started) >= self.min_interval and (
+            fraction - self._last_fraction >= 0.05
+            or (not self.total and now - self._last_print > 10))
+        if finished or due:
             self.stream.write(self._line(note) + "\n")
             self.stream.flush()
             self._last_fraction = fraction

@@ -25,6 +25,7 @@ import io
 import os
 import pickle
 import re
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -225,11 +226,15 @@ def _read(resource: Path | Traversable, device: torch.device, source: str) -> An
     import torch
 
     try:
-        if isinstance(resource, Path):
-            return torch.load(resource, map_location=device, weights_only=True)
-        with resource.open("rb") as stream:
-            data = io.BytesIO(stream.read())
-        return torch.load(data, map_location=device, weights_only=True)
+        # torch warns (two lines on stderr) about a plain pickle's protocol before it
+        # refuses the file; the refusal below is the one line the user gets
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            if isinstance(resource, Path):
+                return torch.load(resource, map_location=device, weights_only=True)
+            with resource.open("rb") as stream:
+                data = io.BytesIO(stream.read())
+            return torch.load(data, map_location=device, weights_only=True)
     except pickle.UnpicklingError as exc:
         text = str(exc)
         pickled = re.search(r"GLOBAL (\S+)", text)

@@ -97,7 +97,7 @@ def load_model(options: ModelOptions, *, architecture: str, problem: str,
     device = resolve_device(options.device, source=source)
     state_dict, metadata = load_checkpoint(source, architecture=architecture, problem=problem,
                                            device=str(device))
-    module = _build(build_module, metadata, source)
+    module = build_network(build_module, metadata, source, state_dict)
     _load_weights(module, state_dict, strict=options.strict, source=source)
     module.to(device)
     module.eval()
@@ -135,12 +135,47 @@ def model_spec(name: str, *, architecture: str, problem: str,
                      extra="learn", architecture=architecture, summary=summary, **fields)
 
 
-def _build(build_module: Callable[..., torch.nn.Module], metadata: CheckpointMetadata,
-           source: str) -> torch.nn.Module:
-    """The untrained network the checkpoint's hyperparameters describe."""
+def check_sizes(hyperparameters: dict[str, Any], state_dict: dict[str, Any],
+                source: str) -> None:
+    """Refuse hyperparameters that no network of these weights can have, before any
+    network is built.
+
+    Why: ``build_module`` allocates what the metadata asks, so ``hidden: [1e6, 1e6]``
+    would try terabytes and ``-5`` would fail deep inside torch.  Every architecture's
+    sizes (widths, depths, feature counts) are whole numbers from 1 to the number of
+    weights the checkpoint holds (a network never has more units or layers than
+    weights), and a drop rate lies in ``[0, 1)``: checked here for every
+    architecture, whatever its keys are called.
+    """
+    weights = sum(int(getattr(t, "numel", lambda: 0)()) for t in state_dict.values())
+    for key, value in hyperparameters.items():
+        sizes = value if isinstance(value, list) else [value]
+        if key == "dropout":
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not 0.0 <= value < 1.0:
+                raise ModelError("a drop rate must be a number in [0, 1)", source=source,
+                                 field=f"metadata.hyperparameters.{key}", value=value)
+            continue
+        if not sizes or not all(isinstance(v, int) and not isinstance(v, bool)
+                                for v in sizes):
+            continue  # not a size (flags, names, normalisation constants, None)
+        bad = [v for v in sizes if not 1 <= v <= max(weights, 1)]
+        if bad:
+            raise ModelError(f"a size must be a whole number from 1 to {weights} (the "
+                             "weights this checkpoint holds)", source=source,
+                             field=f"metadata.hyperparameters.{key}", value=value)
+
+
+def build_network(build_module: Callable[..., torch.nn.Module], metadata: CheckpointMetadata,
+           source: str, state_dict: dict[str, Any] | None = None) -> torch.nn.Module:
+    """The untrained network the checkpoint's hyperparameters describe (sizes checked
+    against the weights first, :func:`check_sizes`; a builder's own refusal, a
+    ``ValueError``, is a ModelError naming the hyperparameters)."""
     import torch
 
     hyperparameters = metadata.hyperparameters
+    if state_dict is not None:
+        check_sizes(hyperparameters, state_dict, source)
     try:
         inspect.signature(build_module).bind(**hyperparameters)
     except TypeError as exc:
@@ -149,7 +184,13 @@ def _build(build_module: Callable[..., torch.nn.Module], metadata: CheckpointMet
                          value=hyperparameters) from None
     except ValueError:  # no signature to check (a builtin): let the call decide
         pass
-    module = build_module(**hyperparameters)
+    try:
+        module = build_module(**hyperparameters)
+    except (ValueError, TypeError, RuntimeError) as exc:
+        reason = (str(exc).strip().splitlines() or [type(exc).__name__])[0][:200]
+        raise ModelError(f"the hyperparameters do not describe a {metadata.architecture!r} "
+                         f"network: {reason}", source=source,
+                         field="metadata.hyperparameters") from None
     if not isinstance(module, torch.nn.Module):
         raise TypeError(f"build_module of {metadata.architecture!r} returned "
                         f"{type(module).__name__}, not a torch.nn.Module")

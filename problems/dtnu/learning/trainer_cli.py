@@ -33,10 +33,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_output_folder, check_positive
+from maneuver.batch import check_positive
 from maneuver.errors import ConfigError, MissingDependencyError
 from maneuver.executors import add_executor_arguments, executor_from_args
-from maneuver.plugins.learning.resume import resume_path
+from maneuver.outputs import prepare_output_file
+from maneuver.plugins.learning.trainer_checks import (
+    check_seed,
+    check_threads,
+    prepare_training_outputs,
+)
 from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
@@ -140,9 +145,9 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
                         ("--width", args.width), ("--layers", args.layers),
                         ("--edge-hidden", args.edge_hidden),
                         ("--batch-size", args.batch_size),
-                        ("--max-epochs", args.max_epochs), ("--patience", args.patience),
-                        ("--threads", args.threads)):
+                        ("--max-epochs", args.max_epochs), ("--patience", args.patience)):
         check_positive(value, flag, integer=True)
+    check_threads(args.threads)
     check_positive(args.tau, "--tau")
     check_positive(args.guide_depth, "--guide-depth", integer=True)
     if args.guide is not None:
@@ -164,8 +169,7 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
     if not 0.0 <= args.dropout < 1.0:
         raise ConfigError("expected a drop rate in [0, 1)", field="--dropout",
                           value=args.dropout)
-    if args.seed < 0:
-        raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
+    check_seed(args.seed)
     controllables = _range(args.controllables, "--controllables", 1)
     uncontrollables = _range(args.uncontrollables, "--uncontrollables", 0)
     from maneuver.problems.dtnu.generator import GeneratorConfig
@@ -182,16 +186,6 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
     if args.generate is None and not dataset.is_file():
         raise ConfigError("no such dataset file; give --generate N to simulate one",
                           field="--dataset", value=str(dataset))
-    if args.generate is not None:
-        check_output_folder(dataset.parent, field="--dataset")
-    out = Path(args.out)
-    if out.is_dir():
-        raise ConfigError("is a folder; expected a checkpoint file name", field="--out",
-                          value=str(out))
-    check_output_folder(out.parent, field="--out")
-    if args.resume and not resume_path(out).is_file():
-        raise ConfigError(f"no resume file {resume_path(out)} to continue from",
-                          field="--resume")
     from maneuver.plugins.learning.devices import parse_device
 
     try:
@@ -199,6 +193,9 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
     except ValueError:
         raise ConfigError("expected 'cpu', 'cuda' or 'cuda:N'", field="--device",
                           value=args.device) from None
+    if args.generate is not None:  # the files last: every other option is fine by now
+        prepare_output_file(dataset, field="--dataset")
+    prepare_training_outputs(args.out, resume=args.resume)
     return {"sizes": sizes}
 
 
@@ -215,8 +212,9 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
     from maneuver.plugins.learning.devices import resolve_device
 
     resolve_device(args.device, source="--device")  # a missing CUDA: before any work
-    executor = executor_from_args(args, host, defaults={"progress": False}) \
-        if args.generate is not None else None
+    # built (its name and options checked) even when nothing is generated: a wrong
+    # --executor is refused, never ignored
+    executor = executor_from_args(args, host, defaults={"progress": False})
 
     from maneuver.problems.dtnu.learning.dataset import read_dataset
     from maneuver.problems.dtnu.learning.simulations import generate_examples

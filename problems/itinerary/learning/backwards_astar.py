@@ -197,12 +197,37 @@ def masks_to_bool(masks: Sequence[int], n: int) -> np.ndarray:
     return out
 
 
+def _run_searches(jobs: list[BackwardsSearch], executor: Any,
+                  progress: bool) -> list[BackwardsOutcome]:
+    """The outcome of every job, in job order (here, or on ``executor``)."""
+    from maneuver.progress import Progress
+
+    outputs: Any = (enumerate(map(search_from_termination, jobs)) if executor is None
+                    else executor.imap_unordered(search_from_termination, jobs,
+                                                 label="backwards A*"))
+    outcomes: list[Any] = [None] * len(jobs)
+    bar = Progress(len(jobs), "backwards A* (termination states)", enabled=progress)
+    examples = 0
+    try:
+        for index, outcome in outputs:
+            outcomes[index] = outcome
+            examples += int(outcome.current.size)
+            bar.advance(note=f"{examples} examples")
+    finally:
+        close = getattr(outputs, "close", None)
+        if close is not None:
+            close()
+        bar.close()
+    return outcomes
+
+
 def backwards_astar_examples(graph: Graph, *, seconds: float | None = 60.0,
                              max_mandatory: int | None = None, min_separation: int = 4,
                              dests: Sequence[int] | None = None, executor: Any = None,
                              max_states_per_dest: int | None = None,
                              seconds_per_dest: float | None = None,
-                             stats: dict[str, Any] | None = None) -> ExampleSet:
+                             stats: dict[str, Any] | None = None,
+                             progress: bool = False) -> ExampleSet:
     """Algorithm 2 from every termination state (or those of ``dests``): an ExampleSet.
 
     ``seconds`` is the total budget, split evenly across the termination states
@@ -213,7 +238,8 @@ def backwards_astar_examples(graph: Graph, *, seconds: float | None = 60.0,
     termination state) or here, one after the other.  Each termination state's
     examples form one group (see :meth:`ExampleSet.split`).  ``stats``, when given,
     receives the totals (popped states, kept examples, seconds, states per second,
-    largest ``|M|`` reached).
+    largest ``|M|`` reached).  ``progress``: a progress line on stderr counting the
+    finished termination states and the examples so far.
     """
     if min_separation < 1:
         raise ValueError(f"min_separation must be >= 1, got {min_separation!r}")
@@ -230,13 +256,7 @@ def backwards_astar_examples(graph: Graph, *, seconds: float | None = 60.0,
     jobs = [BackwardsSearch(graph, dest, share, max_mandatory, min_separation,
                             max_states_per_dest) for dest in targets]
     started = time.perf_counter()
-    if executor is None:
-        outcomes = [search_from_termination(job) for job in jobs]
-    else:
-        from maneuver.executors import outputs_in_order
-
-        outcomes = outputs_in_order(executor, search_from_termination, jobs,
-                                    label="backwards A*")
+    outcomes = _run_searches(jobs, executor, progress)
     wall = time.perf_counter() - started
     pieces = []
     for number, outcome in enumerate(outcomes):

@@ -60,9 +60,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_output_folder, check_positive
+from maneuver.batch import check_positive
 from maneuver.errors import ConfigError, MissingDependencyError
 from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.outputs import prepare_output_folder
+from maneuver.plugins.learning.trainer_checks import (
+    check_seed,
+    check_threads,
+    prepare_training_outputs,
+)
 from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
@@ -240,8 +246,8 @@ def _check_teacher_stack(name: str, host: Any) -> None:
 
 def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
     """Check every option before any work; returns the parsed values."""
-    for flag in ("batch_size", "max_epochs", "patience", "width", "depth", "threads",
-                 "gamma", "max_mandatory", "min_separation", "vi_steps", "vi_window",
+    for flag in ("batch_size", "max_epochs", "patience", "width", "depth", "gamma",
+                 "max_mandatory", "min_separation", "vi_steps", "vi_window",
                  "vi_batch", "vi_max_mandatory", "vi_level_every", "vi_eval_missions",
                  "pg_instances", "pg_window", "pg_batch", "pg_save_every"):
         check_positive(getattr(args, flag), "--" + flag.replace("_", "-"), integer=True)
@@ -297,29 +303,21 @@ def _validate(args: argparse.Namespace, host: Any = None) -> dict[str, Any]:
     for path in args.graph:
         if not path.is_file():
             raise ConfigError("no such graph file", field="--graph", value=str(path))
-    out = Path(args.out)
-    if out.is_dir():
-        raise ConfigError("is a folder; expected a checkpoint file name", field="--out",
-                          value=str(out))
-    check_output_folder(out.parent, field="--out")
-    if args.data_dir is not None:
-        check_output_folder(args.data_dir, field="--data-dir")
-    if args.resume:
-        from maneuver.problems.itinerary.learning.training import resume_path
-
-        if args.data_dir is None and not policy:
-            raise ConfigError("--resume trains on the data of the interrupted run: give "
-                              "the --data-dir it used", field="--resume")
-        if not resume_path(out).is_file():
-            raise ConfigError(f"no resume file {resume_path(out)} to continue from",
-                              field="--resume")
-    if args.seed < 0:
-        raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
+    check_seed(args.seed)
+    check_threads(args.threads)
+    if args.resume and args.data_dir is None and not policy:
+        raise ConfigError("--resume trains on the data of the interrupted run: give "
+                          "the --data-dir it used", field="--resume")
     if "teacher" in args.method:
         _check_teacher_stack(args.teacher_stack, host)
     from maneuver.plugins.learning.devices import resolve_device
 
     resolve_device(args.device, source="--device")
+    out = Path(args.out)  # the files last: every other option is fine by now
+    window = [out.with_name(f"{out.stem}.window.npz")] if policy else []  # window_path
+    prepare_training_outputs(out, resume=args.resume, beside=window)
+    if args.data_dir is not None:
+        prepare_output_folder(args.data_dir, field="--data-dir")
     return {"deltas": deltas, "sizes": sizes, "architecture": ARCHITECTURE_NAMES[architecture],
             "head": head, "pg_mandatory": (pg_mandatory[0], pg_mandatory[-1])}
 
@@ -438,7 +436,8 @@ def _backwards_astar_data(args: argparse.Namespace, name: str, graph: Any, execu
                   "termination states", file=sys.stderr, flush=True)
         examples = backwards_astar_examples(
             graph, seconds=args.astar_seconds, max_mandatory=args.max_mandatory,
-            min_separation=args.min_separation, executor=executor, stats=stats)
+            min_separation=args.min_separation, executor=executor, stats=stats,
+            progress=progress)
         summary.update({"popped_states": stats.get("popped"),
                         "largest_mandatory": stats.get("max_mandatory"),
                         "complete": stats.get("complete")})
@@ -550,7 +549,7 @@ def _run_value_iteration(args: argparse.Namespace, named: tuple[str, Any],
     missions = []
     for k in range(1, largest + 1):
         missions += uniform_instances(graph, args.vi_eval_missions, k, seed=args.seed + 7919 * k)
-    errors = value_errors_by_size(graph, model, missions)
+    errors = value_errors_by_size(graph, model, missions, progress=progress)
     summary = training_summary(
         instances=len(history), seconds=round(history.seconds, 3), seed=args.seed,
         steps=model.steps, method="value_iteration", target="value", graph=name,

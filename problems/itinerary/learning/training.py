@@ -78,6 +78,7 @@ from maneuver.problems.itinerary.learning.models import (
     save_itinerary_checkpoint,
 )
 from maneuver.problems.itinerary.model import Graph
+from maneuver.progress import clock
 
 __all__ = ["HEADS", "RESUME_FORMAT", "EncodedBatch", "TrainingReport", "curves_path",
            "encode_states", "fold_value_scale", "resume_path", "train_model",
@@ -88,6 +89,8 @@ RESUME_FORMAT = "maneuver-itinerary-training-resume"
 RESUME_VERSION = 1
 #: Batch size of the validation passes (no gradients: memory is the only limit).
 EVAL_BATCH = 1024
+#: A progress line of a pass (training or validation) goes to a log at most this often.
+PROGRESS_SECONDS = 10.0
 
 Parts = Sequence[tuple[Graph, ExampleSet]]
 
@@ -314,15 +317,29 @@ def _loss(module: torch.nn.Module, batch: EncodedBatch, allowed: np.ndarray,
     return loss, correct
 
 
+def _running(total: float, right: int, seen: int, head: str) -> str:
+    """The progress note of a pass: mean loss (and accuracy) of the batches so far."""
+    if not seen:
+        return ""
+    note = f"loss {total / seen:.4f}"
+    return note if head == "value" else f"{note}, accuracy {right / seen:.1%}"
+
+
 def _evaluate(module: torch.nn.Module, data: _Data, architecture: str, head: str,
               value_scale: float | None, device: torch.device,
-              hits: list[np.ndarray] | None = None) -> tuple[float, float]:
+              hits: list[np.ndarray] | None = None, *, label: str | None = None,
+              stream: TextIO | None = None) -> tuple[float, float]:
     """Mean loss and accuracy (``nan`` for values) over ``data``, eval mode; ``hits``
-    (node heads) receives the per-example correctness, batch by batch."""
+    (node heads) receives the per-example correctness, batch by batch; ``label``: a
+    progress line of that name on ``stream`` (stderr)."""
     if not len(data):
         return math.nan, math.nan
+    from maneuver.progress import Progress
+
     module.eval()
     total, right = 0.0, 0
+    bar = Progress(math.ceil(len(data) / EVAL_BATCH), label or "", stream=stream,
+                   enabled=label is not None, min_interval=PROGRESS_SECONDS)
     with torch.no_grad():
         for start in range(0, len(data), EVAL_BATCH):
             index = np.arange(start, min(start + EVAL_BATCH, len(data)))
@@ -333,17 +350,21 @@ def _evaluate(module: torch.nn.Module, data: _Data, architecture: str, head: str
                 right += int(correct.sum())
                 if hits is not None:
                     hits.append(correct.cpu().numpy())
+            bar.advance(note=_running(total, right, int(index[-1]) + 1, head))
+    bar.close()
     accuracy = math.nan if head == "value" else right / len(data)
     return total / len(data), accuracy
 
 
 def accuracy_by_size(module: torch.nn.Module, data: _Data, architecture: str, head: str,
-                     device: torch.device) -> dict[int, tuple[int, float]]:
+                     device: torch.device, *, label: str | None = None,
+                     stream: TextIO | None = None) -> dict[int, tuple[int, float]]:
     """``|M| -> (examples, accuracy)`` of a node head over ``data`` (``|M|``: the
     remaining mandatory nodes of the example): where the network is right and where
     not, since backwards A* data is dominated by small ``|M|``."""
     hits: list[np.ndarray] = []
-    _evaluate(module, data, architecture, head, None, device, hits)
+    _evaluate(module, data, architecture, head, None, device, hits, label=label,
+              stream=stream)
     if not hits:
         return {}
     correct = np.concatenate(hits)
@@ -509,10 +530,10 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
             started = time.perf_counter()
             module.train()
             order = np.random.default_rng([seed, epoch]).permutation(len(train_data))
-            total, right = 0.0, 0
-            # batch progress on a terminal only; a log gets the one line per epoch
-            bar = Progress(per_epoch, f"epoch {epoch}/{max_epochs}", stream=stream,
-                           enabled=progress and bool(getattr(stream, "isatty", bool)()))
+            total, right, seen = 0.0, 0, 0
+            # a log gets a line every PROGRESS_SECONDS at most (and the last one)
+            bar = Progress(per_epoch, f"training epoch {epoch}/{max_epochs}", stream=stream,
+                           enabled=progress, min_interval=PROGRESS_SECONDS)
             try:
                 for start in range(0, len(train_data), batch_size):
                     index = order[start:start + batch_size]
@@ -525,13 +546,16 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
                     optimizer.step()
                     steps += 1
                     total += float(loss.detach()) * index.size
+                    seen += index.size
                     if correct is not None:
                         right += int(correct.sum())
-                    bar.advance()
+                    bar.advance(note=_running(total, right, seen, head))
             finally:
                 bar.close()
-            val_loss, val_accuracy = _evaluate(module, val_data, architecture, head,
-                                               value_scale, torch_device)
+            val_loss, val_accuracy = _evaluate(
+                module, val_data, architecture, head, value_scale, torch_device,
+                label=f"validation epoch {epoch}/{max_epochs}" if progress else None,
+                stream=stream)
             seconds = time.perf_counter() - started
             spent += seconds
             row = {"epoch": epoch, "train_loss": total / len(train_data),
@@ -552,7 +576,13 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
                 finished = True
             write_resume(epoch)
             if progress:
-                stream.write(_epoch_line(row, head, improved) + "\n")
+                left = spent / epoch * (max_epochs - epoch)
+                if max_seconds is not None:
+                    left = min(left, max(0.0, max_seconds - spent))
+                stream.write(_epoch_line(row, head, improved)
+                             + (f", ~{clock(left)} left at most"
+                                if epoch < max_epochs and not finished else "")
+                             + "\n")
                 stream.flush()
             if on_epoch is not None:
                 on_epoch(row)
@@ -568,7 +598,9 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
     if head != "value" and best_state is not None and len(val_data):
         evaluator = build_itinerary_gcn(**hyper).to(torch_device)
         evaluator.load_state_dict(best_state)
-        by_size = accuracy_by_size(evaluator, val_data, architecture, head, torch_device)
+        by_size = accuracy_by_size(evaluator, val_data, architecture, head, torch_device,
+                                   label="evaluation by |M|" if progress else None,
+                                   stream=stream)
     curves_file = None
     if curves and checkpoint is not None and history:
         curves_file = write_training_curves(history, curves_path(checkpoint), head)

@@ -242,6 +242,7 @@ def run_value_iteration(graph: Graph, model: ValueModel, *, steps: int, window: 
     memory = ReplayWindow(window, graph.n)
     history = ValueHistory()
     bar = Progress(steps, "value iteration", enabled=progress)
+    last_loss = math.nan
     started = time.perf_counter()
     try:
         for t in range(steps):
@@ -265,7 +266,8 @@ def run_value_iteration(graph: Graph, model: ValueModel, *, steps: int, window: 
             history.target.append(target)
             history.loss.append(loss)
             history.window.append(len(memory))
-            bar.advance()
+            last_loss = loss if math.isfinite(loss) else last_loss
+            bar.advance(note=f"|M| {mandatory.size}, loss {last_loss:.4g}")
     finally:
         bar.close()
     history.seconds = time.perf_counter() - started
@@ -296,15 +298,21 @@ class SizeError:
 
 
 def value_errors_by_size(graph: Graph, model: ValueModel,
-                         missions: Sequence[Mission]) -> dict[int, SizeError]:
+                         missions: Sequence[Mission], *,
+                         progress: bool = False) -> dict[int, SizeError]:
     """Per ``|M|`` (required mandatory nodes), the relative error of the model's value
-    against the exact optimum; missions whose optimum is 0 or infinite are left out."""
+    against the exact optimum; missions whose optimum is 0 or infinite are left out.
+    ``progress``: the exact optima (exponential in ``|M|``) counted on stderr."""
+    from maneuver.progress import Progress
+
     dist = shortest_paths(graph).dist
     by_size: dict[int, list[float]] = {}
     states, optima, sizes = [], [], []
+    bar = Progress(len(missions), "evaluation (exact optima)", enabled=progress)
     for mission in missions:
         required = mission.required_indices.tolist()
         optimum = exact_value(dist, mission.start_index, mission.dest_index, required)
+        bar.advance(note=f"|M| {len(required)}")
         if not math.isfinite(optimum) or optimum <= 0:
             continue
         mask = np.zeros(graph.n, bool)
@@ -312,6 +320,7 @@ def value_errors_by_size(graph: Graph, model: ValueModel,
         states.append((mission.start_index, mission.dest_index, mask))
         optima.append(optimum)
         sizes.append(len(required))
+    bar.close()
     if not states:
         return {}
     batch = StateBatch(np.array([s[0] for s in states], np.int32),
