@@ -40,8 +40,17 @@ def read_rows(path: Path, fields: Sequence[str] | None = None, *,
         return []
     if path.is_dir():
         raise InputError("expected a CSV file, found a folder", source=str(path))
-    with path.open(newline="") as handle:
-        text = handle.read()
+    try:
+        with path.open(newline="", encoding="utf-8") as handle:
+            text = handle.read()
+    except UnicodeDecodeError as error:
+        raise InputError(f"not a UTF-8 CSV file (byte {error.start}: "
+                         f"{error.object[error.start:error.start + 1]!r}); a file this "
+                         "command wrote is UTF-8, so it was changed since: move it away "
+                         "or name another --out", source=str(path)) from None
+    except OSError as error:
+        raise InputError(f"cannot read it: {error.strerror or error}",
+                         source=str(path)) from None
     if not text:
         return []
     lines = text.splitlines(keepends=True)

@@ -85,3 +85,23 @@ def test_batch_arguments_are_checked(tmp_path):
     with pytest.raises(ConfigError, match="--time-limit"):
         check_positive(-1.0, "--time-limit")
     check_positive(None, "--sample", integer=True)
+
+
+def test_a_csv_that_is_not_utf8_is_refused_naming_the_file(tmp_path):
+    path = tmp_path / "rows.csv"
+    path.write_bytes(b"name,value\nok,1\n\xff\xfebad,2\n")
+    with pytest.raises(InputError, match=r"rows\.csv: not a UTF-8 CSV file \(byte 16"):
+        read_rows(path, ["name", "value"])
+
+
+def test_a_non_utf8_csv_under_resume_is_one_line_in_the_cli(tmp_path, capsys):
+    from maneuver.cli.main import main
+
+    out = tmp_path / "bench"
+    out.mkdir()
+    (out / "itinerary.csv").write_bytes(b"\xff\xfe\x00garbage\n")
+    code = main(["bench", "itinerary", "--out", str(out), "--resume", "--tables", "A",
+                 "--per-size", "1", "--workers", "1"])
+    assert code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "not a UTF-8 CSV file" in lines[0]
