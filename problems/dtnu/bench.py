@@ -496,7 +496,7 @@ def benchmark_report(name: str, rows: list[dict[str, Any]], stacks: list[str],
 
 def target_lines(name: str, by_stack: dict[str, list[dict[str, Any]]], timeout: float,
                  total: int) -> list[str]:
-    """The issue's target: decided >= 50% of B1 and >= 25% of B2 within 10 s."""
+    """Our target: decided >= 50% of B1 and >= 25% of B2 within 10 s."""
     fraction = TARGET_DECIDED_FRACTION.get(name)
     if fraction is None:
         return []

@@ -1,11 +1,11 @@
 """``maneuver bench dtnu --guided``: MPNN-TS-X against the unguided tree searches
-(thesis §6.2.6 Figures 6.7-6.10, §6.3; issue 11 section 6).
+(thesis §6.2.6 Figures 6.7-6.10, §6.3).
 
 Three sections, every solve one CSV row of ``dtnu-guided.csv`` (appended as
 measured; ``--resume`` skips the rows already there):
 
 1. **benchmarks** (Figures 6.7-6.9 layout): the first ``--sample`` (default 100)
-   DTNUs of B1/B2/B3, each solved within ``--time-limit`` (default 10 s, the issue's
+   DTNUs of B1/B2/B3, each solved within ``--time-limit`` (default 10 s, our
    target) by the ``--baselines`` (``dtnu/ts``, our progress-first order, and
    ``dtnu/ts-plain``, the thesis' baseline TS) and by MPNN-TS-X for every X of
    ``--depths`` (default 5, 15, 60).  MPNN-TS-X is ``dtnu/ts`` with its child order
@@ -15,7 +15,7 @@ measured; ``--resume`` skips the rows already there):
    saw these instances: it is trained on generated DTNUs only (§6.2.5; the thesis'
    too, l. 2577).  The MPNN runs inside the solve, so every curve counts its time,
    and the report gives the share of solve time spent encoding and in forward
-   passes (``stats["child_order"]`` of :mod:`.learning.mpnn_order`).  The issue's
+   passes (``stats["child_order"]`` of :mod:`.learning.mpnn_order`).  Our
    headline, "MPNN-TS decides at least 20% more instances than ``dtnu/ts`` on B2
    and B3 at 10 s", is printed ``met`` or ``missed``.  Verdicts must agree: on an
    instance that ``dtnu/ts`` and an MPNN-TS both decide, both say the same (the
@@ -70,7 +70,7 @@ __all__ = ["CSV_FIELDS", "GuidedJob", "GuidedPlan", "add_guided_arguments",
            "check_guided_arguments", "run_guided"]
 
 PACKAGED_MODEL = "package:maneuver.problems.dtnu.learning/mpnn-dtnu.pt"
-#: The unguided stack MPNN-TS-X is built from and compared with (the issue's target).
+#: The unguided stack MPNN-TS-X is built from and compared with (our target).
 REFERENCE = "dtnu/ts"
 DEFAULT_BASELINES = ("dtnu/ts", "dtnu/ts-plain")
 DEFAULT_DEPTHS = (5, 15, 60)

@@ -1,7 +1,7 @@
 """The report of ``maneuver bench dtnu --guided`` (:mod:`.guided_bench`): curves of
 instances decided vs allocated time with the MPNN's time counted (thesis Figures
 6.7-6.10 layout), the share of solve time spent in the MPNN, gains beside the
-thesis', the issue's headline (``met`` / ``missed``), the verdict check, the
+thesis', our headline (``met`` / ``missed``), the verdict check, the
 architecture table (Figure 6.10) and the perroquet timings (§6.3), and the PNGs.
 
 Rows are those of ``dtnu-guided.csv`` (strings when read back: numbers go through
@@ -135,9 +135,9 @@ def target_met(guided: int, reference: int) -> bool:
 
 def headline(by_benchmark: dict[str, dict[str, list[dict[str, Any]]]], plan: GuidedPlan,
              names: Sequence[str]) -> list[str]:
-    """The issue's target on B2 and B3: ``met`` when the best MPNN-TS-X decides at
+    """Our target on B2 and B3: ``met`` when the best MPNN-TS-X decides at
     least 20% more than ``dtnu/ts`` within 10 s on both."""
-    head = (f"headline (issue 11): MPNN-TS decides >= {GUIDED_TARGET_GAIN:.0%} more "
+    head = (f"headline: MPNN-TS decides >= {GUIDED_TARGET_GAIN:.0%} more "
             f"instances than {REFERENCE} within {GUIDED_TARGET_SECONDS:g} s on "
             f"{' and '.join(GUIDED_TARGET_BENCHMARKS)} (samples of {GUIDED_TARGET_SAMPLE})")
     if plan.time_limit < GUIDED_TARGET_SECONDS:

@@ -97,7 +97,7 @@ THESIS_SOLVER_OF_STACK: dict[str, str] = {
     "dtnu/ts": "TS (progress-first order)",
 }
 
-#: The issue's targets: fraction of a benchmark decided within 10 s per instance.
+#: Our targets: fraction of a benchmark decided within 10 s per instance.
 TARGET_SECONDS = 10.0
 TARGET_DECIDED_FRACTION: dict[str, float] = {"B1": 0.50, "B2": 0.25}
 
@@ -113,7 +113,7 @@ MPNN_DEPTHS_REPORTED: dict[str, int] = {"Cimatti et al. 2016": 15, "B1": 15, "B2
 #: controllables (§6.2.5), never the B1-B3 files.
 MPNN_TRAINING_CONTROLLABLES = (10, 20)
 
-#: The issue's target for the guided benchmark (issue 11 §6): at 10 s per instance,
+#: Our target for the guided benchmark: at 10 s per instance,
 #: MPNN-TS decides at least 20% more instances than ``dtnu/ts`` on samples of 100 of
 #: B2 and B3.  (The thesis compares with its own TS, which ``dtnu/ts-plain`` stands
 #: for; ``dtnu/ts`` decides far more than that.)

@@ -1,5 +1,5 @@
 """``maneuver bench itinerary --guided``: the exact solvers with and without a learned
-guide (thesis §3.2.4 Tables 3.2-3.3, §3.3.5 Tables 3.5-3.6, §4.2; issue 9 section 4).
+guide (thesis §3.2.4 Tables 3.2-3.3, §3.3.5 Tables 3.5-3.6, §4.2).
 
 Two phases, on the 22- and 23-node terrain graphs standing for the thesis' G3 and G4:
 

@@ -1,5 +1,5 @@
 """``maneuver bench local-search``: hundreds of mandatory nodes, thesis Table 4.2 layout
-(§4.3.3; issue 10 part 3).
+(§4.3.3).
 
 A random graph of the thesis' setting (``--nodes 1000 --p 0.1``, weights 1-100) or
 ``--graph FILE``; for every ``|M|`` of ``--sizes``, ``--instances`` missions by

@@ -1,6 +1,6 @@
 """Reference solvers of ``maneuver bench local-search``: LKH-3 and OR-Tools routing.
 
-Issue 10 part 3 asks for the instances of thesis Table 4.2 (§4.3.3) to be solved by
+The instances of thesis Table 4.2 (§4.3.3) are solved by
 two well-known TSP codes as well, so that our costs can be read against the best
 known ones.  Both are optional (extra ``bench``), never runtime dependencies, and
 neither is a ``Stack``: they are yardsticks on the *same* terminal matrix

@@ -4,7 +4,7 @@ Per ``|M|``, one line per method: mean cost and seconds (thesis Table 4.2's two
 columns), how often the GCN start beats the random and the nearest-neighbour
 starts (its "Better Sol. found", which compares GCN+2-OPT with 2-OPT only), the
 certified gap (closure MILP cut LP) of the stacks that have one, the gap to LKH-3's
-cost on the same mission with how many are within 1% of it (issue 10's target for
+cost on the same mission with how many are within 1% of it (our target for
 ``itinerary/local``), and how many ``local-prove`` proved optimal; the thesis'
 figures for graph G1 printed beneath.  The instance graphs are not the thesis'
 (same generator setting), so only trends compare, not single numbers.

@@ -25,7 +25,7 @@ THESIS_ROW_OF_STACK: dict[str, str] = {
     "itinerary/bnb": "B&B + GCN",
 }
 
-#: The issue's targets for proven-optimal medians on a 2-core machine (seconds).
+#: Our targets for proven-optimal medians on a 2-core machine (seconds).
 SCALING_TARGETS: dict[int, float] = {12: 0.020, 50: 0.5, 100: 3.0, 200: 15.0}
 
 # -- ``bench itinerary --guided`` -------------------------------------------------------

@@ -1,5 +1,5 @@
 """Misuse of the Python API gives ManeuverError subclasses with one-line messages,
-and a Result's JSON is always valid JSON (issue 8)."""
+and a Result's JSON is always valid JSON."""
 
 from __future__ import annotations
 

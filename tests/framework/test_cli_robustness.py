@@ -1,4 +1,4 @@
-"""The CLI's usage errors, help, version and listings (issue 8)."""
+"""The CLI's usage errors, help, version and listings."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Hostile third-party plugins are isolated in default mode and fatal in strict mode
-(issue 8): each is reported in one line and every other plugin keeps working."""
+"""Hostile third-party plugins are isolated in default mode and fatal in strict mode:
+each is reported in one line and every other plugin keeps working."""
 
 from __future__ import annotations
 

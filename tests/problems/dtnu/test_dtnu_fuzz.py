@@ -1,4 +1,4 @@
-"""Fuzzing the DTNU readers (issue 8): random mutations of valid files either read
+"""Fuzzing the DTNU readers: random mutations of valid files either read
 back as DTNUs or raise a :class:`~maneuver.errors.ManeuverError`, never another
 exception (no ``RecursionError``, ``MemoryError``, ``OverflowError``, ``TypeError``...)
 and never a hang."""

@@ -1,5 +1,5 @@
-"""DTNU input limits (issue 8): huge numbers, duplicate keys, deep nesting, option
-bounds.  Each case found by the fault-injection campaign has its regression test;
+"""DTNU input limits: huge numbers, duplicate keys, deep nesting, option
+bounds.  Each case has its regression test;
 every refusal is a one-line :class:`~maneuver.errors.InputError` naming the place."""
 
 from __future__ import annotations

@@ -108,7 +108,7 @@ def test_a_tiny_real_run_writes_csv_and_report_and_resumes(benchmarks, tiny_mode
     assert searched and int(searched[0]["forward_passes"]) >= 1
     assert float(searched[0]["inference_seconds"]) > 0
     report = (out / "dtnu-guided.txt").read_text()
-    for text in ("never seen in training", "disagreements: 0", "headline (issue 11)",
+    for text in ("never seen in training", "disagreements: 0", "headline: MPNN-TS",
                  "not computed (time-out 2 s < 10 s)", "+980%", "perroquet (thesis §6.3",
                  "architecture comparison (thesis Figure 6.10): skipped"):
         assert text in report and text in printed, text

@@ -50,7 +50,7 @@ def make(controllables: str, constraints: list[list[Conjunct]],
                       for a, ivs, u in links))
 
 
-#: The table of the issue: each is solved by the fixed schedule in the comment.
+#: Strongly controllable DTNUs: each is solved by the fixed schedule in the comment.
 FIXED_SCHEDULE_DTNUS = {
     "u in [10,10], link [5,5]": (make("a", [[conj("u", None, 10, 10)]],
                                       [("a", [(5, 5)], "u")]), {"a": 5}),

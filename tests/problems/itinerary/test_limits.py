@@ -1,4 +1,4 @@
-"""Regression tests of issue 8 (itinerary): big missions, overflowing weights,
+"""Itinerary input limits: big missions, overflowing weights,
 generation caps, the text output, the DP's memory cap, warnings on directed graphs."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``maneuver bench local-search`` (thesis Table 4.2 layout, issue 10 part 3) on a tiny
+"""``maneuver bench local-search`` (thesis Table 4.2 layout) on a tiny
 setting: CSV, text report with the thesis' table, PNG, ``--resume``; bad options
 refused in one line; the reference solvers (LKH-3, OR-Tools) checked against brute
 force when their libraries import; a missing library said, never fatal."""
