@@ -37,6 +37,16 @@ from maneuver.budget import Deadline
 NodeT = TypeVar("NodeT")
 
 
+class SearchTimeUp(Exception):
+    """Raised by a problem's ``expand`` or children iterator when the deadline passes
+    in the middle of one expansion (a node whose children take seconds to build).
+
+    The search then stops as it does when it sees the deadline between two nodes:
+    the root's truth is ``UNKNOWN`` unless it was already proven ``TRUE``.  Nothing
+    half-expanded is settled, so no verdict rests on a cut-short expansion.
+    """
+
+
 class Kind(Enum):
     """Logical role of a tree node."""
 
@@ -208,9 +218,29 @@ class AndOrSearch(Generic[NodeT]):
                 record.iterator = iter(expansion.children)
             return record
 
-        root = open_node(problem.root(), None)
+        root_node = problem.root()
+        try:
+            root = open_node(root_node, None)
+        except SearchTimeUp:
+            return AndOrOutcome(Truth.UNKNOWN, SearchRecord(root_node, Kind.PASS, "", None),
+                                False, stats["nodes"],
+                                counts, stats["leaves"], stats["undecided"], stats["hits"],
+                                stats["cuts"])
         stack = [root] if root.truth is Truth.UNKNOWN else []
         complete = True
+        try:
+            complete = self._explore(stack, open_node, settle, deadline, check_every, stats)
+        except SearchTimeUp:
+            complete = False
+        truth = root.truth if complete else (
+            Truth.TRUE if root.truth is Truth.TRUE else Truth.UNKNOWN)
+        return AndOrOutcome(truth, root, complete, stats["nodes"], counts, stats["leaves"],
+                            stats["undecided"], stats["hits"], stats["cuts"])
+
+    @staticmethod
+    def _explore(stack: list[SearchRecord[NodeT]], open_node: Any, settle: Any,
+                 deadline: Deadline, check_every: int, stats: dict[str, int]) -> bool:
+        """The depth-first loop of :meth:`run`; False when the budget stopped it."""
         while stack:
             record = stack[-1]
             if record.truth is not Truth.UNKNOWN:
@@ -228,15 +258,11 @@ class AndOrSearch(Generic[NodeT]):
                 continue
             if deadline.nodes_exhausted(stats["nodes"]) or (
                     stats["nodes"] % check_every == 0 and deadline.expired()):
-                complete = False
-                break
+                return False
             opened = open_node(child, record)
             if opened.truth is Truth.UNKNOWN:
                 stack.append(opened)
-        truth = root.truth if complete else (
-            Truth.TRUE if root.truth is Truth.TRUE else Truth.UNKNOWN)
-        return AndOrOutcome(truth, root, complete, stats["nodes"], counts, stats["leaves"],
-                            stats["undecided"], stats["hits"], stats["cuts"])
+        return True
 
 
 _EXHAUSTED: Any = object()

@@ -9,7 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from maneuver.budget import Budget, Deadline
-from maneuver.search.and_or import AndOrSearch, Expansion, Kind, SearchRecord, Truth
+from maneuver.search.and_or import (
+    AndOrSearch,
+    Expansion,
+    Kind,
+    SearchRecord,
+    SearchTimeUp,
+    Truth,
+)
 
 # A toy tree: ("leaf", True | False | None) | ("or" | "and", [children]) | ("pass", [child])
 Tree = tuple[str, Any]
@@ -162,3 +169,33 @@ def test_counts_by_label_and_transpositions() -> None:
 def test_empty_or_is_false_and_empty_and_is_true() -> None:
     assert AndOrSearch(ToyProblem(("or", []))).run(Deadline()).truth is Truth.FALSE
     assert AndOrSearch(ToyProblem(("and", []))).run(Deadline()).truth is Truth.TRUE
+
+
+class _TimeUpAt(ToyProblem):
+    """Raises SearchTimeUp when it expands the node ``at`` (mid-expansion time-out)."""
+
+    def __init__(self, tree: Tree, at: Tree) -> None:
+        super().__init__(tree)
+        self.at = at
+
+    def expand(self, node: Tree) -> Expansion[Tree]:
+        if node == self.at:
+            raise SearchTimeUp
+        return super().expand(node)
+
+
+def test_a_time_up_inside_an_expansion_leaves_the_root_unknown() -> None:
+    slow = ("or", [("leaf", True)])
+    # an OR whose only other child is false: cut short, it must not be called false
+    tree = ("or", [("leaf", False), slow])
+    outcome = AndOrSearch(_TimeUpAt(tree, slow)).run(Budget().start())
+    assert outcome.truth is Truth.UNKNOWN and not outcome.complete
+    root_only = AndOrSearch(_TimeUpAt(tree, tree)).run(Budget().start())
+    assert root_only.truth is Truth.UNKNOWN and not root_only.complete
+
+
+def test_a_root_proven_true_before_the_time_up_stays_true() -> None:
+    slow = ("and", [("leaf", True)])
+    tree = ("or", [("leaf", True), slow])
+    outcome = AndOrSearch(_TimeUpAt(tree, slow)).run(Budget().start())
+    assert outcome.truth is Truth.TRUE

@@ -102,11 +102,17 @@ def leaf_problem(state: DtnuState) -> LeafProblem:
     return LeafProblem(controllables, tuple(disjunctions))
 
 
-def _enumerate(problem: LeafProblem, limit: int) -> tuple[list[Bound] | None, bool]:
+#: ``LeafAnswer.method`` of a leaf left undecided because the deadline passed.
+TIME_LIMIT = "time limit"
+
+
+def _enumerate(problem: LeafProblem, limit: int,
+               deadline: Deadline | None = None) -> tuple[list[Bound] | None, bool]:
     """Depth-first over disjunct choices with an STN check per step.
 
     Returns ``(values or None, finished)``; ``finished`` is false when ``limit``
-    STN checks did not suffice.
+    STN checks did not suffice or ``deadline`` passed (checked between two STN
+    checks: on a large DTNU each takes a noticeable time).
     """
     single = [d[0] for d in problem.disjunctions if len(d) == 1]
     multiple = sorted((d for d in problem.disjunctions if len(d) > 1), key=len)
@@ -116,6 +122,9 @@ def _enumerate(problem: LeafProblem, limit: int) -> tuple[list[Bound] | None, bo
         nonlocal calls
         calls += 1
         if calls > limit:
+            return None
+        if deadline is not None and calls > 1 and deadline.expired():
+            calls = limit + 1  # unfinished: no verdict
             return None
         values = stn_schedule(problem.n_variables, chosen)
         if values is None:
@@ -159,11 +168,13 @@ def solve_leaf(problem: LeafProblem, compiled: CompiledDtnu, leaf_solver: LeafSo
         values = stn_schedule(problem.n_variables, [d[0] for d in problem.disjunctions])
         return LeafAnswer(values is not None,
                           problem.schedule(values) if values else None, "stn")
-    values, finished = _enumerate(problem, enumeration_limit)
+    values, finished = _enumerate(problem, enumeration_limit, deadline)
     if values is not None:
         return LeafAnswer(True, problem.schedule(values), "enumeration")
     if finished:
         return LeafAnswer(False, None, "enumeration")
+    if deadline.expired():
+        return LeafAnswer(None, None, TIME_LIMIT)
     to_time_ = compiled.to_time
     dtn = DTN(problem.n_variables, tuple(
         tuple(Difference(later, earlier, to_time_(lower), to_time_(upper))

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from maneuver.budget import Deadline
-from maneuver.problems.dtnu.search.leaf import LeafSolver, leaf_problem, solve_leaf
+from maneuver.problems.dtnu.search.leaf import TIME_LIMIT, LeafSolver, leaf_problem, solve_leaf
 from maneuver.problems.dtnu.search.ordering import (
     Action,
     DecisionView,
@@ -46,7 +46,7 @@ from maneuver.problems.dtnu.search.waits import (
     reactive_strategies,
     wait_duration,
 )
-from maneuver.search.and_or import Expansion, Kind
+from maneuver.search.and_or import Expansion, Kind, SearchTimeUp
 
 DTNU_NODE, D_OR, WAIT, W_OR, AND = "DTNU", "d-OR", "WAIT", "w-OR", "AND"
 
@@ -141,6 +141,8 @@ class RtdcTreeProblem:
         if not state.waiting:
             answer = solve_leaf(leaf_problem(state), self.compiled, self.leaf_solver,
                                 self.deadline, self.enumeration_limit)
+            if answer.method == TIME_LIMIT:  # undecided for want of time: no verdict
+                raise SearchTimeUp
             self._count(answer.method)
             payload = LeafPayload(answer.schedule, "dtn") if answer.value else None
             return Expansion(Kind.LEAF, DTNU_NODE, value=answer.value, payload=payload)
@@ -152,6 +154,8 @@ class RtdcTreeProblem:
         compiled, state = self.compiled, node.state
         options = []
         for a in sorted(state.unscheduled):
+            if self.deadline.expired():  # thousands of controllables: seconds per node
+                raise SearchTimeUp
             child, satisfied, killed = apply_schedule(compiled, self.propagator, state, a)
             options.append(ScheduleOption(Action("schedule", compiled.names[a]), a, child,
                                           satisfied, killed))

@@ -243,7 +243,8 @@ def test_a_checkpoint_of_another_architecture_is_refused(tmp_path, torch_one_thr
     assert str(other) in str(info.value) and "metadata.architecture" in str(info.value)
     # right architecture, but written for another encoding width
     hyperparameters = models.default_hyperparameters(edge_in=ge.EDGE_FEATURE_COUNT + 1)
-    wide = save_checkpoint(tmp_path / "wide.pt", {"w": torch_one_thread.zeros(1)},
+    # (as many weights as a real network, so that only the width is at fault)
+    wide = save_checkpoint(tmp_path / "wide.pt", {"w": torch_one_thread.zeros(50_000)},
                            CheckpointMetadata(architecture="mpnn-dtnu", problem="dtnu",
                                               hyperparameters=hyperparameters))
     with pytest.raises(ModelError, match="edge features") as info:
