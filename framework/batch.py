@@ -85,7 +85,26 @@ def read_rows(path: Path, fields: Sequence[str] | None = None, *,
             except (ValueError, TypeError, KeyError) as error:
                 raise InputError(f"row {number} cannot be read ({error})",
                                  source=str(path)) from None
-    return rows
+    return rows if key is None else _first_of_each_key(rows, key, path)
+
+
+def _first_of_each_key(rows: list[dict[str, Any]], key: Callable[[dict[str, Any]], Any],
+                       path: Path) -> list[dict[str, Any]]:
+    """``rows`` without the ones whose key an earlier row has (a CSV concatenated or
+    edited by hand): resuming must measure each job once, so the first row is kept
+    and the count dropped is said on one line of stderr."""
+    seen: set[Any] = set()
+    kept = []
+    for row in rows:
+        identity = key(row)
+        if identity not in seen:
+            seen.add(identity)
+            kept.append(row)
+    if len(kept) < len(rows):
+        print(f"maneuver: warning: dropped {len(rows) - len(kept)} duplicated row(s) of "
+              f"{path} (the same job as an earlier row; the first is kept)",
+              file=sys.stderr)
+    return kept
 
 
 def _width(row: dict[Any, Any]) -> int:

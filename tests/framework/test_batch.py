@@ -105,3 +105,31 @@ def test_a_non_utf8_csv_under_resume_is_one_line_in_the_cli(tmp_path, capsys):
     assert code == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "not a UTF-8 CSV file" in lines[0]
+
+
+def test_duplicated_rows_are_dropped_on_resume_with_a_warning(tmp_path, capsys):
+    path = tmp_path / "out.csv"
+    path.write_text("job,square\r\n1,1\r\n2,4\r\n1,1\r\n2,5\r\n3,9\r\n")
+    rows = read_rows(path, FIELDS, key=lambda row: int(row["job"]))
+    assert [(r["job"], r["square"]) for r in rows] == [("1", "1"), ("2", "4"), ("3", "9")]
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "dropped 2 duplicated row(s)" in err
+    executor = LocalExecutor(LocalExecutorConfig(workers=1, progress=False))
+    run_into_csv(executor, row_of, [4], path, FIELDS, previous=rows)
+    assert [r["job"] for r in read_rows(path, FIELDS)] == ["1", "2", "3", "4"]
+
+
+def test_bench_itinerary_resume_measures_each_job_once(tmp_path, capsys):
+    from maneuver.cli.main import main
+
+    out = tmp_path / "bench"
+    argv = ["bench", "itinerary", "--out", str(out), "--tables", "A", "--per-size", "1",
+            "--workers", "1", "--stacks", "itinerary/dp"]
+    assert main(argv) == 0
+    csv_path = out / "itinerary.csv"
+    lines = csv_path.read_text().splitlines(keepends=True)
+    csv_path.write_text("".join([*lines, *lines[1:]]))  # every row twice
+    capsys.readouterr()
+    assert main([*argv, "--resume"]) == 0
+    assert "duplicated row(s)" in capsys.readouterr().err
+    assert csv_path.read_text().splitlines(keepends=True) == lines
