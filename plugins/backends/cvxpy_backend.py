@@ -150,9 +150,13 @@ class CvxpyBackend:
 
     def __init__(self, options: CvxpyOptions | None = None) -> None:
         self.options = options or CvxpyOptions()
+        # cvxpy takes most of a second to import: here, when the stack is assembled,
+        # not inside the first solve, whose time limit it would eat
+        if importlib.util.find_spec("cvxpy") is not None:
+            require()
 
     def new_model(self) -> CvxpyModel:
-        """An empty model (cvxpy itself is imported at the first solve)."""
+        """An empty model (cvxpy is imported when the backend is built)."""
         return CvxpyModel()
 
     def __repr__(self) -> str:
@@ -274,16 +278,6 @@ class CvxpyModel(RowsFromLists):
         Ctrl-C in the main thread stops HiGHS and raises ``KeyboardInterrupt``.
         """
         settings: dict[str, Any] = {"output_flag": False, "log_to_console": False}
-        if deadline is not None:
-            remaining = deadline.remaining()
-            if remaining <= 0:
-                return MilpSolution(MilpStatus.TIME_LIMIT, math.nan, -INF, None, 0.0)
-            if math.isfinite(remaining):
-                settings["time_limit"] = float(remaining)
-        if gap is not None:
-            settings["mip_rel_gap"] = float(gap)
-        if cutoff is not None:
-            settings["objective_bound"] = float(cutoff)
         started = time.perf_counter()
         if self.num_variables == 0:
             return MilpSolution(MilpStatus.OPTIMAL, 0.0, 0.0, np.zeros(0), 0.0,
@@ -291,6 +285,17 @@ class CvxpyModel(RowsFromLists):
         cp = require()
         is_mip = bool(self._integer.any()) and not relax
         problem, parts, sides = self._problem(cp, is_mip)
+        if deadline is not None:  # measured after the import and the problem's build
+            remaining = deadline.remaining()
+            if remaining <= 0:
+                return MilpSolution(MilpStatus.TIME_LIMIT, math.nan, -INF, None,
+                                    time.perf_counter() - started)
+            if math.isfinite(remaining):
+                settings["time_limit"] = float(remaining)
+        if gap is not None:
+            settings["mip_rel_gap"] = float(gap)
+        if cutoff is not None:
+            settings["objective_bound"] = float(cutoff)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "solution may be inaccurate" on limits

@@ -276,6 +276,10 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     # above the fast path one heuristic vector (an MST over |R|) costs milliseconds:
     # poll the deadline at every expansion there
     check_every = _CHECK_EVERY if mandatory.size <= FAST_MASK_BITS else 1
+    # there the search rarely finishes and the fallback walk takes a tenth of a
+    # second or more: made first, so that it never runs past the deadline
+    ready = (_fallback_walk(adjacency, np.asarray(closure, np.float64), start, dest,
+                            mandatory) if mandatory.size > FAST_MASK_BITS else None)
     while True:
         if not heap:
             complete = True
@@ -318,7 +322,8 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     while heap and -heap[0][1] > best_g[heap[0][2]]:
         heapq.heappop(heap)
     bound = heap[0][0] if heap else root_h
-    path = _fallback_walk(adjacency, np.asarray(closure, np.float64), start, dest, mandatory)
+    path = ready if ready is not None else _fallback_walk(
+        adjacency, np.asarray(closure, np.float64), start, dest, mandatory)
     cost = _walk_cost(adjacency, path)
     return AStarOutcome(path, cost, False, min(max(bound, root_h), cost), stats)
 
@@ -333,6 +338,9 @@ def _learned_astar(adjacency: list[list[tuple[int, float]]], bit_of: list[int], 
     heap: list[tuple[float, float, int]] = [(learned.values([first])[0], -0.0, first)]
     expanded = generated = 0
     complete = reached = False
+    # made first on large missions, as in the plain search: never past the deadline
+    ready = (_fallback_walk(adjacency, np.asarray(closure, np.float64), first % n, goal,
+                            mandatory) if mandatory.size > FAST_MASK_BITS else None)
     while True:
         if not heap:
             complete = True
@@ -372,6 +380,6 @@ def _learned_astar(adjacency: list[list[tuple[int, float]]], bit_of: list[int], 
                             -math.inf, stats)
     if complete:  # OPEN ran dry: no walk exists (h never hides a reachable state)
         return AStarOutcome([], math.inf, True, math.inf, stats)
-    start = first % n
-    path = _fallback_walk(adjacency, np.asarray(closure, np.float64), start, goal, mandatory)
+    path = ready if ready is not None else _fallback_walk(
+        adjacency, np.asarray(closure, np.float64), first % n, goal, mandatory)
     return AStarOutcome(path, _walk_cost(adjacency, path), False, -math.inf, stats)
