@@ -109,6 +109,9 @@ def bounded_tour_matrix(costs: np.ndarray, path_cost: float,
     largest = float(symmetric.max(initial=0.0))
     if largest == 0.0:
         return BoundedTourMatrix(np.zeros((size, size), dtype=np.int64), 1.0)
+    exact = _exact_tour_matrix(symmetric, path_cost, limit)
+    if exact is not None:
+        return exact
     # rounding moves a path of ``size - 1`` arcs by at most ``size / 2`` units: slack
     scale = (limit - size - 2) / (largest + max(path_cost, largest))
     positive = symmetric[symmetric > 0]
@@ -125,3 +128,26 @@ def bounded_tour_matrix(costs: np.ndarray, path_cost: float,
     if int(matrix.max()) > limit:  # pragma: no cover - the scale leaves the slack
         return BoundedTourMatrix(None, 0.0, "scaled costs exceed the integer range")
     return BoundedTourMatrix(matrix, scale)
+
+
+def _exact_tour_matrix(symmetric: np.ndarray, path_cost: float,
+                       limit: int) -> BoundedTourMatrix | None:
+    """The closed-tour matrix on the costs' own integer grid when it fits ``limit``
+    (integer weights of a few hundred units, the thesis' 1-100): no rounding at all,
+    so fast-tsp optimises the true costs.  ``None`` when it does not fit."""
+    step = cost_granularity(symmetric)
+    if step == 0.0:
+        return None
+    units = np.rint(symmetric / step)
+    if not np.allclose(units * step, symmetric, rtol=1e-9, atol=0.0):
+        return None
+    size = symmetric.shape[0]
+    big = int(np.rint(path_cost / step)) + 1
+    if float(units.max(initial=0.0)) + big > limit:
+        return None
+    matrix = units.astype(np.int64) + big
+    np.fill_diagonal(matrix, 0)
+    matrix[size - 1, 0] = 0
+    matrix[0, size - 1] = 0
+    return BoundedTourMatrix(matrix, 1.0 / step)
+

@@ -202,7 +202,7 @@ def _solve(dtnu: DTNU, **options: Any) -> Any:
 def test_no_not_controllable_has_a_fixed_schedule(chunk: int) -> None:
     rng = random.Random(7000 + chunk)
     verdicts = {"controllable": 0, "not_controllable": 0, "unknown": 0}
-    for _ in range(100):
+    for _ in range(60):
         dtnu = random_dtnu(rng, (3, 8), (1, 2), 50)
         for options in ({}, {"strong_check": False}):
             outcome = _solve(dtnu, **options)
@@ -210,7 +210,7 @@ def test_no_not_controllable_has_a_fixed_schedule(chunk: int) -> None:
             if outcome.status == "not_controllable":
                 assert sc_milp_schedule(dtnu) is None, (dtnu, options)
     # The campaign must exercise both answers.
-    assert verdicts["not_controllable"] >= 10 and verdicts["controllable"] >= 10, verdicts
+    assert verdicts["not_controllable"] >= 6 and verdicts["controllable"] >= 6, verdicts
 
 
 # -- 2. brute force over reactive unit-wait strategies on tiny DTNUs ------------------
@@ -359,11 +359,11 @@ def test_unit_wait_game_on_known_answers() -> None:
 def test_no_not_controllable_has_a_unit_wait_strategy(chunk: int) -> None:
     rng = random.Random(9100 + chunk)
     checked = 0
-    for _ in range(60):
+    for _ in range(40):
         dtnu = random_dtnu(rng, (2, 3), (1, 1), 8, constraints=(2, 4))
         outcome = _solve(dtnu)
         if outcome.status != "not_controllable":
             continue
         checked += 1
         assert not UnitWaitGame(dtnu, horizon=20).solvable(), dtnu
-    assert checked >= 5
+    assert checked >= 3

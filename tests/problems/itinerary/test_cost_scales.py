@@ -164,3 +164,22 @@ def test_fast_tsp_stats_say_when_the_python_search_took_over():
     assert found.stats["engine"] == "local_search"
     assert "cost ratio" in found.stats["fallback_reason"]
     assert sorted(found.order) == list(range(1, 29))
+
+
+def test_integer_costs_that_fit_keep_their_own_grid() -> None:
+    """Weights 1-100 (the thesis' G1): fast-tsp gets the true costs, no rounding."""
+    rng = np.random.default_rng(4)
+    upper = np.triu(rng.integers(1, 101, (30, 30)).astype(np.float64), 1)
+    costs = upper + upper.T
+    path = float(costs[np.arange(29), np.arange(1, 30)].sum())
+    bounded = bounded_tour_matrix(costs, path)
+    assert bounded.matrix is not None and bounded.scale == 1.0
+    big = int(path) + 1
+    inner = np.ones_like(costs, dtype=bool)
+    np.fill_diagonal(inner, False)
+    inner[0, -1] = inner[-1, 0] = False
+    assert np.array_equal(bounded.matrix[inner], costs[inner].astype(np.int64) + big)
+    tenths = costs / 10.0  # one decimal: the grid 0.1, still exact
+    again = bounded_tour_matrix(tenths, path / 10.0)
+    assert again.scale == pytest.approx(10.0)
+    assert np.array_equal(again.matrix, bounded.matrix)

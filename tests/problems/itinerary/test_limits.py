@@ -29,7 +29,7 @@ from maneuver.problems.itinerary.solvers.node_bounds import (
 )
 from maneuver.result import Status
 from maneuver.stack import load_stack
-from maneuver.testing import plugin_host_for_tests, shipped_stacks, stack_or_skip
+from maneuver.testing import exact_stacks, plugin_host_for_tests, shipped_stacks, stack_or_skip
 
 
 def check_walk(mission: Mission, result) -> None:
@@ -280,16 +280,21 @@ def _directed_missions(count: int):
     return missions
 
 
+EXACT = set(exact_stacks(plugin_host_for_tests(), "itinerary"))
+
+
 @pytest.mark.parametrize("name", shipped_stacks(plugin_host_for_tests(), "itinerary"))
 def test_directed_instances_raise_no_warning(pm, name):
     """heuristics.py subtracted inf from inf (RuntimeWarning, and nan deltas); the
     nearest-neighbour order could also pick a visited terminal when every
     unvisited one was out of reach."""
     stack = stack_or_skip(name, pm)
+    # a local search spends its whole budget: 1 s shows the warnings as well as 5
+    seconds = 5 if name in EXACT else 1
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for mission in _directed_missions(3):
-            result = stack.solve(mission, Budget(time_limit=5))
+            result = stack.solve(mission, Budget(time_limit=seconds))
             assert result.status in (Status.OPTIMAL, Status.FEASIBLE, Status.INFEASIBLE)
             if result.solution is not None:
                 check_walk(mission, result)

@@ -30,3 +30,12 @@ def mc_stack(mc_host: PluginHost) -> Callable[..., Stack]:
         return Stack(parse_stack_text("\n".join(lines) + "\n", "test stack"), mc_host)
 
     return build
+
+
+@pytest.fixture
+def run_cli(mc_host: PluginHost, monkeypatch: pytest.MonkeyPatch) -> Callable[..., int]:
+    """``maneuver``'s ``main`` on the test plugin host (in process)."""
+    import maneuver.cli.main as cli
+
+    monkeypatch.setattr(cli, "build_plugin_host", lambda **kw: mc_host)
+    return cli.main

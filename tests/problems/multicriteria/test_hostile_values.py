@@ -52,14 +52,16 @@ def test_sides_in_range_build_a_terrain(side) -> None:
 @pytest.mark.parametrize("command", [("generate", "multicriteria", "--count", "1"),
                                      ("train", "feasibility")])
 @pytest.mark.parametrize("side", ["inf", "1e308", "1e-300"])
-def test_the_commands_refuse_impossible_sides_on_one_line(tmp_path: Path, command,
+def test_the_commands_refuse_impossible_sides_on_one_line(tmp_path: Path, capsys, command,
                                                           side: str) -> None:
-    done = _cli(*command, "--side", side, "-o" if command[0] == "generate" else "--out",
-                str(tmp_path / ("out" if command[0] == "generate" else "x.pt")))
-    assert done.returncode == 2, done.stderr
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--side" in lines[0], done.stderr
-    assert "Traceback" not in done.stderr
+    from maneuver.cli.main import main
+
+    code = main([*command, "--side", side, "-o" if command[0] == "generate" else "--out",
+                 str(tmp_path / ("out" if command[0] == "generate" else "x.pt"))])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "--side" in lines[0], err
 
 
 @pytest.mark.parametrize(("key", "value", "field"), [

@@ -76,14 +76,6 @@ def _damaged_checkpoint(host, path, name: str, value: float) -> str:
     return str(path)
 
 
-@pytest.fixture
-def run_cli(mc_host, monkeypatch):
-    import maneuver.cli.main as cli
-
-    monkeypatch.setattr(cli, "build_plugin_host", lambda **kw: mc_host)
-    return cli.main
-
-
 def test_a_checkpoint_with_nan_weights_is_refused_on_one_line(mc_host, run_cli, tmp_path,
                                                               capsys):
     pytest.importorskip("torch", reason="needs the 'learn' extra")

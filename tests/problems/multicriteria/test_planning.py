@@ -11,7 +11,6 @@ import math
 import numpy as np
 import pytest
 
-import maneuver.cli.main as cli
 from maneuver.budget import Budget
 from maneuver.config import parse_stack_text
 from maneuver.errors import ConfigError, InputError, ModelError
@@ -274,12 +273,6 @@ def test_the_shipped_model_serves_the_stacks_from_any_directory(mc_host, tmp_pat
     edges = [instance.terrain.edge_index(index[u], index[v])
              for u, v in itertools.pairwise(path)]
     assert result.solution["distance"] == pytest.approx(instance.terrain.distance[edges].sum())
-
-
-@pytest.fixture
-def run_cli(mc_host, monkeypatch):
-    monkeypatch.setattr(cli, "build_plugin_host", lambda **kw: mc_host)
-    return cli.main
 
 
 def test_maneuver_solve_pareto_end_to_end_with_a_tiny_model(run_cli, tmp_path, monkeypatch,
