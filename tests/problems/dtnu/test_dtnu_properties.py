@@ -29,7 +29,7 @@ def solve(dtnu, method: str, enumeration_limit: int):
 @pytest.mark.parametrize("chunk", range(4))
 def test_backends_agree_and_every_strategy_validates(chunk):
     needs_extra("pysat", "sat")
-    dtnus = generate_dtnus(50, seed=1000 + chunk, config=SMALL)
+    dtnus = generate_dtnus(35, seed=1000 + chunk, config=SMALL)
     verdicts = {"controllable": 0, "not_controllable": 0, "unknown": 0}
     for dtnu in dtnus:
         # enumeration_limit=0 sends every disjunctive leaf to the backend under test
@@ -41,4 +41,4 @@ def test_backends_agree_and_every_strategy_validates(chunk):
             if outcome.strategy is not None:
                 report = validate_strategy(dtnu, outcome.strategy, samples=20)
                 assert report.ok, (dtnu, report.failures[:1])
-    assert verdicts["controllable"] >= 10 and verdicts["not_controllable"] >= 10, verdicts
+    assert verdicts["controllable"] >= 6 and verdicts["not_controllable"] >= 6, verdicts

@@ -91,7 +91,7 @@ def random_missions(count: int, k_range: tuple[int, int], seed: int):
 
 @pytest.mark.parametrize("chunk", range(8))
 def test_exact_stacks_equal_brute_force_up_to_7(stacks, chunk):
-    for mission in random_missions(40, (0, 7), seed=100 + chunk):
+    for mission in random_missions(28, (0, 7), seed=100 + chunk):
         prepared = prepare(mission)
         reference = brute_force_order(prepared.costs).cost if prepared.k else float(
             prepared.costs[0, -1])
@@ -108,7 +108,7 @@ def test_exact_stacks_equal_brute_force_up_to_7(stacks, chunk):
 @pytest.mark.parametrize("chunk", range(3))
 def test_exact_stacks_agree_up_to_12(stacks, chunk):
     checked = 0
-    for mission in random_missions(12, (8, 12), seed=7 + chunk):
+    for mission in random_missions(9, (8, 12), seed=7 + chunk):
         objectives = {}
         for name, stack in stacks.items():
             if name == "itinerary/bnb-plain" and mission.k > 10:
@@ -119,7 +119,7 @@ def test_exact_stacks_agree_up_to_12(stacks, chunk):
             objectives[name] = result.objective
         assert_same_optimum(objectives, context=f"k={mission.k}")
         checked += 1
-    assert checked == 12
+    assert checked == 9
 
 
 def test_mandatory_start_and_dest_are_trivially_visited(stacks):

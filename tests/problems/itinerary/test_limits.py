@@ -59,10 +59,10 @@ def test_every_shipped_stack_takes_300_mandatory_nodes(pm, mission_300, name):
     masks in int64 arrays): every stack now answers within its budget, never raises."""
     stack = stack_or_skip(name, pm)
     started = time.perf_counter()
-    result = stack.solve(mission_300, Budget(time_limit=2))
+    result = stack.solve(mission_300, Budget(time_limit=1))
     elapsed = time.perf_counter() - started
     assert result.status in (Status.OPTIMAL, Status.FEASIBLE, Status.UNKNOWN)
-    assert elapsed < 20, f"{name} took {elapsed:.1f} s on a 2 s budget"
+    assert elapsed < 20, f"{name} took {elapsed:.1f} s on a 1 s budget"
     if result.solution is not None:
         check_walk(mission_300, result)
 
