@@ -132,9 +132,12 @@ def test_same_optimum_as_brute_force_on_small_milps(backend) -> None:
     assert checked >= 6
 
 
-def test_mixed_integer_agrees_with_highs(backend) -> None:
-    if backend.name == "highs":
-        pytest.skip("the reference itself")
+OTHER_SPECS = [spec for spec in SPECS if spec.name != "highs"]  # vs. the reference
+
+
+@pytest.mark.parametrize("other_spec", OTHER_SPECS, ids=[spec.name for spec in OTHER_SPECS])
+def test_mixed_integer_agrees_with_highs(other_spec) -> None:
+    backend = _backend(other_spec)
     rng = np.random.default_rng(5)
     for _ in range(5):
         n, m = 8, 5
