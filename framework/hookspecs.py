@@ -4,9 +4,9 @@ Registration hooks return iterables of specs that the host collects into its
 registry; there is one per component kind declared in :mod:`maneuver.specs`
 (``maneuver_register_problems``, ``..._solvers``, ``..._bounds``, ``..._heuristics``,
 ``..._backends``, ``..._models``, ``..._executors``, ``..._benchmarks``,
-``..._commands``), generated from the kind's declaration; event hooks are called
-at coarse points of a solve, never inside a search loop.  Plugins implement them
-with ``@maneuver.hookimpl``.
+``..._trainers``, ``..._commands``), written out below (a test checks that they are
+the kinds' hooks); event hooks are called at coarse points of a solve, never inside
+a search loop.  Plugins implement them with ``@maneuver.hookimpl``.
 """
 
 from __future__ import annotations
@@ -54,8 +54,80 @@ def later_kind_hookspecs() -> type | None:
 #: Registration hook name -> spec kind, for the kinds of :mod:`maneuver.specs`.
 REGISTRATION_HOOKS: dict[str, str] = registration_hooks()
 
-for _kind, _spec_class in SPEC_KINDS.items():
-    globals()[_spec_class.hook_name()] = _registration_hookspec(_spec_class)
+
+# -- registration hooks: one per kind of maneuver.specs, written out so that readers,
+# IDEs and type checkers see them (tests/framework/test_hookspecs.py checks that they
+# are exactly the kinds' hooks); kinds a plugin package declares later get theirs
+# from later_kind_hookspecs().
+
+@hookspec
+def maneuver_register_problems() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.ProblemSpec` objects this plugin provides:
+    problem definitions (instance loading, formatting, statuses)."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_solvers() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.SolverSpec` objects this plugin provides:
+    solvers or engines, each building an object with ``solve(instance, context)``."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_bounds() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.BoundSpec` objects this plugin provides:
+    admissible lower bounds (interface :class:`maneuver.protocols.Bound`)."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_heuristics() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.HeuristicSpec` objects this plugin provides:
+    initial incumbents of exact searches, or child orders of tree searches."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_backends() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.BackendSpec` objects this plugin provides:
+    backends for leaves or subproblems (MILP, SAT, difference constraints...)."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_models() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.ModelSpec` objects this plugin provides:
+    learned models, whose ``factory(config)`` loads a checkpoint once per stack."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_executors() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.ExecutorSpec` objects this plugin provides:
+    where batches of independent jobs run (:mod:`maneuver.executors`)."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_benchmarks() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.BenchmarkSpec` objects this plugin provides:
+    the benchmarks behind ``maneuver bench NAME``."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_trainers() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.TrainerSpec` objects this plugin provides:
+    the offline phase behind ``maneuver train NAME`` (data generation and training)."""
+    raise NotImplementedError
+
+
+@hookspec
+def maneuver_register_commands() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.CommandSpec` objects this plugin provides:
+    top-level CLI commands (``maneuver NAME ...``)."""
+    raise NotImplementedError
 
 
 @hookspec
