@@ -60,7 +60,7 @@ from maneuver.problems.dtnu.generated_benchmarks import (
     thesis_name,
 )
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.status import DtnuStatus
+from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
 from maneuver.problems.dtnu.thesis_figures import (
     BENCHMARKS,
     FIGURE_6_6,
@@ -108,7 +108,6 @@ def _default_directories() -> tuple[Path, ...]:
 DEFAULT_DIRECTORIES: tuple[Path, ...] = _default_directories()
 CIMATTI_EXAMPLE = EXAMPLES / "cimatti-figure-6-2.json"
 DEFAULT_STACKS = ("dtnu/ts",)
-DECIDED = (DtnuStatus.CONTROLLABLE.value, DtnuStatus.NOT_CONTROLLABLE.value)
 #: Allocated times (s) at which the curves are printed; the time-out is always added.
 GRID_SECONDS = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 60.0, 90.0, 120.0, 180.0)
 CSV_FIELDS = ("benchmark", "file", "instance", "name", "controllables", "uncontrollables",

@@ -89,7 +89,6 @@ CSV_FIELDS = ("section", "benchmark", "file", "instance", "name", "controllables
               "uncontrollables", "stack", "depth", "model", "time_limit", "seed", "status",
               "seconds", "nodes", "d_or_nodes", "guided_nodes", "forward_passes",
               "cache_hits", "encoding_seconds", "inference_seconds", "message")
-DECIDED = (DtnuStatus.CONTROLLABLE.value, DtnuStatus.NOT_CONTROLLABLE.value)
 #: Architecture-training options (the same for every architecture compared).
 TRAINING = {"optimizer": "adam", "lr": 1e-3, "batch_size": 32, "max_epochs": 200,
             "patience": 10}

@@ -20,7 +20,6 @@ from maneuver.plotting import pyplot_or_none
 from maneuver.problems.dtnu.generated_benchmarks import is_generated, thesis_name
 from maneuver.problems.dtnu.guided_bench import (
     ARCHITECTURE_BENCHMARK,
-    DECIDED,
     REFERENCE,
     SEARCH_ONLY,
     GuidedPlan,
@@ -28,7 +27,7 @@ from maneuver.problems.dtnu.guided_bench import (
     architecture_label,
     mpnn_label,
 )
-from maneuver.problems.dtnu.status import DtnuStatus
+from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
 from maneuver.problems.dtnu.thesis_figures import (
     BENCHMARKS,
     FIGURE_6_10,

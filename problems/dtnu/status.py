@@ -24,3 +24,6 @@ class DtnuStatus(StrEnum):
 
 #: Every DTNU status, for ``ProblemSpec.statuses``.
 STATUSES: tuple[str, ...] = tuple(DtnuStatus)
+
+#: The statuses that decide a DTNU (a benchmark counts these as solved).
+DECIDED: tuple[str, ...] = (DtnuStatus.CONTROLLABLE.value, DtnuStatus.NOT_CONTROLLABLE.value)
