@@ -40,3 +40,12 @@ def test_no_command_needs_files_of_this_checkout() -> None:
            for number, line in command_lines(page)
            if CHECKOUT_ONLY.search(line.split("#", 1)[0])]
     assert not bad, "\n".join(bad)
+
+
+def test_no_page_sends_a_user_to_the_checkouts_neighbour() -> None:
+    """Prose too: a user's clone has no ``../shared`` beside it, so a page says where
+    to get a file (or ships it), never to look there."""
+    bad = [f"{page.relative_to(ROOT)}:{number}: {line.strip()}" for page in PAGES
+           for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1)
+           if "../shared" in line]
+    assert not bad, "\n".join(bad)

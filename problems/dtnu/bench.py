@@ -174,9 +174,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated stacks, e.g. dtnu/ts,dtnu/ts-plain")
     parser.add_argument("--data", type=Path, default=None, metavar="DIR",
                         help=f"data root: the thesis' files in DIR/{DATA_SUBFOLDER.as_posix()} "
-                             f"or DIR itself (default: ${DATA_VARIABLE}, else "
-                             f"../shared/{DATA_SUBFOLDER.as_posix()} relative to the "
-                             "repository root)")
+                             f"or DIR itself (default: ${DATA_VARIABLE}, else beside a "
+                             "development checkout)")
     parser.add_argument("--generate", action="store_true",
                         help="instead of the thesis' files, DTNUs of its generator (§6.2.5) "
                              "with the B1/B2/B3 sizes, seeded by --seed, named "
