@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import ConfigError, InputError
+from maneuver.executors import job_outputs
 from maneuver.outputs import prepare_output_folder
 from maneuver.progress import Progress
 from maneuver.protocols import Executor
@@ -124,25 +125,17 @@ def run_into_csv(executor: Executor, job: Callable[[Any], dict[str, Any]], jobs:
     """Run ``job`` over ``jobs`` and write ``previous`` plus every new row to ``path``."""
     todo = list(jobs)
     rows = list(previous)
-    progress = Progress(len(todo), label)
-    with path.open("w", newline="") as handle:
+    with path.open("w", newline="") as handle, Progress(len(todo), label) as progress:
         writer = csv.DictWriter(handle, fieldnames=list(fields))
         writer.writeheader()
         writer.writerows(previous)
         handle.flush()
-        outputs = executor.imap_unordered(job, todo)
-        try:
+        with job_outputs(executor, job, todo) as outputs:
             for _, row in outputs:
                 writer.writerow(row)
                 handle.flush()
                 rows.append(row)
                 progress.advance(note=describe(row))
-        finally:
-            # stop the executor's workers now, not when the generator is collected
-            close = getattr(outputs, "close", None)
-            if close is not None:
-                close()
-            progress.close()
     return rows
 
 

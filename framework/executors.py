@@ -19,11 +19,12 @@ No thesis section: executors are infrastructure, not part of the methods.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import sys
 import tomllib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from typing import Any
 
 from maneuver.errors import ConfigError, ManeuverError
@@ -70,6 +71,27 @@ def worker_count(requested: int, *, executor: str) -> int:
               f"workers each): using {cap}", file=sys.stderr)
         return cap
     return requested
+
+
+@contextlib.contextmanager
+def job_outputs(executor: Executor | None, fn: Callable[[Any], Any], jobs: Iterable[Any], *,
+                label: str = "") -> Iterator[Iterator[tuple[int, Any]]]:
+    """``(index, output)`` of every job as it finishes, on ``executor`` (in this process
+    and in order when it is ``None``), inside a ``with`` block.
+
+    Why a block: leaving it however it ends (exhausted, an error, Ctrl-C) closes the
+    executor's generator, which cancels the jobs in flight and stops its workers
+    now, not whenever the generator happens to be collected.
+    """
+    outputs: Iterator[tuple[int, Any]] = (
+        enumerate(map(fn, jobs)) if executor is None
+        else executor.imap_unordered(fn, jobs, label=label))
+    try:
+        yield outputs
+    finally:
+        close = getattr(outputs, "close", None)
+        if close is not None:
+            close()
 
 
 def outputs_in_order(executor: Executor, fn: Callable[[Any], Any], jobs: Iterable[Any], *,

@@ -73,8 +73,14 @@ class Progress:
             self._last_fraction = fraction
             self._last_print = now
 
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
     def close(self) -> None:
-        """Finish the line on a terminal."""
+        """Finish the line on a terminal (also when a ``with`` block ends)."""
         if self.enabled and self._interactive and not (
             self.total is not None and self.done >= self.total
         ):

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import os
 import sys
 import threading
@@ -45,11 +46,22 @@ _saved: list[int] | None = None
 """Duplicates of the silenced descriptors while a redirection is active."""
 
 
+@functools.cache
+def _libc() -> ctypes.CDLL | None:
+    """The process' C library, opened once (every silenced call flushes through it)."""
+    try:
+        return ctypes.CDLL(None)
+    except OSError:
+        return None
+
+
 def _flush_c_streams() -> None:
     """``fflush(NULL)``: push out what the C library buffers for every stream (C++
     iostreams synchronised with stdio go through it too)."""
-    with contextlib.suppress(OSError, AttributeError, TypeError):
-        ctypes.CDLL(None).fflush(None)
+    libc = _libc()
+    if libc is not None:
+        with contextlib.suppress(OSError, AttributeError, TypeError):
+            libc.fflush(None)
 
 
 def _flush_python_streams() -> None:

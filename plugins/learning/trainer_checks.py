@@ -11,11 +11,11 @@ messages (:class:`~maneuver.errors.ConfigError` naming the option and the value)
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable
 from pathlib import Path
 
 from maneuver.errors import ConfigError
+from maneuver.executors import WORKERS_PER_CPU, usable_cpus
 from maneuver.outputs import prepare_output_file
 from maneuver.plugins.learning.resume import curves_path, resume_path
 
@@ -27,10 +27,11 @@ MAX_THREADS_FLOOR = 256
 
 
 def max_threads() -> int:
-    """The largest ``--threads`` a trainer accepts: four per CPU, and at least
+    """The largest ``--threads`` a trainer accepts: four per usable CPU (as the
+    executors' worker cap, :func:`maneuver.executors.worker_count`), and at least
     :data:`MAX_THREADS_FLOOR`.  Why a cap: torch starts every thread it is told to,
     and a million of them crash the process instead of raising an error."""
-    return max(MAX_THREADS_FLOOR, 4 * (os.cpu_count() or 1))
+    return max(MAX_THREADS_FLOOR, WORKERS_PER_CPU * usable_cpus())
 
 
 def check_threads(value: int, flag: str = "--threads") -> None:

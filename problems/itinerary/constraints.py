@@ -321,6 +321,10 @@ def constraints_from_dict(data: dict[str, Any], source: str | None) -> RouteCons
         if not isinstance(item, list) or len(item) != 3:
             raise InputError("expected [u, v, limit] triples", source=source,
                              field="edge_max_crossings", value=item)
+        if not _is_limit(item[2]):
+            raise InputError("a crossing limit must be an integer from 1 to 2**53 (omit "
+                             "the edge for no limit)", source=source,
+                             field="edge_max_crossings", value=item)
     limit = data.get("max_crossings")
     if "max_crossings" in data and not _is_limit(limit):
         shown = "null" if limit is None else limit  # InputError shows no None value

@@ -43,6 +43,7 @@ from typing import Any, TextIO
 import numpy as np
 
 from maneuver.budget import Budget, Deadline
+from maneuver.executors import job_outputs
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
@@ -397,8 +398,7 @@ def generate_examples(count: int, *, out_path: str | Path, executor: Executor, s
     stream = progress if not isinstance(progress, bool) else sys.stderr
     line = Progress(len(jobs), "simulations", stream=stream, enabled=progress is not False)
     started = time.perf_counter()
-    with writer:
-        outputs = executor.imap_unordered(run_job, jobs, label="simulations")
+    with writer, line, job_outputs(executor, run_job, jobs, label="simulations") as outputs:
         try:
             for _, example in outputs:
                 writer.append([example])
@@ -407,9 +407,5 @@ def generate_examples(count: int, *, out_path: str | Path, executor: Executor, s
                 stats.seconds = time.perf_counter() - started
                 line.advance(note=stats.line())
         finally:
-            close = getattr(outputs, "close", None)
-            if close is not None:
-                close()  # cancel the jobs in flight and stop the workers now
-            line.close()
             stats.seconds = time.perf_counter() - started
     return stats

@@ -200,24 +200,18 @@ def masks_to_bool(masks: Sequence[int], n: int) -> np.ndarray:
 def _run_searches(jobs: list[BackwardsSearch], executor: Any,
                   progress: bool) -> list[BackwardsOutcome]:
     """The outcome of every job, in job order (here, or on ``executor``)."""
+    from maneuver.executors import job_outputs
     from maneuver.progress import Progress
 
-    outputs: Any = (enumerate(map(search_from_termination, jobs)) if executor is None
-                    else executor.imap_unordered(search_from_termination, jobs,
-                                                 label="backwards A*"))
     outcomes: list[Any] = [None] * len(jobs)
-    bar = Progress(len(jobs), "backwards A* (termination states)", enabled=progress)
     examples = 0
-    try:
+    with Progress(len(jobs), "backwards A* (termination states)", enabled=progress) as bar, \
+            job_outputs(executor, search_from_termination, jobs,
+                        label="backwards A*") as outputs:
         for index, outcome in outputs:
             outcomes[index] = outcome
             examples += int(outcome.current.size)
             bar.advance(note=f"{examples} examples")
-    finally:
-        close = getattr(outputs, "close", None)
-        if close is not None:
-            close()
-        bar.close()
     return outcomes
 
 

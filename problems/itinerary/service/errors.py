@@ -10,21 +10,15 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from maneuver.errors import InputError, short_int
+from maneuver.errors import short_int
 
 MAX_VALUE_CHARS = 120
-
-
-def _short_int(value: int) -> int | str:
-    """An integer as itself, or its first digits and its length
-    (:func:`maneuver.errors.short_int`, which the CLI's messages use too)."""
-    return short_int(value)
 
 
 def json_safe(value: Any) -> Any:
     """``value`` if it is small plain JSON, else a shortened ``repr``."""
     if isinstance(value, int) and not isinstance(value, bool):
-        return _short_int(value)
+        return short_int(value)  # as the CLI's messages write it
     if value is None or isinstance(value, bool | str):
         return value if not isinstance(value, str) or len(value) <= MAX_VALUE_CHARS \
             else value[:MAX_VALUE_CHARS - 3] + "..."
@@ -35,21 +29,6 @@ def json_safe(value: Any) -> Any:
         return [json_safe(v) for v in value]
     text = repr(value)
     return text if len(text) <= MAX_VALUE_CHARS else text[:MAX_VALUE_CHARS - 3] + "..."
-
-
-def input_error_text(exc: InputError) -> str:
-    """``exc``'s message, with the value it quotes shortened as :func:`json_safe`
-    shortens it (the full value of a hostile request would make a huge message)."""
-    text = str(exc)
-    if exc.value is None:
-        return text
-    try:
-        quoted = f" (got {exc.value!r})"
-    except ValueError:  # an integer beyond Python's int-to-text digit limit
-        return text
-    if len(quoted) <= MAX_VALUE_CHARS or not text.endswith(quoted):
-        return text
-    return f"{text[:-len(quoted)]} (got {json_safe(exc.value)})"
 
 
 class RequestError(Exception):

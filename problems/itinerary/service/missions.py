@@ -18,14 +18,13 @@ from maneuver.errors import InputError
 from maneuver.json_data import no_duplicate_keys
 from maneuver.problems.itinerary.constraints import (
     CONSTRAINT_KEYS,
-    MAX_CROSSING_LIMIT,
     NO_CONSTRAINTS,
     RouteConstraints,
     constraints_from_dict,
     with_no_through,
 )
 from maneuver.problems.itinerary.maps.snapping import point_problem
-from maneuver.problems.itinerary.service.errors import RequestError, input_error_text
+from maneuver.problems.itinerary.service.errors import RequestError
 from maneuver.problems.itinerary.service.graphs import ServedGraph
 
 KEYS = ("graph", "start", "dest", "mandatory", "stack", "time_limit", *CONSTRAINT_KEYS)
@@ -177,15 +176,7 @@ def _constraints(data: dict[str, Any], served: ServedGraph,
     try:
         given = constraints_from_dict(data, None)
     except InputError as exc:
-        text = input_error_text(exc)
+        text = str(exc)  # its value already shortened (maneuver.errors.value_text)
         raise RequestError(400, text.split(": ", 1)[-1] if exc.field else text,
                            exc.field or "body", exc.value) from None
-    limited = [("max_crossings", given.max_crossings, given.max_crossings)]
-    limited += [("edge_max_crossings", item[2], list(item))
-                for item in given.edge_max_crossings]
-    for field, limit, value in limited:
-        if isinstance(limit, int) and not isinstance(limit, bool) \
-                and limit > MAX_CROSSING_LIMIT:
-            raise RequestError(400, "a crossing limit must be an integer from 1 to 2**53 "
-                                    "(omit it for no limit)", field, value)
     return with_no_through(given, served.no_through, terminals)[0]

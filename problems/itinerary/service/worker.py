@@ -22,7 +22,7 @@ from typing import Any
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError, InputError
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.service.errors import input_error_text, json_safe
+from maneuver.problems.itinerary.service.errors import json_safe
 from maneuver.problems.itinerary.service.missions import SolveJob
 from maneuver.stack import Stack, load_stack
 
@@ -90,7 +90,8 @@ def solve(job: SolveJob) -> dict[str, Any]:
                           constraints=job.constraints)
         stacks[job.stack].check_instance(mission)  # a stack that cannot express a limit
     except (InputError, ConfigError) as exc:
-        return {"input_error": {"error": input_error_text(exc), "field": exc.field,
+        # str(exc) quotes the value already shortened (maneuver.errors.value_text)
+        return {"input_error": {"error": str(exc), "field": exc.field,
                                 "value": json_safe(exc.value)}}
     result = stacks[job.stack].solve(mission, Budget(time_limit=job.time_limit))
     return json.loads(result.to_json())

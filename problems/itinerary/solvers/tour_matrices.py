@@ -52,12 +52,18 @@ def open_path_matrix(scaled: np.ndarray) -> np.ndarray:
     """The closed-tour matrix whose best tour, opened at ``dest -> start``, is the best
     path: that edge costs 0 and every other one gets a constant above any path (on a
     symmetric matrix both directions of the edge are free, which keeps it symmetric)."""
-    size = scaled.shape[0]
-    big = int(scaled.max(initial=0)) * size + 1
-    matrix = scaled + big
+    big = int(scaled.max(initial=0)) * scaled.shape[0] + 1
+    return _with_free_edge(scaled, big, both_ways=np.array_equal(scaled, scaled.T))
+
+
+def _with_free_edge(units: np.ndarray, big: int, *, both_ways: bool = True) -> np.ndarray:
+    """``units + big`` with a zero diagonal and a free ``dest -> start`` edge (both
+    directions when ``both_ways``): the closed-tour form of an open path."""
+    size = units.shape[0]
+    matrix = units.astype(np.int64) + big
     np.fill_diagonal(matrix, 0)
     matrix[size - 1, 0] = 0
-    if np.array_equal(scaled, scaled.T):
+    if both_ways:
         matrix[0, size - 1] = 0
     return matrix
 
@@ -119,12 +125,8 @@ def bounded_tour_matrix(costs: np.ndarray, path_cost: float,
         ratio = (largest + max(path_cost, largest)) / float(positive.min())
         return BoundedTourMatrix(None, 0.0, f"cost ratio {ratio:.3g} too large for "
                                             f"{limit + 1} integer levels")
-    scaled = np.rint(symmetric * scale).astype(np.int64)
-    big = int(np.rint(path_cost * scale)) + size + 1
-    matrix = scaled + big
-    np.fill_diagonal(matrix, 0)
-    matrix[size - 1, 0] = 0
-    matrix[0, size - 1] = 0
+    matrix = _with_free_edge(np.rint(symmetric * scale), int(np.rint(path_cost * scale))
+                             + size + 1)
     if int(matrix.max()) > limit:  # pragma: no cover - the scale leaves the slack
         return BoundedTourMatrix(None, 0.0, "scaled costs exceed the integer range")
     return BoundedTourMatrix(matrix, scale)
@@ -135,19 +137,12 @@ def _exact_tour_matrix(symmetric: np.ndarray, path_cost: float,
     """The closed-tour matrix on the costs' own integer grid when it fits ``limit``
     (integer weights of a few hundred units, the thesis' 1-100): no rounding at all,
     so fast-tsp optimises the true costs.  ``None`` when it does not fit."""
-    step = cost_granularity(symmetric)
+    step = cost_granularity(symmetric)  # every cost a multiple of it, or 0.0
     if step == 0.0:
         return None
     units = np.rint(symmetric / step)
-    if not np.allclose(units * step, symmetric, rtol=1e-9, atol=0.0):
-        return None
-    size = symmetric.shape[0]
     big = int(np.rint(path_cost / step)) + 1
     if float(units.max(initial=0.0)) + big > limit:
         return None
-    matrix = units.astype(np.int64) + big
-    np.fill_diagonal(matrix, 0)
-    matrix[size - 1, 0] = 0
-    matrix[0, size - 1] = 0
-    return BoundedTourMatrix(matrix, 1.0 / step)
+    return BoundedTourMatrix(_with_free_edge(units, big), 1.0 / step)
 

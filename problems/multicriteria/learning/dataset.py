@@ -35,7 +35,6 @@ import json
 import os
 import sys
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +43,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from maneuver.errors import InputError
+from maneuver.executors import job_outputs
 from maneuver.json_data import no_duplicate_keys
 from maneuver.plugins.learning.atomic import write_atomically
 from maneuver.problems.itinerary.path_table import trace_path
@@ -252,11 +252,8 @@ def generate_dataset(terrain: Terrain, folder: str | os.PathLike[str], *, batche
             for b in range(batches) if b not in done]
     started = time.perf_counter()
     new_rows = 0
-    bar = Progress(len(todo), "feasibility data (batches)", enabled=progress)
-    outputs: Iterable[tuple[int, Any]] = (
-        enumerate(map(run_batch, todo)) if executor is None
-        else executor.imap_unordered(run_batch, todo, label="feasibility data"))
-    try:
+    with Progress(len(todo), "feasibility data (batches)", enabled=progress) as bar, \
+            job_outputs(executor, run_batch, todo, label="feasibility data") as outputs:
         for _, (batch, text, count) in outputs:
             _write_synced(rows_path, text)
             end += len(text.encode("utf-8"))
@@ -264,11 +261,6 @@ def generate_dataset(terrain: Terrain, folder: str | os.PathLike[str], *, batche
             done[batch] = count
             new_rows += count
             bar.advance(note=f"{sum(done.values())} rows")
-    finally:
-        close = getattr(outputs, "close", None)
-        if close is not None:
-            close()
-        bar.close()
     seconds = time.perf_counter() - started
     if progress and todo:
         print(f"feasibility data: {new_rows} rows in {len(todo)} batches, {seconds:.1f} s",

@@ -15,14 +15,10 @@ pytest.importorskip("fastapi", reason="the serve extra is not installed: pip ins
 from fastapi.testclient import TestClient
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.constraints import MAX_CROSSING_LIMIT
 from maneuver.problems.itinerary.graph_formats import read_graph
 from maneuver.problems.itinerary.service.app import create_app
-from maneuver.problems.itinerary.service.errors import (
-    MAX_VALUE_CHARS,
-    input_error_text,
-    json_safe,
-)
-from maneuver.problems.itinerary.service.missions import MAX_CROSSING_LIMIT
+from maneuver.problems.itinerary.service.errors import MAX_VALUE_CHARS, json_safe
 from maneuver.problems.itinerary.service.settings import Settings
 
 HUGE = "1" + "0" * 400
@@ -136,8 +132,8 @@ def test_a_huge_unknown_field_name_is_shortened(client: TestClient) -> None:
 def test_values_and_messages_are_shortened() -> None:
     assert json_safe(10 ** 30) == 10 ** 30  # a long but readable integer stays a number
     assert json_safe(int(HUGE)) == SHORT
-    message = input_error_text(InputError("unknown node", field="excluded_nodes",
-                                          value=int(HUGE)))
+    # the error itself quotes a huge value shortened, as the service echoes it
+    message = str(InputError("unknown node", field="excluded_nodes", value=int(HUGE)))
     assert message == f"field 'excluded_nodes': unknown node (got {SHORT})"
     small = InputError("unknown node", field="excluded_nodes", value=7)
-    assert input_error_text(small) == str(small)
+    assert str(small) == "field 'excluded_nodes': unknown node (got 7)"
