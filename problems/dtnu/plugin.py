@@ -100,7 +100,7 @@ def maneuver_register_trainers() -> Iterable[TrainerSpec]:
 @hookimpl
 def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench dtnu``: thesis benchmarks B1-B3 (Figures 6.7-6.9 layout)."""
-    return [BenchmarkSpec(name=PROBLEM, add_arguments=_ref("bench:add_arguments"),
-                          run=_ref("bench:run"),
+    return [BenchmarkSpec(name=PROBLEM, add_arguments=_ref("experiments.bench:add_arguments"),
+                          run=_ref("experiments.bench:run"),
                           factory=lambda config: None,
                           summary="R-TDC search on the thesis' DTNU benchmarks B1-B3")]

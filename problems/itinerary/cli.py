@@ -12,17 +12,17 @@ from maneuver.batch import check_output_folder
 from maneuver.errors import InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
+from maneuver.problems.itinerary.formats.io import (
+    read_graph,
+    read_mission,
+    write_graph,
+)
 from maneuver.problems.itinerary.instance_batches import (
     DEFAULT_UNIFORM_COUNT,
     MAX_ALGORITHM1_INSTANCES,
     InstanceJob,
     generate_for_graph,
     output_folders,
-)
-from maneuver.problems.itinerary.io import (
-    read_graph,
-    read_mission,
-    write_graph,
 )
 from maneuver.problems.itinerary.model import Mission
 from maneuver.result import Result, Status
@@ -41,7 +41,7 @@ def load_instance(*paths: Path, weight: str | None = None) -> Mission:
                              source=str(paths[0]), field="--weight", value=weight)
         return read_mission(paths[0])
     if len(paths) == 2:
-        from maneuver.problems.itinerary.map_missions import read_map_mission
+        from maneuver.problems.itinerary.maps.missions import read_map_mission
 
         return read_map_mission(Path(paths[0]), Path(paths[1]), weight=weight)
     raise InputError("expected a mission file, or a graph file and an instance file",

@@ -23,8 +23,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Delaunay, cKDTree
 
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.reduction import check_feasible
-from maneuver.problems.itinerary.shortest_paths import ShortestPaths, shortest_paths
+from maneuver.problems.itinerary.paths.reduction import check_feasible
+from maneuver.problems.itinerary.paths.shortest_paths import ShortestPaths, shortest_paths
 
 Seed = int | np.random.Generator
 
@@ -359,8 +359,8 @@ def with_route_constraints(missions: list[Mission], seed: Seed, *, excluded_node
     which is a test of its own).  Seeded like every generator here.
     """
     from maneuver.problems.itinerary.constraints import RouteConstraints
-    from maneuver.problems.itinerary.reduction import terminal_nodes
-    from maneuver.problems.itinerary.terminal_paths import TerminalPaths
+    from maneuver.problems.itinerary.paths.reduction import terminal_nodes
+    from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
 
     excluded_nodes = _count("excluded_nodes", excluded_nodes)
     excluded_edges = _count("excluded_edges", excluded_edges)

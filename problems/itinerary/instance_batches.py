@@ -15,7 +15,7 @@ import numpy as np
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.io import write_instance, write_mission
+from maneuver.problems.itinerary.formats.io import write_instance, write_mission
 from maneuver.problems.itinerary.model import Graph
 
 #: Algorithm 1 writes at most this many instances per graph unless ``--count`` caps

@@ -43,16 +43,9 @@ def _cli(name: str) -> Lazy:
 PUBLIC_MODULES = (
     "model",
     "constraints",
-    "io",
-    "json_files",
-    "graph_formats",
+    "formats",
     "generators",
-    "shortest_paths",
-    "path_table",
-    "terminal_paths",
-    "mission_paths",
-    "prepared",
-    "terminals",
+    "paths",
     "results",
     "solvers",
     "components",
@@ -250,16 +243,17 @@ def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench itinerary``: thesis Table 3.5 and the large-|M| scaling table;
     ``maneuver bench local-search``: thesis Table 4.2 layout (§4.3.3)."""
     return [BenchmarkSpec(name=PROBLEM, factory=lambda config: None,
-                          add_arguments=_ref("bench:add_arguments"), run=_ref("bench:run"),
+                          add_arguments=_ref("experiments.bench:add_arguments"),
+                          run=_ref("experiments.bench:run"),
                           summary="exact solvers: thesis Table 3.5 layout and scaling"),
             BenchmarkSpec(name="local-search", factory=lambda config: None,
-                          add_arguments=_ref("local_search_bench:add_arguments"),
-                          run=_ref("local_search_bench:run"),
+                          add_arguments=_ref("experiments.local_search_bench:add_arguments"),
+                          run=_ref("experiments.local_search_bench:run"),
                           summary="local search at hundreds of mandatory nodes: thesis "
                                   "Table 4.2 layout, LKH-3 and OR-Tools beside"),
             BenchmarkSpec(name="serve", factory=lambda config: None,
-                          add_arguments=_ref("service.load_bench:add_arguments"),
-                          run=_ref("service.load_bench:run"),
+                          add_arguments=_ref("experiments.load_bench:add_arguments"),
+                          run=_ref("experiments.load_bench:run"),
                           requires=("fastapi", "uvicorn", "httpx"), extra="serve",
                           summary="the HTTP service under concurrent clients: latency "
                                   "percentiles, errors, answers equal to the CLI's")]

@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from maneuver.problems.itinerary.path_table import OutOfTime
-from maneuver.problems.itinerary.prepared import PreparedMission
-from maneuver.problems.itinerary.reduction import expand_order
-from maneuver.problems.itinerary.terminals import OrderSolution
+from maneuver.problems.itinerary.paths.path_table import OutOfTime
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.reduction import expand_order
+from maneuver.problems.itinerary.paths.terminals import OrderSolution
 from maneuver.result import Result, Status
 
 

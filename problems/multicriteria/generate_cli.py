@@ -21,8 +21,8 @@ from maneuver.batch import check_output_folder
 from maneuver.errors import InputError
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.constraints import constraints_to_dict
-from maneuver.problems.itinerary.io import format_json
-from maneuver.problems.itinerary.json_files import write_text_file
+from maneuver.problems.itinerary.formats.io import format_json
+from maneuver.problems.itinerary.formats.json_files import write_text_file
 from maneuver.problems.multicriteria.terrain import (
     DEFAULT_SIDE,
     generate_terrain,

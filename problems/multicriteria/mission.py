@@ -21,8 +21,8 @@ from maneuver.problems.itinerary.constraints import (
     NO_CONSTRAINTS,
     RouteConstraints,
 )
-from maneuver.problems.itinerary.io import instance_from_dict
-from maneuver.problems.itinerary.json_files import read_json_file
+from maneuver.problems.itinerary.formats.io import instance_from_dict
+from maneuver.problems.itinerary.formats.json_files import read_json_file
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.multicriteria.terrain import (
     DEFAULT_SIDE,

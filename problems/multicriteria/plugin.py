@@ -113,6 +113,7 @@ def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench multicriteria``: PCO vs MLP + PCMCO per weather class, thesis
     Tables 5.1-5.2 layout (§5.2.4)."""
     return [BenchmarkSpec(name=PROBLEM, factory=lambda config: None,
-                          add_arguments=_ref("bench:add_arguments"), run=_ref("bench:run"),
+                          add_arguments=_ref("experiments.bench:add_arguments"),
+                          run=_ref("experiments.bench:run"),
                           summary="PCO vs MLP + PCMCO per weather class: thesis Tables "
                                   "5.1-5.2 layout, Pareto fronts")]

@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.formats.graph_formats import graph_from_node_link
+from maneuver.problems.itinerary.formats.json_files import read_json_file
 from maneuver.problems.itinerary.generators import make_rng, terrain_graph
-from maneuver.problems.itinerary.graph_formats import graph_from_node_link
-from maneuver.problems.itinerary.json_files import read_json_file
 from maneuver.problems.itinerary.model import Graph
 
 SURFACES = ("paved", "gravel", "dirt", "clay")

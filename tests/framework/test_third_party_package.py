@@ -152,7 +152,7 @@ def test_the_model_guided_heuristic_gets_the_shipped_checkpoint(host, installed)
 
 
 def _prepared(mission):
-    from maneuver.problems.itinerary.prepared import prepare
+    from maneuver.problems.itinerary.paths.prepared import prepare
 
     return prepare(mission)
 

@@ -134,8 +134,7 @@ def test_bench_itinerary_gives_the_same_rows_on_dask(tmp_path):
 
 
 def test_bench_dtnu_gives_the_same_rows_on_dask(tmp_path):
-    from maneuver.problems.dtnu import bench
-
+    from maneuver.problems.dtnu.experiments import bench
     try:
         bench.benchmark_directory()
     except InputError as error:

@@ -14,7 +14,7 @@ destination; the conformance kit checks it against brute force.
 
 from __future__ import annotations
 
-from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
 from maneuver.problems.itinerary.solvers.node_bounds import (
     MinimumSpanningTreeNodeBound,
     ZetaNodeBound,

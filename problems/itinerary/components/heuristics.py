@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from maneuver.budget import Budget, Deadline
-from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.terminals import OrderSolution
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
-from maneuver.problems.itinerary.terminals import OrderSolution
 
 __all__ = ["LocalSearchOptions", "NearestNeighbourTwoOpt", "share_of"]
 

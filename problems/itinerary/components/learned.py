@@ -34,8 +34,8 @@ import numpy as np
 
 from maneuver.budget import Deadline
 from maneuver.errors import ModelError
-from maneuver.problems.itinerary.prepared import PreparedMission
-from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
 
 __all__ = ["GcnOptions", "GcnOrder", "GcnValue"]
 

@@ -33,7 +33,8 @@ from maneuver.budget import Budget, Deadline
 from maneuver.errors import ConfigError
 from maneuver.problems.itinerary.components.heuristics import share_of
 from maneuver.problems.itinerary.components.milp_solvers import MilpSolver
-from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_order
 from maneuver.problems.itinerary.solvers.local_search import (
@@ -44,7 +45,6 @@ from maneuver.problems.itinerary.solvers.tour_matrices import (
     bounded_tour_matrix,
     tour_to_path,
 )
-from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
 from maneuver.protocols import SolveContextLike
 from maneuver.result import Result
 from maneuver.stack import SolverComponents

@@ -20,8 +20,8 @@ from maneuver.plugins.backends.milp import MilpBackend
 from maneuver.problems.itinerary.components.heuristics import share_of
 from maneuver.problems.itinerary.components.solvers import ItinerarySolver, timed
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.prepared import PreparedMission
-from maneuver.problems.itinerary.reduction import expand_order
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.reduction import expand_order
 from maneuver.problems.itinerary.results import infeasible_result, path_result, unknown_result
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.flow import solve_flow_model

@@ -15,8 +15,9 @@ from typing import Any, Literal
 
 from maneuver.errors import ConfigError
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.path_table import OutOfTime
-from maneuver.problems.itinerary.prepared import PreparedMission, prepare
+from maneuver.problems.itinerary.paths.path_table import OutOfTime
+from maneuver.problems.itinerary.paths.prepared import PreparedMission, prepare
+from maneuver.problems.itinerary.paths.terminals import OrderSolution
 from maneuver.problems.itinerary.results import (
     infeasible_result,
     order_result,
@@ -27,7 +28,6 @@ from maneuver.problems.itinerary.results import (
 from maneuver.problems.itinerary.solvers.astar import astar_planning_domain
 from maneuver.problems.itinerary.solvers.branch_and_bound import solve_branch_and_bound
 from maneuver.problems.itinerary.solvers.held_karp import held_karp
-from maneuver.problems.itinerary.terminals import OrderSolution
 from maneuver.protocols import SolveContextLike
 from maneuver.result import Result
 from maneuver.stack import SolverComponents

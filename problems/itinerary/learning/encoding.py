@@ -187,7 +187,7 @@ def distance_rows(graph: Graph, sources: np.ndarray, *,
     nodes = np.asarray(sources, dtype=np.int64).ravel()
     _check_index("sources", nodes, graph.n)
     if graph.n <= ALL_PAIRS_MAX_NODES:
-        from maneuver.problems.itinerary.shortest_paths import shortest_paths
+        from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 
         dist = shortest_paths(graph).dist
         return np.array(dist[:, nodes].T if to_targets else dist[nodes], dtype=np.float64)

@@ -120,7 +120,7 @@ def graph_inputs(graph: Graph, device: torch.device | str = "cpu") -> GraphInput
         row_sums = (matrix.to_dense() if matrix.is_sparse else matrix).sum(dim=1)
         dist = None
         if graph.n <= encoding.ALL_PAIRS_MAX_NODES:
-            from maneuver.problems.itinerary.shortest_paths import shortest_paths
+            from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 
             dist = shortest_paths(graph).dist
         cached[key] = GraphInputs(graph, csr, row_sums, dist,

@@ -236,7 +236,7 @@ def _instances(graph: Graph, gamma: int, deltas: Sequence[int],
                seed: int) -> list[tuple[int, int, tuple[int, ...]]]:
     """Every Algorithm 1 instance of the run, in a fixed order (``delta`` by ``delta``,
     each from its own seeded stream ``(seed, delta)``)."""
-    from maneuver.problems.itinerary.shortest_paths import shortest_paths
+    from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 
     paths = shortest_paths(graph)
     index = graph.index

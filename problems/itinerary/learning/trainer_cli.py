@@ -350,7 +350,7 @@ def _validate_policy_gradient(args: argparse.Namespace, count: int, architecture
 
 def _graphs(args: argparse.Namespace, sizes: list[int]) -> list[tuple[str, Any]]:
     from maneuver.problems.itinerary import generators
-    from maneuver.problems.itinerary.graph_formats import read_graph
+    from maneuver.problems.itinerary.formats.io import read_graph
 
     if args.graph:
         return [(str(path), read_graph(path)) for path in args.graph]

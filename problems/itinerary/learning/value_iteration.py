@@ -39,7 +39,7 @@ import numpy as np
 
 from maneuver.budget import Budget
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.shortest_paths import shortest_paths
+from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 from maneuver.problems.itinerary.solvers.held_karp import held_karp
 
 __all__ = ["DifficultySchedule", "ReplayWindow", "SizeError", "StateBatch", "ValueHistory",

@@ -32,7 +32,7 @@ from maneuver.problems.itinerary.learning.models import (
 from maneuver.problems.itinerary.learning.training import encode_states, fold_value_scale
 from maneuver.problems.itinerary.learning.value_iteration import StateBatch
 from maneuver.problems.itinerary.model import Graph
-from maneuver.problems.itinerary.shortest_paths import shortest_paths
+from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 
 __all__ = ["GcnValueModel"]
 

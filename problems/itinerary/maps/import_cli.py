@@ -18,12 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.graph_formats import (
+from maneuver.problems.itinerary.formats.graph_formats import (
     JSON_SUFFIXES,
     graph_to_node_link,
     write_graph,
 )
-from maneuver.problems.itinerary.json_files import format_json, write_text_file
+from maneuver.problems.itinerary.formats.json_files import format_json, write_text_file
 from maneuver.problems.itinerary.maps.loading import (
     META_GEOGRAPHIC,
     META_NO_THROUGH,

@@ -19,8 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary import graph_formats
-from maneuver.problems.itinerary.json_files import read_json_file
+from maneuver.problems.itinerary.formats import graph_formats
+from maneuver.problems.itinerary.formats.json_files import read_json_file
 from maneuver.problems.itinerary.maps.graphml import read_graphml_map
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph, check_lonlat_positions
 from maneuver.problems.itinerary.maps.osm_xml import read_osm_map
@@ -146,7 +146,30 @@ def read_map(path: str | Path, weight: str | None = None,
         raise InputError("an edge list has one cost column: --weight applies to GraphML, "
                          "OSM, TNTP and node-link JSON files", source=str(path),
                          field="weight", value=weight)
-    graph = graph_formats.read_graph(path, directed)
+    graph = graph_formats.read_edge_list(path, bool(directed))
     return MapGraph(graph=graph, weight="weight",
                     stats={"format": "edge list", "nodes": graph.n, "edges": graph.m,
                            "directed": graph.directed, "weight": "weight"})
+
+
+def read_graph(path: str | Path, directed: bool | None = None,
+               weight: str | None = None) -> Graph:
+    """Read a graph; the format follows the extension (thesis §3.1: any graph file
+    maneuver knows, :mod:`~maneuver.problems.itinerary.formats.graph_formats` for
+    its own).
+
+    ``directed=None`` keeps what the file says (edge lists: undirected).  ``weight``
+    names the edge attribute (or TNTP column) that is the cost; ``None`` keeps each
+    format's default.  Road maps (OSMnx GraphML, OSM XML, TNTP) go through
+    :func:`read_map`, which also reports what the reading did (parallel edges
+    dropped, the attribute chosen, zone centroids).
+    """
+    path = Path(path)
+    name = path.name.lower()
+    own_suffixes = graph_formats.JSON_SUFFIXES + graph_formats.EDGE_LIST_SUFFIXES
+    if weight is None and name.endswith(own_suffixes):
+        if name.endswith(graph_formats.JSON_SUFFIXES):
+            return graph_formats.graph_from_node_link(read_json_file(path), str(path),
+                                                      directed)
+        return graph_formats.read_edge_list(path, bool(directed))
+    return read_map(path, weight=weight, directed=directed).graph

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.json_files import read_json_file, read_text_file
+from maneuver.problems.itinerary.formats.json_files import read_json_file, read_text_file
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph, build_map, lonlat_in_range
 
 TNTP_SUFFIX = "_net.tntp"

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.json_files import write_text_file
+from maneuver.problems.itinerary.formats.json_files import write_text_file
 from maneuver.problems.itinerary.pictures.plot import as_mission
 from maneuver.problems.itinerary.pictures.walk import Walk, result_cost, result_walk
 from maneuver.result import Result

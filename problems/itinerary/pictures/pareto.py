@@ -1,6 +1,6 @@
 """The Pareto front of a multi-criteria result, drawn in its own panel (thesis §5.2.3).
 
-Why not :func:`maneuver.problems.multicriteria.bench_report.plot`: it writes whole
+Why not :func:`maneuver.problems.multicriteria.experiments.bench_report.plot`: it writes whole
 benchmark figures from CSV rows, and the itinerary may not import the multi-criteria
 problem at all (docs/architecture.md, "Problems that build on problems": the dependency
 runs the other way).  So this panel reads only what :class:`~maneuver.result.Result`

@@ -2,7 +2,7 @@
 the picture (and GeoJSON) of a result solved earlier (docs/pictures.md).
 
 The result is the JSON ``maneuver solve --json`` prints; GRAPH is any graph file
-:func:`~maneuver.problems.itinerary.graph_formats.read_graph` reads, or a mission file
+:func:`~maneuver.problems.itinerary.maps.loading.read_graph` reads, or a mission file
 (graph and mission in one, like ``examples/crisis-22.json``).  The mission's terminals
 come from INSTANCE when given, else from the mission file, else from the result itself:
 the path's ends are the start and the destination and ``solution.order`` the mandatory
@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.graph_formats import JSON_SUFFIXES, read_graph
-from maneuver.problems.itinerary.io import mission_from_dict, read_instance
-from maneuver.problems.itinerary.json_files import read_json_file, read_text_file
+from maneuver.problems.itinerary.formats.graph_formats import JSON_SUFFIXES
+from maneuver.problems.itinerary.formats.io import mission_from_dict, read_instance
+from maneuver.problems.itinerary.formats.json_files import read_json_file, read_text_file
+from maneuver.problems.itinerary.maps.loading import read_graph
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.pictures.geojson import write_geojson
 from maneuver.problems.itinerary.pictures.plot import (

@@ -3,7 +3,7 @@
 The online phase must answer a mission at once, so everything that depends on the
 graph alone is done before the first request: the file is read, the all-pairs
 shortest paths are computed into the in-memory cache (up to
-:data:`~maneuver.problems.itinerary.shortest_paths.ALL_PAIRS_MAX_NODES` nodes, as a
+:data:`~maneuver.problems.itinerary.paths.shortest_paths.ALL_PAIRS_MAX_NODES` nodes, as a
 solve would; above it a solve computes one row per terminal and keeps them for the
 next missions), and the nearest-node index for coordinates is built.
 
@@ -23,7 +23,7 @@ from typing import Any
 from maneuver.errors import ConfigError
 from maneuver.problems.itinerary.maps import Snapper, read_map
 from maneuver.problems.itinerary.model import Graph
-from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
+from maneuver.problems.itinerary.paths.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
 
 __all__ = ["ServedGraph", "load_graphs", "read_served_graph",
            "served_graph", "warm"]

@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from maneuver.budget import Deadline
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
 from maneuver.problems.itinerary.solvers.bounds import zeta_remaining
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_order
-from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
 from maneuver.search.branch_and_bound import (
     DepthFirstBranchAndBound,
     Incumbent,

@@ -10,7 +10,7 @@ from itertools import permutations
 
 import numpy as np
 
-from maneuver.problems.itinerary.terminals import OrderSolution
+from maneuver.problems.itinerary.paths.terminals import OrderSolution
 
 __all__ = ["MAX_BRUTE_FORCE_TERMINALS", "brute_force_order"]
 

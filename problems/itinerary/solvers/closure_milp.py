@@ -1,7 +1,7 @@
 """An exact MILP on the metric closure of the terminals, with subtour cuts.
 
 Thesis §3.3.4 reduces a mission ``(start, dest, M)`` to ordering ``M`` on the
-terminal cost matrix ``C`` (see :mod:`maneuver.problems.itinerary.terminals`): a
+terminal cost matrix ``C`` (see :mod:`maneuver.problems.itinerary.paths.terminals`): a
 start->dest Hamiltonian path over the terminals.  Closing it with a dummy edge
 ``dest -> start`` of cost 0, fixed to 1, turns it into a travelling-salesman tour,
 the problem the thesis compares itself to (Concorde).  When ``start == dest`` the
@@ -53,6 +53,7 @@ from scipy.sparse import csr_matrix
 
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.milp import MilpBackend, MilpModel, MilpStatus
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
 from maneuver.problems.itinerary.solvers.closure_cuts import (
     TourGraph,
     blossom_rows,
@@ -70,7 +71,6 @@ from maneuver.problems.itinerary.solvers.closure_tours import (
     polish,
 )
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
-from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
 
 __all__ = ["solve_closure_milp"]
 

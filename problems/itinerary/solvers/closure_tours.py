@@ -12,9 +12,9 @@ import math
 import numpy as np
 
 from maneuver.budget import Deadline
+from maneuver.problems.itinerary.paths.terminals import order_cost
 from maneuver.problems.itinerary.solvers.closure_cuts import TourGraph
 from maneuver.problems.itinerary.solvers.heuristics import or_opt, two_opt
-from maneuver.problems.itinerary.terminals import order_cost
 
 __all__ = ["cycle_to_order", "cycles_of", "greedy_tour", "patch_cycles", "polish"]
 

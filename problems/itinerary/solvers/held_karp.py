@@ -27,9 +27,9 @@ import os
 import numpy as np
 
 from maneuver.budget import Deadline
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
 from maneuver.problems.itinerary.solvers.bounds import zeta_remaining
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
-from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
 
 __all__ = ["DEFAULT_MAX_STATES", "held_karp"]
 

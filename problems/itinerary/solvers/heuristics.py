@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from maneuver.budget import Deadline
-from maneuver.problems.itinerary.terminals import OrderSolution, order_cost
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
 
 __all__ = ["nearest_neighbour_order", "nearest_neighbour_two_opt", "or_opt", "two_opt"]
 

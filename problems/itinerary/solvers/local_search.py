@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from maneuver.budget import Deadline
-from maneuver.problems.itinerary.terminals import order_cost
+from maneuver.problems.itinerary.paths.terminals import order_cost
 
 __all__ = [
     "LocalSearchOutcome",

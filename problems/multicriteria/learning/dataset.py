@@ -46,7 +46,7 @@ from maneuver.errors import InputError
 from maneuver.executors import job_outputs
 from maneuver.json_data import no_duplicate_keys
 from maneuver.plugins.learning.atomic import write_atomically
-from maneuver.problems.itinerary.path_table import trace_path
+from maneuver.problems.itinerary.paths.path_table import trace_path
 from maneuver.problems.multicriteria.simulator import drive_edges
 from maneuver.problems.multicriteria.terrain import Terrain
 from maneuver.problems.multicriteria.weather import random_weather

@@ -10,7 +10,7 @@ import pytest
 
 import maneuver.stack
 from maneuver.errors import InputError
-from maneuver.problems.dtnu import bench
+from maneuver.problems.dtnu.experiments import bench
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
 

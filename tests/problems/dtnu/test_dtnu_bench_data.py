@@ -13,16 +13,16 @@ import pytest
 
 import maneuver.stack
 from maneuver.cli.main import main
-from maneuver.problems.dtnu import bench, generated_benchmarks
-from maneuver.problems.dtnu.generated_benchmarks import (
+from maneuver.problems.dtnu.experiments import bench, generated_benchmarks
+from maneuver.problems.dtnu.experiments.generated_benchmarks import (
     DISJUNCTS,
     LINK_INTERVALS,
     generate_benchmark,
     generate_benchmarks,
     generated_name,
 )
+from maneuver.problems.dtnu.experiments.thesis_figures import BENCHMARKS
 from maneuver.problems.dtnu.status import DtnuStatus
-from maneuver.problems.dtnu.thesis_figures import BENCHMARKS
 from maneuver.result import Result
 
 DTNU_TEXT = (
@@ -127,7 +127,8 @@ def test_the_default_is_relative_to_the_checkout_and_none_once_installed(tmp_pat
     assert bench.repository_root() == root
     shared = root.parent / "shared" / "benchmarks" / "dtnu-thesis"
     assert list(bench.DEFAULT_DIRECTORIES) == [shared]
-    installed = tmp_path / "site-packages" / "maneuver" / "problems" / "dtnu" / "bench.py"
+    installed = (tmp_path / "site-packages" / "maneuver" / "problems" / "dtnu" / "experiments"
+                 / "bench.py")
     monkeypatch.setattr(bench, "__file__", str(installed))
     assert bench.repository_root() is None
     assert bench._default_directories() == ()

@@ -9,7 +9,7 @@ import pytest
 
 import maneuver.stack
 from maneuver.cli.main import main
-from maneuver.problems.dtnu import bench
+from maneuver.problems.dtnu.experiments import bench
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
 

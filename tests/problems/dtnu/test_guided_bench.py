@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.cli.main import main
-from maneuver.problems.dtnu import bench, guided_bench, guided_report
+from maneuver.problems.dtnu.experiments import bench, guided_bench, guided_report
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
 from maneuver.testing import needs_extra

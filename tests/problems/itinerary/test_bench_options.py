@@ -8,7 +8,7 @@ import io
 import pytest
 
 from maneuver.cli.main import main
-from maneuver.problems.itinerary import bench
+from maneuver.problems.itinerary.experiments import bench
 
 TINY = ("--tables", "A", "--per-size", "1", "--time-limit", "0.2", "--stacks", "itinerary/dp")
 

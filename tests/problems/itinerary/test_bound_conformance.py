@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import shortest_path
 
-from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.protocols import Bound, NodeBound
 from maneuver.specs import BoundSpec

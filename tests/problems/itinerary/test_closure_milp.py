@@ -11,9 +11,9 @@ import pytest
 from maneuver.budget import Budget
 from maneuver.plugins.backends.highs import HighsBackend, HighsModel
 from maneuver.plugins.backends.milp import MILP, MilpSolution
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, check_order, order_cost
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
-from maneuver.problems.itinerary.terminals import OrderSolution, check_order, order_cost
 from maneuver.testing import needs_extra
 
 HIGHS = HighsBackend()

@@ -20,7 +20,7 @@ import pytest
 from maneuver.budget import Budget
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.prepared import PreparedMission, prepare
+from maneuver.problems.itinerary.paths.prepared import PreparedMission, prepare
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.solvers.tour_matrices import (
     UINT16_LIMIT,

@@ -16,7 +16,7 @@ import pytest
 from maneuver.budget import Budget, Deadline
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.prepared import prepare
+from maneuver.problems.itinerary.paths.prepared import prepare
 from maneuver.problems.itinerary.solvers import astar
 from maneuver.problems.itinerary.solvers.bounds import FAST_MASK_BITS
 

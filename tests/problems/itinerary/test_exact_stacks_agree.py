@@ -17,7 +17,7 @@ from maneuver.budget import Budget
 from maneuver.errors import MissingDependencyError
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.prepared import prepare
+from maneuver.problems.itinerary.paths.prepared import prepare
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.result import Status
 from maneuver.stack import load_stack

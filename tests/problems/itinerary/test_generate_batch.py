@@ -8,7 +8,7 @@ import pytest
 
 from maneuver.cli.main import main
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.io import write_graph
+from maneuver.problems.itinerary.formats.io import write_graph
 
 
 def files_of(folder: Path) -> dict[str, str]:

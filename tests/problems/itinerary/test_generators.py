@@ -18,8 +18,8 @@ from maneuver.problems.itinerary.generators import (
     uniform_instances,
 )
 from maneuver.problems.itinerary.model import Graph
-from maneuver.problems.itinerary.reduction import check_feasible
-from maneuver.problems.itinerary.shortest_paths import shortest_paths
+from maneuver.problems.itinerary.paths.reduction import check_feasible
+from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 
 FAST = settings(max_examples=25, deadline=None)
 

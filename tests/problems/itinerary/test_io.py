@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.generators import terrain_graph
-from maneuver.problems.itinerary.io import (
+from maneuver.problems.itinerary.formats.io import (
     mission_from_dict,
     mission_to_dict,
     read_graph,
@@ -20,6 +19,7 @@ from maneuver.problems.itinerary.io import (
     write_instance,
     write_mission,
 )
+from maneuver.problems.itinerary.generators import terrain_graph
 from maneuver.problems.itinerary.model import Graph, Mission
 
 

@@ -21,20 +21,20 @@ import scipy.sparse
 from scipy.sparse.csgraph import dijkstra
 
 from maneuver.budget import Budget
-from maneuver.problems.itinerary import mission_paths as mission_paths_module
-from maneuver.problems.itinerary import shortest_paths as sp_module
-from maneuver.problems.itinerary import terminal_paths as tp_module
-from maneuver.problems.itinerary.mission_paths import mission_paths
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.path_table import OutOfTime
-from maneuver.problems.itinerary.prepared import prepare
-from maneuver.problems.itinerary.shortest_paths import (
+from maneuver.problems.itinerary.paths import mission_paths as mission_paths_module
+from maneuver.problems.itinerary.paths import shortest_paths as sp_module
+from maneuver.problems.itinerary.paths import terminal_paths as tp_module
+from maneuver.problems.itinerary.paths.mission_paths import mission_paths
+from maneuver.problems.itinerary.paths.path_table import OutOfTime
+from maneuver.problems.itinerary.paths.prepared import prepare
+from maneuver.problems.itinerary.paths.shortest_paths import (
     ShortestPaths,
     clear_memory_cache,
     compute_shortest_paths,
 )
+from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths, clear_row_cache
 from maneuver.problems.itinerary.solvers import astar as astar_module
-from maneuver.problems.itinerary.terminal_paths import TerminalPaths, clear_row_cache
 from maneuver.result import Status
 from maneuver.stack import load_stack
 

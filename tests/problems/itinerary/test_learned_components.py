@@ -21,8 +21,9 @@ from maneuver.errors import ConfigError, ManeuverError, ModelError
 from maneuver.plugins.backends.highs import HighsBackend
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.prepared import prepare
-from maneuver.problems.itinerary.reduction import expand_order
+from maneuver.problems.itinerary.paths.prepared import prepare
+from maneuver.problems.itinerary.paths.reduction import expand_order
+from maneuver.problems.itinerary.paths.terminals import order_cost
 from maneuver.problems.itinerary.solvers.astar import astar_planning_domain
 from maneuver.problems.itinerary.solvers.branch_and_bound import (
     MandatoryOrderTree,
@@ -30,7 +31,6 @@ from maneuver.problems.itinerary.solvers.branch_and_bound import (
 )
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.solvers.flow import objective_scale, solve_flow_model
-from maneuver.problems.itinerary.terminals import order_cost
 from maneuver.result import Status
 from maneuver.stack import load_stack, resolve_stack
 from maneuver.testing import assert_same_optimum, needs_extra
@@ -346,7 +346,7 @@ class CountingEstimator:
 
 
 def test_astar_prices_the_successors_of_a_state_in_one_call():
-    from maneuver.problems.itinerary.shortest_paths import shortest_paths
+    from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 
     mission = random_missions(1, seed=13)[0]
     graph = mission.graph

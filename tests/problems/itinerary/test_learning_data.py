@@ -37,7 +37,7 @@ from maneuver.problems.itinerary.learning.value_iteration import (
     value_errors_by_size,
 )
 from maneuver.problems.itinerary.model import Graph
-from maneuver.problems.itinerary.shortest_paths import shortest_paths
+from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 
 

@@ -32,7 +32,7 @@ from maneuver.problems.itinerary.learning.models import (  # noqa: E402
     save_itinerary_checkpoint,
 )
 from maneuver.problems.itinerary.model import Graph, Mission  # noqa: E402
-from maneuver.problems.itinerary.shortest_paths import shortest_paths  # noqa: E402
+from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 

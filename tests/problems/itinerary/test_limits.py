@@ -16,7 +16,7 @@ from maneuver.budget import Budget, Deadline
 from maneuver.errors import ConfigError, InputError
 from maneuver.problems.itinerary import generators, instance_batches
 from maneuver.problems.itinerary.cli import format_result, generate
-from maneuver.problems.itinerary.io import read_graph, write_graph
+from maneuver.problems.itinerary.formats.io import read_graph, write_graph
 from maneuver.problems.itinerary.model import MAX_TOTAL_WEIGHT, Graph, Mission
 from maneuver.problems.itinerary.solvers import held_karp as held_karp_module
 from maneuver.problems.itinerary.solvers.astar import _MinimumSpanningTreeHeuristic

@@ -14,7 +14,8 @@ from maneuver.budget import Budget
 from maneuver.config import parse_stack_text
 from maneuver.errors import ConfigError
 from maneuver.problems.itinerary.generators import random_connected_graph, uniform_instances
-from maneuver.problems.itinerary.prepared import prepare
+from maneuver.problems.itinerary.paths.prepared import prepare
+from maneuver.problems.itinerary.paths.terminals import check_order, order_cost
 from maneuver.problems.itinerary.solvers import closure_milp
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.solvers.local_search import (
@@ -23,7 +24,6 @@ from maneuver.problems.itinerary.solvers.local_search import (
     iterated_local_search,
     two_opt_descent,
 )
-from maneuver.problems.itinerary.terminals import check_order, order_cost
 from maneuver.stack import Stack
 from maneuver.testing import plugin_host_for_tests, stack_or_skip
 

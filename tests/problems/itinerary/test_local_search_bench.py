@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from maneuver.cli.main import main
-from maneuver.problems.itinerary import local_search_bench, local_search_references
-from maneuver.problems.itinerary.local_search_references import solve_reference
-from maneuver.problems.itinerary.local_search_report import bound_violations, summarize
+from maneuver.problems.itinerary.experiments import local_search_bench, local_search_references
+from maneuver.problems.itinerary.experiments.local_search_references import solve_reference
+from maneuver.problems.itinerary.experiments.local_search_report import bound_violations, summarize
+from maneuver.problems.itinerary.paths.terminals import order_cost
 from maneuver.problems.itinerary.solvers.tour_matrices import open_path_matrix, tour_to_path
-from maneuver.problems.itinerary.terminals import order_cost
 from maneuver.testing import needs_extra
 
 TINY = ("--nodes", "60", "--sizes", "12,20", "--instances", "2", "--time-limit", "0.3",
@@ -255,7 +255,7 @@ def test_a_bound_above_a_found_cost_is_reported():
 
 def test_graph_file_is_read_and_named_by_its_stem(tmp_path):
     from maneuver.problems.itinerary import generators
-    from maneuver.problems.itinerary.graph_formats import write_graph
+    from maneuver.problems.itinerary.formats.graph_formats import write_graph
 
     path = tmp_path / "field.json"
     write_graph(generators.random_connected_graph(30, 0.2, seed=3), path)

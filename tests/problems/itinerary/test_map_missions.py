@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.io import write_graph
-from maneuver.problems.itinerary.map_missions import read_map_mission
+from maneuver.problems.itinerary.formats.io import write_graph
 from maneuver.problems.itinerary.maps import example_map, read_map
+from maneuver.problems.itinerary.maps.missions import read_map_mission
 from maneuver.stack import load_stack
 
 #: The TNTP networks (academic research only) are not shipped: they lie in the
@@ -171,8 +171,8 @@ def test_multicriteria_solve_draws_the_front_beside_the_map(tmp_path):
 
 @pytest.mark.parametrize("geographic", [False, True])
 def test_a_self_contained_mission_snaps_points_as_a_separate_graph_does(tmp_path, geographic):
-    from maneuver.problems.itinerary.graph_formats import graph_to_node_link
-    from maneuver.problems.itinerary.io import read_mission
+    from maneuver.problems.itinerary.formats.graph_formats import graph_to_node_link
+    from maneuver.problems.itinerary.formats.io import read_mission
 
     graph = generators.terrain_graph(30, seed=5)
     if geographic:  # scale into lon/lat degrees
@@ -200,7 +200,7 @@ def test_a_self_contained_mission_snaps_points_as_a_separate_graph_does(tmp_path
 
 def test_a_self_contained_mission_out_of_lon_lat_range_blames_the_graph(tmp_path):
     from maneuver.errors import InputError
-    from maneuver.problems.itinerary.io import read_mission
+    from maneuver.problems.itinerary.formats.io import read_mission
 
     node_link = {"directed": False, "graph": {"geographic": True},
                  "nodes": [{"id": 1, "pos": [10, 45]}, {"id": 2, "pos": [10, 148]}],

@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 from maneuver.budget import Budget
 from maneuver.errors import ManeuverError
 from maneuver.problems.itinerary.cli import example_mission_path, load_instance
-from maneuver.problems.itinerary.io import read_mission, write_graph
+from maneuver.problems.itinerary.formats.io import read_mission, write_graph
 from maneuver.result import Result
 from maneuver.stack import load_stack
 from maneuver.testing import plugin_host_for_tests

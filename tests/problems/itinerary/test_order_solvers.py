@@ -13,7 +13,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from maneuver.budget import Budget, Deadline
-from maneuver.problems.itinerary.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.prepared import PreparedMission
+from maneuver.problems.itinerary.paths.terminals import OrderSolution, check_order, order_cost
 from maneuver.problems.itinerary.solvers.branch_and_bound import solve_branch_and_bound
 from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.solvers.held_karp import held_karp
@@ -23,7 +24,6 @@ from maneuver.problems.itinerary.solvers.heuristics import (
     or_opt,
     two_opt,
 )
-from maneuver.problems.itinerary.terminals import OrderSolution, check_order, order_cost
 from maneuver.problems.itinerary.testing import COST_KINDS, random_terminal_costs
 from maneuver.specs import BoundSpec
 from maneuver.testing import plugin_host_for_tests

@@ -43,9 +43,9 @@ from maneuver.problems.itinerary.learning.policy_gradient import (  # noqa: E402
     train_policy_gradient,
     window_path,
 )
-from maneuver.problems.itinerary.prepared import prepare  # noqa: E402
-from maneuver.problems.itinerary.shortest_paths import shortest_paths  # noqa: E402
-from maneuver.problems.itinerary.terminals import order_cost  # noqa: E402
+from maneuver.problems.itinerary.paths.prepared import prepare  # noqa: E402
+from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths  # noqa: E402
+from maneuver.problems.itinerary.paths.terminals import order_cost  # noqa: E402
 from maneuver.testing import plugin_host_for_tests  # noqa: E402
 
 TINY = {"width": 8, "depth": 2, "dropout": 0.0}

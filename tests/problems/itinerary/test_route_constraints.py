@@ -28,7 +28,7 @@ from maneuver.problems.itinerary.constraints import (
     ROUTE_FEATURES,
     RouteConstraints,
 )
-from maneuver.problems.itinerary.io import (
+from maneuver.problems.itinerary.formats.io import (
     instance_from_dict,
     instance_to_dict,
     mission_from_dict,
@@ -380,7 +380,7 @@ def test_directed_excluded_edge_is_the_arc_itself():
 ])
 def test_cli_bad_constraint_is_one_line(tmp_path, extra, field):
     graph_file = tmp_path / "g.json"
-    from maneuver.problems.itinerary.io import write_graph
+    from maneuver.problems.itinerary.formats.io import write_graph
 
     write_graph(GRAPH, graph_file)
     instance = tmp_path / "i.json"
@@ -420,7 +420,7 @@ def test_generator_cli_writes_constrained_feasible_instances(tmp_path):
                     "--count", "4", "--mandatory", "3", "--exclude-nodes", "2",
                     "--exclude-edges", "3", "--max-crossings", "2", "-o", str(out)],
                    check=True, capture_output=True)
-    from maneuver.problems.itinerary.io import read_graph, read_instance
+    from maneuver.problems.itinerary.formats.io import read_graph, read_instance
 
     graph = read_graph(graph_file)
     stack = load_stack("itinerary/flow")
@@ -518,14 +518,14 @@ def test_hostile_constraint_values_are_a_mission_or_one_input_error():
 def test_a_routing_graph_gets_terminal_rows_not_an_all_pairs_table():
     """Per-graph work stays per graph: a mission's own routing graph is not worth an
     all-pairs matrix (nor its room in the cache), even without a time limit."""
-    from maneuver.problems.itinerary.shortest_paths import cached_shortest_paths
-    from maneuver.problems.itinerary.terminal_paths import TerminalPaths
+    from maneuver.problems.itinerary.paths.shortest_paths import cached_shortest_paths
+    from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
 
     graph = generators.terrain_graph(60, seed=8)
     ids = graph.node_ids
     mission = Mission.create(graph, ids[0], ids[1], [ids[2], ids[3]],
                              constraints=RouteConstraints(excluded_nodes=(ids[10],)))
-    from maneuver.problems.itinerary.prepared import prepare
+    from maneuver.problems.itinerary.paths.prepared import prepare
 
     prepared = prepare(mission)
     assert isinstance(prepared.paths, TerminalPaths)

@@ -13,7 +13,7 @@ import pytest
 
 from maneuver.budget import Deadline
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.prepared import prepare
+from maneuver.problems.itinerary.paths.prepared import prepare
 from maneuver.problems.itinerary.solvers.branch_and_bound import solve_branch_and_bound
 from maneuver.problems.itinerary.solvers.heuristics import nearest_neighbour_two_opt
 from maneuver.problems.itinerary.solvers.node_bounds import ZetaNodeBound

@@ -11,21 +11,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from maneuver.problems.itinerary import shortest_paths as sp_module
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.reduction import (
+from maneuver.problems.itinerary.paths import shortest_paths as sp_module
+from maneuver.problems.itinerary.paths.reduction import (
     check_feasible,
     expand_order,
     terminal_costs,
 )
-from maneuver.problems.itinerary.shortest_paths import (
+from maneuver.problems.itinerary.paths.shortest_paths import (
     NO_PREDECESSOR,
     cache_file,
     clear_memory_cache,
     compute_shortest_paths,
     shortest_paths,
 )
-from maneuver.problems.itinerary.terminals import order_cost
+from maneuver.problems.itinerary.paths.terminals import order_cost
 
 
 def random_graph(seed: int, n: int, m: int, directed: bool, zero_share: float = 0.3) -> Graph:

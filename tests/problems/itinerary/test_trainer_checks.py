@@ -14,8 +14,8 @@ torch = needs_extra("torch", "learn")
 
 import maneuver.cli.main as cli  # noqa: E402
 from maneuver.plugins.learning.trainer_checks import max_threads  # noqa: E402
+from maneuver.problems.itinerary.formats.graph_formats import graph_to_node_link  # noqa: E402
 from maneuver.problems.itinerary.generators import random_connected_graph  # noqa: E402
-from maneuver.problems.itinerary.graph_formats import graph_to_node_link  # noqa: E402
 from maneuver.problems.itinerary.learning import trainer_cli  # noqa: E402
 from maneuver.testing import plugin_host_for_tests  # noqa: E402
 

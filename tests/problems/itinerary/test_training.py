@@ -19,11 +19,9 @@ torch = needs_extra("torch", "learn")
 from maneuver.cli.main import build_parser  # noqa: E402
 from maneuver.errors import ConfigError, InputError, ManeuverError  # noqa: E402
 from maneuver.plugins.learning import ModelOptions  # noqa: E402
+from maneuver.problems.itinerary.formats.graph_formats import graph_to_node_link  # noqa: E402
+from maneuver.problems.itinerary.formats.io import read_graph  # noqa: E402
 from maneuver.problems.itinerary.generators import random_connected_graph  # noqa: E402
-from maneuver.problems.itinerary.graph_formats import (  # noqa: E402
-    graph_to_node_link,
-    read_graph,
-)
 from maneuver.problems.itinerary.learning.backwards_astar import (  # noqa: E402
     backwards_astar_examples,
 )

@@ -11,8 +11,8 @@ pytest.importorskip("torch", reason="needs the 'learn' extra: pip install 'maneu
 pytest.importorskip("scipy")
 
 import maneuver.cli.main as cli
-from maneuver.problems.multicriteria.bench import CSV_FIELDS, METHODS
-from maneuver.problems.multicriteria.bench_report import CLASSES, statistics
+from maneuver.problems.multicriteria.experiments.bench import CSV_FIELDS, METHODS
+from maneuver.problems.multicriteria.experiments.bench_report import CLASSES, statistics
 from maneuver.specs import BenchmarkSpec
 
 TINY = ["--nodes", "16", "--per-class", "2", "--train-batches", "2", "--fronts", "1",
@@ -118,7 +118,7 @@ def test_each_class_draws_its_missions_from_the_pool_as_the_thesis_did():
     """Thesis §5.2.4: 200 Algorithm 1 instances, 50 drawn at random per weather type."""
     import argparse
 
-    from maneuver.problems.multicriteria.bench import missions_of
+    from maneuver.problems.multicriteria.experiments.bench import missions_of
     from maneuver.problems.multicriteria.terrain import generate_terrain
 
     args = argparse.Namespace(instances=12, per_class=5, mandatory=2, seed=3)

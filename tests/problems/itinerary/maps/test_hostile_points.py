@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.io import write_graph
+from maneuver.problems.itinerary.formats.io import write_graph
 from maneuver.problems.itinerary.maps.snapping import MAX_COORDINATE, point_problem
 
 HUGE = 10**400

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.maps import example_map, import_cli, read_map
 
 #: The TNTP networks (academic research only) are not shipped: they lie in the

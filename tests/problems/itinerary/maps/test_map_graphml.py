@@ -11,7 +11,7 @@ import pytest
 
 from maneuver import Budget
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.maps import example_map, read_map
 from maneuver.problems.itinerary.model import Mission
 from maneuver.stack import load_stack
@@ -215,7 +215,7 @@ def test_an_edge_to_an_undeclared_node_is_refused(tmp_path, assert_refused):
 
 
 def test_a_node_without_x_is_named_when_points_are_snapped(tmp_path):
-    from maneuver.problems.itinerary.map_missions import mission_on_map
+    from maneuver.problems.itinerary.maps.missions import mission_on_map
 
     path = osmnx_file(tmp_path, edge() + '    <node id="13"><data key="d4">37.8</data></node>'
                       '\n' + '    <edge source="12" target="13" id="1">'

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.maps import read_map
 
 #: The TNTP networks (academic research only) are not shipped: they lie in the

@@ -8,7 +8,7 @@ import networkx as nx
 import pytest
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.maps import read_map
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.io import instance_from_dict
+from maneuver.problems.itinerary.formats.io import instance_from_dict
 from maneuver.problems.itinerary.maps import Snapper, example_map, read_map, resolve_points
 from maneuver.problems.itinerary.model import Graph
 

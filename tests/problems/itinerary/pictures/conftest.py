@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.budget import Budget
-from maneuver.problems.itinerary.io import read_mission
+from maneuver.problems.itinerary.formats.io import read_mission
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.result import Result
 from maneuver.stack import load_stack

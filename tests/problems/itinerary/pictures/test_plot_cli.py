@@ -16,9 +16,9 @@ pytest.importorskip("matplotlib", reason="pictures need matplotlib (the plot ext
 from matplotlib.image import imread
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.formats.graph_formats import write_graph
+from maneuver.problems.itinerary.formats.io import write_instance
 from maneuver.problems.itinerary.generators import terrain_graph
-from maneuver.problems.itinerary.graph_formats import write_graph
-from maneuver.problems.itinerary.io import write_instance
 from maneuver.problems.itinerary.model import Graph
 from maneuver.problems.itinerary.pictures import plot_cli
 from maneuver.problems.itinerary.pictures.layout import SPRING_NOTE
@@ -165,7 +165,7 @@ MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
                     reason="../shared/maps/west-oakland.graphml (OSMnx test data) is absent")
 def test_an_osmnx_graphml_gives_lon_lat_geojson(tmp_path):
     from maneuver.budget import Budget
-    from maneuver.problems.itinerary.graph_formats import read_graph
+    from maneuver.problems.itinerary.formats.io import read_graph
     from maneuver.problems.itinerary.model import Mission
     from maneuver.stack import load_stack
 

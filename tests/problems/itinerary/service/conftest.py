@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.io import write_graph
+from maneuver.problems.itinerary.formats.io import write_graph
 
 
 @pytest.fixture(scope="session")

@@ -18,7 +18,7 @@ pytest.importorskip("fastapi", reason="the serve extra is not installed: pip ins
 from fastapi.testclient import TestClient
 
 from maneuver.budget import Budget
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.service import worker
 from maneuver.problems.itinerary.service.app import create_app
@@ -122,7 +122,7 @@ def test_points_snap_to_the_nearest_node(client: TestClient, graph_file: Path) -
 
 def test_a_solve_past_its_budget_answers_feasible(graph_file: Path, tmp_path: Path) -> None:
     from maneuver.problems.itinerary import generators
-    from maneuver.problems.itinerary.io import write_graph
+    from maneuver.problems.itinerary.formats.io import write_graph
 
     big = tmp_path / "big.json"
     write_graph(generators.terrain_graph(300, seed=5), big)
@@ -307,7 +307,7 @@ def test_operator_page_has_no_external_asset(client: TestClient) -> None:
 def test_two_services_in_one_process_keep_their_own_graphs(client: TestClient,
                                                            tmp_path: Path) -> None:
     from maneuver.problems.itinerary import generators
-    from maneuver.problems.itinerary.io import write_graph
+    from maneuver.problems.itinerary.formats.io import write_graph
 
     other = tmp_path / "other.json"
     write_graph(generators.terrain_graph(12, seed=9), other)

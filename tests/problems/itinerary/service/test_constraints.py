@@ -15,7 +15,7 @@ pytest.importorskip("fastapi", reason="the serve extra is not installed: pip ins
 from fastapi.testclient import TestClient
 
 from maneuver.problems.itinerary.constraints import RouteConstraints
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.service.app import create_app
 from maneuver.problems.itinerary.service.settings import Settings

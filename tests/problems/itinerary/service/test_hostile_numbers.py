@@ -16,7 +16,7 @@ from fastapi.testclient import TestClient
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.constraints import MAX_CROSSING_LIMIT
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.service.app import create_app
 from maneuver.problems.itinerary.service.errors import MAX_VALUE_CHARS, json_safe
 from maneuver.problems.itinerary.service.settings import Settings

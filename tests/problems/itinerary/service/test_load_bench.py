@@ -16,7 +16,7 @@ pytest.importorskip("uvicorn", reason="the serve extra is not installed: pip ins
                                       "'maneuver[serve]'")
 
 from maneuver.errors import ConfigError
-from maneuver.problems.itinerary.service import load_bench
+from maneuver.problems.itinerary.experiments import load_bench
 
 
 def _args(*argv: str) -> argparse.Namespace:

@@ -12,7 +12,7 @@ pytest.importorskip("fastapi", reason="the serve extra is not installed: pip ins
 
 from fastapi.testclient import TestClient
 
-from maneuver.problems.itinerary.graph_formats import read_graph
+from maneuver.problems.itinerary.formats.io import read_graph
 from maneuver.problems.itinerary.service.app import create_app
 from maneuver.problems.itinerary.service.osrm import encode_polyline
 from maneuver.problems.itinerary.service.settings import Settings

@@ -128,7 +128,7 @@ def test_the_command_and_benchmark_run_through_the_maneuver_cli(
 
     import maneuver
     from maneuver.cli.main import main
-    from maneuver.problems.itinerary.service import load_bench
+    from maneuver.problems.itinerary.experiments import load_bench
     from maneuver.specs import BenchmarkSpec, CommandSpec
     from maneuver.testing import fake_entry_points
 

@@ -4,9 +4,9 @@ The instances of thesis Table 4.2 (§4.3.3) are solved by
 two well-known TSP codes as well, so that our costs can be read against the best
 known ones.  Both are optional (extra ``bench``), never runtime dependencies, and
 neither is a ``Stack``: they are yardsticks on the *same* terminal matrix
-(:func:`~maneuver.problems.itinerary.prepared.prepare`), not ways of solving a
+(:func:`~maneuver.problems.itinerary.paths.prepared.prepare`), not ways of solving a
 mission, and their orders are re-priced on the real matrix with
-:func:`~maneuver.problems.itinerary.terminals.order_cost`.
+:func:`~maneuver.problems.itinerary.paths.terminals.order_cost`.
 
 - **LKH-3** through ``elkai`` (``DistanceMatrix(matrix).solve_tsp(runs=1)``) solves a
   closed tour: the open start-to-destination path becomes one by a free
@@ -29,12 +29,12 @@ import time
 
 import numpy as np
 
+from maneuver.problems.itinerary.paths.terminals import order_cost
 from maneuver.problems.itinerary.solvers.tour_matrices import (
     integer_costs,
     open_path_matrix,
     tour_to_path,
 )
-from maneuver.problems.itinerary.terminals import order_cost
 
 __all__ = ["REFERENCES", "ReferenceOutcome", "reference_missing", "solve_reference"]
 

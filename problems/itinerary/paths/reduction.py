@@ -2,7 +2,7 @@
 
 Solving ``(start, dest, M)`` reduces to ordering the required mandatory nodes: the
 walk is the concatenation of shortest paths through them.  This module builds the
-matrix ``C`` of :mod:`maneuver.problems.itinerary.terminals` (terminal ``0`` = start,
+matrix ``C`` of :mod:`maneuver.problems.itinerary.paths.terminals` (terminal ``0`` = start,
 ``1..k`` = required mandatory nodes, ``k + 1`` = destination), expands an order of
 terminals back into a node path, and says in words why an instance is infeasible
 before any solver sees an ``inf``.
@@ -15,8 +15,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.path_table import PathTable
-from maneuver.problems.itinerary.terminals import check_order
+from maneuver.problems.itinerary.paths.path_table import PathTable
+from maneuver.problems.itinerary.paths.terminals import check_order
 
 
 def terminal_nodes(mission: Mission) -> np.ndarray:

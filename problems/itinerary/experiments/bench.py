@@ -38,14 +38,15 @@ from maneuver.errors import ConfigError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
-from maneuver.problems.itinerary.thesis_figures import (
+from maneuver.problems.itinerary.experiments.table_cells import format_count
+from maneuver.problems.itinerary.experiments.thesis_figures import (
     MANDATORY_COUNTS,
     SCALING_TARGETS,
     TABLE_3_5,
     THESIS_ROW_OF_STACK,
 )
+from maneuver.problems.itinerary.model import Graph, Mission
+from maneuver.problems.itinerary.paths.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
 from maneuver.result import Status
 
 TABLE_A_STACKS = ("itinerary/dp", "itinerary/bnb", "itinerary/bnb-plain", "itinerary/astar",
@@ -119,7 +120,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="folder for the CSV, the text report and the PNG plots")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
-    from maneuver.problems.itinerary.guided_bench import add_guided_arguments
+    from maneuver.problems.itinerary.experiments.guided_bench import add_guided_arguments
 
     add_guided_arguments(parser)
 
@@ -208,7 +209,7 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
         check_stacks(stacks, "itinerary", host)
     check_batch_arguments(args)
     if getattr(args, "guided", False):
-        from maneuver.problems.itinerary.guided_bench import check_guided_arguments
+        from maneuver.problems.itinerary.experiments.guided_bench import check_guided_arguments
 
         args.guided_parsed = check_guided_arguments(args)
 
@@ -219,15 +220,6 @@ def _number(text: Any) -> float | None:
         return float(text)
     except (TypeError, ValueError):
         return None
-
-
-def format_count(value: float | None) -> str:
-    if value is None:
-        return "-"
-    for unit, size in (("M", 1e6), ("K", 1e3)):
-        if value >= size:
-            return f"{value / size:.3g}{unit}"
-    return f"{value:.3g}"
 
 
 def _thesis_seconds(value: object) -> str:
@@ -401,7 +393,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
     check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
     if getattr(args, "guided", False):  # the learned-guidance tables (guided_bench.py)
-        from maneuver.problems.itinerary.guided_bench import run_guided
+        from maneuver.problems.itinerary.experiments.guided_bench import run_guided
 
         return run_guided(args, args.guided_parsed, executor)
     csv_path = args.out / "itinerary.csv"

@@ -7,7 +7,7 @@ may carry route constraints (thesis §7.2, future work 1): ``"excluded_nodes"``,
 ``"excluded_edges"`` (``[u, v]`` pairs), ``"max_crossings"`` (every edge) and
 ``"edge_max_crossings"`` (``[u, v, limit]`` triples); see
 :mod:`maneuver.problems.itinerary.constraints`.
-Graph files are read by :mod:`maneuver.problems.itinerary.graph_formats`; every
+Graph files are read by :mod:`maneuver.problems.itinerary.formats.graph_formats`; every
 problem in a file raises :class:`~maneuver.errors.InputError` naming the file, the
 field and the value.
 """
@@ -25,20 +25,20 @@ from maneuver.problems.itinerary.constraints import (
     constraints_from_dict,
     constraints_to_dict,
 )
-from maneuver.problems.itinerary.graph_formats import (
+from maneuver.problems.itinerary.formats.graph_formats import (
     graph_from_node_link,
     graph_to_node_link,
     parse_node_id,
-    read_graph,
     shorten,
     write_graph,
 )
-from maneuver.problems.itinerary.json_files import (
+from maneuver.problems.itinerary.formats.json_files import (
     format_json,
     parse_json,
     read_json_file,
     write_text_file,
 )
+from maneuver.problems.itinerary.maps.loading import read_graph
 from maneuver.problems.itinerary.model import Graph, Mission
 
 INSTANCE_KEYS = ("start", "dest", "mandatory")

@@ -3,7 +3,7 @@
 Only the terminals' rows are needed to solve a mission.  On a small graph the
 all-pairs matrices pay for themselves (they are cached in memory and on disk, and
 every later mission on the graph reads them for free), so up to
-:data:`~maneuver.problems.itinerary.shortest_paths.ALL_PAIRS_MAX_NODES` nodes they
+:data:`~maneuver.problems.itinerary.paths.shortest_paths.ALL_PAIRS_MAX_NODES` nodes they
 are used:
 
 1. already in memory (any size: the generators may have computed them) -> used;
@@ -33,11 +33,11 @@ import math
 from pathlib import Path
 
 from maneuver.budget import Budget, Deadline
-from maneuver.problems.itinerary import shortest_paths as all_pairs
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.path_table import OutOfTime, PathTable
-from maneuver.problems.itinerary.reduction import terminal_nodes
-from maneuver.problems.itinerary.terminal_paths import TerminalPaths
+from maneuver.problems.itinerary.paths import shortest_paths as all_pairs
+from maneuver.problems.itinerary.paths.path_table import OutOfTime, PathTable
+from maneuver.problems.itinerary.paths.reduction import terminal_nodes
+from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
 
 #: Share of the remaining budget the rest of the all-pairs rows may take on a small graph
 #: (they serve later missions; this one's search needs the budget more).
@@ -48,7 +48,7 @@ def mission_paths(mission: Mission, deadline: Deadline | None = None,
                   cache_dir: Path | str | None = None) -> PathTable:
     """The shortest-path table for ``mission`` (see the module docstring).
 
-    Raises :class:`~maneuver.problems.itinerary.path_table.OutOfTime` when the
+    Raises :class:`~maneuver.problems.itinerary.paths.path_table.OutOfTime` when the
     deadline passes before the terminals' rows are all computed.
     """
     graph = mission.routing_graph  # the exclusions removed (constraints.py)

@@ -29,9 +29,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from maneuver.errors import ConfigError
+from maneuver.problems.dtnu.experiments.thesis_figures import BENCHMARKS
 from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnu
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.thesis_figures import BENCHMARKS
 from maneuver.progress import Progress
 
 __all__ = ["DISJUNCTS", "GENERATED_SUFFIX", "LINK_INTERVALS", "generate_benchmark",

@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.problems.itinerary.constraints import with_no_through
-from maneuver.problems.itinerary.io import instance_from_dict
-from maneuver.problems.itinerary.json_files import read_json_file
+from maneuver.problems.itinerary.formats.io import instance_from_dict
+from maneuver.problems.itinerary.formats.json_files import read_json_file
 from maneuver.problems.itinerary.maps import MapGraph, Snapper, read_map, resolve_points
 from maneuver.problems.itinerary.model import Mission
 

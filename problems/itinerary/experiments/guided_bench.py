@@ -46,15 +46,15 @@ from maneuver.budget import Budget
 from maneuver.errors import ConfigError, MissingDependencyError, ModelError
 from maneuver.plotting import pyplot_or_none
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.bench import format_count
-from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.shortest_paths import shortest_paths
-from maneuver.problems.itinerary.thesis_figures import (
+from maneuver.problems.itinerary.experiments.table_cells import format_count
+from maneuver.problems.itinerary.experiments.thesis_figures import (
     GUIDED_GRAPHS,
     TABLE_3_2,
     TABLE_3_3,
     THESIS_BNB_TABLES,
 )
+from maneuver.problems.itinerary.model import Graph, Mission
+from maneuver.problems.itinerary.paths.shortest_paths import shortest_paths
 from maneuver.result import Status
 
 __all__ = ["CSV_FIELDS", "VARIANTS", "add_guided_arguments", "check_guided_arguments",

@@ -24,7 +24,8 @@ Formats, by extension:
     One ``u v weight`` per line, separated by whitespace or commas; ``#`` starts a
     comment; a line with a single field declares a node (isolated nodes, node
     order).  Ids that look like integers become ints.  No direction is stored: pass
-    ``directed=True`` to :func:`read_graph` for a directed list.
+    ``directed=True`` to :func:`~maneuver.problems.itinerary.maps.loading.read_graph`
+    for a directed list.
 
 Instance files are ``{"start": id, "dest": id, "mandatory": [ids]}`` (plus an
 optional ``"name"``) for a graph given separately; a mission file is one object that
@@ -41,9 +42,8 @@ from typing import Any
 import networkx as nx
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.json_files import (
+from maneuver.problems.itinerary.formats.json_files import (
     format_json,
-    read_json_file,
     read_text_file,
     write_text_file,
 )
@@ -195,7 +195,7 @@ def _edge_list_id(token: str) -> NodeId:
     return int(token) if _INT_PATTERN.fullmatch(token) else token
 
 
-def _read_edge_list(path: Path, directed: bool) -> Graph:
+def read_edge_list(path: Path, directed: bool) -> Graph:
     source = str(path)
     nodes: list[NodeId] = []
     known: set[NodeId] = set()
@@ -286,27 +286,6 @@ def _suffix(path: Path) -> str:
         raise InputError(f"unknown graph file extension; known: {', '.join(known)}",
                          source=str(path), value=path.suffix or "(none)")
     return suffix
-
-
-def read_graph(path: str | Path, directed: bool | None = None,
-               weight: str | None = None) -> Graph:
-    """Read a graph; the format follows the extension (see the module docstring).
-
-    ``directed=None`` keeps what the file says (edge lists: undirected).  ``weight``
-    names the edge attribute (or TNTP column) that is the cost; ``None`` keeps each
-    format's default.  Road maps (OSMnx GraphML, OSM XML, TNTP) are read by
-    :func:`maneuver.problems.itinerary.maps.read_map`, which also reports what the
-    reading did (parallel edges dropped, the attribute chosen, zone centroids).
-    """
-    path = Path(path)
-    name = path.name.lower()
-    if weight is None and name.endswith(JSON_SUFFIXES + EDGE_LIST_SUFFIXES):
-        if name.endswith(JSON_SUFFIXES):
-            return graph_from_node_link(read_json_file(path), str(path), directed)
-        return _read_edge_list(path, bool(directed))
-    from maneuver.problems.itinerary.maps.loading import read_map
-
-    return read_map(path, weight=weight, directed=directed).graph
 
 
 def write_graph(graph: Graph, path: str | Path) -> None:

@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.plotting import pyplot_or_none
-from maneuver.problems.dtnu.generated_benchmarks import is_generated, thesis_name
-from maneuver.problems.dtnu.guided_bench import (
+from maneuver.problems.dtnu.experiments.generated_benchmarks import is_generated, thesis_name
+from maneuver.problems.dtnu.experiments.guided_bench import (
     ARCHITECTURE_BENCHMARK,
     REFERENCE,
     SEARCH_ONLY,
@@ -27,8 +27,7 @@ from maneuver.problems.dtnu.guided_bench import (
     architecture_label,
     mpnn_label,
 )
-from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
-from maneuver.problems.dtnu.thesis_figures import (
+from maneuver.problems.dtnu.experiments.thesis_figures import (
     BENCHMARKS,
     FIGURE_6_10,
     GUIDED_TARGET_BENCHMARKS,
@@ -41,6 +40,7 @@ from maneuver.problems.dtnu.thesis_figures import (
     PERROQUET_SECONDS,
     THESIS_SOLVER_OF_STACK,
 )
+from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
 
 __all__ = ["Disagreement", "architecture_report", "benchmark_report", "by_stack",
            "decided_within", "headline", "inference_share", "perroquet_report", "plot",
@@ -188,7 +188,7 @@ def benchmark_report(name: str, stacks: dict[str, list[dict[str, Any]]], plan: G
                      figure: str | None = None) -> list[str]:
     """One benchmark's outcome counts, curves (inference counted), the MPNN's share of
     solve time, gains beside the thesis', and the verdict check."""
-    from maneuver.problems.dtnu.bench import curve_grid, outcome_counts
+    from maneuver.problems.dtnu.experiments.bench import curve_grid, outcome_counts
 
     generated = is_generated(name)
     thesis = BENCHMARKS[thesis_name(name)]
@@ -257,7 +257,7 @@ def benchmark_report(name: str, stacks: dict[str, list[dict[str, Any]]], plan: G
 def architecture_report(stacks: dict[str, list[dict[str, Any]]], plan: GuidedPlan,
                         trained: Sequence[TrainedArchitecture]) -> list[str]:
     """Figure 6.10: training summary and decided counts per architecture."""
-    from maneuver.problems.dtnu.bench import curve_grid
+    from maneuver.problems.dtnu.experiments.bench import curve_grid
 
     lines = benchmark_report(next(iter({r["benchmark"] for rows in stacks.values()
                                         for r in rows}), ARCHITECTURE_BENCHMARK),

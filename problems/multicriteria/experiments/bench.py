@@ -45,7 +45,7 @@ from maneuver.budget import Budget
 from maneuver.errors import ConfigError, ManeuverError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
+from maneuver.problems.itinerary.paths.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
 from maneuver.problems.multicriteria.mission import MulticriteriaMission
 from maneuver.problems.multicriteria.terrain import Terrain, generate_terrain, read_terrain
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
@@ -295,7 +295,7 @@ def fronts_of(missions: list[tuple[str, int, Any]], text: str, count: int,
 
 def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, write the CSV row by row, print Tables 5.1-5.2, plot."""
-    from maneuver.problems.multicriteria import bench_report as report
+    from maneuver.problems.multicriteria.experiments import bench_report as report
 
     plan = check_arguments(args)
     executor = executor_from_args(args, host, defaults={"progress": False})

@@ -10,9 +10,9 @@ optionally on disk as ``<fingerprint>.npz``.  A disk file is verified before use
 recomputed when anything is off: a cache must never be trusted blindly.
 
 The matrices take ``12 n²`` bytes, so a solve uses them only up to
-:data:`ALL_PAIRS_MAX_NODES` nodes (see :mod:`~maneuver.problems.itinerary.mission_paths`);
+:data:`ALL_PAIRS_MAX_NODES` nodes (see :mod:`~maneuver.problems.itinerary.paths.mission_paths`);
 above it a mission gets single-source rows instead
-(:mod:`~maneuver.problems.itinerary.terminal_paths`).  The generators of training
+(:mod:`~maneuver.problems.itinerary.paths.terminal_paths`).  The generators of training
 data keep calling :func:`shortest_paths` on their (small) graphs directly.
 """
 
@@ -33,7 +33,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from maneuver.budget import Deadline
 from maneuver.problems.itinerary.model import Graph
-from maneuver.problems.itinerary.path_table import (
+from maneuver.problems.itinerary.paths.path_table import (
     NO_PREDECESSOR,
     PathTable,
     check_deadline,
@@ -119,7 +119,7 @@ def compute_shortest_paths(graph: Graph, deadline: Deadline | None = None,
     """Run all-pairs Dijkstra on ``graph`` (no caching).
 
     With a ``deadline`` the sources run in chunks and
-    :class:`~maneuver.problems.itinerary.path_table.OutOfTime` is raised between two
+    :class:`~maneuver.problems.itinerary.paths.path_table.OutOfTime` is raised between two
     chunks once it has passed.  ``known`` maps sources to rows already computed
     (``(dist, pred)``, e.g. a mission's terminals), which are copied, not rerun.
     """

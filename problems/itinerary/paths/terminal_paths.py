@@ -2,7 +2,7 @@
 
 A solve reads shortest paths only from its terminals (start, mandatory nodes,
 destination; thesis §3.3.4), so on a graph too large for the all-pairs matrices
-(:data:`~maneuver.problems.itinerary.shortest_paths.ALL_PAIRS_MAX_NODES`) a mission
+(:data:`~maneuver.problems.itinerary.paths.shortest_paths.ALL_PAIRS_MAX_NODES`) a mission
 gets one Dijkstra run per terminal: ``O(k·m log n)`` time and ``12 n`` bytes per
 terminal instead of ``12 n²``.  A* also needs the distances from every node to the
 terminals: the forward rows transposed on an undirected graph, one Dijkstra run per
@@ -13,7 +13,7 @@ bounded by bytes (:data:`ROW_CACHE_BYTES`), so the next mission on the same grap
 reruns only the terminals it does not share with the previous ones.  Runs go in
 small batches (one ``dijkstra`` call each, sized from the measured time per row) and
 stop between two batches once the solve's deadline has passed
-(:class:`~maneuver.problems.itinerary.path_table.OutOfTime`).
+(:class:`~maneuver.problems.itinerary.paths.path_table.OutOfTime`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from maneuver.budget import Deadline
 from maneuver.problems.itinerary.model import Graph
-from maneuver.problems.itinerary.path_table import PathTable, check_deadline
+from maneuver.problems.itinerary.paths.path_table import PathTable, check_deadline
 
 __all__ = ["BATCH_ENTRIES", "BATCH_SECONDS", "ROW_CACHE_BYTES", "TerminalPaths", "clear_row_cache"]
 

@@ -1,6 +1,6 @@
 """Per-mission preparation shared by every itinerary solver.
 
-The shortest paths come from :func:`~maneuver.problems.itinerary.mission_paths.mission_paths`:
+The shortest paths come from :func:`~maneuver.problems.itinerary.paths.mission_paths.mission_paths`:
 the cached all-pairs matrices on a small graph (never redone for a new mission on a
 known graph; ARCHITECTURE: performance rules), single-source rows from the terminals
 on a large one (``O(n·k)`` memory), computed within the solve's deadline.  The
@@ -17,10 +17,10 @@ import numpy as np
 
 from maneuver.batch import check_output_folder
 from maneuver.budget import Deadline
-from maneuver.problems.itinerary.mission_paths import mission_paths
 from maneuver.problems.itinerary.model import Mission
-from maneuver.problems.itinerary.path_table import OutOfTime, PathTable
-from maneuver.problems.itinerary.reduction import check_feasible, terminal_costs
+from maneuver.problems.itinerary.paths.mission_paths import mission_paths
+from maneuver.problems.itinerary.paths.path_table import OutOfTime, PathTable
+from maneuver.problems.itinerary.paths.reduction import check_feasible, terminal_costs
 
 #: Environment variable naming a folder where shortest-path tables are cached on disk.
 CACHE_DIR_VARIABLE = "MANEUVER_CACHE_DIR"
@@ -36,11 +36,12 @@ class PreparedMission:
     read only ``C``, their conformance tests, and problems that reuse the ordering
     solvers on matrices of their own; a component that needs the graph refuses it.
 
-    ``paths`` is the all-pairs :class:`~maneuver.problems.itinerary.shortest_paths.ShortestPaths`
+    ``paths`` is the all-pairs
+    :class:`~maneuver.problems.itinerary.paths.shortest_paths.ShortestPaths`
     on a small graph and a
-    :class:`~maneuver.problems.itinerary.terminal_paths.TerminalPaths` (rows from the
+    :class:`~maneuver.problems.itinerary.paths.terminal_paths.TerminalPaths` (rows from the
     terminals only) on a large one: read it through the
-    :class:`~maneuver.problems.itinerary.path_table.PathTable` methods, never as a matrix.
+    :class:`~maneuver.problems.itinerary.paths.path_table.PathTable` methods, never as a matrix.
     """
 
     mission: Mission | None
@@ -77,7 +78,7 @@ def cache_directory() -> str | None:
 def prepare(mission: Mission, deadline: Deadline | None = None) -> PreparedMission:
     """Shortest paths, terminal matrix and feasibility of ``mission``.
 
-    Raises :class:`~maneuver.problems.itinerary.path_table.OutOfTime` when
+    Raises :class:`~maneuver.problems.itinerary.paths.path_table.OutOfTime` when
     ``deadline`` passes before the terminals' shortest paths are computed (the
     solvers turn it into an ``unknown`` result).
     """

@@ -5,7 +5,7 @@ with a per-instance time-out (30 s on B1, 60 s on B2, 180 s on B3); a solve eith
 finds an R-TDC strategy, proves the DTNU not R-TDC, or times out.  The figures plot,
 for every allocated time t up to the time-out, how many instances a solver decides
 within t.  We print that curve for every stack beside the numbers the thesis text
-gives (:mod:`maneuver.problems.dtnu.thesis_figures`), write ``dtnu.csv``, a text
+gives (:mod:`maneuver.problems.dtnu.experiments.thesis_figures`), write ``dtnu.csv``, a text
 report and one PNG per benchmark.
 
 With no options this is the thesis' whole protocol (B1-B3, 500 DTNUs each,
@@ -14,7 +14,7 @@ are found by :func:`benchmark_directory` (``--data``, ``$MANEUVER_DATA``, else
 ``../shared/benchmarks/dtnu-thesis`` relative to the repository root); without
 them, ``--generate`` runs the same protocol on DTNUs of the thesis' generator
 (§6.2.5) with the B1-B3 sizes, named ``B1-generated``...
-(:mod:`maneuver.problems.dtnu.generated_benchmarks`).
+(:mod:`maneuver.problems.dtnu.experiments.generated_benchmarks`).
 
 Before the benchmarks, the worked example of Cimatti et al. (thesis Figure 6.2) is
 solved with the first stack and its strategy printed.
@@ -49,8 +49,7 @@ from maneuver.budget import Budget
 from maneuver.errors import ConfigError, InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.plotting import pyplot_or_none
-from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnus
-from maneuver.problems.dtnu.generated_benchmarks import (
+from maneuver.problems.dtnu.experiments.generated_benchmarks import (
     DISJUNCTS,
     check_seed,
     generate_benchmarks,
@@ -59,15 +58,16 @@ from maneuver.problems.dtnu.generated_benchmarks import (
     source_label,
     thesis_name,
 )
-from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
-from maneuver.problems.dtnu.thesis_figures import (
+from maneuver.problems.dtnu.experiments.thesis_figures import (
     BENCHMARKS,
     FIGURE_6_6,
     TARGET_DECIDED_FRACTION,
     TARGET_SECONDS,
     THESIS_SOLVER_OF_STACK,
 )
+from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnus
+from maneuver.problems.dtnu.model import DTNU
+from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
 
 #: The data root the DTNU benchmarks are looked up under (``--data`` first).
 DATA_VARIABLE = "MANEUVER_DATA"
@@ -87,12 +87,12 @@ HOW_TO_GET = ("get the benchmarks published with the thesis (K. Osanlou, 'Learni
 def repository_root() -> Path | None:
     """The checkout this package runs from (an editable install), else ``None``.
 
-    Computed from this file's location: ``problems/dtnu/bench.py`` of a checkout has
-    the repository's ``pyproject.toml`` two folders up; an installed copy
-    (``site-packages/maneuver/problems/dtnu``) has not, and then only ``--data`` and
+    Computed from this file's location: ``problems/dtnu/experiments/bench.py`` of a
+    checkout has the repository's ``pyproject.toml`` three folders up; an installed
+    copy (``site-packages/maneuver/problems/dtnu/experiments``) has not, and then only ``--data`` and
     ``$MANEUVER_DATA`` say where the data is.
     """
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     if (root / "pyproject.toml").is_file() and (root / "problems" / "dtnu").is_dir():
         return root
     return None
@@ -189,7 +189,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=2024,
                         help="seeds the DTNUs of --generate; recorded with every row (the "
                              "R-TDC stacks are deterministic)")
-    from maneuver.problems.dtnu.guided_bench import add_guided_arguments
+    from maneuver.problems.dtnu.experiments.guided_bench import add_guided_arguments
 
     add_guided_arguments(parser)
 
@@ -313,7 +313,7 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
         check_seed(args.seed)
     check_stacks(stacks, "dtnu", host)
     check_batch_arguments(args)
-    from maneuver.problems.dtnu.guided_bench import check_guided_arguments
+    from maneuver.problems.dtnu.experiments.guided_bench import check_guided_arguments
 
     # MPNN-TS-X (guided_bench.py): its plan; a guided-only option without --guided: refused
     args.guided_plan = check_guided_arguments(args, host)
@@ -334,7 +334,7 @@ def benchmark_instances(args: argparse.Namespace) -> list[tuple[str, str, list[D
 
     The thesis' files (found by :func:`benchmark_directory`), their first ``--sample``
     DTNUs; or with ``--generate`` the stand-ins ``B1-generated``... of
-    :mod:`~maneuver.problems.dtnu.generated_benchmarks`, ``--sample`` of each (500 by
+    :mod:`~maneuver.problems.dtnu.experiments.generated_benchmarks`, ``--sample`` of each (500 by
     default, the thesis' count).
     """
     names, _ = selected(args)
@@ -571,7 +571,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
     check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
     if getattr(args, "guided_plan", None) is not None:
-        from maneuver.problems.dtnu.guided_bench import run_guided
+        from maneuver.problems.dtnu.experiments.guided_bench import run_guided
 
         return run_guided(args, args.guided_plan, executor, host)
     _, stacks = selected(args)

@@ -56,15 +56,15 @@ from maneuver.batch import check_positive, read_rows, run_into_csv
 from maneuver.budget import Budget
 from maneuver.config import ComponentChoice, StackConfig
 from maneuver.errors import ConfigError, InputError, MissingDependencyError
-from maneuver.problems.dtnu.generated_benchmarks import is_generated, thesis_name
-from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.status import DtnuStatus
-from maneuver.problems.dtnu.thesis_figures import (
+from maneuver.problems.dtnu.experiments.generated_benchmarks import is_generated, thesis_name
+from maneuver.problems.dtnu.experiments.thesis_figures import (
     BENCHMARKS,
     FIGURE_6_10,
     GUIDED_TARGET_SAMPLE,
     GUIDED_TARGET_SECONDS,
 )
+from maneuver.problems.dtnu.model import DTNU
+from maneuver.problems.dtnu.status import DtnuStatus
 
 __all__ = ["CSV_FIELDS", "GuidedJob", "GuidedPlan", "add_guided_arguments",
            "check_guided_arguments", "run_guided"]
@@ -284,7 +284,7 @@ def check_guided_arguments(args: argparse.Namespace, host: Any = None) -> Guided
                 raise ConfigError("only read with --guided", field=flag,
                                   value=getattr(args, name))
         return None
-    from maneuver.problems.dtnu.bench import DEFAULT_STACKS
+    from maneuver.problems.dtnu.experiments.bench import DEFAULT_STACKS
 
     if args.stacks != ",".join(DEFAULT_STACKS):
         raise ConfigError("--guided measures --baselines and MPNN-TS-X (--depths), not "
@@ -469,7 +469,7 @@ def _with(args: argparse.Namespace, **changes: Any) -> argparse.Namespace:
 
 def benchmark_jobs(args: argparse.Namespace, plan: GuidedPlan) -> list[GuidedJob]:
     """Every (benchmark, instance, variant) solve, variants interleaved per instance."""
-    from maneuver.problems.dtnu.bench import benchmark_instances
+    from maneuver.problems.dtnu.experiments.bench import benchmark_instances
 
     jobs = []
     for label, file, dtnus in benchmark_instances(_with(args, sample=plan.sample)):
@@ -571,7 +571,7 @@ def architecture_jobs(args: argparse.Namespace, plan: GuidedPlan,
                       trained: Sequence[TrainedArchitecture], host: Any) -> list[GuidedJob]:
     """``dtnu/ts`` and MPNN-TS-``--architecture-depth`` with each trained network on
     the first ``--architecture-sample`` B2 DTNUs."""
-    from maneuver.problems.dtnu.bench import benchmark_instances
+    from maneuver.problems.dtnu.experiments.bench import benchmark_instances
     from maneuver.stack import resolve_stack
 
     if host is None:
@@ -605,8 +605,8 @@ def run_guided(args: argparse.Namespace, plan: GuidedPlan, executor: Any,
 
     Exit status 1 when a solve crashed or a verdict disagreed, else 0.
     """
-    from maneuver.problems.dtnu import guided_report as report
-    from maneuver.problems.dtnu.bench import labels_of
+    from maneuver.problems.dtnu.experiments import guided_report as report
+    from maneuver.problems.dtnu.experiments.bench import labels_of
 
     out: Path = args.out
     csv_path = out / "dtnu-guided.csv"

@@ -382,7 +382,7 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
     _check_stack(args.stack, host)
     _prepare_out(args.out)
     from maneuver.problems.itinerary import generators
-    from maneuver.problems.itinerary.io import write_graph
+    from maneuver.problems.itinerary.formats.io import write_graph
 
     if args.graph is not None:
         from maneuver.problems.itinerary.service.graphs import read_served_graph
@@ -484,7 +484,7 @@ def report(args: argparse.Namespace, rows: list[dict[str, Any]], seconds: float,
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m maneuver.problems.itinerary.service.load_bench`` (before the
+    """``python -m maneuver.problems.itinerary.experiments.load_bench`` (before the
     benchmark is registered)."""
     parser = argparse.ArgumentParser(prog="maneuver bench serve")
     add_arguments(parser)

@@ -1,9 +1,9 @@
 """What a solve reads of shortest paths, whatever computed them (thesis §3.3.4).
 
 Two tables answer the same questions: the all-pairs matrices of
-:mod:`~maneuver.problems.itinerary.shortest_paths` (small graphs, computed once per
+:mod:`~maneuver.problems.itinerary.paths.shortest_paths` (small graphs, computed once per
 graph) and the single-source rows of
-:mod:`~maneuver.problems.itinerary.terminal_paths` (road-map sizes, ``O(n·k)``
+:mod:`~maneuver.problems.itinerary.paths.terminal_paths` (road-map sizes, ``O(n·k)``
 memory).  A solve only ever asks for costs between terminals, the node path between
 two of them, and, for A*, the distances from every node to the terminals, so both
 derive from :class:`PathTable` and the consumers never touch an ``n x n`` matrix.

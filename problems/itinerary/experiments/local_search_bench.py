@@ -18,12 +18,12 @@ Every mission is solved by each method (``--methods``):
 - ``local-prove``: ``itinerary/local-prove`` on the first ``--prove-sample``
   missions of each size at ``--prove-time-limit``;
 - ``lkh3``, ``ortools``: the reference solvers of
-  :mod:`~maneuver.problems.itinerary.local_search_references` (extra ``bench``;
+  :mod:`~maneuver.problems.itinerary.experiments.local_search_references` (extra ``bench``;
   ``--no-references`` leaves them out).
 
 Every solve of ours goes through ``Stack.solve``.  Rows are appended to
 ``local-search.csv`` as jobs finish (``--resume`` keeps those done); the report
-(:mod:`~maneuver.problems.itinerary.local_search_report`) prints the thesis'
+(:mod:`~maneuver.problems.itinerary.experiments.local_search_report`) prints the thesis'
 figures beside ours.  A found cost below a certified lower bound of the same
 mission is a bug: it is reported and the command exits 1.
 """
@@ -48,13 +48,13 @@ from maneuver.budget import Budget
 from maneuver.errors import ConfigError, ManeuverError, ModelError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.local_search_references import (
+from maneuver.problems.itinerary.experiments.local_search_references import (
     REFERENCES,
     reference_missing,
     solve_reference,
 )
 from maneuver.problems.itinerary.model import Graph, Mission
-from maneuver.problems.itinerary.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
+from maneuver.problems.itinerary.paths.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
 from maneuver.stack import stack_from_text
 
 __all__ = ["CSV_FIELDS", "METHODS", "add_arguments", "check_arguments", "run", "run_job"]
@@ -147,7 +147,7 @@ def _sizes(text: str) -> list[int]:
 
 def _graph(args: argparse.Namespace) -> tuple[Graph, str]:
     if args.graph is not None:
-        from maneuver.problems.itinerary.graph_formats import read_graph
+        from maneuver.problems.itinerary.formats.io import read_graph
 
         graph = read_graph(args.graph)
         name, flag, value = args.graph.stem, "--graph", str(args.graph)
@@ -317,7 +317,7 @@ def run_job(job: Job) -> dict[str, Any]:
            "method": job.method, "time_limit": job.time_limit, "inference_seconds": "",
            "bound": "", "gap": "", "note": ""}
     if job.stack_text is None:
-        from maneuver.problems.itinerary.prepared import prepare
+        from maneuver.problems.itinerary.paths.prepared import prepare
 
         outcome = solve_reference(job.method, prepare(job.mission).costs, job.time_limit)
         if job.method == "lkh3":  # elkai takes no time limit
@@ -371,7 +371,7 @@ def make_jobs(plan: Plan, args: argparse.Namespace,
 
 def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, write the CSV row by row, print the Table 4.2 layout, plot."""
-    from maneuver.problems.itinerary import local_search_report as report
+    from maneuver.problems.itinerary.experiments import local_search_report as report
 
     plan = check_arguments(args, host)
     executor = executor_from_args(args, host, defaults={"progress": False})
