@@ -96,6 +96,13 @@ def maneuver_register_backends() -> Iterable[Any]:
 
 
 @hookspec
+def maneuver_register_capabilities() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.CapabilitySpec` objects this plugin provides:
+    capabilities a backend may offer, each with the Protocol its backends implement."""
+    raise NotImplementedError
+
+
+@hookspec
 def maneuver_register_models() -> Iterable[Any]:
     """Return the :class:`~maneuver.specs.ModelSpec` objects this plugin provides:
     learned models, whose ``factory(config)`` loads a checkpoint once per stack."""

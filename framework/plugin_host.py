@@ -73,6 +73,9 @@ class PluginHost:
         self.strict = strict
         #: plugins whose event hook failed (each is reported once)
         self.event_failures: set[str] = set()
+        #: what is computed once per host and kept (the shipped stacks' TOML texts,
+        #: the per-plugin event callers)
+        self.memo: dict[str, Any] = {}
 
     @property
     def hook(self) -> Any:

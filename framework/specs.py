@@ -66,22 +66,6 @@ def resolve(value: Any) -> Any:
     return value.resolve() if isinstance(value, Lazy) else value
 
 
-#: ``capability -> runtime-checkable Protocol`` its backends' objects implement,
-#: declared by the plugin that defines the capability (:func:`declare_capability`);
-#: the stack checks every backend it builds against the interfaces its solver needs.
-CAPABILITY_INTERFACES: dict[str, type] = {}
-
-
-def declare_capability(name: str, interface: type) -> None:
-    """Declare that a backend offering capability ``name`` implements ``interface``
-    (a ``runtime_checkable`` Protocol), so a backend whose object lacks it is refused
-    when a stack is built instead of failing inside a solve."""
-    known = CAPABILITY_INTERFACES.get(name)
-    if known is not None and known is not interface:
-        raise ValueError(f"capability {name!r} is already declared with {known.__name__}")
-    CAPABILITY_INTERFACES[name] = interface
-
-
 #: Every component kind, in declaration order: ``kind -> spec class`` (filled by
 #: :func:`component_kind`; the registry, the registration hooks and the stack tables
 #: are all derived from it).
@@ -291,6 +275,27 @@ class BackendSpec(ComponentSpec):
     plural: ClassVar[str] = "backends"
     stack_table: ClassVar[str | None] = "backend"
     capabilities: tuple[str, ...] = ()
+
+
+@component_kind
+@dataclass(frozen=True, kw_only=True)
+class CapabilitySpec(ComponentSpec):
+    """A capability a backend may offer (``"milp"``, ``"lp_duals"``, ``"dtn"``).
+
+    ``factory`` is the ``runtime_checkable`` Protocol (usually a :func:`lazy`
+    reference) that the object of every backend offering the capability implements.
+    Declared through the registry like any component, so the stack checks a backend
+    against the interfaces its solver needs whatever modules happen to be imported;
+    a capability nobody declares has no interface to check.
+    """
+
+    kind: ClassVar[str] = "capability"
+    plural: ClassVar[str] = "capabilities"
+    solver_component: ClassVar[bool] = False
+
+    def interface(self) -> type:
+        """The Protocol class (the lazy reference resolved)."""
+        return resolve(self.factory)
 
 
 @component_kind

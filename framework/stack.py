@@ -6,36 +6,25 @@ The CLI, the Python API and the benchmarks all go through :meth:`Stack.solve`.
 
 from __future__ import annotations
 
-import importlib.resources
-import sys
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from maneuver.budget import Budget, Deadline
-from maneuver.config import (
-    ComponentChoice,
-    StackConfig,
-    component_tables,
-    load_stack_file,
-    parse_stack_text,
-)
-from maneuver.errors import (
-    ApiUsageError,
-    ConfigError,
-    PluginError,
-    UnknownComponentError,
-)
+from maneuver.budget import Budget
+from maneuver.config import ComponentChoice, StackConfig, component_tables, parse_stack_text
+from maneuver.errors import ApiUsageError, ConfigError, PluginError
+from maneuver.events import fire_event
 from maneuver.executors import build_executor
+from maneuver.named_stacks import named_stacks, resolve_stack, stack_aliases
 from maneuver.options import build_options
 from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.protocols import Executor
-from maneuver.registry import suggest
 from maneuver.result import Result
+from maneuver.solve_context import SolveContext, SolverComponents
 from maneuver.specs import (
-    CAPABILITY_INTERFACES,
     BackendSpec,
+    CapabilitySpec,
     ComponentSpec,
     GuidanceSpec,
     ProblemSpec,
@@ -43,122 +32,10 @@ from maneuver.specs import (
     stack_tables,
 )
 
-
-class SolverComponents:
-    """The components a stack hands its solver (engines hold direct references).
-
-    One attribute per stack table a solver may use (``bound``, ``heuristics``,
-    ``backend``, ``model``, and any kind declared later in :mod:`maneuver.specs`):
-    the built object, ``None`` when the stack names none, or a list for an array of
-    tables such as ``[[heuristics]]``.
-    """
-
-    def __init__(self, built: dict[str, Any] | None = None, **by_table: Any) -> None:
-        self._built = {**(built or {}), **by_table}
-        self._tables = component_tables()
-
-    def __getattr__(self, table: str) -> Any:
-        if table.startswith("_"):
-            raise AttributeError(table)
-        tables = self._tables
-        if table not in tables:
-            raise AttributeError(f"no component table {table!r}; tables: {', '.join(tables)}")
-        return self._built.get(table, [] if tables[table] else None)
-
-
-class SolveContext:
-    """Per-solve context: the running deadline and coarse event reporting."""
-
-    def __init__(self, stack: Stack, deadline: Deadline) -> None:
-        self.stack = stack
-        self.deadline = deadline
-        self.incumbents: list[tuple[float, str, float]] = []
-
-    def report_incumbent(self, objective: float, source: str) -> None:
-        """Record a new incumbent and fire ``maneuver_incumbent`` (never per node)."""
-        self.incumbents.append((objective, source, self.deadline.elapsed()))
-        fire_event(self.stack.host, "maneuver_incumbent", stack=self.stack,
-                   objective=objective, source=source)
-
-
-def fire_event(host: PluginHost, hook_name: str, **kwargs: Any) -> None:
-    """Call the event hook ``hook_name`` of every plugin, each on its own: a plugin
-    whose hook raises is reported once (one line on standard error) and the solve goes
-    on; with ``MANEUVER_STRICT_PLUGINS=1`` (``host.strict``) it is a
-    :class:`~maneuver.errors.PluginError`."""
-    caller = getattr(host.hook, hook_name)
-    impls = caller.get_hookimpls()
-    if any(getattr(impl, "hookwrapper", False) or getattr(impl, "wrapper", False)
-           for impl in impls):
-        groups: list[tuple[str, Any]] = [("a hook wrapper", lambda: caller(**kwargs))]
-    else:  # pluggy's order: last registered first
-        groups = [(host.manager.get_name(impl.plugin) or repr(impl.plugin),
-                   lambda impl=impl: impl.function(
-                       **{name: kwargs[name] for name in impl.argnames}))
-                  for impl in reversed(impls)]
-    for plugin_name, call in groups:
-        try:
-            call()
-        except (Exception, SystemExit) as exc:  # KeyboardInterrupt still stops the solve
-            message = (f"plugin {plugin_name!r}: event hook {hook_name} failed: "
-                       f"{type(exc).__name__}: {exc}").replace("\n", " ")
-            if getattr(host, "strict", False):
-                raise PluginError(message) from exc
-            reported = host.event_failures
-            if plugin_name not in reported:
-                reported.add(plugin_name)
-                print(f"maneuver: warning: {message} (reported once per plugin)",
-                      file=sys.stderr)
-
-
-def named_stacks(host: PluginHost) -> dict[str, tuple[str, str]]:
-    """Every shipped stack: ``name -> (problem, TOML text)``."""
-    stacks: dict[str, tuple[str, str]] = {}
-    for entry in host.registry.entries("problem"):
-        spec = entry.spec
-        package = getattr(spec, "stacks_package", None)
-        if not package:
-            continue
-        folder = importlib.resources.files(package)
-        for item in sorted(folder.iterdir(), key=lambda p: p.name):
-            if not item.name.endswith(".toml"):
-                continue
-            stem = item.name[: -len(".toml")]
-            text = item.read_text(encoding="utf-8")
-            stacks[f"{spec.name}/{stem}"] = (spec.name, text)
-            if stem == getattr(spec, "default_stack", "default"):
-                stacks[spec.name] = (spec.name, text)
-    return stacks
-
-
-def stack_aliases(host: PluginHost) -> dict[str, str]:
-    """``alias -> stack`` of the shipped stacks that are another stack under a second
-    name: a problem's name stands for its default stack (``itinerary`` is
-    ``itinerary/default``, ``dtnu`` is ``dtnu/ts``)."""
-    aliases: dict[str, str] = {}
-    for entry in host.registry.entries("problem"):
-        spec = entry.spec
-        if not getattr(spec, "stacks_package", None):
-            continue
-        target = f"{spec.name}/{getattr(spec, 'default_stack', 'default')}"
-        aliases[spec.name] = target
-    stacks = named_stacks(host)
-    return {alias: target for alias, target in aliases.items()
-            if alias in stacks and target in stacks}
-
-
-def resolve_stack(name_or_path: str | Path, host: PluginHost) -> StackConfig:
-    """A stack by shipped name (``itinerary/dp``, ``itinerary``) or by file path."""
-    text = str(name_or_path)
-    path = Path(text)
-    if text.endswith(".toml") or path.is_file():
-        return load_stack_file(path)
-    stacks = named_stacks(host)
-    if text in stacks:
-        _, toml_text = stacks[text]
-        return parse_stack_text(toml_text, f"stack {text}")
-    known = sorted(stacks)
-    raise UnknownComponentError("stack", text, known, suggestion=suggest(text, known))
+#: The public names of this module; the events, named stacks and solve context live
+#: in their own modules and are reachable from here as before.
+__all__ = ["SolveContext", "SolverComponents", "Stack", "fire_event", "load_stack",
+           "named_stacks", "resolve_stack", "solve_job", "stack_aliases", "stack_from_text"]
 
 
 class Stack:
@@ -305,16 +182,20 @@ class Stack:
                          built: Any) -> None:
         """A built component has the interface its kind or capability promises: a bound
         or heuristic can be prepared; a backend implements the interface of every
-        capability the solver needs (declared with ``declare_capability``)."""
+        capability the solver needs (each a registered :class:`~maneuver.specs.CapabilitySpec`)."""
         if isinstance(spec, GuidanceSpec) and not callable(getattr(built, "prepare", None)):
             raise PluginError(f"{table} {choice.name!r} (from its plugin) has no "
                               "prepare(prepared_instance) method; bounds and heuristics "
                               "are prepared once per instance (maneuver.protocols)")
         if not isinstance(spec, BackendSpec):
             return
+        declared = {entry.spec.name: entry.spec
+                    for entry in self.host.registry.entries(CapabilitySpec.kind)}
         for capability in self.solver_spec.backend_capabilities:
-            interface = CAPABILITY_INTERFACES.get(capability)
-            if interface is not None and not isinstance(built, interface):
+            if capability not in declared:
+                continue
+            interface = declared[capability].interface()
+            if not isinstance(built, interface):
                 raise PluginError(
                     f"backend {choice.name!r} declares capability {capability!r} but its "
                     f"object ({type(built).__name__}) does not implement "
@@ -396,20 +277,37 @@ class Stack:
                 yield index, self.solve(instance, budget)
             return
         jobs = [(self.config, instance, budget) for instance in instances]
-        _worker_stack[:] = [self]  # in-process and forked workers reuse this assembly
+        _remember(self)  # in-process and forked workers reuse this assembly
         yield from executor.imap_unordered(solve_job, jobs, label="solve")
 
 
-_worker_stack: list[Stack] = []
+#: Stacks assembled in this process, most recent first: a worker that solves many
+#: jobs with one stack builds it (and loads its model) once.
+_ASSEMBLED: list[Stack] = []
+_ASSEMBLED_KEPT = 32
+
+
+def _remember(stack: Stack) -> Stack:
+    if stack in _ASSEMBLED:
+        _ASSEMBLED.remove(stack)
+    _ASSEMBLED.insert(0, stack)
+    del _ASSEMBLED[_ASSEMBLED_KEPT:]
+    return stack
+
+
+def _assembled(config: StackConfig, host: PluginHost | None) -> Stack:
+    """The stack of ``config`` assembled once per process (and kept while used)."""
+    for stack in _ASSEMBLED:
+        if stack.config == config:
+            return _remember(stack)
+    return _remember(Stack(config, host or build_plugin_host()))
 
 
 def solve_job(job: tuple[StackConfig, Any, Budget | None]) -> Result:
     """One solve of :meth:`Stack.solve_many`, in whatever process the executor picked
     (the stack is assembled once per process and reused)."""
     config, instance, budget = job
-    if not _worker_stack or _worker_stack[0].config != config:
-        _worker_stack[:] = [Stack(config, build_plugin_host())]
-    return _worker_stack[0].solve(instance, budget)
+    return _assembled(config, None).solve(instance, budget)
 
 
 def _check_budget(budget: Any) -> None:
@@ -418,18 +316,11 @@ def _check_budget(budget: Any) -> None:
                             "maneuver.Budget(time_limit=5))", field="budget", value=budget)
 
 
-_STACKS_FROM_TEXT: dict[str, Stack] = {}
-
-
 def stack_from_text(text: str, source: str, host: PluginHost | None = None) -> Stack:
     """The stack of a TOML ``text`` (``source`` names it in errors), assembled once per
     process: benchmarks hand their stacks to worker processes as text, and a worker
     that solves many missions with one stack builds it (and loads its model) once."""
-    stack = _STACKS_FROM_TEXT.get(text)
-    if stack is None:
-        stack = Stack(parse_stack_text(text, source), host or build_plugin_host())
-        _STACKS_FROM_TEXT[text] = stack
-    return stack
+    return _assembled(parse_stack_text(text, source), host)
 
 
 def load_stack(name_or_path: str | Path, host: PluginHost | None = None,

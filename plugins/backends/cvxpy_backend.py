@@ -59,14 +59,15 @@ from maneuver.plugins.backends.milp import (
     csr_row_arrays,
     respect_cutoff,
 )
+from maneuver.plugins.backends.plugin import CVXPY_EXTRA, CVXPY_MODULES
 from maneuver.plugins.backends.quiet import native_output_silenced
 
 __all__ = ["CvxpyBackend", "CvxpyModel", "CvxpyOptions", "available", "require"]
 
-REQUIRED_MODULES: tuple[str, ...] = ("cvxpy",)
+REQUIRED_MODULES: tuple[str, ...] = CVXPY_MODULES
 """Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
 
-EXTRA = "cvxpy"
+EXTRA = CVXPY_EXTRA
 """The extra that installs :data:`REQUIRED_MODULES`."""
 
 INF = math.inf

@@ -50,12 +50,13 @@ from maneuver.plugins.backends.milp import (
     csr_row_arrays,
     respect_cutoff,
 )
+from maneuver.plugins.backends.plugin import HIGHS_MODULES
 from maneuver.plugins.backends.quiet import native_output_silenced
 
 __all__ = ["HighsBackend", "HighsModel", "HighsOptions", "MilpSolution", "MilpStatus",
            "require"]
 
-REQUIRED_MODULES: tuple[str, ...] = ("highspy",)
+REQUIRED_MODULES: tuple[str, ...] = HIGHS_MODULES
 """Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
 
 AVAILABLE: bool = importlib.util.find_spec("highspy") is not None

@@ -36,7 +36,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from maneuver.budget import Deadline
-from maneuver.specs import declare_capability
+from maneuver.plugins.backends.plugin import LP_DUALS, MILP
 
 __all__ = [
     "LP_DUALS",
@@ -51,12 +51,6 @@ __all__ = [
     "list_rows_to_csr",
     "respect_cutoff",
 ]
-
-MILP = "milp"
-"""Capability: build, solve under a deadline, read values, add rows and re-solve."""
-
-LP_DUALS = "lp_duals"
-"""Capability: reduced costs and row duals from an optimal LP-relaxation solve."""
 
 INF = math.inf
 
@@ -196,10 +190,6 @@ class MilpBackend(Protocol):
     def new_model(self) -> MilpModel:
         """An empty model with this backend's options."""
         ...
-
-
-declare_capability(MILP, MilpBackend)
-declare_capability(LP_DUALS, MilpBackend)
 
 
 # -- helpers for implementations: argument normalisation shared by the backends -----

@@ -31,6 +31,7 @@ from maneuver.plugins.learning.checkpoints import (
     load_checkpoint,
 )
 from maneuver.plugins.learning.devices import parse_device, resolve_device
+from maneuver.plugins.learning.requirements import NEEDS_TORCH
 from maneuver.specs import ModelSpec
 
 if TYPE_CHECKING:
@@ -131,8 +132,8 @@ def model_spec(name: str, *, architecture: str, problem: str,
     may be passed as keywords.
     """
     return ModelSpec(name=name, factory=model_factory(architecture, problem, build_module),
-                     config=config, applies_to=(problem,), requires=("torch",),
-                     extra="learn", architecture=architecture, summary=summary, **fields)
+                     config=config, applies_to=(problem,), **NEEDS_TORCH,
+                     architecture=architecture, summary=summary, **fields)
 
 
 def check_sizes(hyperparameters: dict[str, Any], state_dict: dict[str, Any],

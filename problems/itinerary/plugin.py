@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
+from maneuver.plugins.learning.requirements import NEEDS_TORCH
 from maneuver.specs import (
     BenchmarkSpec,
     BoundSpec,
@@ -197,12 +198,12 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
         HeuristicSpec(name="gcn_order", factory=_ref(f"{LEARNED}:GcnOrder"),
                       config=_ref(f"{LEARNED}:GcnOptions"), applies_to=ONLY,
                       uses_model=True, model_architectures=GCN_ARCHITECTURES,
-                      requires=("torch",), extra="learn",
+                      **NEEDS_TORCH,
                       summary="the GCN's recursive order of the mandatory nodes (§3.3.4)"),
         HeuristicSpec(name="gcn_value", factory=_ref(f"{LEARNED}:GcnValue"),
                       config=_ref(f"{LEARNED}:GcnOptions"), applies_to=ONLY,
                       uses_model=True, model_architectures=GCN_ARCHITECTURES,
-                      requires=("torch",), extra="learn",
+                      **NEEDS_TORCH,
                       summary="the GCN value head as A*'s h (§4.2; not admissible)"),
     ]
 
@@ -218,12 +219,12 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
     graph-agnostic one (§7.2, future work 2) the GCN stacks ship with."""
     return [
         ModelSpec(name="gcn_itinerary", factory=_ref(f"{MODELS}:load_per_graph_model"),
-                  config=MODEL_OPTIONS, applies_to=ONLY, requires=("torch",), extra="learn",
+                  config=MODEL_OPTIONS, applies_to=ONLY, **NEEDS_TORCH,
                   architecture="gcn-itinerary",
                   summary="GCN trained for one graph (thesis §3.2-3.3, §4.2)"),
         ModelSpec(name="gcn_itinerary_agnostic",
                   factory=_ref(f"{MODELS}:load_agnostic_model"), config=MODEL_OPTIONS,
-                  applies_to=ONLY, requires=("torch",), extra="learn",
+                  applies_to=ONLY, **NEEDS_TORCH,
                   architecture="gcn-itinerary-agnostic",
                   summary="graph-agnostic GCN: one model for any graph (§7.2)"),
     ]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from maneuver.errors import ConfigError, ModelError
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
+from maneuver.problems.multicriteria.model import MulticriteriaMission
 from maneuver.problems.multicriteria.simulator import crossing_probability
 
 #: The architectures of the feasibility checkpoints (learning/models.py).

@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
+from maneuver.plugins.learning.requirements import NEEDS_TORCH
 from maneuver.specs import (
     BenchmarkSpec,
     Lazy,
@@ -43,16 +44,16 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         name=PROBLEM,
         summary="itinerary minimising distance and human interventions, with a learned "
                 "autonomous feasibility (thesis ch. 5)",
-        load_instance=_ref("mission:load_instance"),
-        recognizes=_ref("mission:recognizes"),
+        load_instance=_ref("model:load_instance"),
+        recognizes=_ref("model:recognizes"),
         format_result=_ref("results:format_result"),
         statuses=("optimal", "feasible", "infeasible", "unknown"),
         depends_on=("itinerary",),
         stacks_package=f"{PACKAGE}.stacks",
         default_stack="pco",
-        instance_features=_ref("mission:mission_features"),
-        add_generate_arguments=_ref("generate_cli:add_generate_arguments"),
-        generate=_ref("generate_cli:generate"),
+        instance_features=_ref("model:mission_features"),
+        add_generate_arguments=_ref("cli:add_generate_arguments"),
+        generate=_ref("cli:generate"),
         # the itinerary's pictures: the map with the chosen walk, the front beside it
         solve_options=("plot", "geojson"),
         write_output=lazy("maneuver.problems.itinerary.pictures.outputs:write_output"),
@@ -69,18 +70,18 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
               "default_backend": "highs",
               "supports": ("excluded_nodes", "excluded_edges", "max_crossings")}
     return [
-        SolverSpec(name="pco", factory=_ref("solvers:PcoSolver"),
-                   config=_ref("solvers:PcoOptions"), exact=True,
+        SolverSpec(name="pco", factory=_ref("components.solvers:PcoSolver"),
+                   config=_ref("components.solvers:PcoOptions"), exact=True,
                    uses=("backend", "model"),  # with probabilities = "model"
                    summary="PCO: shortest walk by the flow model; its expected "
                            "interventions reported (§5.2.3)", **common),
-        SolverSpec(name="pcmco", factory=_ref("solvers:PcmcoSolver"),
-                   config=_ref("solvers:PcmcoOptions"), exact=True,
+        SolverSpec(name="pcmco", factory=_ref("components.solvers:PcmcoSolver"),
+                   config=_ref("components.solvers:PcmcoOptions"), exact=True,
                    uses=("backend", "model"),
                    summary="PCMCO: distance, then expected interventions at that "
                            "distance (lexicographic, Pareto-optimal; §5.2.3)", **common),
-        SolverSpec(name="pareto", factory=_ref("solvers:ParetoSolver"),
-                   config=_ref("solvers:ParetoOptions"), exact=True,
+        SolverSpec(name="pareto", factory=_ref("components.solvers:ParetoSolver"),
+                   config=_ref("components.solvers:ParetoOptions"), exact=True,
                    uses=("backend", "model"),
                    summary="the Pareto front distance / expected interventions "
                            "(ε-constraint, weighted sum), knee point chosen", **common),
@@ -91,9 +92,9 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
 def maneuver_register_models() -> Iterable[ModelSpec]:
     """The feasibility MLP of §5.2.2 (extra ``learn``)."""
     return [ModelSpec(name="feasibility_mlp",
-                      factory=_ref("model_loading:load_feasibility_model"),
+                      factory=_ref("components.feasibility_model:load_feasibility_model"),
                       config=lazy("maneuver.plugins.learning.models:ModelOptions"),
-                      applies_to=ONLY, requires=("torch",), extra="learn",
+                      applies_to=ONLY, **NEEDS_TORCH,
                       architecture=MLP_ARCHITECTURE,
                       summary="MLP predicting autonomous feasibility of an edge from "
                               "weather, slope and distance (thesis §5.2.2)")]

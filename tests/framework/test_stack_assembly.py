@@ -19,14 +19,13 @@ from maneuver.config import parse_stack_text
 from maneuver.errors import ConfigError, PluginError
 from maneuver.plugin_host import build_plugin_host
 from maneuver.specs import (
-    CAPABILITY_INTERFACES,
     BackendSpec,
+    CapabilitySpec,
     ExecutorSpec,
     HeuristicSpec,
     ModelSpec,
     ProblemSpec,
     SolverSpec,
-    declare_capability,
 )
 from maneuver.stack import SolverComponents, Stack
 
@@ -215,17 +214,42 @@ def test_a_status_the_problem_does_not_declare_is_a_plugin_bug(host):
 
 
 def test_a_backend_object_lacking_its_capability_interface_is_refused(host):
+    """The interface comes from the registry, whatever was imported before."""
     @runtime_checkable
     class ToyLp(Protocol):
         def new_model(self) -> object: ...
 
-    declare_capability("toy_lp", ToyLp)
-    try:
-        with pytest.raises(PluginError, match="'full_milp' declares capability 'toy_lp' but"):
-            stack(host, '[solver]\nname = "needs_milp"\n')
-    finally:
-        del CAPABILITY_INTERFACES["toy_lp"]
+    @runtime_checkable
+    class AnythingGoes(Protocol):
+        pass
+
+    def declaring(interface: type) -> types.ModuleType:
+        module = types.ModuleType("capability_probe")
+        module.maneuver_register_capabilities = maneuver.hookimpl(
+            lambda: [CapabilitySpec(name="toy_lp", factory=interface)],
+            specname="maneuver_register_capabilities")
+        return module
+
+    strict = build_plugin_host(autoload=False, strict=True, builtins=False, extra_plugins=[
+        ("assembly_probe", plugin()), ("capability_probe", declaring(ToyLp))])
+    with pytest.raises(PluginError, match="'full_milp' declares capability 'toy_lp' but"):
+        stack(strict, '[solver]\nname = "needs_milp"\n')
+    lenient = build_plugin_host(autoload=False, strict=True, builtins=False, extra_plugins=[
+        ("assembly_probe", plugin()), ("capability_probe", declaring(AnythingGoes))])
+    assert stack(lenient, '[solver]\nname = "needs_milp"\n').components.backend.name \
+        == "full_milp"
+    # undeclared capabilities have no interface to check
     assert stack(host, '[solver]\nname = "needs_milp"\n').components.backend.name == "full_milp"
+
+
+def test_the_shipped_capabilities_are_declared_with_their_interfaces():
+    from maneuver.plugins.backends.milp import MilpBackend
+    from maneuver.plugins.backends.temporal.plugin import DtnBackend
+
+    shipped = build_plugin_host(autoload=False)
+    declared = {entry.spec.name: entry.spec.interface()
+                for entry in shipped.registry.entries(CapabilitySpec.kind)}
+    assert declared == {"milp": MilpBackend, "lp_duals": MilpBackend, "dtn": DtnBackend}
 
 
 def test_a_guided_component_without_prepare_is_refused(host):

@@ -11,15 +11,15 @@ from collections.abc import Iterable
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 from maneuver.hookspecs import hookimpl
-from maneuver.specs import BackendSpec, Lazy, declare_capability, lazy
+from maneuver.specs import BackendSpec, CapabilitySpec, Lazy, lazy
 
 if TYPE_CHECKING:
     from maneuver.budget import Deadline
     from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
 
 COMPONENTS = "maneuver.plugins.backends.temporal.components"
-#: What the SAT backend needs (the same as :data:`.sat.REQUIRED_MODULES` and
-#: :data:`.sat.EXTRA`; stated here so that listing the backends imports no solver).
+#: What the SAT backend needs (:mod:`.sat` reads them from here, so that listing the
+#: backends imports no solver).
 SAT_MODULES = ("pysat",)
 SAT_EXTRA = "sat"
 
@@ -40,7 +40,11 @@ class DtnBackend(Protocol):
     def solve(self, dtn: DTN, deadline: Deadline | None = None) -> DTNSolution: ...
 
 
-declare_capability(DTN_CAPABILITY, DtnBackend)
+@hookimpl
+def maneuver_register_capabilities() -> Iterable[CapabilitySpec]:
+    """``dtn``: a backend object with ``solve(dtn, deadline)`` (:class:`DtnBackend`)."""
+    return [CapabilitySpec(name=DTN_CAPABILITY, factory=DtnBackend,
+                           summary="disjunctive temporal networks: solve(dtn, deadline)")]
 
 
 @hookimpl

@@ -20,11 +20,12 @@ from maneuver.budget import Deadline
 from maneuver.plugins.backends.quiet import native_output_silenced
 from maneuver.plugins.backends.temporal.leaves import prepare_leaf
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
+from maneuver.plugins.backends.temporal.plugin import SAT_EXTRA, SAT_MODULES
 
-REQUIRED_MODULES: tuple[str, ...] = ("pysat",)
+REQUIRED_MODULES: tuple[str, ...] = SAT_MODULES
 """Modules this backend imports (checked with :func:`importlib.util.find_spec`)."""
 
-EXTRA = "sat"
+EXTRA = SAT_EXTRA
 """The extra that installs them: ``pip install 'maneuver[sat]'``."""
 
 SOLVERS: tuple[str, ...] = ("glucose4", "glucose42", "cadical195", "minisat22", "maplechrono")

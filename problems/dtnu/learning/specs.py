@@ -8,6 +8,7 @@ lists components, which must import neither numpy nor torch
 
 from __future__ import annotations
 
+from maneuver.plugins.learning.requirements import NEEDS_TORCH
 from maneuver.specs import HeuristicSpec, Lazy, ModelSpec, lazy
 
 PROBLEM = "dtnu"
@@ -26,7 +27,7 @@ def model_specs() -> list[ModelSpec]:
     """The ``[model]`` component ``mpnn_dtnu`` (a checkpoint of ``"mpnn-dtnu"``)."""
     return [ModelSpec(name=MODEL_NAME, factory=_ref("models:load_dtnu_model"),
                       config=lazy("maneuver.plugins.learning.models:ModelOptions"),
-                      applies_to=(PROBLEM,), requires=("torch",), extra="learn",
+                      applies_to=(PROBLEM,), **NEEDS_TORCH,
                       architecture=ARCHITECTURE,
                       summary="MPNN predicting which d-OR children are R-TDC (§6.2.4)")]
 
@@ -35,7 +36,7 @@ def heuristic_specs() -> list[HeuristicSpec]:
     """The child order ``mpnn_order`` of MPNN-TS-X (§6.2.6)."""
     return [HeuristicSpec(name=ORDER_NAME, factory=_ref("mpnn_order:mpnn_order"),
                           config=_ref("mpnn_order:MpnnOrderOptions"), applies_to=(PROBLEM,),
-                          requires=("torch",), extra="learn", uses_model=True,
+                          **NEEDS_TORCH, uses_model=True,
                           model_architectures=(ARCHITECTURE,),
                           summary="d-OR children by decreasing MPNN probability down to "
                                   "max_depth, progress-first below (MPNN-TS-X, §6.2.6)")]

@@ -46,7 +46,7 @@ from maneuver.errors import ConfigError, ManeuverError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.paths.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
+from maneuver.problems.multicriteria.model import MulticriteriaMission
 from maneuver.problems.multicriteria.terrain import Terrain, generate_terrain, read_terrain
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
 from maneuver.problems.multicriteria.weather import sample_weather

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.budget import Budget
-from maneuver.problems.multicriteria.mission import read_multicriteria_mission
+from maneuver.problems.multicriteria.model import read_multicriteria_mission
 from maneuver.problems.multicriteria.terrain import generate_terrain, terrain_to_node_link
 from maneuver.stack import load_stack
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from maneuver.errors import ConfigError, InputError, short_int, value_text
-from maneuver.problems.multicriteria.mission import mission_from_dict
+from maneuver.problems.multicriteria.model import mission_from_dict
 from maneuver.problems.multicriteria.terrain import MAX_SIDE, MIN_SIDE, side_problem
 
 HUGE = 10**400

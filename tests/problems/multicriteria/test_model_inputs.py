@@ -10,7 +10,7 @@ from maneuver.budget import Budget
 from maneuver.config import parse_stack_text
 from maneuver.errors import ConfigError
 from maneuver.problems.multicriteria.criteria import model_probabilities, walk_criteria
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
+from maneuver.problems.multicriteria.model import MulticriteriaMission
 from maneuver.problems.multicriteria.terrain import generate_terrain
 from maneuver.problems.multicriteria.weather import Weather
 from maneuver.stack import Stack
@@ -125,7 +125,7 @@ def test_the_planner_refuses_non_finite_arc_costs(mc_host, mc_stack):
     import numpy as np
 
     from maneuver.errors import InputError
-    from maneuver.problems.multicriteria.planning import FlowPlanner
+    from maneuver.problems.multicriteria.solvers.planning import FlowPlanner
 
     instance = _mission()
     probability = np.full(instance.terrain.graph.m, 0.5)

@@ -14,7 +14,7 @@ import pytest
 from maneuver.budget import Budget
 from maneuver.config import parse_stack_text
 from maneuver.errors import ConfigError, InputError, ModelError
-from maneuver.problems.multicriteria.mission import (
+from maneuver.problems.multicriteria.model import (
     MulticriteriaMission,
     mission_from_dict,
     read_multicriteria_mission,

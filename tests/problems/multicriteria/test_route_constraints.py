@@ -13,7 +13,7 @@ import pytest
 from maneuver.budget import Budget
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.constraints import RouteConstraints
-from maneuver.problems.multicriteria.mission import MulticriteriaMission, mission_from_dict
+from maneuver.problems.multicriteria.model import MulticriteriaMission, mission_from_dict
 from maneuver.problems.multicriteria.simulator import crossing_probability
 from maneuver.problems.multicriteria.terrain import generate_terrain
 from maneuver.problems.multicriteria.weather import Weather

@@ -18,7 +18,7 @@ import pytest
 
 from maneuver.budget import Budget
 from maneuver.plugins.backends.milp import MilpSolution, MilpStatus
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
+from maneuver.problems.multicriteria.model import MulticriteriaMission
 from maneuver.problems.multicriteria.simulator import crossing_probability
 from maneuver.problems.multicriteria.terrain import generate_terrain, terrain_from_node_link
 from maneuver.problems.multicriteria.weather import Weather

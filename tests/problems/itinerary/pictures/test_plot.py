@@ -209,7 +209,7 @@ def test_a_pareto_set_gets_a_second_panel_with_the_knee(make_grid, make_result, 
 def test_a_multicriteria_result_draws_its_front(tmp_path):
     from maneuver.budget import Budget
     from maneuver.config import parse_stack_text
-    from maneuver.problems.multicriteria.mission import MulticriteriaMission
+    from maneuver.problems.multicriteria.model import MulticriteriaMission
     from maneuver.problems.multicriteria.terrain import generate_terrain
     from maneuver.problems.multicriteria.weather import Weather
     from maneuver.stack import Stack

@@ -44,7 +44,7 @@ from maneuver.plugins.backends.milp import MilpBackend
 from maneuver.problems.itinerary.components.milp_solvers import crossing_limits
 from maneuver.problems.itinerary.solvers.flow import FlowOutcome, solve_flow_model
 from maneuver.problems.multicriteria.criteria import arc_interventions, walk_criteria
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
+from maneuver.problems.multicriteria.model import MulticriteriaMission
 
 #: The cost grid of a fixed criterion: ``value * (1 + REL_TOL) + ABS_TOL``.
 REL_TOL = 1e-9

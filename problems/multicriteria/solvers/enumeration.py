@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from maneuver.errors import InputError
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
-from maneuver.problems.multicriteria.planning import PlanPoint, non_dominated
+from maneuver.problems.multicriteria.model import MulticriteriaMission
+from maneuver.problems.multicriteria.solvers.planning import PlanPoint, non_dominated
 
 #: Refuse enumerations beyond this many walks (it is a test tool).
 MAX_WALKS = 2_000_000

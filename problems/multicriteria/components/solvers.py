@@ -28,15 +28,15 @@ from maneuver.problems.multicriteria.criteria import (
     model_probabilities,
     simulator_probabilities,
 )
-from maneuver.problems.multicriteria.enumeration import enumerated_front
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
-from maneuver.problems.multicriteria.planning import (
+from maneuver.problems.multicriteria.model import MulticriteriaMission
+from maneuver.problems.multicriteria.solvers.enumeration import enumerated_front
+from maneuver.problems.multicriteria.solvers.planning import (
     DEFAULT_STEP,
     FlowPlanner,
     PlanPoint,
     knee_index,
 )
-from maneuver.problems.multicriteria.probe import preference_walk
+from maneuver.problems.multicriteria.solvers.probe import preference_walk
 from maneuver.protocols import SolveContextLike
 from maneuver.result import ParetoPoint, Result
 from maneuver.stack import SolverComponents

@@ -16,7 +16,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from maneuver.problems.multicriteria.criteria import walk_criteria
-from maneuver.problems.multicriteria.mission import MulticriteriaMission
+from maneuver.problems.multicriteria.model import MulticriteriaMission
 
 
 def preference_walk(instance: MulticriteriaMission, edge_probability: np.ndarray
