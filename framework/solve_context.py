@@ -8,14 +8,11 @@ never from inside a search loop.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from maneuver.budget import Deadline
 from maneuver.config import component_tables
 from maneuver.events import fire_event
-
-if TYPE_CHECKING:  # the stack owns a context, a context only refers to its stack
-    from maneuver.stack import Stack
 
 
 class SolverComponents:
@@ -43,7 +40,9 @@ class SolverComponents:
 class SolveContext:
     """Per-solve context: the running deadline and coarse event reporting."""
 
-    def __init__(self, stack: Stack, deadline: Deadline) -> None:
+    def __init__(self, stack: Any, deadline: Deadline) -> None:
+        # ``stack``: the maneuver.stack.Stack running the solve (not imported: the
+        # stack module builds contexts, so this module stays below it)
         self.stack = stack
         self.deadline = deadline
         self.incumbents: list[tuple[float, str, float]] = []

@@ -16,6 +16,9 @@ The folder by role:
 - :mod:`.execution`: the independent controller that executes a strategy, and the
   strategy validator built on it;
 - :mod:`.scenarios`: the perroquet maneuver (§1.1.3, §6.3);
-- :mod:`.solver` (the search as a stack component), :mod:`.plugin`, :mod:`.cli`,
-  :mod:`.bench` and :mod:`.thesis_figures`: the framework side.
+- :mod:`.solver` (the search as a stack component), :mod:`.plugin`, :mod:`.cli`: the
+  framework side;
+- :mod:`.experiments`: the benchmarks of §6.2.6 and §6.3 (``maneuver bench dtnu``,
+  with ``--guided`` the MPNN-TS comparison) and the thesis' figures printed beside
+  them.
 """

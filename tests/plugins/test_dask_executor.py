@@ -134,9 +134,9 @@ def test_bench_itinerary_gives_the_same_rows_on_dask(tmp_path):
 
 
 def test_bench_dtnu_gives_the_same_rows_on_dask(tmp_path):
-    from maneuver.problems.dtnu.experiments import bench
+    from maneuver.problems.dtnu.experiments import benchmark_data
     try:
-        bench.benchmark_directory()
+        benchmark_data.benchmark_directory()
     except InputError as error:
         pytest.skip(f"the thesis' DTNU benchmarks are not here: {error}")
     argv = ("--benchmarks", "B1", "--sample", "2", "--time-limit", "10")

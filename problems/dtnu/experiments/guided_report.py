@@ -17,8 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.plotting import pyplot_or_none
+from maneuver.problems.dtnu.experiments.benchmark_data import curve_grid, outcome_counts
 from maneuver.problems.dtnu.experiments.generated_benchmarks import is_generated, thesis_name
-from maneuver.problems.dtnu.experiments.guided_bench import (
+from maneuver.problems.dtnu.experiments.guided_plan import (
     ARCHITECTURE_BENCHMARK,
     REFERENCE,
     SEARCH_ONLY,
@@ -188,8 +189,6 @@ def benchmark_report(name: str, stacks: dict[str, list[dict[str, Any]]], plan: G
                      figure: str | None = None) -> list[str]:
     """One benchmark's outcome counts, curves (inference counted), the MPNN's share of
     solve time, gains beside the thesis', and the verdict check."""
-    from maneuver.problems.dtnu.experiments.bench import curve_grid, outcome_counts
-
     generated = is_generated(name)
     thesis = BENCHMARKS[thesis_name(name)]
     timeout = plan.time_limit
@@ -257,8 +256,6 @@ def benchmark_report(name: str, stacks: dict[str, list[dict[str, Any]]], plan: G
 def architecture_report(stacks: dict[str, list[dict[str, Any]]], plan: GuidedPlan,
                         trained: Sequence[TrainedArchitecture]) -> list[str]:
     """Figure 6.10: training summary and decided counts per architecture."""
-    from maneuver.problems.dtnu.experiments.bench import curve_grid
-
     lines = benchmark_report(next(iter({r["benchmark"] for rows in stacks.values()
                                         for r in rows}), ARCHITECTURE_BENCHMARK),
                              stacks, plan, figure="Figure 6.10")

@@ -120,7 +120,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="folder for the CSV, the text report and the PNG plots")
     parser.add_argument("--resume", action="store_true",
                         help="keep the rows already in the CSV and measure only the others")
-    from maneuver.problems.itinerary.experiments.guided_bench import add_guided_arguments
+    from maneuver.problems.itinerary.experiments.guided_plan import add_guided_arguments
 
     add_guided_arguments(parser)
 
@@ -209,7 +209,7 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
         check_stacks(stacks, "itinerary", host)
     check_batch_arguments(args)
     if getattr(args, "guided", False):
-        from maneuver.problems.itinerary.experiments.guided_bench import check_guided_arguments
+        from maneuver.problems.itinerary.experiments.guided_plan import check_guided_arguments
 
         args.guided_parsed = check_guided_arguments(args)
 

@@ -10,7 +10,7 @@ import pytest
 
 import maneuver.stack
 from maneuver.errors import InputError
-from maneuver.problems.dtnu.experiments import bench
+from maneuver.problems.dtnu.experiments import bench, benchmark_data
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
 
@@ -49,7 +49,7 @@ def benchmarks(tmp_path, monkeypatch) -> Path:
     directory.mkdir()
     for name in ("10-20.txt", "20-25.txt", "25-30.txt"):
         (directory / name).write_text("\n".join([DTNU_TEXT] * 12))
-    monkeypatch.setenv(bench.ENVIRONMENT_VARIABLE, str(directory))
+    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(directory))
     return directory
 
 
@@ -106,12 +106,12 @@ def test_curve_counts_decided_and_strategies_within_allocated_time():
     seconds = [0.4, 1.5, 30.0, 9.0, 0.1]
     data = [{"status": s, "seconds": t, "time_limit": 30} for s, t in zip(statuses, seconds,
                                                                        strict=True)]
-    assert bench.curve(data, [0.1, 1, 2, 10, 30]) == [
+    assert benchmark_data.curve(data, [0.1, 1, 2, 10, 30]) == [
         (0.1, 0, 0), (1, 1, 1), (2, 2, 1), (10, 3, 2), (30, 3, 2)]
-    assert bench.outcome_counts(data) == {"strategy": 2, "not_rtdc": 1, "timeout": 1,
+    assert benchmark_data.outcome_counts(data) == {"strategy": 2, "not_rtdc": 1, "timeout": 1,
                                           "error": 1, "late": 0}
-    assert bench.curve_grid(30.0) == [0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0]
-    assert bench.curve_grid(45.0)[-2:] == [30.0, 45.0]
+    assert benchmark_data.curve_grid(30.0) == [0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0]
+    assert benchmark_data.curve_grid(45.0)[-2:] == [30.0, 45.0]
 
 
 def test_report_prints_thesis_values_and_target():
@@ -137,29 +137,30 @@ def test_report_prints_thesis_values_and_target():
 
 
 def test_default_time_limits_and_override():
-    assert [bench.time_limit_of(n, parse()) for n in ("B1", "B2", "B3")] == [30.0, 60.0, 180.0]
-    assert bench.time_limit_of("B3", parse("--time-limit", "5")) == 5.0
+    assert [benchmark_data.time_limit_of(n, parse()) for n in ("B1", "B2", "B3")] == [
+        30.0, 60.0, 180.0]
+    assert benchmark_data.time_limit_of("B3", parse("--time-limit", "5")) == 5.0
 
 
 def test_benchmark_directory_from_environment(benchmarks):
-    assert bench.benchmark_directory() == benchmarks
-    assert bench.benchmark_file("B3", benchmarks) == benchmarks / "25-30.txt"
+    assert benchmark_data.benchmark_directory() == benchmarks
+    assert benchmark_data.benchmark_file("B3", benchmarks) == benchmarks / "25-30.txt"
 
 
 def test_benchmark_directory_errors(tmp_path, monkeypatch):
-    monkeypatch.setenv(bench.ENVIRONMENT_VARIABLE, str(tmp_path / "nowhere"))
+    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(tmp_path / "nowhere"))
     with pytest.raises(InputError, match="MANEUVER_DTNU_BENCHMARKS"):
-        bench.benchmark_directory()
-    monkeypatch.delenv(bench.ENVIRONMENT_VARIABLE)
-    monkeypatch.setattr(bench, "DEFAULT_DIRECTORIES", (tmp_path / "a", tmp_path / "b"))
+        benchmark_data.benchmark_directory()
+    monkeypatch.delenv(benchmark_data.ENVIRONMENT_VARIABLE)
+    monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (tmp_path / "a", tmp_path / "b"))
     with pytest.raises(InputError, match="not found"):
-        bench.benchmark_directory()
-    monkeypatch.setattr(bench, "DEFAULT_DIRECTORIES", (tmp_path / "a", tmp_path))
-    assert bench.benchmark_directory() == tmp_path
+        benchmark_data.benchmark_directory()
+    monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (tmp_path / "a", tmp_path))
+    assert benchmark_data.benchmark_directory() == tmp_path
     with pytest.raises(InputError, match="benchmark B1 file is missing"):
-        bench.benchmark_file("B1", tmp_path)
+        benchmark_data.benchmark_file("B1", tmp_path)
     with pytest.raises(InputError, match="unknown DTNU benchmark"):
-        bench.benchmark_file("B4", tmp_path)
+        benchmark_data.benchmark_file("B4", tmp_path)
 
 
 def test_crashing_solve_is_recorded_as_error(benchmarks, monkeypatch, tmp_path):

@@ -13,7 +13,7 @@ import pytest
 
 import maneuver.stack
 from maneuver.cli.main import main
-from maneuver.problems.dtnu.experiments import bench, generated_benchmarks
+from maneuver.problems.dtnu.experiments import bench, benchmark_data, generated_benchmarks
 from maneuver.problems.dtnu.experiments.generated_benchmarks import (
     DISJUNCTS,
     LINK_INTERVALS,
@@ -36,14 +36,14 @@ DTNU_TEXT = (
 FILES = ("10-20.txt", "20-25.txt", "25-30.txt")
 #: The variables as the tests were started with (the fixture below clears them).
 STARTED_WITH = {name: os.environ.get(name)
-                for name in (bench.DATA_VARIABLE, bench.ENVIRONMENT_VARIABLE)}
+                for name in (benchmark_data.DATA_VARIABLE, benchmark_data.ENVIRONMENT_VARIABLE)}
 
 
 @pytest.fixture(autouse=True)
 def no_configured_data(monkeypatch):
     """Neither variable set, whatever the shell running the tests has."""
-    monkeypatch.delenv(bench.DATA_VARIABLE, raising=False)
-    monkeypatch.delenv(bench.ENVIRONMENT_VARIABLE, raising=False)
+    monkeypatch.delenv(benchmark_data.DATA_VARIABLE, raising=False)
+    monkeypatch.delenv(benchmark_data.ENVIRONMENT_VARIABLE, raising=False)
 
 
 def benchmark_folder(path: Path, files: tuple[str, ...] = FILES) -> Path:
@@ -77,10 +77,10 @@ def rows(path: Path) -> list[dict[str, str]]:
 
 def test_data_root_holds_them_under_benchmarks_dtnu_thesis_or_directly(tmp_path):
     root = data_root(tmp_path / "root")
-    assert bench.benchmark_directory(root) == root / "benchmarks" / "dtnu-thesis"
+    assert benchmark_data.benchmark_directory(root) == root / "benchmarks" / "dtnu-thesis"
     flat = benchmark_folder(tmp_path / "flat")
-    assert bench.benchmark_directory(flat) == flat
-    assert bench.benchmark_directory(str(flat)) == flat
+    assert benchmark_data.benchmark_directory(flat) == flat
+    assert benchmark_data.benchmark_directory(str(flat)) == flat
 
 
 def test_precedence_data_then_maneuver_data_then_legacy_then_default(tmp_path, monkeypatch):
@@ -88,66 +88,66 @@ def test_precedence_data_then_maneuver_data_then_legacy_then_default(tmp_path, m
     variable = data_root(tmp_path / "variable")
     legacy = benchmark_folder(tmp_path / "legacy")
     default = benchmark_folder(tmp_path / "default")
-    monkeypatch.setattr(bench, "DEFAULT_DIRECTORIES", (default,))
-    assert bench.benchmark_directory() == default
-    monkeypatch.setenv(bench.ENVIRONMENT_VARIABLE, str(legacy))
-    assert bench.benchmark_directory() == legacy
-    monkeypatch.setenv(bench.DATA_VARIABLE, str(variable))
-    assert bench.benchmark_directory() == variable / "benchmarks" / "dtnu-thesis"
-    assert bench.benchmark_directory(option) == option / "benchmarks" / "dtnu-thesis"
+    monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (default,))
+    assert benchmark_data.benchmark_directory() == default
+    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(legacy))
+    assert benchmark_data.benchmark_directory() == legacy
+    monkeypatch.setenv(benchmark_data.DATA_VARIABLE, str(variable))
+    assert benchmark_data.benchmark_directory() == variable / "benchmarks" / "dtnu-thesis"
+    assert benchmark_data.benchmark_directory(option) == option / "benchmarks" / "dtnu-thesis"
 
 
 def test_a_wrong_setting_is_an_error_not_a_fall_back(tmp_path, monkeypatch):
-    monkeypatch.setattr(bench, "DEFAULT_DIRECTORIES", (benchmark_folder(tmp_path / "d"),))
+    monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (benchmark_folder(tmp_path / "d"),))
     empty = tmp_path / "empty"
     empty.mkdir()
-    with pytest.raises(bench.BenchmarkDataNotFound) as raised:
-        bench.benchmark_directory(empty)
+    with pytest.raises(benchmark_data.BenchmarkDataNotFound) as raised:
+        benchmark_data.benchmark_directory(empty)
     assert raised.value.configured_by == "--data"
     assert str(empty / "benchmarks" / "dtnu-thesis") in str(raised.value)
-    monkeypatch.setenv(bench.DATA_VARIABLE, str(tmp_path / "nowhere"))
-    with pytest.raises(bench.BenchmarkDataNotFound, match=r"\$MANEUVER_DATA") as raised:
-        bench.benchmark_directory()
+    monkeypatch.setenv(benchmark_data.DATA_VARIABLE, str(tmp_path / "nowhere"))
+    with pytest.raises(benchmark_data.BenchmarkDataNotFound, match=r"\$MANEUVER_DATA") as raised:
+        benchmark_data.benchmark_directory()
     assert raised.value.configured_by == "$MANEUVER_DATA"
-    with pytest.raises(bench.BenchmarkDataNotFound):
-        bench.find_benchmark_directory()  # configured: raised, never skipped
+    with pytest.raises(benchmark_data.BenchmarkDataNotFound):
+        benchmark_data.find_benchmark_directory()  # configured: raised, never skipped
 
 
 def test_only_an_absent_default_is_none_for_tests(tmp_path, monkeypatch):
-    monkeypatch.setattr(bench, "DEFAULT_DIRECTORIES", (tmp_path / "absent",))
-    assert bench.find_benchmark_directory() is None
-    with pytest.raises(bench.BenchmarkDataNotFound) as raised:
-        bench.benchmark_directory()
+    monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (tmp_path / "absent",))
+    assert benchmark_data.find_benchmark_directory() is None
+    with pytest.raises(benchmark_data.BenchmarkDataNotFound) as raised:
+        benchmark_data.benchmark_directory()
     assert raised.value.configured_by is None
     assert str(tmp_path / "absent") in str(raised.value)
 
 
 def test_the_default_is_relative_to_the_checkout_and_none_once_installed(tmp_path, monkeypatch):
     root = Path(__file__).resolve().parents[3]
-    assert bench.repository_root() == root
+    assert benchmark_data.repository_root() == root
     shared = root.parent / "shared" / "benchmarks" / "dtnu-thesis"
-    assert list(bench.DEFAULT_DIRECTORIES) == [shared]
+    assert list(benchmark_data.DEFAULT_DIRECTORIES) == [shared]
     installed = (tmp_path / "site-packages" / "maneuver" / "problems" / "dtnu" / "experiments"
-                 / "bench.py")
-    monkeypatch.setattr(bench, "__file__", str(installed))
-    assert bench.repository_root() is None
-    assert bench._default_directories() == ()
-    monkeypatch.setattr(bench, "DEFAULT_DIRECTORIES", ())
-    with pytest.raises(bench.BenchmarkDataNotFound, match="no repository default"):
-        bench.benchmark_directory()
+                 / "benchmark_data.py")
+    monkeypatch.setattr(benchmark_data, "__file__", str(installed))
+    assert benchmark_data.repository_root() is None
+    assert benchmark_data._default_directories() == ()
+    monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", ())
+    with pytest.raises(benchmark_data.BenchmarkDataNotFound, match="no repository default"):
+        benchmark_data.benchmark_directory()
 
 
 def test_the_thesis_files_are_the_b_sizes(monkeypatch):
     for name, value in STARTED_WITH.items():  # found as the command would find them
         if value:
             monkeypatch.setenv(name, value)
-    folder = bench.find_benchmark_directory()
+    folder = benchmark_data.find_benchmark_directory()
     if folder is None:
         pytest.skip("thesis benchmarks not found (set MANEUVER_DATA to their data root)")
     from maneuver.problems.dtnu.formats.io import read_dtnus
 
     for name, thesis in BENCHMARKS.items():
-        dtnus = read_dtnus(bench.benchmark_file(name, folder))
+        dtnus = read_dtnus(benchmark_data.benchmark_file(name, folder))
         assert len(dtnus) == thesis.instances
         assert {len(d.controllables) for d in dtnus} == set(range(thesis.controllables[0],
                                                                thesis.controllables[1] + 1))
@@ -169,7 +169,7 @@ def test_absent_data_is_one_line_exit_2_with_the_way_to_get_them(tmp_path, capsy
 
 
 def test_no_setting_and_no_default_says_what_was_tried(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(bench, "DEFAULT_DIRECTORIES", (tmp_path / "shared-absent",))
+    monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (tmp_path / "shared-absent",))
     assert main(["bench", "dtnu", "--out", str(tmp_path / "out"), "--sample", "1"]) == 2
     one_line_error(capsys, "neither --data nor $MANEUVER_DATA", str(tmp_path / "shared-absent"),
                    "--generate")
@@ -238,10 +238,10 @@ def test_default_count_is_the_thesis_500(tmp_path):
     bench.add_arguments(parser)
     args = parser.parse_args(["--generate", "--benchmarks", "B1"])
     assert args.sample is None and args.time_limit is None
-    [(label, file, dtnus)] = bench.benchmark_instances(args)
+    [(label, file, dtnus)] = benchmark_data.benchmark_instances(args)
     assert (label, len(dtnus)) == ("B1-generated", 500)
     assert "seed 2024" in file
-    assert bench.time_limit_of(label, args) == 30.0
+    assert benchmark_data.time_limit_of(label, args) == 30.0
 
 
 class CountingStack:
@@ -266,7 +266,7 @@ def test_generate_runs_the_protocol_under_generated_names_and_resumes_by_seed(
     monkeypatch.setattr(bench, "_stack_cache", {})
     monkeypatch.setattr(maneuver.stack, "load_stack",
                         lambda name, host=None, budget=None: CountingStack(solved))
-    monkeypatch.setenv(bench.DATA_VARIABLE, str(tmp_path / "nowhere"))  # never looked at
+    monkeypatch.setenv(benchmark_data.DATA_VARIABLE, str(tmp_path / "nowhere"))  # never looked at
     out = tmp_path / "out"
     argv = ["bench", "dtnu", "--generate", "--sample", "3", "--out", str(out)]
     assert main(argv) == 0

@@ -9,7 +9,7 @@ import pytest
 
 import maneuver.stack
 from maneuver.cli.main import main
-from maneuver.problems.dtnu.experiments import bench
+from maneuver.problems.dtnu.experiments import bench, benchmark_data
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
 
@@ -45,7 +45,7 @@ def fake(tmp_path, monkeypatch) -> Path:
     directory.mkdir()
     for name in ("10-20.txt", "20-25.txt", "25-30.txt"):
         (directory / name).write_text("\n".join([DTNU_TEXT] * 4))
-    monkeypatch.setenv(bench.ENVIRONMENT_VARIABLE, str(directory))
+    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(directory))
     monkeypatch.setattr(bench, "_stack_cache", {})
     monkeypatch.setattr(maneuver.stack, "load_stack",
                         lambda name, host=None, budget=None: FakeStack())
@@ -81,7 +81,7 @@ def test_bad_option_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, fake
 
 def test_options_are_checked_before_the_benchmark_files_are_looked_for(tmp_path, capsys,
                                                                        monkeypatch):
-    monkeypatch.setenv(bench.ENVIRONMENT_VARIABLE, str(tmp_path / "nowhere"))
+    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(tmp_path / "nowhere"))
     assert bench_dtnu(tmp_path / "out", "--time-limit", "-1") == 2
     one_line_error(capsys, "--time-limit")
 
@@ -156,7 +156,7 @@ def test_resume_refuses_a_foreign_csv(tmp_path, capsys, fake):
 @pytest.mark.skipif(not (SHARED / "10-20.txt").is_file(),
                     reason=f"the thesis' DTNU benchmarks are absent ({SHARED})")
 def test_thesis_files_with_a_real_stack_resume_after_a_torn_row(tmp_path, capsys, monkeypatch):
-    monkeypatch.setenv(bench.ENVIRONMENT_VARIABLE, str(SHARED))
+    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(SHARED))
     out = tmp_path / "out"
     assert bench_dtnu(out) == 0
     path = out / "dtnu.csv"

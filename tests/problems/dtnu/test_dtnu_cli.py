@@ -94,7 +94,10 @@ def test_bad_dtnu_file_names_the_dtnu_and_constraint(tmp_path):
 
 
 def test_thesis_benchmark_file_solves_line_by_line(tmp_path):
-    from maneuver.problems.dtnu.experiments.bench import benchmark_file, find_benchmark_directory
+    from maneuver.problems.dtnu.experiments.benchmark_data import (
+        benchmark_file,
+        find_benchmark_directory,
+    )
 
     # --data's lookup without --data: $MANEUVER_DATA, else ../shared/benchmarks/dtnu-thesis
     # relative to the repository root; skipped only when neither is there (a wrong

@@ -31,7 +31,7 @@ def _benchmark_folder() -> Path | None:
     """The thesis benchmark files, found as ``maneuver bench dtnu`` finds them
     (``$MANEUVER_DATA``..., else ``../shared`` relative to the repository root);
     ``None`` only when nothing is configured and the default folder is absent."""
-    from maneuver.problems.dtnu.experiments.bench import find_benchmark_directory
+    from maneuver.problems.dtnu.experiments.benchmark_data import find_benchmark_directory
 
     return find_benchmark_directory()
 

@@ -11,8 +11,14 @@ from pathlib import Path
 import pytest
 
 from maneuver.cli.main import main
-from maneuver.problems.dtnu.experiments import bench, guided_bench, guided_report
-from maneuver.problems.dtnu.status import DtnuStatus
+from maneuver.problems.dtnu.experiments import (
+    bench,
+    benchmark_data,
+    guided_bench,
+    guided_plan,
+    guided_report,
+)
+from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
 from maneuver.result import Result
 from maneuver.testing import needs_extra
 
@@ -34,8 +40,8 @@ def benchmarks(tmp_path, monkeypatch) -> Path:
     directory.mkdir()
     for name in ("10-20.txt", "20-25.txt", "25-30.txt"):
         (directory / name).write_text("\n".join([DTNU_TEXT] * 4))
-    monkeypatch.delenv(bench.DATA_VARIABLE, raising=False)
-    monkeypatch.setenv(bench.ENVIRONMENT_VARIABLE, str(directory))
+    monkeypatch.delenv(benchmark_data.DATA_VARIABLE, raising=False)
+    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(directory))
     monkeypatch.setattr(guided_bench, "_stack_cache", {})
     return directory
 
@@ -99,9 +105,9 @@ def test_a_tiny_real_run_writes_csv_and_report_and_resumes(benchmarks, tiny_mode
     assert len(written) == 2 * 3 + 6
     assert {r["stack"] for r in written if r["section"] == "benchmark"} == {
         "dtnu/ts", "MPNN-TS-1", "MPNN-TS-3"}
-    digest = guided_bench.model_digest(str(tiny_model))
+    digest = guided_plan.model_digest(str(tiny_model))
     for row in written:
-        assert row["status"] in bench.DECIDED, row  # tiny DTNUs: all decided, no error
+        assert row["status"] in DECIDED, row  # tiny DTNUs: all decided, no error
         assert row["model"] == (digest if row["depth"] else "")
     # the tree search alone runs the MPNN: its counters reach the CSV
     searched = [r for r in written if r["stack"] == "MPNN-TS-3 search only"]
@@ -153,8 +159,8 @@ def fake(benchmarks, tmp_path, monkeypatch) -> Path:
     """Fake stacks, no torch needed: any file serves as the model (only digested)."""
     model = tmp_path / "fake.pt"
     model.write_bytes(b"not a network")
-    monkeypatch.setattr(guided_bench, "_torch_available", lambda: True)
-    monkeypatch.setattr(guided_bench, "assemble", lambda config, host=None: None)
+    monkeypatch.setattr(guided_plan, "_torch_available", lambda: True)
+    monkeypatch.setattr(guided_plan, "assemble", lambda config, host=None: None)
     monkeypatch.setattr(guided_bench, "build_stack", lambda job: FakeStack(job.stack))
     return model
 

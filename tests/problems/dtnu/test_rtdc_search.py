@@ -38,7 +38,10 @@ def thesis_benchmark_b1() -> Path:
     """B1's file (10-20.txt), found as ``maneuver bench dtnu`` finds it without --data:
     ``$MANEUVER_DATA``, else ``../shared/benchmarks/dtnu-thesis`` relative to the
     repository root.  Skipped only when neither is there."""
-    from maneuver.problems.dtnu.experiments.bench import benchmark_file, find_benchmark_directory
+    from maneuver.problems.dtnu.experiments.benchmark_data import (
+        benchmark_file,
+        find_benchmark_directory,
+    )
 
     folder = find_benchmark_directory()
     if folder is None:

@@ -94,14 +94,14 @@ def test_missing_default_agnostic_model_is_skipped_with_a_line(tmp_path, monkeyp
     needs_extra("torch", "learn")
     import argparse
 
-    from maneuver.problems.itinerary.experiments import guided_bench
-    monkeypatch.setattr(guided_bench, "AGNOSTIC_NEXT",
+    from maneuver.problems.itinerary.experiments import guided_plan
+    monkeypatch.setattr(guided_plan, "AGNOSTIC_NEXT",
                         "package:maneuver.problems.itinerary.learning/absent.pt")
     args = argparse.Namespace(sample=1, gamma=1, width=8, train_seconds=1.0,
                               astar_seconds=1.0, guided_sizes="7", guided_counts="3",
                               variants="bnb-plain,bnb+gcn-agnostic", agnostic_model=None,
                               agnostic_value_model=None)
-    parsed = guided_bench.check_guided_arguments(args)
+    parsed = guided_plan.check_guided_arguments(args)
     assert parsed["agnostic-next"] is None
 
 
@@ -125,7 +125,7 @@ def _examples_with(graph, missions):
 
 def test_overlap_check_finds_and_drops_a_benchmark_instance_in_training_data():
     from maneuver.problems.itinerary import generators
-    from maneuver.problems.itinerary.experiments.guided_bench import (
+    from maneuver.problems.itinerary.experiments.guided_plan import (
         bench_missions,
         drop_overlapping,
         overlap_count,
@@ -146,7 +146,7 @@ def test_overlap_check_finds_and_drops_a_benchmark_instance_in_training_data():
 
 def test_benchmark_instances_are_not_the_teacher_instances():
     from maneuver.problems.itinerary import generators
-    from maneuver.problems.itinerary.experiments.guided_bench import bench_missions, mission_key
+    from maneuver.problems.itinerary.experiments.guided_plan import bench_missions, mission_key
     from maneuver.problems.itinerary.learning.teacher import _instances
 
     graph = generators.terrain_graph(22, seed=2024)
