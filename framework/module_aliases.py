@@ -38,6 +38,8 @@ class _AliasLoader(importlib.abc.Loader):
             module.__dict__.update(names)
             if position == len(self.new) - 1:
                 module.__doc__ = target.__doc__
+                if hasattr(target, "__path__"):  # a package: its old submodule names
+                    module.__path__ = []         # are aliases of their own
 
 
 class ModuleAliasFinder(importlib.abc.MetaPathFinder):

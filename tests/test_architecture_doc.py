@@ -48,8 +48,8 @@ def test_the_core_table_names_every_framework_module():
 @pytest.mark.parametrize("problem", ["itinerary", "dtnu", "multicriteria"])
 def test_the_skeleton_table_holds_every_room_of_each_problem(problem):
     rows = _table_rows(_section("One skeleton per problem"))
-    header = [line for line in _section("One skeleton per problem").splitlines()
-              if line.startswith("| room")][0]
+    header = next(line for line in _section("One skeleton per problem").splitlines()
+              if line.startswith("| room"))
     column = [cell.strip() for cell in header.strip("|").split("|")].index(problem)
     documented = {name.rstrip("/").removesuffix(".py").split(".")[0]
                   for row in rows for name in re.findall(r"`([a-z_./]+)`", row[column])}
@@ -62,7 +62,7 @@ def test_the_deprecated_names_are_the_installed_aliases():
     rows = _table_rows(_section("Deprecated module names"))
     documented = {row[0].strip("`"): tuple(re.findall(r"`([\w.]+)`", row[1])) for row in rows}
     installed = {}
-    for problem in ("itinerary", "multicriteria"):
+    for problem in ("itinerary", "dtnu", "multicriteria"):
         moved = importlib.import_module(f"maneuver.problems.{problem}").MOVED_MODULES
         installed.update({old: (new,) if isinstance(new, str) else tuple(new)
                           for old, new in moved.items()})

@@ -40,47 +40,29 @@ module_imports = plan.module_imports
 read_modules = plan.read_modules
 
 #: Cycles left, each a sorted list of modules.
-KNOWN_CYCLES: list[list[str]] = [
-    ["maneuver.problems.dtnu.experiments.bench",
-     "maneuver.problems.dtnu.experiments.guided_bench",
-     "maneuver.problems.dtnu.experiments.guided_report"],
-]
+KNOWN_CYCLES: list[list[str]] = []
 #: Modules over 500 lines left.
 KNOWN_LONG_MODULES = {
-    "maneuver.problems.itinerary.experiments.guided_bench",
-    "maneuver.problems.dtnu.experiments.guided_bench",
-    "maneuver.problems.itinerary.learning.training",
-    "maneuver.problems.itinerary.learning.trainer_cli",
-    "maneuver.problems.itinerary.learning.policy_gradient",
-    "maneuver.problems.dtnu.experiments.bench",
     "maneuver.problems.dtnu.execution.strategy_validator",
-    "maneuver.problems.dtnu.learning.training",
-    "maneuver.problems.itinerary.solvers.local_search",
+    "maneuver.problems.itinerary.learning.trainer_cli",
     "maneuver.problems.itinerary.model",
+    "maneuver.problems.itinerary.solvers.local_search",
 }
 #: Functions over 80 lines left, as ``module.function``.
 KNOWN_LONG_FUNCTIONS = {
-    "maneuver.problems.itinerary.learning.training.train_model",
-    "maneuver.problems.itinerary.learning.policy_gradient.train_policy_gradient",
-    "maneuver.problems.dtnu.learning.training._train",
-    "maneuver.problems.itinerary.service.app.create_app",
-    "maneuver.problems.multicriteria.learning.training._train_mlp",
-    "maneuver.problems.itinerary.solvers.astar.astar_planning_domain",
-    "maneuver.problems.itinerary.learning.trainer_cli.add_arguments",
-    "maneuver.problems.itinerary.solvers.flow.solve_flow_model",
-    "maneuver.problems.dtnu.search.rtdc.solve_rtdc",
-    "maneuver.problems.dtnu.experiments.guided_bench.run_guided",
     "maneuver.cli.main.build_parser",
     "maneuver.plugin_host.build_plugin_host",
-    "maneuver.problems.itinerary.learning.teacher.teacher_examples",
-    "maneuver.search.and_or.run",
+    "maneuver.problems.dtnu.solvers.rtdc.solve_rtdc",
     "maneuver.problems.itinerary.learning.backwards_astar.search_from_termination",
-    "maneuver.problems.itinerary.solvers.local_search.iterated_local_search",
+    "maneuver.problems.itinerary.learning.teacher.teacher_examples",
+    "maneuver.problems.itinerary.service.app.create_app",
+    "maneuver.problems.itinerary.solvers.astar.astar_planning_domain",
+    "maneuver.problems.itinerary.solvers.flow.solve_flow_model",
     "maneuver.problems.itinerary.solvers.local_search.improve_or_opt",
+    "maneuver.problems.itinerary.solvers.local_search.iterated_local_search",
+    "maneuver.search.and_or.run",
 }
 MAX_FILES_PER_PROBLEM_FOLDER = 12
-#: Folders still over the limit, with their count today.
-KNOWN_CROWDED_FOLDERS = {"multicriteria": 14}
 
 
 @pytest.fixture(scope="module")
@@ -128,7 +110,7 @@ def test_few_files_directly_in_a_problem_folder():
     counts = files_per_problem_folder()
     assert set(counts) >= {"itinerary", "dtnu", "multicriteria"}
     crowded = {name: n for name, n in counts.items() if n > MAX_FILES_PER_PROBLEM_FOLDER}
-    assert crowded == KNOWN_CROWDED_FOLDERS
+    assert crowded == {}
 
 
 def test_the_solving_library_never_imports_an_experiment(modules):

@@ -2,9 +2,10 @@
 
 Why: a training interrupted (Ctrl-C, a lost machine) must lose at most the epoch in
 progress, and a resumed run must continue exactly the run it continues, not another
-one under the same file name.  Both trainers (the itinerary GCN, the DTNU MPNN)
-write ``<checkpoint stem>.resume.pt`` each epoch through :func:`save_resume` and
-read it back with :func:`load_resume`, which reads with
+one under the same file name.  The shared trainer
+(:mod:`maneuver.plugins.learning.trainer`, which every trainer runs on) writes
+``<checkpoint stem>.resume.pt`` through :func:`save_resume` and reads it back with
+:func:`load_resume`, which reads with
 ``torch.load(weights_only=True)`` (no object is unpickled: tensors and plain data
 only), checks the file's format and version, and refuses a file whose recorded
 options differ from the run's.  Every refusal is an

@@ -51,8 +51,8 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
 @hookimpl
 def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """The R-TDC tree search."""
-    return [SolverSpec(name="rtdc", factory=_ref("solver:TreeSearchSolver"),
-                       config=_ref("solver:TreeSearchOptions"),
+    return [SolverSpec(name="rtdc", factory=_ref("components.solver:TreeSearchSolver"),
+                       config=_ref("components.solver:TreeSearchOptions"),
                        applies_to=ONLY, uses=("backend", "heuristics"),
                        backend_capabilities=("dtn",), default_backend="dtn_auto",
                        summary="R-TDC tree search (Algorithm 4) with validated strategies")]
@@ -69,13 +69,15 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
 @hookimpl
 def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
     """Orders of the d-OR children (the MPNN of §6.2.4 is one more): components with
-    ``prepare(compiled_dtnu)`` (:class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`)."""
+    ``prepare(compiled_dtnu)`` (:class:`~maneuver.problems.dtnu.solvers.ordering.ChildOrder`)."""
     from maneuver.problems.dtnu.learning import specs
 
     return [
-        HeuristicSpec(name="progress_first", factory=_ref("solver:progress_first"), applies_to=ONLY,
+        HeuristicSpec(name="progress_first", factory=_ref("components.solver:progress_first"),
+                      applies_to=ONLY,
                       summary="schedules that satisfy constraints first, then the wait"),
-        HeuristicSpec(name="creation_order", factory=_ref("solver:creation_order"), applies_to=ONLY,
+        HeuristicSpec(name="creation_order", factory=_ref("components.solver:creation_order"),
+                      applies_to=ONLY,
                       summary="the thesis' baseline: controllables in order, then the wait"),
         *specs.heuristic_specs(),
     ]

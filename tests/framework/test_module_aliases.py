@@ -28,11 +28,11 @@ def test_an_old_name_warns_and_holds_the_new_modules_objects():
     assert old is not prepared
 
 
-def test_every_moved_itinerary_module_imports_under_its_old_name():
-    from maneuver.problems.itinerary import MOVED_MODULES
-
-    assert len(MOVED_MODULES) >= 10
-    for old, new in MOVED_MODULES.items():
+@pytest.mark.parametrize("problem", ["itinerary", "dtnu", "multicriteria"])
+def test_every_moved_module_imports_under_its_old_name(problem):
+    moved = importlib.import_module(f"maneuver.problems.{problem}").MOVED_MODULES
+    assert len(moved) >= 3
+    for old, new in moved.items():
         targets = (new,) if isinstance(new, str) else new
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)

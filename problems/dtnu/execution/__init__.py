@@ -12,6 +12,6 @@ autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
   that the validator shares the replay of a common prefix between realizations (its
   failures, and spot checks of its passes, are replayed again by the controller).
 
-Neither shares code with :mod:`maneuver.problems.dtnu.search`: a verdict of the
+Neither shares code with :mod:`maneuver.problems.dtnu.solvers`: a verdict of the
 search is checked by code that could not share its bugs.
 """

@@ -30,7 +30,7 @@ import numpy as np
 
 from maneuver.errors import ConfigError
 from maneuver.problems.dtnu.experiments.thesis_figures import BENCHMARKS
-from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnu
+from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnu
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.progress import Progress
 

@@ -76,9 +76,9 @@ import numpy as np
 
 from maneuver.plugins.backends.temporal.time_values import Time
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.search.ordering import DecisionView
-from maneuver.problems.dtnu.search.propagation import Propagator
-from maneuver.problems.dtnu.search.state import (
+from maneuver.problems.dtnu.solvers.ordering import DecisionView
+from maneuver.problems.dtnu.solvers.propagation import Propagator
+from maneuver.problems.dtnu.solvers.state import (
     UNARY,
     Bound,
     CompiledDtnu,

@@ -5,7 +5,7 @@ At a d-OR node no deeper than ``max_depth`` (the X of MPNN-TS-X; thesis MPNN-TS:
 each active node the probability that its child is R-TDC, and the children are
 visited by decreasing probability: scheduling ``a`` by the probability of ``a``'s
 node, the wait by the WAIT node's; ties keep the progress-first order of
-``dtnu/ts`` (:func:`~maneuver.problems.dtnu.search.ordering.order_progress_first`),
+``dtnu/ts`` (:func:`~maneuver.problems.dtnu.solvers.ordering.order_progress_first`),
 which is also the whole order below ``max_depth``.  The order never changes what is
 proved (the search explores every child unless a truth check cuts it, and every
 strategy is still validated): it returns a permutation of ``view.actions``.
@@ -48,13 +48,13 @@ from maneuver.plugins.learning.models import LoadedModel
 from maneuver.problems.dtnu.learning.graph_encoding import GraphArrays, encode_view
 from maneuver.problems.dtnu.learning.models import ARCHITECTURE, probabilities
 from maneuver.problems.dtnu.learning.specs import heuristic_specs
-from maneuver.problems.dtnu.search.ordering import (
+from maneuver.problems.dtnu.solvers.ordering import (
     Action,
     DecisionView,
     NodeOrder,
     order_progress_first,
 )
-from maneuver.problems.dtnu.search.state import CompiledDtnu, DtnuState
+from maneuver.problems.dtnu.solvers.state import CompiledDtnu, DtnuState
 
 __all__ = ["MpnnChildOrder", "MpnnNodeOrder", "MpnnOrderOptions", "heuristic_specs",
            "mpnn_order"]
@@ -192,7 +192,7 @@ class MpnnNodeOrder:
 
 class MpnnChildOrder:
     """The ``mpnn_order`` component: ``prepare(compiled)`` gives a :class:`MpnnNodeOrder`
-    (a :class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`)."""
+    (a :class:`~maneuver.problems.dtnu.solvers.ordering.ChildOrder`)."""
 
     name = "mpnn_order"
 

@@ -17,7 +17,7 @@ search's own order, which settles far more children at a small ``tau``.
 
 What "R-TDC" means here is the plain tree search of §6.2.2-§6.2.3 under the wait
 rules: neither the strong-controllability shortcut nor the unit-wait widening of
-:func:`~maneuver.problems.dtnu.search.rtdc.solve_rtdc` is used, as the labels describe
+:func:`~maneuver.problems.dtnu.solvers.rtdc.solve_rtdc` is used, as the labels describe
 the tree the guided search walks.
 
 :func:`generate_examples` runs one picklable job per DTNU index on an executor
@@ -47,7 +47,7 @@ from maneuver.executors import job_outputs
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.plugins.backends.temporal.model import DTN, DTNSolution
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
-from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnu
+from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnu
 from maneuver.problems.dtnu.learning.dataset import (
     WAIT,
     ChildOutcome,
@@ -55,16 +55,16 @@ from maneuver.problems.dtnu.learning.dataset import (
     open_for_append,
 )
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.search.extract import extract_strategy
-from maneuver.problems.dtnu.search.ordering import (
+from maneuver.problems.dtnu.solvers.extract import extract_strategy
+from maneuver.problems.dtnu.solvers.ordering import (
     Action,
     DecisionView,
     NodeOrder,
     order_by_creation,
     order_progress_first,
 )
-from maneuver.problems.dtnu.search.state import CompiledDtnu, compile_dtnu
-from maneuver.problems.dtnu.search.tree_search import D_OR, RtdcNode, RtdcTreeProblem
+from maneuver.problems.dtnu.solvers.state import CompiledDtnu, compile_dtnu
+from maneuver.problems.dtnu.solvers.tree_search import D_OR, RtdcNode, RtdcTreeProblem
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.progress import Progress
 from maneuver.protocols import Executor
@@ -194,7 +194,7 @@ def simulate_dtnu(dtnu: DTNU, *, nu: int = DEFAULT_NU, tau: float = DEFAULT_TAU,
 
     ``first_exploration="progress_first"`` (beyond the thesis) runs the first
     exploration of each child in the search's own progress-first order
-    (:func:`~maneuver.problems.dtnu.search.ordering.order_progress_first`) and only the
+    (:func:`~maneuver.problems.dtnu.solvers.ordering.order_progress_first`) and only the
     others in random orders: a label is a proof whatever the order, so this changes
     only which children time out (labelled 0 by assumption), and far fewer do.
     ``first_exploration="guided"`` runs it in the order of ``guide``, a prepared-able

@@ -42,6 +42,7 @@ from maneuver.plugins.learning.trainer_checks import (
     check_threads,
     prepare_training_outputs,
 )
+from maneuver.plugins.learning.trainer_options import add_training_options
 from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
@@ -91,8 +92,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="controllable timepoints of the generated DTNUs")
     data.add_argument("--uncontrollables", default="1-3", metavar="K or LOW-HIGH",
                       help="uncontrollable timepoints of the generated DTNUs")
-    data.add_argument("--seed", type=int, default=0,
-                      help="seed of the DTNUs, of the split and of the initial weights")
+    add_training_options(data, {"seed": 0}, helps={
+        "seed": "seed of the DTNUs, of the split and of the initial weights"})
     add_executor_arguments(data)
 
     model = parser.add_argument_group("network (thesis §6.2.4.1)")
@@ -108,23 +109,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     training = parser.add_argument_group("training")
     training.add_argument("--optimizer", choices=OPTIMIZERS, default="adagrad",
                           help="adagrad (the thesis) or adam")
-    training.add_argument("--lr", type=float, default=1e-4,
-                          help="learning rate (thesis: 1e-4 with adagrad)")
-    training.add_argument("--batch-size", type=int, default=32,
-                          help="DTNU graphs per mini-batch")
-    training.add_argument("--max-epochs", type=int, default=200, help="epochs at most")
-    training.add_argument("--patience", type=int, default=10,
-                          help="stop after this many epochs without a lower "
-                               "validation loss")
-    training.add_argument("--device", default="cpu", help="cpu, cuda or cuda:N")
-    training.add_argument("--threads", type=int, default=1,
-                          help="torch threads while training (1 is fastest for these "
-                               "small graphs on a shared CPU)")
-    training.add_argument("--out", type=Path, default=Path("mpnn-dtnu.pt"), metavar="FILE",
-                          help="the best checkpoint (resume file and curves beside it)")
-    training.add_argument("--resume", action="store_true",
-                          help="continue the interrupted training of --out on the same "
-                               "data")
+    add_training_options(training, {
+        "lr": 1e-4, "batch_size": 32, "max_epochs": 200, "patience": 10, "device": "cpu",
+        "threads": 1, "out": Path("mpnn-dtnu.pt"), "resume": False}, helps={
+        "lr": "learning rate (thesis: 1e-4 with adagrad)",
+        "batch_size": "DTNU graphs per mini-batch",
+        "device": "cpu, cuda or cuda:N",
+        "threads": "torch threads while training (1 is fastest for these small graphs on "
+                   "a shared CPU)",
+        "resume": "continue the interrupted training of --out on the same data"})
 
 
 def _range(text: str, flag: str, low: int) -> tuple[int, int]:
@@ -172,7 +165,7 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
     check_seed(args.seed)
     controllables = _range(args.controllables, "--controllables", 1)
     uncontrollables = _range(args.uncontrollables, "--uncontrollables", 0)
-    from maneuver.problems.dtnu.generator import GeneratorConfig
+    from maneuver.problems.dtnu.generators import GeneratorConfig
 
     try:
         sizes = GeneratorConfig(controllables=controllables, uncontrollables=uncontrollables)

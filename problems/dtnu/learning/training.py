@@ -1,13 +1,9 @@
 """The training loop of the DTNU MPNN (thesis §6.2.4.1, §6.2.6).
 
-:func:`encode_examples` turns the examples of randomized simulations
-(:mod:`.dataset`, §6.2.5) into graphs: each example's DTNU is encoded as the search's
-root state (:func:`~.graph_encoding.encode_dtnu`), and each *active* node (the
-unscheduled controllables, then WAIT: ``graph.active_names``) takes the label of its
-child, ``labels[name]`` for a controllable and ``wait_label`` for WAIT.  An active
-node without a label (a child the simulation did not develop, or WAIT when the
-d-OR node had none) is masked out of the loss and of the accuracies, and an example
-without any labelled node is left out (counted in the report).
+:func:`encode_examples` (:mod:`.labelled_graphs`) turns the examples of randomized
+simulations (:mod:`.dataset`, §6.2.5) into graphs whose active nodes carry their
+child's label; an example without any labelled node is left out (counted in the
+report).
 
 :func:`train_model` fits the network of :mod:`.models` with mini-batches of graphs
 of different sizes (:func:`~.models.collate`: nodes stacked, message passing never
@@ -27,7 +23,8 @@ Two validation accuracies, both of the best network so far:
   with mostly-0 labels, predicting 0 everywhere has a high node accuracy and a
   random top-1.
 
-Files: the best network by validation loss is written atomically with
+Files: the epochs run on the shared trainer (:mod:`maneuver.plugins.learning.trainer`).
+The best network by validation loss is written atomically with
 :func:`~.models.save_dtnu_checkpoint` (its metadata holds the training summary:
 data size, ``nu``, ``tau``, seconds, device, both accuracies); early stopping after
 ``patience`` epochs without a lower validation loss.  Beside it,
@@ -53,9 +50,8 @@ from __future__ import annotations
 import math
 import os
 import sys
-import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -66,14 +62,22 @@ from maneuver.errors import InputError
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.mpnn import default_optimizer, masked_bce_with_logits
-from maneuver.plugins.learning.resume import (
-    curves_path,
-    load_resume,
-    resume_path,
-    save_resume,
+from maneuver.plugins.learning.resume import curves_path, resume_path
+from maneuver.plugins.learning.trainer import (
+    DriverOptions,
+    ResumeFormat,
+    Row,
+    TrainingClock,
+    TrainingRun,
+    TrainingTask,
+    run_training,
 )
 from maneuver.problems.dtnu.learning.dataset import Example
-from maneuver.problems.dtnu.learning.graph_encoding import GraphArrays, encode_dtnu
+from maneuver.problems.dtnu.learning.labelled_graphs import (
+    EncodedExamples,
+    encode_example,
+    encode_examples,
+)
 from maneuver.problems.dtnu.learning.models import (
     build_dtnu_mpnn,
     collate,
@@ -83,84 +87,12 @@ from maneuver.problems.dtnu.learning.models import (
 )
 
 __all__ = ["OPTIMIZERS", "EncodedExamples", "TrainingReport", "curves_path",
-           "encode_examples", "resume_path", "train_model", "write_training_curves"]
+           "encode_example", "encode_examples", "resume_path", "train_model",
+           "write_training_curves"]
 
 OPTIMIZERS = ("adagrad", "adam")
 RESUME_FORMAT = "maneuver-dtnu-mpnn-resume"
 RESUME_VERSION = 1
-
-
-# -- examples -> graphs ---------------------------------------------------------------
-
-
-@dataclass
-class EncodedExamples:
-    """Graphs with per-node ``labels`` (float32, 0 where unlabelled) and ``labelled``
-    masks (bool: an active node whose child has a label).  ``dropped``: examples left
-    out because none of their active nodes has a label."""
-
-    graphs: list[GraphArrays] = field(default_factory=list)
-    labels: list[np.ndarray] = field(default_factory=list)
-    labelled: list[np.ndarray] = field(default_factory=list)
-    dropped: int = 0
-
-    def __len__(self) -> int:
-        return len(self.graphs)
-
-    @property
-    def nodes(self) -> int:
-        """Labelled active nodes in all."""
-        return int(sum(int(m.sum()) for m in self.labelled))
-
-    @property
-    def ones(self) -> int:
-        """Labelled active nodes whose child is R-TDC."""
-        return int(sum(float(y[m].sum()) for y, m in zip(self.labels, self.labelled,
-                                                         strict=True)))
-
-    def subset(self, index: Sequence[int] | np.ndarray) -> EncodedExamples:
-        return EncodedExamples([self.graphs[i] for i in index],
-                               [self.labels[i] for i in index],
-                               [self.labelled[i] for i in index])
-
-    def split(self, train_fraction: float = 0.8, seed: int = 0,
-              ) -> tuple[EncodedExamples, EncodedExamples]:
-        """A random ``train_fraction`` / rest split (thesis 25k / 5k, §6.2.6)."""
-        if not 0.0 < train_fraction < 1.0:
-            raise ValueError(f"train_fraction must lie in (0, 1), got {train_fraction!r}")
-        order = np.random.default_rng([seed, 0x5A17]).permutation(len(self))
-        cut = round(train_fraction * len(self))
-        return self.subset(order[:cut]), self.subset(order[cut:])
-
-
-def encode_example(example: Example) -> tuple[GraphArrays, np.ndarray, np.ndarray]:
-    """The graph of ``example``'s DTNU and its per-node labels and labelled mask."""
-    graph = encode_dtnu(example.dtnu)
-    labels = np.zeros(graph.n_nodes, dtype=np.float32)
-    labelled = np.zeros(graph.n_nodes, dtype=bool)
-    positions = np.flatnonzero(graph.active)
-    if len(positions) != len(graph.active_names):
-        raise ValueError("graph encoding: active mask and active_names disagree")
-    for node, name in zip(positions, graph.active_names, strict=True):
-        value = example.wait_label if name is None else example.labels.get(name)
-        if value is not None:
-            labels[node] = float(value)
-            labelled[node] = True
-    return graph, labels, labelled
-
-
-def encode_examples(examples: Sequence[Example]) -> EncodedExamples:
-    """Every example with at least one labelled active node, encoded (module doc)."""
-    encoded = EncodedExamples()
-    for example in examples:
-        graph, labels, labelled = encode_example(example)
-        if not labelled.any():
-            encoded.dropped += 1
-            continue
-        encoded.graphs.append(graph)
-        encoded.labels.append(labels)
-        encoded.labelled.append(labelled)
-    return encoded
 
 
 # -- one batch, one evaluation ---------------------------------------------------------
@@ -222,9 +154,6 @@ def evaluate(module: torch.nn.Module, data: EncodedExamples, device: torch.devic
                 top_hits += int(y[best] > 0.5)
     return Evaluation(loss_sum / nodes, right / nodes,
                       top_hits / top_count if top_count else math.nan, top_count)
-
-
-# -- files -----------------------------------------------------------------------------
 
 
 # -- the loop --------------------------------------------------------------------------
@@ -333,172 +262,174 @@ def train_model(data: Sequence[Example] | EncodedExamples,
         dropped = train_data.dropped + val_data.dropped
     if not len(train_data):
         raise InputError("no training example with a labelled child", field="examples")
+    setup = _Setup(hyper=default_hyperparameters(**(hyperparameters or {})),
+                   optimizer=optimizer, lr=lr, batch_size=batch_size, seed=seed,
+                   device=torch_device, threads=threads,
+                   checkpoint=None if checkpoint_path is None else Path(checkpoint_path),
+                   progress=progress, stream=stream if stream is not None else sys.stderr,
+                   summary=dict(data_summary or {}))
     with torch_threads(threads):
-        return _train(train_data, val_data, dropped, hyperparameters, optimizer, lr,
-                      batch_size, max_epochs, patience, torch_device, seed, checkpoint_path,
-                      resume, progress, stream if stream is not None else sys.stderr,
-                      data_summary, curves, max_seconds, on_epoch, threads)
+        return _train(train_data, val_data, dropped, setup, max_epochs, patience, resume,
+                      curves, max_seconds, on_epoch)
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """The options of one MPNN run, as :func:`train_model` checked them."""
+
+    hyper: dict[str, Any]
+    optimizer: str
+    lr: float
+    batch_size: int
+    seed: int
+    device: torch.device
+    threads: int | None
+    checkpoint: Path | None
+    progress: bool
+    stream: TextIO
+    summary: dict[str, Any]
+
+
+class _MpnnEpochs:
+    """The MPNN's part of the shared trainer (:mod:`maneuver.plugins.learning.trainer`):
+    mini-batches of graphs, the masked binary cross-entropy of §6.2.4.1, the two
+    validation accuracies, the best network's weights and checkpoint."""
+
+    def __init__(self, train_data: EncodedExamples, val_data: EncodedExamples,
+                 setup: _Setup, max_epochs: int) -> None:
+        self.train_data, self.val_data, self.setup = train_data, val_data, setup
+        self.max_epochs = max_epochs
+        torch.manual_seed(setup.seed)
+        self.module = build_dtnu_mpnn(**setup.hyper).to(setup.device)
+        self.optimizer = _make_optimizer(setup.optimizer, self.module.parameters(), setup.lr)
+        self.steps = 0
+        self.best_state: dict[str, torch.Tensor] | None = None
+        self.config = {"hyperparameters": dict(setup.hyper), "optimizer": setup.optimizer,
+                       "lr": float(setup.lr), "batch_size": int(setup.batch_size),
+                       "seed": int(setup.seed), "train_examples": len(train_data),
+                       "validation_examples": len(val_data),
+                       "labelled_nodes": train_data.nodes + val_data.nodes}
+
+    def task(self) -> TrainingTask:
+        return TrainingTask(
+            train_epoch=self.train_epoch, evaluate=self.evaluate, state=self.state,
+            load_state=self.load_state, epoch_line=self.epoch_line,
+            keep_best=self.keep_best, save_checkpoint=self.save_checkpoint,
+            write_curves=write_training_curves, shuffle=len(self.train_data),
+            validated=bool(len(self.val_data)),
+            initial_best={"loss": math.inf, "node_accuracy": math.nan,
+                          "top1_accuracy": math.nan, "epoch": 0})
+
+    def train_epoch(self, epoch: int, order: np.ndarray | None,
+                    clock: TrainingClock) -> Row:
+        from maneuver.progress import Progress
+
+        setup, data = self.setup, self.train_data
+        self.module.train()
+        total, nodes = 0.0, 0
+        stream = setup.stream
+        bar = Progress(math.ceil(len(data) / setup.batch_size),
+                       f"epoch {epoch}/{self.max_epochs}", stream=stream,
+                       enabled=setup.progress and bool(getattr(stream, "isatty", bool)()))
+        with bar:
+            for start in range(0, len(data), setup.batch_size):
+                index = order[start:start + setup.batch_size]
+                batch, labels, mask = _batch(data, index, setup.device)
+                if batch.node_features.shape[0] < 2 and setup.hyper["batch_norm"]:
+                    continue  # batch norm needs two nodes in training mode
+                loss = masked_bce_with_logits(_forward(self.module, batch), labels, mask)
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                self.optimizer.step()
+                self.steps += 1
+                count = int(mask.sum())
+                total += float(loss.detach()) * count
+                nodes += count
+                bar.advance()
+        return {"epoch": epoch, "train_loss": total / nodes if nodes else math.nan,
+                "steps": self.steps}
+
+    def evaluate(self, epoch: int) -> Row:
+        result = evaluate(self.module, self.val_data, self.setup.device)
+        return {"validation_loss": result.loss,
+                "validation_node_accuracy": result.node_accuracy,
+                "validation_top1_accuracy": result.top1_accuracy}
+
+    def keep_best(self, epoch: int, row: Row) -> dict[str, float]:
+        self.best_state = {k: v.detach().clone() for k, v in self.module.state_dict().items()}
+        return {"loss": row["validation_loss"],
+                "node_accuracy": row["validation_node_accuracy"],
+                "top1_accuracy": row["validation_top1_accuracy"], "epoch": epoch}
+
+    def save_checkpoint(self, run: TrainingRun) -> None:
+        setup, best = self.setup, run.best
+        if setup.checkpoint is None or self.best_state is None:
+            return
+        summary = training_summary(
+            instances=len(self.train_data) + len(self.val_data),
+            seconds=round(run.seconds, 3), seed=setup.seed, epochs=run.epoch,
+            steps=self.steps, target="rtdc_child", train_examples=len(self.train_data),
+            validation_examples=len(self.val_data),
+            labelled_nodes=self.config["labelled_nodes"],
+            validation_loss=_nan_to_none(best["loss"]),
+            validation_node_accuracy=_nan_to_none(best["node_accuracy"]),
+            validation_top1_accuracy=_nan_to_none(best["top1_accuracy"]),
+            optimizer=setup.optimizer, lr=float(setup.lr),
+            batch_size=int(setup.batch_size), device=str(setup.device),
+            threads=setup.threads, **setup.summary)
+        save_dtnu_checkpoint(setup.checkpoint, self.best_state, setup.hyper, summary)
+
+    def state(self, run: TrainingRun) -> dict[str, Any]:
+        cuda = self.setup.device.type == "cuda"
+        return {"model": self.module.state_dict(), "optimizer": self.optimizer.state_dict(),
+                "torch_rng": torch.get_rng_state(),
+                "cuda_rng": torch.cuda.get_rng_state_all() if cuda else None,
+                "steps": self.steps, "best_model": self.best_state}
+
+    def load_state(self, payload: dict[str, Any], run: TrainingRun) -> None:
+        self.module.load_state_dict(payload["model"])
+        self.optimizer.load_state_dict(payload["optimizer"])
+        torch.set_rng_state(payload["torch_rng"])
+        if self.setup.device.type == "cuda" and payload.get("cuda_rng") is not None:
+            torch.cuda.set_rng_state_all(payload["cuda_rng"])
+        self.steps = int(payload["steps"])
+        self.best_state = payload.get("best_model")
+
+    def epoch_line(self, row: Row, improved: bool, note: str, run: TrainingRun) -> str:
+        return _epoch_line(row, improved)
+
+
+def _nan_to_none(value: float) -> float | None:
+    return None if math.isnan(value) else float(value)
 
 
 def _train(train_data: EncodedExamples, val_data: EncodedExamples, dropped: int,
-           hyperparameters: dict[str, Any] | None, optimizer_name: str, lr: float,
-           batch_size: int, max_epochs: int, patience: int, torch_device: torch.device,
-           seed: int, checkpoint_path: str | os.PathLike[str] | None, resume: bool,
-           progress: bool, stream: TextIO, data_summary: dict[str, Any] | None,
+           setup: _Setup, max_epochs: int, patience: int, resume: bool,
            curves: bool, max_seconds: float | None,
-           on_epoch: Callable[[dict[str, float]], None] | None,
-           threads: int | None) -> TrainingReport:
-    hyper = default_hyperparameters(**(hyperparameters or {}))
-    config = {"hyperparameters": dict(hyper), "optimizer": optimizer_name, "lr": float(lr),
-              "batch_size": int(batch_size), "seed": int(seed),
-              "train_examples": len(train_data), "validation_examples": len(val_data),
-              "labelled_nodes": train_data.nodes + val_data.nodes}
-    torch.manual_seed(seed)
-    module = build_dtnu_mpnn(**hyper).to(torch_device)
-    optimizer = _make_optimizer(optimizer_name, module.parameters(), lr)
-    checkpoint = None if checkpoint_path is None else Path(checkpoint_path)
-    resume_file = None if checkpoint is None else resume_path(checkpoint)
-    history: list[dict[str, float]] = []
-    best: dict[str, float] = {"loss": math.inf, "node_accuracy": math.nan,
-                              "top1_accuracy": math.nan, "epoch": 0}
-    bad_epochs, steps, spent, first_epoch = 0, 0, 0.0, 1
-    best_state: dict[str, torch.Tensor] | None = None
-    stopped = "max_epochs"
-    if resume:
-        assert resume_file is not None
-        payload = load_resume(resume_file, format_name=RESUME_FORMAT,
-                              version=RESUME_VERSION, config=config,
-                              what="DTNU MPNN training resume file")
-        module.load_state_dict(payload["model"])
-        optimizer.load_state_dict(payload["optimizer"])
-        torch.set_rng_state(payload["torch_rng"])
-        if torch_device.type == "cuda" and payload.get("cuda_rng") is not None:
-            torch.cuda.set_rng_state_all(payload["cuda_rng"])
-        history = [dict(row) for row in payload["history"]]
-        best = dict(payload["best"])
-        bad_epochs, steps = int(payload["bad_epochs"]), int(payload["steps"])
-        spent = float(payload["seconds"])
-        first_epoch = int(payload["epoch"]) + 1
-        best_state = payload.get("best_model")
-        stopped = str(payload.get("stopped", "max_epochs"))
-    resumed_from = first_epoch - 1
-    extra = dict(data_summary or {})
-
-    def nan_to_none(value: float) -> float | None:
-        return None if math.isnan(value) else float(value)
-
-    def write_best(epoch: int) -> None:
-        if checkpoint is None or best_state is None:
-            return
-        summary = training_summary(
-            instances=len(train_data) + len(val_data), seconds=round(spent, 3), seed=seed,
-            epochs=epoch, steps=steps, target="rtdc_child",
-            train_examples=len(train_data), validation_examples=len(val_data),
-            labelled_nodes=config["labelled_nodes"],
-            validation_loss=nan_to_none(best["loss"]),
-            validation_node_accuracy=nan_to_none(best["node_accuracy"]),
-            validation_top1_accuracy=nan_to_none(best["top1_accuracy"]),
-            optimizer=optimizer_name, lr=float(lr), batch_size=int(batch_size),
-            device=str(torch_device), threads=threads, **extra)
-        save_dtnu_checkpoint(checkpoint, best_state, hyper, summary)
-
-    def write_resume(epoch: int) -> None:
-        if resume_file is None:
-            return
-        save_resume({
-            "format": RESUME_FORMAT, "version": RESUME_VERSION, "config": config,
-            "epoch": epoch, "model": module.state_dict(), "optimizer": optimizer.state_dict(),
-            "torch_rng": torch.get_rng_state(),
-            "cuda_rng": (torch.cuda.get_rng_state_all() if torch_device.type == "cuda"
-                         else None),
-            "history": history, "best": best, "bad_epochs": bad_epochs, "steps": steps,
-            "seconds": spent, "stopped": stopped, "best_model": best_state}, resume_file)
-
-    from maneuver.progress import Progress
-
-    epoch = first_epoch - 1
-    finished = stopped == "early_stopping" or first_epoch > max_epochs
-    if finished and resume and stopped != "early_stopping":
-        stopped = "already_done"
-    per_epoch = math.ceil(len(train_data) / batch_size)
-    try:
-        while not finished and epoch < max_epochs:
-            if max_seconds is not None and spent >= max_seconds:
-                stopped = "time_limit"
-                break
-            epoch += 1
-            started = time.perf_counter()
-            module.train()
-            order = np.random.default_rng([seed, epoch]).permutation(len(train_data))
-            total, nodes = 0.0, 0
-            bar = Progress(per_epoch, f"epoch {epoch}/{max_epochs}", stream=stream,
-                           enabled=progress and bool(getattr(stream, "isatty", bool)()))
-            try:
-                for start in range(0, len(train_data), batch_size):
-                    index = order[start:start + batch_size]
-                    batch, labels, mask = _batch(train_data, index, torch_device)
-                    if batch.node_features.shape[0] < 2 and hyper["batch_norm"]:
-                        continue  # batch norm needs two nodes in training mode
-                    loss = masked_bce_with_logits(_forward(module, batch), labels, mask)
-                    optimizer.zero_grad(set_to_none=True)
-                    loss.backward()
-                    optimizer.step()
-                    steps += 1
-                    count = int(mask.sum())
-                    total += float(loss.detach()) * count
-                    nodes += count
-                    bar.advance()
-            finally:
-                bar.close()
-            result = evaluate(module, val_data, torch_device)
-            seconds = time.perf_counter() - started
-            spent += seconds
-            row = {"epoch": epoch, "train_loss": total / nodes if nodes else math.nan,
-                   "validation_loss": result.loss,
-                   "validation_node_accuracy": result.node_accuracy,
-                   "validation_top1_accuracy": result.top1_accuracy,
-                   "seconds": seconds, "steps": steps}
-            history.append(row)
-            improved = result.loss < best["loss"] or (not len(val_data) and epoch == 1)
-            if improved:
-                best = {"loss": result.loss, "node_accuracy": result.node_accuracy,
-                        "top1_accuracy": result.top1_accuracy, "epoch": epoch}
-                best_state = {k: v.detach().clone() for k, v in module.state_dict().items()}
-                bad_epochs = 0
-                write_best(epoch)
-            else:
-                bad_epochs += 1
-            if bad_epochs >= patience:
-                stopped = "early_stopping"
-                finished = True
-            write_resume(epoch)
-            if progress:
-                stream.write(_epoch_line(row, improved) + "\n")
-                stream.flush()
-            if on_epoch is not None:
-                on_epoch(row)
-    except KeyboardInterrupt:
-        done = len(history)
-        where = (f"best checkpoint {checkpoint} (epoch {int(best['epoch'])}), resume file "
-                 f"{resume_file} (after epoch {done}); rerun with --resume to continue"
-                 if checkpoint is not None and done else "nothing saved yet")
-        stream.write(f"training interrupted in epoch {epoch}: {where}\n")
-        stream.flush()
-        raise
-    curves_file = None
-    if curves and checkpoint is not None and history:
-        curves_file = write_training_curves(history, curves_path(checkpoint))
+           on_epoch: Callable[[dict[str, float]], None] | None) -> TrainingReport:
+    """The epochs on the shared trainer, then the report."""
+    epochs = _MpnnEpochs(train_data, val_data, setup, max_epochs)
+    checkpoint = setup.checkpoint
+    run = run_training(epochs.task(), DriverOptions(
+        max_epochs=max_epochs, patience=patience, max_seconds=max_seconds,
+        seed=setup.seed, checkpoint=checkpoint, resume=resume,
+        resume_format=ResumeFormat(RESUME_FORMAT, RESUME_VERSION, epochs.config,
+                                   what="DTNU MPNN training resume file"),
+        curves=curves, progress=setup.progress, stream=setup.stream, on_epoch=on_epoch))
+    best = run.best
     return TrainingReport(
-        hyperparameters=hyper, optimizer=optimizer_name, best_epoch=int(best["epoch"]),
-        best_validation_loss=float(best["loss"]),
+        hyperparameters=setup.hyper, optimizer=setup.optimizer,
+        best_epoch=int(best["epoch"]), best_validation_loss=float(best["loss"]),
         node_accuracy=float(best["node_accuracy"]),
-        top1_accuracy=float(best["top1_accuracy"]), epochs=len(history), steps=steps,
-        seconds=spent, train_examples=len(train_data), validation_examples=len(val_data),
-        dropped_examples=dropped, labelled_nodes=config["labelled_nodes"],
-        positive_nodes=train_data.ones + val_data.ones, device=str(torch_device),
-        stopped=stopped, history=history,
+        top1_accuracy=float(best["top1_accuracy"]), epochs=len(run.history),
+        steps=epochs.steps, seconds=run.seconds, train_examples=len(train_data),
+        validation_examples=len(val_data), dropped_examples=dropped,
+        labelled_nodes=epochs.config["labelled_nodes"],
+        positive_nodes=train_data.ones + val_data.ones, device=str(setup.device),
+        stopped=run.stopped, history=run.history,
         checkpoint=checkpoint if best["epoch"] and checkpoint is not None else None,
-        resume_file=resume_file, curves=curves_file, resumed_from_epoch=resumed_from)
+        resume_file=None if checkpoint is None else resume_path(checkpoint),
+        curves=run.curves, resumed_from_epoch=run.resumed_from)
 
 
 def _epoch_line(row: dict[str, float], improved: bool) -> str:

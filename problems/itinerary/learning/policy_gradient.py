@@ -46,9 +46,11 @@ minute with ``|M|`` 300-700).
 counters, history, RNG states, pending steps of an instance whose training was cut;
 :func:`~maneuver.plugins.learning.resume.save_resume`), ``model.window.npz`` (the
 window as plain arrays, masks bit-packed; read with ``allow_pickle=False``) and
-``model.curves.png``.  They are written every ``save_every`` instances, at the end,
-and on an interruption (``KeyboardInterrupt`` keeps what was done, then is raised
-again); ``resume=True`` continues exactly where the files stop.
+``model.curves.png`` (:mod:`.policy_curves`).  The instances are the epochs of the
+shared trainer (:mod:`maneuver.plugins.learning.trainer`, keeping the latest state):
+the files are written every ``save_every`` instances, at the end, and on an
+interruption (``KeyboardInterrupt`` keeps what was done, then is raised again);
+``resume=True`` continues exactly where the files stop.
 """
 
 from __future__ import annotations
@@ -67,14 +69,17 @@ import numpy as np
 import torch
 
 from maneuver.errors import InputError
-from maneuver.plugins.learning.atomic import write_atomically
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
-from maneuver.plugins.learning.resume import (
-    curves_path,
-    load_resume,
-    resume_path,
-    save_resume,
+from maneuver.plugins.learning.resume import resume_path
+from maneuver.plugins.learning.trainer import (
+    DriverOptions,
+    ResumeFormat,
+    Row,
+    TrainingClock,
+    TrainingRun,
+    TrainingTask,
+    run_training,
 )
 from maneuver.problems.itinerary.learning import encoding
 from maneuver.problems.itinerary.learning.fast_order import (
@@ -88,6 +93,16 @@ from maneuver.problems.itinerary.learning.models import (
     default_hyperparameters,
     save_itinerary_checkpoint,
 )
+from maneuver.problems.itinerary.learning.pair_window import (
+    PairWindow,
+    decompose,
+    window_path,
+)
+from maneuver.problems.itinerary.learning.policy_curves import (
+    gcn_better_share,
+    instance_line,
+    write_policy_curves,
+)
 from maneuver.problems.itinerary.model import Graph
 
 __all__ = ["RESUME_FORMAT", "Improve", "PairWindow", "PolicyGradientConfig",
@@ -96,17 +111,10 @@ __all__ = ["RESUME_FORMAT", "Improve", "PairWindow", "PolicyGradientConfig",
 
 RESUME_FORMAT = "maneuver-itinerary-policy-gradient-resume"
 RESUME_VERSION = 1
-WINDOW_FORMAT = "maneuver-itinerary-pg-window"
 
 #: ``improve(costs, order) -> order``: a local search on the terminal matrix
 #: (terminal 0 the start, ``k + 1`` the destination, ``order`` a permutation of 1..k).
 Improve = Callable[[np.ndarray, Sequence[int]], Sequence[int]]
-
-
-def window_path(checkpoint: str | os.PathLike[str]) -> Path:
-    """The window file of ``checkpoint``: ``model.pt`` -> ``model.window.npz``."""
-    path = Path(checkpoint)
-    return path.with_name(f"{path.stem}.window.npz")
 
 
 def steps_for(mandatory: int, steps_per_node: float) -> int:
@@ -129,126 +137,6 @@ def converged_two_opt(costs: np.ndarray, order: Sequence[int]) -> tuple[int, ...
 
 def _default_improve() -> Improve:
     return converged_two_opt
-
-
-# -- the window ------------------------------------------------------------------------
-
-class PairWindow:
-    """A FIFO window of (sub-instance, next node) pairs of one graph: a ring buffer
-    of ``capacity`` pairs (``current``, ``dest``, ``label`` and the remaining mask,
-    bit-packed: 125 bytes a pair on 1000 nodes).  ``added`` counts every pair ever
-    added; ``head`` is the slot of the next write (the oldest pair once full)."""
-
-    def __init__(self, capacity: int, n: int) -> None:
-        if capacity < 1 or n < 1:
-            raise ValueError("capacity and n must be >= 1")
-        self.capacity, self.n = int(capacity), int(n)
-        self.current = np.zeros(capacity, np.int32)
-        self.dest = np.zeros(capacity, np.int32)
-        self.label = np.zeros(capacity, np.int32)
-        self.masks = np.zeros((capacity, (n + 7) // 8), np.uint8)
-        self.size = 0
-        self.head = 0
-        self.added = 0
-
-    def __len__(self) -> int:
-        return self.size
-
-    def add(self, current: np.ndarray, dest: np.ndarray, masks: np.ndarray,
-            labels: np.ndarray) -> None:
-        """Append pairs (bool ``masks`` ``(P, n)``), dropping the oldest when full."""
-        count = int(np.asarray(labels).size)
-        if count == 0:
-            return
-        keep = slice(max(0, count - self.capacity), count)  # more than fits: the last
-        packed = np.packbits(np.asarray(masks, dtype=bool)[keep], axis=1)
-        slots = (self.head + np.arange(packed.shape[0])) % self.capacity
-        self.current[slots] = np.asarray(current)[keep]
-        self.dest[slots] = np.asarray(dest)[keep]
-        self.label[slots] = np.asarray(labels)[keep]
-        self.masks[slots] = packed
-        self.head = int((self.head + packed.shape[0]) % self.capacity)
-        self.added += count
-        self.size = min(self.capacity, self.size + count)
-
-    def oldest_first(self) -> np.ndarray:
-        """Slots of the pairs held, oldest first."""
-        if self.size < self.capacity:
-            return np.arange(self.size)
-        return (self.head + np.arange(self.capacity)) % self.capacity
-
-    def pairs(self, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                np.ndarray]:
-        """``(current, dest, masks bool (B, n), labels)`` of the pairs at ``slots``."""
-        masks = np.unpackbits(self.masks[slots], axis=1, count=self.n).astype(bool)
-        return (self.current[slots].astype(np.int64), self.dest[slots].astype(np.int64),
-                masks, self.label[slots].astype(np.int64))
-
-    def sample(self, rng: np.random.Generator, batch: int) -> np.ndarray:
-        """Slots of a uniform batch (without replacement; all pairs when fewer)."""
-        if self.size <= batch:
-            return np.arange(self.size)
-        return rng.choice(self.size, size=batch, replace=False)
-
-    def save(self, path: Path) -> Path:
-        """Write the window (held pairs, oldest first) as plain arrays, atomically."""
-        slots = self.oldest_first()
-
-        def write(stream: Any) -> None:
-            np.savez(stream, format=np.array(WINDOW_FORMAT),
-                     capacity=np.int64(self.capacity), n=np.int64(self.n),
-                     added=np.int64(self.added), current=self.current[slots],
-                     dest=self.dest[slots], label=self.label[slots],
-                     masks=self.masks[slots])
-
-        return write_atomically(path, write)
-
-    @classmethod
-    def load(cls, path: Path, *, capacity: int, n: int) -> PairWindow:
-        """Read a window written by :meth:`save` (``allow_pickle=False``), checked
-        against the run's ``capacity`` and the graph's ``n``."""
-        source = str(path)
-        if not path.is_file():
-            raise InputError("no window file beside the resume file", source=source)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {key: data[key] for key in data.files}
-        except Exception as exc:  # any unreadable file is one message
-            text = " ".join(str(exc).split())[:200]
-            raise InputError(f"not a readable window file ({text})", source=source) from None
-        if str(arrays.get("format", "")) != WINDOW_FORMAT:
-            raise InputError("not a policy-gradient window file", source=source,
-                             field="format")
-        for key, expected in (("capacity", capacity), ("n", n)):
-            if int(arrays[key]) != expected:
-                raise InputError(f"the window was written with {key} {int(arrays[key])}, "
-                                 f"this run has {expected}", source=source, field=key)
-        count = int(arrays["label"].size)
-        if count > capacity or arrays["masks"].shape != (count, (n + 7) // 8):
-            raise InputError("the window's arrays do not fit its capacity and graph",
-                             source=source, field="masks")
-        window = cls(capacity, n)
-        window.current[:count] = arrays["current"]
-        window.dest[:count] = arrays["dest"]
-        window.label[:count] = arrays["label"]
-        window.masks[:count] = arrays["masks"]
-        window.size, window.head = count, count % capacity
-        window.added = int(arrays["added"])
-        return window
-
-
-def decompose(start: int, dest: int, order: np.ndarray,
-              n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The (sub-instance, next node) pairs of ``order`` (node indices) from ``start``:
-    pair ``i`` is ``(order[i-1] or start, dest, order[i:]) -> order[i]``; the last
-    (one choice) is left out.  Returns ``(current, dest, masks (P, n), labels)``."""
-    order = np.asarray(order, dtype=np.int64)
-    count = max(0, order.size - 1)
-    current = np.concatenate([[start], order[:-1]])[:count].astype(np.int64)
-    masks = np.zeros((count, n), dtype=bool)
-    for i in range(count):
-        masks[i, order[i:]] = True
-    return current, np.full(count, dest, np.int64), masks, order[:count].copy()
 
 
 # -- configuration, state, report ------------------------------------------------------
@@ -318,10 +206,6 @@ class PolicyGradientReport:
         return self.gcn_better / self.instances if self.instances else math.nan
 
 
-def _share(rows: Sequence[dict[str, float]]) -> float:
-    return float(np.mean([r["gcn_better"] for r in rows])) if rows else math.nan
-
-
 # -- one instance ----------------------------------------------------------------------
 
 def _draw(graph: Graph, low: int, high: int, rng: np.random.Generator
@@ -380,244 +264,220 @@ def train_policy_gradient(graph: Graph, config: PolicyGradientConfig, *,
     if graph.n > encoding.ALL_PAIRS_MAX_NODES:
         raise ValueError(f"policy gradient reads the all-pairs distances: at most "
                          f"{encoding.ALL_PAIRS_MAX_NODES} nodes, got {graph.n}")
-    stream = stream if stream is not None else sys.stderr
-    improve = improve if improve is not None else _default_improve()
     device = resolve_device(config.device)
     low, high = config.mandatory
     high = min(high, graph.n - 2)
     low = min(low, high)
     if high < 2:
         raise ValueError(f"the graph has {graph.n} nodes: too few for 2 mandatory nodes")
-    hyper = default_hyperparameters(AGNOSTIC, head="node", **config.hyperparameters)
-    run_config = {"graph": graph.fingerprint(), "architecture": AGNOSTIC,
-                  "hyperparameters": dict(hyper), "lr": float(config.lr),
-                  "batch": int(config.batch), "window": int(config.window),
-                  "steps_per_node": float(config.steps_per_node),
-                  "mandatory": [int(low), int(high)], "seed": int(config.seed)}
-    torch.manual_seed(config.seed)
-    module = build_itinerary_gcn(**hyper).to(device)
-    optimizer = torch.optim.Adam(module.parameters(), lr=config.lr)
-    rng = np.random.default_rng(config.seed)
-    window = PairWindow(config.window, graph.n)
     checkpoint = None if checkpoint_path is None else Path(checkpoint_path)
-    files = (None, None) if checkpoint is None else (resume_path(checkpoint),
-                                                     window_path(checkpoint))
-    resume_file, window_file = files
-    history: list[dict[str, float]] = []
-    state = {"instances": 0, "steps": 0, "gcn_better": 0, "ties": 0, "seconds": 0.0,
-             "pending_steps": 0}
-    row: dict[str, float] | None = None  # the instance whose steps are running
-    if resume:
-        payload = load_resume(resume_file, format_name=RESUME_FORMAT, version=RESUME_VERSION,
-                              config=run_config, what="policy-gradient resume file")
-        module.load_state_dict(payload["model"])
-        optimizer.load_state_dict(payload["optimizer"])
-        torch.set_rng_state(payload["torch_rng"])
-        if device.type == "cuda" and payload.get("cuda_rng") is not None:
-            torch.cuda.set_rng_state_all(payload["cuda_rng"])
-        rng.bit_generator.state = json.loads(payload["numpy_rng"])
-        state.update({key: payload["state"][key] for key in state})
-        history = [dict(r) for r in payload["history"]]
-        row = dict(payload["row"]) if payload.get("row") else None
-        window = PairWindow.load(window_file, capacity=config.window, n=graph.n)
-        if window.added != int(payload["window_added"]):
-            raise InputError(f"the window file counts {window.added} added pairs, the "
-                             f"resume file {payload['window_added']}: they were not "
-                             "written together", source=str(window_file), field="added")
-    resumed_from = int(state["instances"])
-    order_guide = FastGuidedOrder(module, device)
-    dist = graph_inputs(graph, device).dist
-    assert dist is not None  # graph.n <= encoding.ALL_PAIRS_MAX_NODES
+    instances = _Instances(graph, config, (low, high), device,
+                           improve if improve is not None else _default_improve(),
+                           checkpoint, graph_name)
+    run = run_training(instances.task(), DriverOptions(
+        max_epochs=config.max_instances, max_seconds=config.max_seconds, seed=config.seed,
+        checkpoint=checkpoint, resume=resume,
+        resume_format=ResumeFormat(RESUME_FORMAT, RESUME_VERSION, instances.config,
+                                   what="policy-gradient resume file"),
+        keep="latest", save_every=config.save_every, curves=curves, progress=progress,
+        stream=stream if stream is not None else sys.stderr, on_epoch=on_instance,
+        limit_reason="instances", done_reason=None, loop_keys=("history",)))
+    counters = instances.counters
+    return PolicyGradientReport(
+        instances=int(counters["instances"]), steps=int(counters["steps"]),
+        seconds=float(run.seconds), gcn_better=int(counters["gcn_better"]),
+        ties=int(counters["ties"]), window=len(instances.window), stopped=run.stopped,
+        resumed_from=instances.resumed_from, history=run.history,
+        hyperparameters=instances.hyper, device=str(instances.device),
+        checkpoint=checkpoint,
+        resume_file=None if checkpoint is None else resume_path(checkpoint),
+        window_file=None if checkpoint is None else window_path(checkpoint),
+        curves=run.curves, pending_steps=int(counters["pending_steps"]))
 
-    def budget_left() -> bool:
-        return config.max_seconds is None or state["seconds"] < config.max_seconds
 
-    def write_files() -> None:
-        if checkpoint is None:
-            return
-        share = state["gcn_better"] / state["instances"] if state["instances"] else None
-        summary = training_summary(
-            instances=int(state["instances"]), seconds=round(state["seconds"], 3),
-            seed=config.seed, steps=int(state["steps"]), method="policy_gradient",
-            target="next_mandatory", graph=graph_name, trained_on=graph.fingerprint(),
-            nodes=graph.n, mandatory=[int(low), int(high)], window=int(config.window),
-            steps_per_node=float(config.steps_per_node), batch=int(config.batch),
-            lr=float(config.lr), device=str(device), gcn_better=int(state["gcn_better"]),
-            gcn_better_share=share,
-            gcn_better_share_last_100=None if not history else _share(history[-100:]))
-        weights = dict(module.state_dict())
-        if drawing["rng"] and drawing["buffers"] is not None:  # cut inside a step
-            weights.update(drawing["buffers"])  # the batch-norm statistics before it
-        save_itinerary_checkpoint(checkpoint, weights, hyper, AGNOSTIC, None, summary)
-        window.save(window_file)
-        save_resume({
-            "format": RESUME_FORMAT, "version": RESUME_VERSION, "config": run_config,
-            "model": weights, "optimizer": optimizer.state_dict(),
-            "torch_rng": (drawing["torch"] if drawing["rng"] and drawing["torch"] is not None
-                          else torch.get_rng_state()),
-            "cuda_rng": torch.cuda.get_rng_state_all() if device.type == "cuda" else None,
-            "numpy_rng": drawing["rng"] or json.dumps(rng.bit_generator.state),
-            "state": dict(state),
-            "history": history, "row": row, "window_added": int(window.added)},
-            resume_file)
-        if curves and history:
-            written["curves"] = write_policy_curves(history, curves_path(checkpoint))
+class _Instances:
+    """Algorithm 3's instances as the epochs of the shared trainer
+    (:mod:`maneuver.plugins.learning.trainer`, ``keep="latest"``): epoch ``e`` draws
+    instance ``e``, improves both orders, adds the pairs to the window and runs its
+    ``C_t(|M|)`` steps.
 
-    def train_steps(current_row: dict[str, float]) -> bool:
-        """The pending steps of ``current_row``; False when the time budget cut them."""
+    Why the ``drawing`` snapshots: while an instance is drawn, ordered and improved
+    (or a step's batch drawn and trained on), an interruption saves the RNG states
+    (and batch-norm statistics) from before that draw, so the resumed run draws the
+    same instance (batch) again; a time limit inside the steps keeps the instance as
+    ``row`` with its ``pending_steps``, done first by the resumed run.
+    """
+
+    def __init__(self, graph: Graph, config: PolicyGradientConfig, mandatory: tuple[int, int],
+                 device: torch.device, improve: Improve, checkpoint: Path | None,
+                 graph_name: str) -> None:
+        self.graph, self.settings, self.mandatory = graph, config, mandatory
+        self.device, self.improve, self.checkpoint = device, improve, checkpoint
+        self.graph_name = graph_name
+        self.hyper = default_hyperparameters(AGNOSTIC, head="node", **config.hyperparameters)
+        self.config = {"graph": graph.fingerprint(), "architecture": AGNOSTIC,
+                       "hyperparameters": dict(self.hyper), "lr": float(config.lr),
+                       "batch": int(config.batch), "window": int(config.window),
+                       "steps_per_node": float(config.steps_per_node),
+                       "mandatory": [int(mandatory[0]), int(mandatory[1])],
+                       "seed": int(config.seed)}
+        torch.manual_seed(config.seed)
+        self.module = build_itinerary_gcn(**self.hyper).to(device)
+        self.optimizer = torch.optim.Adam(self.module.parameters(), lr=config.lr)
+        self.rng = np.random.default_rng(config.seed)
+        self.window = PairWindow(config.window, graph.n)
+        self.counters: dict[str, Any] = {"instances": 0, "steps": 0, "gcn_better": 0,
+                                         "ties": 0, "seconds": 0.0, "pending_steps": 0}
+        self.row: dict[str, float] | None = None  # the instance whose steps are running
+        self.drawing: dict[str, Any] = {"rng": None, "torch": None, "buffers": None}
+        self.resumed_from = 0
+        self.order_guide = FastGuidedOrder(self.module, device)
+        self.dist = graph_inputs(graph, device).dist
+        assert self.dist is not None  # graph.n <= encoding.ALL_PAIRS_MAX_NODES
+
+    def task(self) -> TrainingTask:
+        return TrainingTask(
+            train_epoch=self.train_epoch, state=self.state, load_state=self.load_state,
+            epoch_line=lambda row, improved, note, run: instance_line(row, run.history),
+            save_checkpoint=self.save_checkpoint, write_curves=write_policy_curves,
+            interrupted_line=self.interrupted_line)
+
+    def train_epoch(self, epoch: int, order: np.ndarray | None,
+                    clock: TrainingClock) -> Row | None:
+        """Instance ``epoch`` (drawn unless a resumed run's was cut in its steps),
+        then its steps; ``None`` when the time budget cut them."""
+        if self.row is None:
+            self._draw()
+        row = self.row
+        assert row is not None
+        if not self._train_steps(row, clock):
+            return None
+        done = {key: value for key, value in row.items() if key != "loss_sum"}
+        done["loss"] = row["loss_sum"] / max(1, row["steps"])
+        done["seconds"] = (done["order_seconds"] + done["improve_seconds"]
+                           + done["train_seconds"])
+        done["elapsed"] = clock.spent()
+        self.row = None  # from here an interruption saves the instance as done
+        return done
+
+    def _draw(self) -> None:
+        """Lines 3-11 of Algorithm 3: an instance, both orders improved, the better
+        one's pairs into the window; its steps become pending."""
+        graph, rng, counters = self.graph, self.rng, self.counters
+        started = time.perf_counter()
+        self.drawing["rng"] = json.dumps(rng.bit_generator.state)
+        start, dest, mandatory = _draw(graph, *self.mandatory, rng)
+        k = int(mandatory.size)
+        gcn_nodes = self.order_guide.order(graph, start, dest, mandatory)
+        ordered = time.perf_counter()
+        terminal_of = {int(node): t for t, node in enumerate(mandatory.tolist(), 1)}
+        costs = _terminal_costs(self.dist, start, dest, mandatory)
+        gcn = tuple(self.improve(costs, [terminal_of[int(v)] for v in gcn_nodes]))
+        rand = tuple(self.improve(costs, (rng.permutation(k) + 1).tolist()))
+        gcn_cost, rand_cost = _cost(costs, gcn), _cost(costs, rand)
+        better = gcn_cost < rand_cost
+        chosen = gcn if better else rand
+        improved = time.perf_counter()
+        pairs = decompose(start, dest, mandatory[np.asarray(chosen, np.int64) - 1], graph.n)
+        self.drawing["rng"] = None
+        self.window.add(*pairs)
+        counters["instances"] += 1
+        counters["gcn_better"] += int(better)
+        counters["ties"] += int(gcn_cost == rand_cost)
+        counters["pending_steps"] = steps_for(k, self.settings.steps_per_node)
+        self.row = {"instance": int(counters["instances"]), "mandatory": k,
+                    "gcn_cost": gcn_cost, "random_cost": rand_cost,
+                    "gcn_better": int(better), "steps": 0, "loss_sum": 0.0,
+                    "window": len(self.window), "order_seconds": ordered - started,
+                    "improve_seconds": improved - ordered, "train_seconds": 0.0}
+
+    def _train_steps(self, row: dict[str, float], clock: TrainingClock) -> bool:
+        """The pending steps of ``row`` (line 12); False when the time budget cut them."""
+        module, drawing, counters = self.module, self.drawing, self.counters
         module.train()
-        while state["pending_steps"] > 0:
-            if not budget_left():
+        while counters["pending_steps"] > 0:
+            if clock.exhausted():
                 return False
             started = time.perf_counter()
-            drawing["rng"] = json.dumps(rng.bit_generator.state)  # cut: redo this step
+            drawing["rng"] = json.dumps(self.rng.bit_generator.state)  # cut: redo this step
             drawing["torch"] = torch.get_rng_state()  # (its dropout masks too)
             drawing["buffers"] = {key: value.detach().clone()  # batch-norm statistics
                                   for key, value in module.named_buffers()}
-            slots = window.sample(rng, config.batch)
-            loss = batch_loss(module, graph, *window.pairs(slots), device)
-            optimizer.zero_grad(set_to_none=True)
+            slots = self.window.sample(self.rng, self.settings.batch)
+            loss = batch_loss(module, self.graph, *self.window.pairs(slots), self.device)
+            self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
-            optimizer.step()
+            self.optimizer.step()
             drawing["rng"] = drawing["torch"] = drawing["buffers"] = None
-            spent = time.perf_counter() - started
-            state["seconds"] += spent
-            state["steps"] += 1
-            state["pending_steps"] -= 1
-            current_row["steps"] += 1
-            current_row["loss_sum"] += float(loss.detach())
-            current_row["train_seconds"] += spent
+            counters["steps"] += 1
+            counters["pending_steps"] -= 1
+            row["steps"] += 1
+            row["loss_sum"] += float(loss.detach())
+            row["train_seconds"] += time.perf_counter() - started
         return True
 
-    def finished(current_row: dict[str, float]) -> dict[str, float]:
-        done = {key: value for key, value in current_row.items() if key != "loss_sum"}
-        done["loss"] = current_row["loss_sum"] / max(1, current_row["steps"])
-        done["seconds"] = (done["order_seconds"] + done["improve_seconds"]
-                           + done["train_seconds"])
-        done["elapsed"] = state["seconds"]
-        return done
+    def _weights(self) -> dict[str, torch.Tensor]:
+        """The network's weights, those of before a step cut in the middle."""
+        weights = dict(self.module.state_dict())
+        if self.drawing["rng"] and self.drawing["buffers"] is not None:  # cut inside a step
+            weights.update(self.drawing["buffers"])  # the batch-norm statistics before it
+        return weights
 
-    def report_row(done: dict[str, float]) -> None:
-        if progress:
-            stream.write(_instance_line(done, history) + "\n")
-            stream.flush()
-        if on_instance is not None:
-            on_instance(done)
+    def save_checkpoint(self, run: TrainingRun) -> None:
+        """The checkpoint of the run as it stands, and the window beside it."""
+        if self.checkpoint is None:
+            return
+        counters, config, history = self.counters, self.settings, run.history
+        instances = int(counters["instances"])
+        summary = training_summary(
+            instances=instances, seconds=round(run.seconds, 3), seed=config.seed,
+            steps=int(counters["steps"]), method="policy_gradient", target="next_mandatory",
+            graph=self.graph_name, trained_on=self.graph.fingerprint(), nodes=self.graph.n,
+            mandatory=list(self.config["mandatory"]), window=int(config.window),
+            steps_per_node=float(config.steps_per_node), batch=int(config.batch),
+            lr=float(config.lr), device=str(self.device),
+            gcn_better=int(counters["gcn_better"]),
+            gcn_better_share=counters["gcn_better"] / instances if instances else None,
+            gcn_better_share_last_100=None if not history else gcn_better_share(history[-100:]))
+        save_itinerary_checkpoint(self.checkpoint, self._weights(), self.hyper, AGNOSTIC,
+                                  None, summary)
+        self.window.save(window_path(self.checkpoint))
 
-    stopped = "instances"
-    since_save = 0
-    written: dict[str, Path | None] = {"curves": None}
-    # while an instance is drawn, ordered and improved (or a step's batch drawn and
-    # trained on), an interruption saves the RNG states (and batch-norm statistics)
-    # from before that draw: the resumed run draws the same instance (batch) again
-    drawing: dict[str, Any] = {"rng": None, "torch": None, "buffers": None}
-    try:
-        while True:
-            if row is not None:  # an instance whose steps were cut (resumed run)
-                if not train_steps(row):
-                    stopped = "time_limit"
-                    break
-                done = finished(row)
-                history.append(done)
-                row = None  # from here an interruption saves the instance as done
-                report_row(done)
-                since_save += 1
-                if since_save >= config.save_every:
-                    write_files()
-                    since_save = 0
-            if config.max_instances is not None and state["instances"] >= config.max_instances:
-                stopped = "instances"
-                break
-            if not budget_left():
-                stopped = "time_limit"
-                break
-            started = time.perf_counter()
-            drawing["rng"] = json.dumps(rng.bit_generator.state)
-            start, dest, mandatory = _draw(graph, low, high, rng)
-            k = int(mandatory.size)
-            gcn_nodes = order_guide.order(graph, start, dest, mandatory)
-            ordered = time.perf_counter()
-            terminal_of = {int(node): t for t, node in enumerate(mandatory.tolist(), 1)}
-            costs = _terminal_costs(dist, start, dest, mandatory)
-            gcn = tuple(improve(costs, [terminal_of[int(v)] for v in gcn_nodes]))
-            rand = tuple(improve(costs, (rng.permutation(k) + 1).tolist()))
-            gcn_cost, rand_cost = _cost(costs, gcn), _cost(costs, rand)
-            better = gcn_cost < rand_cost
-            chosen = gcn if better else rand
-            improved = time.perf_counter()
-            pairs = decompose(start, dest, mandatory[np.asarray(chosen, np.int64) - 1],
-                              graph.n)
-            drawing["rng"] = None
-            window.add(*pairs)
-            state["instances"] += 1
-            state["gcn_better"] += int(better)
-            state["ties"] += int(gcn_cost == rand_cost)
-            state["pending_steps"] = steps_for(k, config.steps_per_node)
-            state["seconds"] += improved - started
-            row = {"instance": int(state["instances"]), "mandatory": k,
-                   "gcn_cost": gcn_cost, "random_cost": rand_cost, "gcn_better": int(better),
-                   "steps": 0, "loss_sum": 0.0, "window": len(window),
-                   "order_seconds": ordered - started, "improve_seconds": improved - ordered,
-                   "train_seconds": 0.0}
-    except KeyboardInterrupt:
-        write_files()
-        where = (f"checkpoint {checkpoint}, resume file {resume_file} (after "
-                 f"{state['instances']} instances); rerun with --resume to continue"
+    def state(self, run: TrainingRun) -> dict[str, Any]:
+        drawing = self.drawing
+        self.counters["seconds"] = run.seconds
+        return {"model": self._weights(), "optimizer": self.optimizer.state_dict(),
+                "torch_rng": (drawing["torch"] if drawing["rng"] and drawing["torch"] is not None
+                              else torch.get_rng_state()),
+                "cuda_rng": (torch.cuda.get_rng_state_all() if self.device.type == "cuda"
+                             else None),
+                "numpy_rng": drawing["rng"] or json.dumps(self.rng.bit_generator.state),
+                "state": dict(self.counters), "row": self.row,
+                "window_added": int(self.window.added)}
+
+    def load_state(self, payload: dict[str, Any], run: TrainingRun) -> None:
+        self.module.load_state_dict(payload["model"])
+        self.optimizer.load_state_dict(payload["optimizer"])
+        torch.set_rng_state(payload["torch_rng"])
+        if self.device.type == "cuda" and payload.get("cuda_rng") is not None:
+            torch.cuda.set_rng_state_all(payload["cuda_rng"])
+        self.rng.bit_generator.state = json.loads(payload["numpy_rng"])
+        self.counters.update({key: payload["state"][key] for key in self.counters})
+        run.seconds = float(self.counters["seconds"])
+        self.row = dict(payload["row"]) if payload.get("row") else None
+        assert self.checkpoint is not None  # resume needs it
+        window_file = window_path(self.checkpoint)
+        self.window = PairWindow.load(window_file, capacity=self.settings.window,
+                                      n=self.graph.n)
+        if self.window.added != int(payload["window_added"]):
+            raise InputError(f"the window file counts {self.window.added} added pairs, the "
+                             f"resume file {payload['window_added']}: they were not "
+                             "written together", source=str(window_file), field="added")
+        self.resumed_from = int(self.counters["instances"])
+
+    def interrupted_line(self, run: TrainingRun, epoch: int) -> str:
+        checkpoint = self.checkpoint
+        where = (f"checkpoint {checkpoint}, resume file {resume_path(checkpoint)} (after "
+                 f"{self.counters['instances']} instances); rerun with --resume to continue"
                  if checkpoint is not None else "nothing saved (no checkpoint path)")
-        stream.write(f"policy gradient interrupted: {where}\n")
-        stream.flush()
-        raise
-    write_files()
-    return PolicyGradientReport(
-        instances=int(state["instances"]), steps=int(state["steps"]),
-        seconds=float(state["seconds"]), gcn_better=int(state["gcn_better"]),
-        ties=int(state["ties"]), window=len(window), stopped=stopped,
-        resumed_from=resumed_from, history=history, hyperparameters=hyper,
-        device=str(device), checkpoint=checkpoint, resume_file=resume_file,
-        window_file=window_file, curves=written["curves"],
-        pending_steps=int(state["pending_steps"]))
-
-
-def _instance_line(row: dict[str, float], history: Sequence[dict[str, float]]) -> str:
-    return (f"instance {int(row['instance'])}: |M| {int(row['mandatory'])}, 2-opt from GCN "
-            f"{row['gcn_cost']:.0f} vs from random {row['random_cost']:.0f} "
-            f"({'GCN' if row['gcn_better'] else 'random'} kept); GCN better on "
-            f"{_share(history):.0%} of {len(history)} (last 20: "
-            f"{_share(history[-20:]):.0%}); {int(row['steps'])} steps, loss "
-            f"{row['loss']:.3f}; window {int(row['window'])}; {row['seconds']:.1f} s "
-            f"(order {row['order_seconds']:.1f}, 2-opt {row['improve_seconds']:.1f}, "
-            f"training {row['train_seconds']:.1f})")
-
-
-def write_policy_curves(history: Sequence[dict[str, float]], path: Path,
-                        rolling: int = 20) -> Path | None:
-    """Three panels per instance: the mean loss of its steps, the share of the last
-    ``rolling`` instances where GCN + 2-opt beat random + 2-opt, and the ratio of the
-    two converged costs; ``None`` without matplotlib."""
-    from maneuver.plotting import pyplot_or_none
-
-    plt = pyplot_or_none()
-    if plt is None:
-        return None
-    x = [r["instance"] for r in history]
-    wins = np.array([r["gcn_better"] for r in history], dtype=float)
-    kernel = np.ones(min(rolling, len(wins)))
-    share = np.convolve(wins, kernel, mode="full")[:len(wins)] / np.minimum(
-        np.arange(1, len(wins) + 1), kernel.size)
-    figure, axes = plt.subplots(1, 3, figsize=(15, 3.6))
-    axes[0].plot(x, [r["loss"] for r in history])
-    axes[0].set_title("cross-entropy (mean of the instance's steps)")
-    axes[1].plot(x, share)
-    axes[1].set_ylim(0, 1)
-    axes[1].set_title(f"GCN + 2-opt better than random + 2-opt (last {rolling})")
-    axes[2].plot(x, [r["gcn_cost"] / r["random_cost"] if r["random_cost"] else 1.0
-                     for r in history])
-    axes[2].axhline(1.0, color="grey", linewidth=0.8)
-    axes[2].set_title("converged cost: GCN start / random start")
-    for axis in axes:
-        axis.set_xlabel("instance")
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
-    return path
+        return f"policy gradient interrupted: {where}"

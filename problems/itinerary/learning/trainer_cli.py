@@ -69,6 +69,7 @@ from maneuver.plugins.learning.trainer_checks import (
     check_threads,
     prepare_training_outputs,
 )
+from maneuver.plugins.learning.trainer_options import add_training_options
 from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
@@ -97,6 +98,14 @@ def trainer_specs() -> list[TrainerSpec]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Every option of ``maneuver train itinerary`` (defaults shown in ``--help``)."""
+    _add_graph_and_data_options(parser)
+    _add_method_options(parser)
+    _add_model_options(parser)
+    add_executor_arguments(parser, default_workers=1)
+
+
+def _add_graph_and_data_options(parser: argparse.ArgumentParser) -> None:
+    """The graphs trained on and how their examples are made."""
     graphs = parser.add_argument_group("graphs")
     graphs.add_argument("--graph", type=Path, action="append", default=[], metavar="FILE",
                         help="a graph file to train on (repeatable; node-link JSON, "
@@ -135,6 +144,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     data.add_argument("--min-separation", type=int, default=4, metavar="K",
                       help="backwards A*: keep states K planning steps apart (thesis: 4)")
 
+
+def _add_method_options(parser: argparse.ArgumentParser) -> None:
+    """The options of the two methods without a data set (§4.2.1, §4.3.2)."""
     vi = parser.add_argument_group("value iteration (--method value-iteration)")
     vi.add_argument("--vi-steps", type=int, default=20000,
                     help="generated instances (one training step each)")
@@ -167,6 +179,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                     help="write the checkpoint, resume file, window and curves every N "
                          "instances (and at the end, and on Ctrl-C)")
 
+
+def _add_model_options(parser: argparse.ArgumentParser) -> None:
+    """The network and the shared training options."""
     model = parser.add_argument_group("model and training")
     model.add_argument("--architecture", choices=list(ARCHITECTURE_NAMES), default=None,
                        help="per-graph (the thesis' model) or agnostic (any graph); "
@@ -178,30 +193,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     model.add_argument("--depth", type=int, default=3, help="GCN layers")
     model.add_argument("--dropout", type=float, default=0.1, help="drop rate before the "
                                                                   "output layer")
-    model.add_argument("--lr", type=float, default=1e-4, help="Adam learning rate")
-    model.add_argument("--batch-size", type=int, default=256,
-                       help="mini-batch size (thesis: 32 on a GPU; on a CPU 256 trains "
-                            "about 3x faster per epoch at the same accuracy)")
-    model.add_argument("--max-epochs", type=int, default=100, help="epochs at most")
-    model.add_argument("--patience", type=int, default=5,
-                       help="stop after this many epochs without a lower validation loss")
-    model.add_argument("--train-seconds", type=float, default=None, metavar="SECONDS",
-                       help="start no epoch once training has taken this long (policy "
-                            "gradient: no instance or gradient step; resumed runs "
-                            "included)")
-    model.add_argument("--out", type=Path, default=Path("model.pt"), metavar="FILE",
-                       help="the best checkpoint (resume file and curves beside it)")
-    model.add_argument("--resume", action="store_true",
-                       help="continue the training of --out from its resume file")
-    model.add_argument("--device", default="cpu", help="torch device: cpu, cuda, cuda:N")
-    model.add_argument("--threads", type=int, default=1,
-                       help="torch CPU threads (small networks: 1 is fastest on a shared "
-                            "machine)")
-    model.add_argument("--seed", type=int, default=0,
-                       help="seed of graphs, data, split, initial weights and shuffles")
-    model.add_argument("--no-progress", action="store_true",
-                       help="no progress lines on stderr")
-    add_executor_arguments(parser, default_workers=1)
+    add_training_options(model, {
+        "lr": 1e-4, "batch_size": 256, "max_epochs": 100, "patience": 5,
+        "train_seconds": None, "out": Path("model.pt"), "resume": False, "device": "cpu",
+        "threads": 1, "seed": 0, "no_progress": False}, helps={
+        "lr": "Adam learning rate",
+        "batch_size": "mini-batch size (thesis: 32 on a GPU; on a CPU 256 trains about 3x "
+                      "faster per epoch at the same accuracy)",
+        "train_seconds": "start no epoch once training has taken this long (policy "
+                         "gradient: no instance or gradient step; resumed runs included)",
+        "threads": "torch CPU threads (small networks: 1 is fastest on a shared machine)",
+        "seed": "seed of graphs, data, split, initial weights and shuffles"})
 
 
 def _range(text: str, flag: str) -> list[int]:

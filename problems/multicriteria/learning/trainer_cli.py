@@ -35,6 +35,7 @@ from maneuver.plugins.learning.trainer_checks import (
     check_threads,
     prepare_training_outputs,
 )
+from maneuver.plugins.learning.trainer_options import add_training_options
 from maneuver.specs import TrainerSpec, lazy
 
 __all__ = ["add_arguments", "run", "trainer_specs"]
@@ -79,26 +80,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     model.add_argument("--hidden", default="64,64,32", metavar="LIST",
                        help="widths of the MLP's three hidden layers (4 layers in all)")
     model.add_argument("--dropout", type=float, default=0.1, help="drop rate (thesis: 0.1)")
-    model.add_argument("--lr", type=float, default=1e-3,
-                       help="Adam learning rate (thesis: 1e-4 with batches of 64)")
-    model.add_argument("--batch-size", type=int, default=256, help="mini-batch size")
-    model.add_argument("--max-epochs", type=int, default=30, help="epochs at most")
-    model.add_argument("--patience", type=int, default=4,
-                       help="stop after this many epochs without a lower validation loss")
+    add_training_options(model, {"lr": 1e-3, "batch_size": 256, "max_epochs": 30,
+                                 "patience": 4},
+                         helps={"lr": "Adam learning rate (thesis: 1e-4 with batches of 64)"})
     model.add_argument("--validation-share", type=float, default=0.2,
                        help="share of the missions kept for validation")
-    model.add_argument("--train-seconds", type=float, default=None, metavar="SECONDS",
-                       help="start no MLP epoch once training has taken this long")
-    model.add_argument("--out", type=Path, default=Path("feasibility.pt"), metavar="FILE",
-                       help="the MLP checkpoint (baseline, resume file beside it)")
-    model.add_argument("--resume", action="store_true",
-                       help="continue the MLP training of --out from its resume file")
-    model.add_argument("--device", default="cpu", help="torch device: cpu, cuda, cuda:N")
-    model.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    model.add_argument("--seed", type=int, default=0,
-                       help="seed of the terrain, missions, weathers, split and weights")
-    model.add_argument("--no-progress", action="store_true",
-                       help="no progress lines on stderr")
+    add_training_options(model, {"train_seconds": None, "out": Path("feasibility.pt"),
+                                 "resume": False, "device": "cpu", "threads": 1, "seed": 0,
+                                 "no_progress": False}, helps={
+        "train_seconds": "start no MLP epoch once training has taken this long",
+        "out": "the MLP checkpoint (baseline, resume file beside it)",
+        "resume": "continue the MLP training of --out from its resume file",
+        "seed": "seed of the terrain, missions, weathers, split and weights"})
     add_executor_arguments(parser, default_workers=1)
 
 

@@ -11,11 +11,12 @@ deviation, stored in both checkpoints.
 - The MLP: Adam on shuffled mini-batches (thesis: batches of 64, learning rate 1e-4;
   the defaults of ``maneuver train feasibility`` are 256 and 1e-3, which reach the
   same accuracy in fewer epochs on a CPU), early stopping on the validation loss, the
-  best epoch's weights as the checkpoint.  Every epoch writes the resume file
+  best epoch's weights as the checkpoint.  The epochs run on the shared trainer
+  (:mod:`maneuver.plugins.learning.trainer`): every epoch writes the resume file
   (``<checkpoint stem>.resume.pt``: weights, optimiser, history, the run's options and
-  the data's digest) through :mod:`maneuver.plugins.learning.resume`, so an
-  interruption loses at most the epoch in progress and ``resume=True`` continues the
-  same run on the same data (the shuffle of epoch ``e`` is drawn from ``[seed, e]``).
+  the data's digest), so an interruption loses at most the epoch in progress and
+  ``resume=True`` continues the same run on the same data (the shuffle of epoch ``e``
+  is drawn from ``[seed, e]``).
 """
 
 from __future__ import annotations
@@ -32,7 +33,17 @@ import numpy as np
 import torch
 
 from maneuver.plugins.learning.checkpoints import training_summary
-from maneuver.plugins.learning.resume import load_resume, resume_path, save_resume
+from maneuver.plugins.learning.resume import resume_path
+from maneuver.plugins.learning.trainer import (
+    DriverOptions,
+    ResumeFormat,
+    Row,
+    TrainingClock,
+    TrainingRun,
+    TrainingTask,
+    read_resume,
+    run_training,
+)
 from maneuver.problems.multicriteria.learning.dataset import FEATURES, Dataset
 from maneuver.problems.multicriteria.learning.models import (
     DEFAULT_DROPOUT,
@@ -44,7 +55,7 @@ from maneuver.problems.multicriteria.learning.models import (
     build_feasibility_mlp,
     save_feasibility_checkpoint,
 )
-from maneuver.progress import Progress, clock
+from maneuver.progress import Progress
 
 RESUME_FORMAT = "maneuver-feasibility-training-resume"
 RESUME_VERSION = 1
@@ -221,10 +232,8 @@ def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
                                  dropout=float(options.dropout))
     payload = None
     if resume and checkpoint is not None:  # before the baseline: refused at once
-        payload = load_resume(resume_path(checkpoint), format_name=RESUME_FORMAT,
-                              version=RESUME_VERSION,
-                              config=_mlp_config(dataset, options, mlp_hyper),
-                              what="feasibility training resume file")
+        payload = read_resume(_driver_options(dataset, options, mlp_hyper, checkpoint,
+                                              progress, out, resume=True))
     logreg_hyper = _hyperparameters(mean, std)
     logreg, logreg_report = train_logistic_regression(
         x, y, x_val, y_val, logreg_hyper, options.logreg_iterations, options.seed,
@@ -242,7 +251,7 @@ def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
                   f"{logreg_report.validation_loss:.4f}), {logreg_report.seconds:.1f} s\n")
         out.flush()
 
-    mlp_report = _train_mlp(dataset, options, x, y, x_val, y_val, mlp_hyper, checkpoint,
+    mlp_report = _train_mlp(dataset, options, (x, y, x_val, y_val), mlp_hyper, checkpoint,
                             payload, progress, out, summary_extra)
     successes = float(dataset.labels[val_rows].mean()) if len(val_rows) else math.nan
     return FeasibilityReport(
@@ -251,16 +260,6 @@ def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
         majority_accuracy=max(successes, 1 - successes),
         mlp=mlp_report, logreg=logreg_report,
         resume_file=None if checkpoint is None else resume_path(checkpoint))
-
-
-def _time_left(spent: float, epoch: int, options: TrainingOptions, finished: bool) -> str:
-    """``", ~MM:SS left at most"`` after an epoch (none after the last)."""
-    if finished or epoch >= options.max_epochs:
-        return ""
-    left = spent / epoch * (options.max_epochs - epoch)
-    if options.max_seconds is not None:
-        left = min(left, max(0.0, options.max_seconds - spent))
-    return f", ~{clock(left)} left at most"
 
 
 def _mlp_config(dataset: Dataset, options: TrainingOptions,
@@ -272,119 +271,139 @@ def _mlp_config(dataset: Dataset, options: TrainingOptions,
             "validation_share": float(options.validation_share)}
 
 
-def _train_mlp(dataset: Dataset, options: TrainingOptions, x: torch.Tensor, y: torch.Tensor,
-               x_val: torch.Tensor, y_val: torch.Tensor, hyper: dict[str, Any],
+class _MlpEpochs:
+    """The MLP's part of the shared trainer (:mod:`maneuver.plugins.learning.trainer`):
+    its mini-batches, its evaluation, its checkpoint and its share of the resume file.
+
+    Adam on shuffled mini-batches of Eq. 5.1 (thesis §5.2.2); a batch of one row is
+    skipped, batch norm needs two.
+    """
+
+    def __init__(self, dataset: Dataset, options: TrainingOptions,
+                 tensors: tuple[torch.Tensor, ...], hyper: dict[str, Any],
+                 checkpoint: Path | None, progress: bool, out: TextIO,
+                 summary_extra: dict[str, Any]) -> None:
+        self.dataset, self.options, self.hyper = dataset, options, hyper
+        self.x, self.y, self.x_val, self.y_val = tensors
+        self.checkpoint, self.progress, self.out = checkpoint, progress, out
+        self.summary_extra = summary_extra
+        torch.manual_seed(options.seed)
+        self.module = build_feasibility_mlp(**hyper).to(self.x.device)
+        self.optimizer = torch.optim.Adam(self.module.parameters(), lr=options.lr)
+        self.initial, _ = _evaluate(self.module, self.x, self.y)
+
+    def task(self) -> TrainingTask:
+        return TrainingTask(
+            train_epoch=self.train_epoch, evaluate=self.evaluate, state=self.state,
+            load_state=self.load_state, epoch_line=self.epoch_line,
+            keep_best=self.keep_best, save_checkpoint=self.save_checkpoint,
+            interrupted_line=self.interrupted_line, shuffle=len(self.y),
+            validated=bool(len(self.y_val)),
+            initial_best={"loss": math.inf, "accuracy": math.nan, "epoch": 0,
+                          "train_loss": math.nan})
+
+    def train_epoch(self, epoch: int, order: np.ndarray | None,
+                    clock: TrainingClock) -> Row:
+        options, x, y = self.options, self.x, self.y
+        self.module.train()
+        rows = torch.as_tensor(order, device=x.device)
+        total, seen = 0.0, 0
+        bar = Progress(math.ceil(len(y) / options.batch_size),
+                       f"MLP training epoch {epoch}/{options.max_epochs}", stream=self.out,
+                       enabled=self.progress, min_interval=PROGRESS_SECONDS)
+        for start in range(0, len(y), options.batch_size):
+            index = rows[start:start + options.batch_size]
+            if len(index) >= 2:  # batch norm needs two rows
+                loss = torch.nn.functional.binary_cross_entropy_with_logits(
+                    self.module.logits(x[index]), y[index])
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                self.optimizer.step()
+                total += float(loss.detach()) * len(index)
+                seen += len(index)
+            bar.advance(note=f"loss {total / max(seen, 1):.4f}")
+        bar.close()
+        return {"epoch": epoch, "train_loss": total / len(y)}
+
+    def evaluate(self, epoch: int) -> Row:
+        loss, accuracy = _evaluate(self.module, self.x_val, self.y_val)
+        return {"validation_loss": loss, "validation_accuracy": accuracy}
+
+    def keep_best(self, epoch: int, row: Row) -> dict[str, float]:
+        train_loss, _ = _evaluate(self.module, self.x, self.y)
+        return {"loss": row["validation_loss"], "accuracy": row["validation_accuracy"],
+                "epoch": epoch, "train_loss": train_loss}
+
+    def save_checkpoint(self, run: TrainingRun) -> None:
+        if self.checkpoint is None:
+            return
+        options, best = self.options, run.best
+        summary = training_summary(
+            instances=len(self.dataset), seconds=round(run.seconds, 3), seed=options.seed,
+            epochs=run.epoch, validation_loss=best["loss"],
+            validation_accuracy=best["accuracy"], lr=float(options.lr),
+            batch_size=int(options.batch_size), **self.summary_extra)
+        save_feasibility_checkpoint(self.checkpoint, self.module, MLP, self.hyper, summary)
+
+    def state(self, run: TrainingRun) -> dict[str, Any]:
+        return {"model": self.module.state_dict(), "optimizer": self.optimizer.state_dict(),
+                "torch_rng": torch.get_rng_state(), "initial_train_loss": self.initial}
+
+    def load_state(self, payload: dict[str, Any], run: TrainingRun) -> None:
+        self.module.load_state_dict(payload["model"])
+        self.optimizer.load_state_dict(payload["optimizer"])
+        torch.set_rng_state(payload["torch_rng"])
+        self.initial = float(payload["initial_train_loss"])
+
+    def epoch_line(self, row: Row, improved: bool, note: str, run: TrainingRun) -> str:
+        return (f"MLP epoch {row['epoch']}/{self.options.max_epochs}: train loss "
+                f"{row['train_loss']:.4f}, validation loss {row['validation_loss']:.4f}, "
+                f"accuracy {row['validation_accuracy']:.1%}{' *' if improved else ''} "
+                f"({row['seconds']:.1f} s{note})")
+
+    def interrupted_line(self, run: TrainingRun, epoch: int) -> str:
+        checkpoint = self.checkpoint
+        where = (f"best checkpoint {checkpoint}, resume file {resume_path(checkpoint)} "
+                 f"(after epoch {len(run.history)}); rerun with --resume to continue"
+                 if checkpoint is not None and run.history else "nothing saved yet")
+        return f"training interrupted in epoch {epoch}: {where}"
+
+
+def _train_mlp(dataset: Dataset, options: TrainingOptions,
+               tensors: tuple[torch.Tensor, ...], hyper: dict[str, Any],
                checkpoint: Path | None, payload: dict[str, Any] | None, progress: bool,
                out: TextIO, summary_extra: dict[str, Any]) -> ModelReport:
-    """The MLP's epochs, with early stopping, checkpoint and resume file (``payload``:
-    the resume file's content, read and checked by the caller)."""
-    config = _mlp_config(dataset, options, hyper)
-    resume = payload is not None
-    torch.manual_seed(options.seed)
-    module = build_feasibility_mlp(**hyper).to(x.device)
-    optimizer = torch.optim.Adam(module.parameters(), lr=options.lr)
-    initial, _ = _evaluate(module, x, y)
-    resume_file = None if checkpoint is None else resume_path(checkpoint)
-    history: list[dict[str, float]] = []
-    best: dict[str, float] = {"loss": math.inf, "accuracy": math.nan, "epoch": 0,
-                              "train_loss": math.nan}
-    bad_epochs, spent, first_epoch, stopped = 0, 0.0, 1, "max_epochs"
-    if payload is not None:
-        module.load_state_dict(payload["model"])
-        optimizer.load_state_dict(payload["optimizer"])
-        torch.set_rng_state(payload["torch_rng"])
-        history = [dict(row) for row in payload["history"]]
-        best = dict(payload["best"])
-        bad_epochs, spent = int(payload["bad_epochs"]), float(payload["seconds"])
-        first_epoch = int(payload["epoch"]) + 1
-        stopped = str(payload["stopped"])
-        initial = float(payload["initial_train_loss"])
-    resumed_from = first_epoch - 1
-
-    def write_best(epoch: int) -> None:
-        if checkpoint is None:
-            return
-        save_feasibility_checkpoint(checkpoint, module, MLP, hyper, training_summary(
-            instances=len(dataset), seconds=round(spent, 3), seed=options.seed,
-            epochs=epoch, validation_loss=best["loss"], validation_accuracy=best["accuracy"],
-            lr=float(options.lr), batch_size=int(options.batch_size), **summary_extra))
-
-    def write_resume(epoch: int) -> None:
-        if resume_file is None:
-            return
-        save_resume({"format": RESUME_FORMAT, "version": RESUME_VERSION, "config": config,
-                     "epoch": epoch, "model": module.state_dict(),
-                     "optimizer": optimizer.state_dict(), "torch_rng": torch.get_rng_state(),
-                     "history": history, "best": best, "bad_epochs": bad_epochs,
-                     "seconds": spent, "stopped": stopped,
-                     "initial_train_loss": initial}, resume_file)
-
-    finished = stopped == "early_stopping" or first_epoch > options.max_epochs
-    epoch = first_epoch - 1
-    try:
-        while not finished and epoch < options.max_epochs:
-            if options.max_seconds is not None and spent >= options.max_seconds:
-                stopped = "time_limit"
-                break
-            epoch += 1
-            started = time.perf_counter()
-            module.train()
-            order = torch.as_tensor(
-                np.random.default_rng([options.seed, epoch]).permutation(len(y)),
-                device=x.device)
-            total, seen = 0.0, 0
-            bar = Progress(math.ceil(len(y) / options.batch_size),
-                           f"MLP training epoch {epoch}/{options.max_epochs}", stream=out,
-                           enabled=progress, min_interval=PROGRESS_SECONDS)
-            for start in range(0, len(y), options.batch_size):
-                index = order[start:start + options.batch_size]
-                if len(index) >= 2:  # batch norm needs two rows
-                    loss = torch.nn.functional.binary_cross_entropy_with_logits(
-                        module.logits(x[index]), y[index])
-                    optimizer.zero_grad(set_to_none=True)
-                    loss.backward()
-                    optimizer.step()
-                    total += float(loss.detach()) * len(index)
-                    seen += len(index)
-                bar.advance(note=f"loss {total / max(seen, 1):.4f}")
-            bar.close()
-            val_loss, val_accuracy = _evaluate(module, x_val, y_val)
-            seconds = time.perf_counter() - started
-            spent += seconds
-            row = {"epoch": epoch, "train_loss": total / len(y), "validation_loss": val_loss,
-                   "validation_accuracy": val_accuracy, "seconds": seconds}
-            history.append(row)
-            improved = val_loss < best["loss"] or (math.isnan(val_loss) and epoch == 1)
-            if improved:
-                train_loss, _ = _evaluate(module, x, y)
-                best = {"loss": val_loss, "accuracy": val_accuracy, "epoch": epoch,
-                        "train_loss": train_loss}
-                bad_epochs = 0
-                write_best(epoch)
-            else:
-                bad_epochs += 1
-            if bad_epochs >= options.patience:
-                stopped, finished = "early_stopping", True
-            write_resume(epoch)
-            if progress:
-                out.write(f"MLP epoch {epoch}/{options.max_epochs}: train loss "
-                          f"{row['train_loss']:.4f}, validation loss {val_loss:.4f}, "
-                          f"accuracy {val_accuracy:.1%}{' *' if improved else ''} "
-                          f"({seconds:.1f} s{_time_left(spent, epoch, options, finished)})"
-                          "\n")
-                out.flush()
-    except KeyboardInterrupt:
-        where = (f"best checkpoint {checkpoint}, resume file {resume_file} (after epoch "
-                 f"{len(history)}); rerun with --resume to continue"
-                 if checkpoint is not None and history else "nothing saved yet")
-        out.write(f"training interrupted in epoch {epoch}: {where}\n")
-        out.flush()
-        raise
-    if resume and resumed_from >= options.max_epochs and stopped == "max_epochs":
-        stopped = "already_done"
-    return ModelReport(architecture=MLP, initial_train_loss=initial,
+    """The MLP's epochs on the shared trainer, with early stopping, checkpoint and
+    resume file (``payload``: the resume file's content, read and checked by the
+    caller)."""
+    epochs = _MlpEpochs(dataset, options, tensors, hyper, checkpoint, progress, out,
+                        summary_extra)
+    run = run_training(epochs.task(), _driver_options(dataset, options, hyper, checkpoint,
+                                                      progress, out, payload is not None),
+                       payload)
+    best = run.best
+    return ModelReport(architecture=MLP, initial_train_loss=epochs.initial,
                        train_loss=float(best["train_loss"]),
                        validation_loss=float(best["loss"]),
-                       validation_accuracy=float(best["accuracy"]), seconds=spent,
-                       epochs=len(history), checkpoint=checkpoint if best["epoch"] else None,
-                       stopped=stopped, history=history, resumed_from_epoch=resumed_from)
+                       validation_accuracy=float(best["accuracy"]), seconds=run.seconds,
+                       epochs=len(run.history),
+                       checkpoint=checkpoint if best["epoch"] else None,
+                       stopped=run.stopped, history=run.history,
+                       resumed_from_epoch=run.resumed_from)
+
+
+def _driver_options(dataset: Dataset, options: TrainingOptions, hyper: dict[str, Any],
+                    checkpoint: Path | None, progress: bool, out: TextIO,
+                    resume: bool) -> DriverOptions:
+    """How the shared trainer runs the MLP: best epoch kept, no curves PNG."""
+    return DriverOptions(
+        max_epochs=options.max_epochs, patience=options.patience,
+        max_seconds=options.max_seconds, seed=options.seed, checkpoint=checkpoint,
+        resume=resume, resume_format=_resume_format(dataset, options, hyper),
+        curves=False, progress=progress, stream=out)
+
+
+def _resume_format(dataset: Dataset, options: TrainingOptions,
+                   hyper: dict[str, Any]) -> ResumeFormat:
+    return ResumeFormat(RESUME_FORMAT, RESUME_VERSION, _mlp_config(dataset, options, hyper),
+                        what="feasibility training resume file")

@@ -15,8 +15,8 @@ import functools
 from maneuver.budget import Budget, Deadline
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.problems.dtnu.scenarios.perroquet import perroquet
-from maneuver.problems.dtnu.search.leaf import TIME_LIMIT, LeafProblem, solve_leaf
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
+from maneuver.problems.dtnu.solvers.leaf import TIME_LIMIT, LeafProblem, solve_leaf
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
 
 
 class PollLimit(Deadline):

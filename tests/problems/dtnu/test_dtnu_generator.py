@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from maneuver.problems.dtnu.formats.io import read_dtnus, write_dtnus
-from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnu, generate_dtnus
+from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnu, generate_dtnus
 from maneuver.problems.dtnu.instance_checks import validate
 
 

@@ -20,7 +20,7 @@ from maneuver.problems.dtnu.formats.io import (
     read_dtnus,
     write_dtnus,
 )
-from maneuver.problems.dtnu.generator import generate_dtnu
+from maneuver.problems.dtnu.generators import generate_dtnu
 from maneuver.problems.dtnu.instance_checks import build_dtnu
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 

@@ -21,10 +21,10 @@ from maneuver.plugins.backends.temporal.time_values import (
     MAX_SIGNIFICANT_DIGITS,
     to_time,
 )
+from maneuver.problems.dtnu.components.solver import MAX_VALIDATION_SAMPLES, TreeSearchOptions
 from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnu, read_dtnus
 from maneuver.problems.dtnu.instance_checks import build_dtnu
 from maneuver.problems.dtnu.scenarios.perroquet import perroquet
-from maneuver.problems.dtnu.solver import MAX_VALIDATION_SAMPLES, TreeSearchOptions
 from maneuver.stack import load_stack
 
 HUGE = "1e999999999"

@@ -12,16 +12,17 @@ from maneuver.budget import Budget
 from maneuver.errors import ConfigError
 from maneuver.plugin_host import PluginHost
 from maneuver.plugins.backends.temporal import time_values
-from maneuver.problems.dtnu import instance_checks, plugin, solver
+from maneuver.problems.dtnu import instance_checks, plugin
+from maneuver.problems.dtnu.components import solver
 from maneuver.problems.dtnu.formats import cimatti_format, json_format, thesis_format
 from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnu
-from maneuver.problems.dtnu.search.ordering import (
+from maneuver.problems.dtnu.solvers.ordering import (
     ChildOrder,
     CreationOrder,
     NodeOrder,
     ProgressFirstOrder,
 )
-from maneuver.problems.dtnu.search.state import compile_dtnu
+from maneuver.problems.dtnu.solvers.state import compile_dtnu
 from maneuver.problems.dtnu.status import STATUSES, DtnuStatus
 from maneuver.stack import SolverComponents, load_stack
 

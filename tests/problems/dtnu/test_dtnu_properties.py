@@ -11,8 +11,8 @@ import pytest
 from maneuver.budget import Budget
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
-from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnus
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
+from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnus
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
 from maneuver.testing import needs_extra
 
 SMALL = GeneratorConfig(controllables=(2, 5), uncontrollables=(1, 2), disjuncts=(1, 3),

@@ -232,7 +232,7 @@ def test_bad_guided_options_are_refused_in_one_line(fake, tmp_path, capsys, argv
 
 def test_the_architecture_comparison_trains_caches_and_measures(benchmarks, tiny_model,
                                                                 tmp_path, capsys, monkeypatch):
-    from maneuver.problems.dtnu.generator import GeneratorConfig
+    from maneuver.problems.dtnu.generators import GeneratorConfig
     from maneuver.problems.dtnu.learning.dataset import open_for_append
     from maneuver.problems.dtnu.learning.simulations import (
         dtnu_for_index,

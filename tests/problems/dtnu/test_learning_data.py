@@ -11,7 +11,7 @@ from maneuver.budget import Budget
 from maneuver.errors import InputError
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.plugins.executors.local import LocalExecutor, LocalExecutorConfig
-from maneuver.problems.dtnu.generator import GeneratorConfig
+from maneuver.problems.dtnu.generators import GeneratorConfig
 from maneuver.problems.dtnu.learning import simulations
 from maneuver.problems.dtnu.learning.dataset import (
     WAIT,
@@ -26,10 +26,10 @@ from maneuver.problems.dtnu.learning.simulations import (
     simulate_dtnu,
 )
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint
-from maneuver.problems.dtnu.search.ordering import order_progress_first
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
-from maneuver.problems.dtnu.search.state import compile_dtnu
-from maneuver.problems.dtnu.search.tree_search import RtdcTreeProblem
+from maneuver.problems.dtnu.solvers.ordering import order_progress_first
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
+from maneuver.problems.dtnu.solvers.state import compile_dtnu
+from maneuver.problems.dtnu.solvers.tree_search import RtdcTreeProblem
 
 #: Small DTNUs: every child is decided in its first exploration, well within TAU.
 SMALL = GeneratorConfig(controllables=(4, 6), uncontrollables=(1, 2), disjuncts=(1, 3),

@@ -20,13 +20,13 @@ import maneuver
 from maneuver.budget import Budget
 from maneuver.errors import ModelError
 from maneuver.problems.dtnu.formats.io import read_dtnu
-from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnus
+from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnus
 from maneuver.problems.dtnu.learning import graph_encoding as ge
 from maneuver.problems.dtnu.learning.specs import heuristic_specs, model_specs
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.search.ordering import Action, DecisionView, order_progress_first
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
-from maneuver.problems.dtnu.search.state import CompiledDtnu, compile_dtnu
+from maneuver.problems.dtnu.solvers.ordering import Action, DecisionView, order_progress_first
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
+from maneuver.problems.dtnu.solvers.state import CompiledDtnu, compile_dtnu
 from maneuver.specs import HeuristicSpec
 from maneuver.testing import needs_extra, plugin_host_for_tests
 

@@ -27,7 +27,7 @@ from maneuver.plugins.learning.checkpoints import (  # noqa: E402
     CheckpointMetadata,
     save_checkpoint,
 )
-from maneuver.problems.dtnu.generator import GeneratorConfig  # noqa: E402
+from maneuver.problems.dtnu.generators import GeneratorConfig  # noqa: E402
 from maneuver.problems.dtnu.learning import training  # noqa: E402
 from maneuver.problems.dtnu.learning.dataset import open_for_append  # noqa: E402
 from maneuver.problems.dtnu.learning.models import (  # noqa: E402

@@ -31,7 +31,7 @@ import pytest
 from maneuver.budget import Budget
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
 
 F = Fraction
 INF = float("inf")

@@ -20,15 +20,15 @@ from maneuver.budget import Budget
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.search.ordering import (
+from maneuver.problems.dtnu.solvers.ordering import (
     Action,
     CreationOrder,
     DecisionView,
     NodeOrder,
 )
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
-from maneuver.problems.dtnu.search.state import CompiledDtnu, DtnuState, compile_dtnu
-from maneuver.problems.dtnu.search.waits import wait_duration
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
+from maneuver.problems.dtnu.solvers.state import CompiledDtnu, DtnuState, compile_dtnu
+from maneuver.problems.dtnu.solvers.waits import wait_duration
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 F = Fraction

@@ -21,12 +21,12 @@ from maneuver.budget import Budget
 from maneuver.plugins.backends.temporal.dispatch import solve_dtn
 from maneuver.problems.dtnu.execution.controller import execute
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
-from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnus
+from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnus
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
-from maneuver.problems.dtnu.search.fixed_schedule import fixed_schedule_strategy
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
-from maneuver.problems.dtnu.search.state import compile_dtnu
-from maneuver.problems.dtnu.search.strong import (
+from maneuver.problems.dtnu.solvers.fixed_schedule import fixed_schedule_strategy
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
+from maneuver.problems.dtnu.solvers.state import compile_dtnu
+from maneuver.problems.dtnu.solvers.strong import (
     check_strong,
     strict_difference_solution,
     uncovered_point,

@@ -29,7 +29,7 @@ from maneuver.problems.dtnu.execution.strategy_validator import (
     ValidationReport,
     validate_strategy,
 )
-from maneuver.problems.dtnu.generator import GeneratorConfig, generate_dtnu
+from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnu
 from maneuver.problems.dtnu.model import DTNU, ContingencyLink
 from maneuver.problems.dtnu.scenarios.perroquet import perroquet
 from maneuver.problems.dtnu.strategies.tree import StrategyNode

@@ -30,7 +30,7 @@ every possible occurrence time lies in ``[x, y]``.
 
 from __future__ import annotations
 
-from maneuver.problems.dtnu.search.state import (
+from maneuver.problems.dtnu.solvers.state import (
     UNARY,
     Bound,
     CompiledDtnu,

@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from maneuver.budget import Deadline
-from maneuver.problems.dtnu.search.leaf import Edge, LeafProblem, LeafSolver, solve_leaf
-from maneuver.problems.dtnu.search.state import UNARY, Bound, CompiledDtnu, Conjunct, finite
+from maneuver.problems.dtnu.solvers.leaf import Edge, LeafProblem, LeafSolver, solve_leaf
+from maneuver.problems.dtnu.solvers.state import UNARY, Bound, CompiledDtnu, Conjunct, finite
 
 INF = float("inf")
 

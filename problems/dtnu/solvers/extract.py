@@ -9,8 +9,8 @@ wait ``[t, t + Δ)`` and reactions ``R``; each outcome ``Λ`` of the AND node is
 
 from __future__ import annotations
 
-from maneuver.problems.dtnu.search.state import CompiledDtnu, DtnuState
-from maneuver.problems.dtnu.search.tree_search import DTNU_NODE, LeafPayload, RtdcNode
+from maneuver.problems.dtnu.solvers.state import CompiledDtnu, DtnuState
+from maneuver.problems.dtnu.solvers.tree_search import DTNU_NODE, LeafPayload, RtdcNode
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.search.and_or import Kind, SearchRecord, Truth
 

@@ -22,7 +22,7 @@ from typing import Any
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.temporal.model import DTN, Difference
 from maneuver.plugins.backends.temporal.time_values import to_time
-from maneuver.problems.dtnu.search.state import UNARY, Bound, CompiledDtnu, DtnuState
+from maneuver.problems.dtnu.solvers.state import UNARY, Bound, CompiledDtnu, DtnuState
 
 #: ``x_later - x_earlier ∈ [lower, upper]`` over leaf variables (0 = zero reference).
 Edge = tuple[int, int, Bound, Bound]

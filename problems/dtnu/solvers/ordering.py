@@ -19,7 +19,7 @@ from typing import Protocol, runtime_checkable
 
 from maneuver.plugins.backends.temporal.time_values import Time
 from maneuver.problems.dtnu.model import Conjunct as NamedConjunct
-from maneuver.problems.dtnu.search.state import UNARY, CompiledDtnu, DtnuState
+from maneuver.problems.dtnu.solvers.state import UNARY, CompiledDtnu, DtnuState
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ class ChildOrder(Protocol):
     """A child-order component (``[[heuristics]]`` of a DTNU stack).
 
     ``prepare(compiled)`` is called once per solve, before the tree search (the
-    widened search of :func:`~maneuver.problems.dtnu.search.rtdc.solve_rtdc` reuses
+    widened search of :func:`~maneuver.problems.dtnu.solvers.rtdc.solve_rtdc` reuses
     what it returns); ``compiled.dtnu`` is the instance as read."""
 
     def prepare(self, compiled: CompiledDtnu) -> NodeOrder: ...

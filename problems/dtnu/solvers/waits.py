@@ -22,8 +22,8 @@ from __future__ import annotations
 
 import itertools
 
-from maneuver.problems.dtnu.search.propagation import Placement, Propagator
-from maneuver.problems.dtnu.search.state import (
+from maneuver.problems.dtnu.solvers.propagation import Placement, Propagator
+from maneuver.problems.dtnu.solvers.state import (
     UNARY,
     Bound,
     CompiledDtnu,
@@ -119,9 +119,9 @@ def chained_times(compiled: CompiledDtnu, state: DtnuState,
     ``d`` later, which a third timepoint must precede) are not generated: on the
     thesis benchmarks they multiply short waits (10-20#29: decided in 2 s without
     them, undecided in 10 s with them).  A fixed schedule that needs them is found
-    by the strong-controllability check (:mod:`~maneuver.problems.dtnu.search.strong`)
+    by the strong-controllability check (:mod:`~maneuver.problems.dtnu.solvers.strong`)
     that runs before the search, and on the time grid by the unit-wait widening
-    (:func:`~maneuver.problems.dtnu.search.rtdc.solve_rtdc`) before any negative verdict.
+    (:func:`~maneuver.problems.dtnu.solvers.rtdc.solve_rtdc`) before any negative verdict.
     """
     t = state.time
     assert state.constraints is not None

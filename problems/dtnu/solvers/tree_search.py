@@ -10,7 +10,7 @@ their only child's truth (PASS nodes of the generic engine).
 Leaves (§6.2.2.1, ``isLeaf`` of Algorithm 4): a DTNU node whose ``C'`` holds a
 violated constraint is false (constraint check, §6.2.3.6); one whose ``C'`` is
 empty is true (every constraint is satisfied whatever happens next); one where every
-uncontrollable has occurred is a DTN solved by :mod:`~maneuver.problems.dtnu.search.leaf`.
+uncontrollable has occurred is a DTN solved by :mod:`~maneuver.problems.dtnu.solvers.leaf`.
 
 Symmetrical subtrees (§6.2.3.6): the DTNU state after scheduling a set of
 controllables at ``t`` does not depend on their order, so DTNU nodes are keyed by
@@ -27,17 +27,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from maneuver.budget import Deadline
-from maneuver.problems.dtnu.search.leaf import TIME_LIMIT, LeafSolver, leaf_problem, solve_leaf
-from maneuver.problems.dtnu.search.ordering import (
+from maneuver.problems.dtnu.solvers.leaf import TIME_LIMIT, LeafSolver, leaf_problem, solve_leaf
+from maneuver.problems.dtnu.solvers.ordering import (
     Action,
     DecisionView,
     NodeOrder,
     ScheduleOption,
     order_progress_first,
 )
-from maneuver.problems.dtnu.search.propagation import Propagator
-from maneuver.problems.dtnu.search.state import CompiledDtnu, DtnuState
-from maneuver.problems.dtnu.search.waits import (
+from maneuver.problems.dtnu.solvers.propagation import Propagator
+from maneuver.problems.dtnu.solvers.state import CompiledDtnu, DtnuState
+from maneuver.problems.dtnu.solvers.waits import (
     apply_schedule,
     apply_wait,
     outcome_sets,
@@ -90,7 +90,7 @@ class RtdcTreeProblem:
         self.leaf_solver = leaf_solver
         self.deadline = deadline
         #: The d-OR child order, already prepared for this DTNU
-        #: (:meth:`~maneuver.problems.dtnu.search.ordering.ChildOrder.prepare`).
+        #: (:meth:`~maneuver.problems.dtnu.solvers.ordering.ChildOrder.prepare`).
         self.node_order = node_order if node_order is not None else order_progress_first
         self.enumeration_limit = enumeration_limit
         #: Waits no longer than this many internal units (the unit grid of the

@@ -9,13 +9,13 @@ from typing import Any
 from maneuver.budget import Budget, Deadline
 from maneuver.plugins.backends.temporal.time_values import Time, time_to_json
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.search.extract import extract_strategy
-from maneuver.problems.dtnu.search.fixed_schedule import fixed_schedule_strategy
-from maneuver.problems.dtnu.search.leaf import LeafSolver
-from maneuver.problems.dtnu.search.ordering import ChildOrder, NodeOrder, ProgressFirstOrder
-from maneuver.problems.dtnu.search.state import CompiledDtnu, compile_dtnu
-from maneuver.problems.dtnu.search.strong import StrongOutcome, check_strong
-from maneuver.problems.dtnu.search.tree_search import RtdcNode, RtdcTreeProblem
+from maneuver.problems.dtnu.solvers.extract import extract_strategy
+from maneuver.problems.dtnu.solvers.fixed_schedule import fixed_schedule_strategy
+from maneuver.problems.dtnu.solvers.leaf import LeafSolver
+from maneuver.problems.dtnu.solvers.ordering import ChildOrder, NodeOrder, ProgressFirstOrder
+from maneuver.problems.dtnu.solvers.state import CompiledDtnu, compile_dtnu
+from maneuver.problems.dtnu.solvers.strong import StrongOutcome, check_strong
+from maneuver.problems.dtnu.solvers.tree_search import RtdcNode, RtdcTreeProblem
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.search.and_or import AndOrOutcome, AndOrSearch, Truth
@@ -70,14 +70,14 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
 
     ``leaf_solver(dtn, deadline)`` solves the DTN leaves that are neither STNs nor
     small enough to enumerate (``enumeration_limit`` STN checks); ``child_order``
-    orders d-OR children (default :class:`~maneuver.problems.dtnu.search.ordering.
+    orders d-OR children (default :class:`~maneuver.problems.dtnu.solvers.ordering.
     ProgressFirstOrder`), prepared once on the compiled DTNU when the tree search
     first runs (never when the strong check settles the DTNU, and not again for the
     widened search); ``memoize`` keeps the transposition table of settled
     sub-DTNUs.  Execution starts at ``start_time``.
 
     ``strong_check`` first asks whether one fixed schedule works for every
-    realization (:func:`~maneuver.problems.dtnu.search.strong.check_strong`): if so, that
+    realization (:func:`~maneuver.problems.dtnu.solvers.strong.check_strong`): if so, that
     schedule is the strategy and the search does not run.  ``widen``: when the
     search proves that no strategy of the wait rules exists, search again with every
     wait cut to one time unit (a larger class: a long wait is a run of unit waits

@@ -23,8 +23,8 @@ from maneuver.budget import Budget, Deadline
 from maneuver.errors import ConfigError
 from maneuver.problems.dtnu.execution.strategy_validator import validate_strategy
 from maneuver.problems.dtnu.model import DTNU
-from maneuver.problems.dtnu.search.ordering import CreationOrder, ProgressFirstOrder
-from maneuver.problems.dtnu.search.rtdc import solve_rtdc
+from maneuver.problems.dtnu.solvers.ordering import CreationOrder, ProgressFirstOrder
+from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.problems.dtnu.strategies.text import render_strategy
 from maneuver.protocols import SolveContextLike
@@ -89,7 +89,7 @@ class TreeSearchSolver:
     ``components.backend`` solves the DTN leaves (``solve(dtn, deadline)``, the
     ``dtn`` capability); ``components.heuristics`` holds at most one child order,
     which orders the d-OR children (a
-    :class:`~maneuver.problems.dtnu.search.ordering.ChildOrder`; none: progress first)."""
+    :class:`~maneuver.problems.dtnu.solvers.ordering.ChildOrder`; none: progress first)."""
 
     def __init__(self, config: TreeSearchOptions, components: SolverComponents) -> None:
         if components.backend is None:

@@ -1,6 +1,6 @@
 """A fixed schedule of controllables written as an R-TDC strategy (Definition 4).
 
-A strongly controllable DTNU (:mod:`~maneuver.problems.dtnu.search.strong`) is solved by
+A strongly controllable DTNU (:mod:`~maneuver.problems.dtnu.solvers.strong`) is solved by
 one schedule whatever nature does.  As a strategy: a chain of nodes, one per
 distinct scheduled time, each waiting until the next time; every set of
 uncontrollables that may occur in a wait leads to the same next node (the
@@ -16,7 +16,7 @@ from collections.abc import Callable
 from fractions import Fraction
 
 from maneuver.plugins.backends.temporal.time_values import Time
-from maneuver.problems.dtnu.search.state import Bound, CompiledDtnu, finite
+from maneuver.problems.dtnu.solvers.state import Bound, CompiledDtnu, finite
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
 #: Uncontrollables that may occur in one wait, past which the strategy is not
