@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
+from maneuver.plugins.learning.requirements import NEEDS_TORCH
 from maneuver.problems.dtnu.status import STATUSES
 from maneuver.specs import (
     BenchmarkSpec,
@@ -94,9 +95,11 @@ def maneuver_register_commands() -> Iterable[CommandSpec]:
 @hookimpl
 def maneuver_register_trainers() -> Iterable[TrainerSpec]:
     """``maneuver train dtnu``: randomized simulations (§6.2.5) and MPNN training."""
-    from maneuver.problems.dtnu.learning import trainer_cli
-
-    return trainer_cli.trainer_specs()
+    return [TrainerSpec(name="dtnu",
+                        add_arguments=_ref("experiments.trainer_cli:add_arguments"),
+                        run=_ref("experiments.trainer_cli:run"), **NEEDS_TORCH,
+                        summary="randomized simulations and the MPNN guide of the R-TDC "
+                                "tree search (thesis §6.2.4-§6.2.6)")]
 
 
 @hookimpl

@@ -234,9 +234,11 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
 def maneuver_register_trainers() -> Iterable[TrainerSpec]:
     """``maneuver train itinerary``: self-supervised data (§3.2.3, §3.3.3, §4.2.1) and
     GCN training."""
-    from maneuver.problems.itinerary.learning.trainer_cli import trainer_specs
-
-    return trainer_specs()
+    return [TrainerSpec(name="itinerary",
+                        add_arguments=_ref("experiments.trainer_cli:add_arguments"),
+                        run=_ref("experiments.trainer_cli:run"), **NEEDS_TORCH,
+                        summary="train a GCN guide for the itinerary solvers "
+                                "(thesis §3.2-3.3, §4.2)")]
 
 
 @hookimpl

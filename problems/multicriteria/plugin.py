@@ -104,9 +104,11 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
 def maneuver_register_trainers() -> Iterable[TrainerSpec]:
     """``maneuver train feasibility``: simulated missions, then the MLP and its
     logistic-regression baseline (§5.2.1-5.2.2)."""
-    from maneuver.problems.multicriteria.learning.trainer_cli import trainer_specs
-
-    return trainer_specs()
+    return [TrainerSpec(name="feasibility",
+                        add_arguments=_ref("experiments.trainer_cli:add_arguments"),
+                        run=_ref("experiments.trainer_cli:run"), **NEEDS_TORCH,
+                        summary="simulate missions and train the autonomous-feasibility "
+                                "MLP (thesis §5.2.1-5.2.2)")]
 
 
 @hookimpl

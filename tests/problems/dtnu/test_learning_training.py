@@ -41,7 +41,6 @@ from maneuver.problems.dtnu.learning.simulations import (  # noqa: E402
     generation_parameters,
     simulate_dtnu,
 )
-from maneuver.problems.dtnu.learning.trainer_cli import trainer_specs  # noqa: E402
 from maneuver.problems.dtnu.learning.training import (  # noqa: E402
     Evaluation,
     encode_example,
@@ -248,12 +247,14 @@ def dataset_file(examples, tmp_path):
 
 
 def test_registration_imports_no_torch():
-    code = ("import sys; import maneuver.problems.dtnu.learning.trainer_cli as m; "
-            "m.trainer_specs(); print('torch' in sys.modules, 'numpy' in sys.modules)")
+    code = ("import sys; import maneuver.problems.dtnu.plugin as m; "
+            "m.maneuver_register_trainers(); print('torch' in sys.modules, 'numpy' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True)
     assert result.stdout.split() == ["False", "False"]
-    assert [spec.name for spec in trainer_specs()] == ["dtnu"]
+    from maneuver.problems.dtnu.plugin import maneuver_register_trainers
+
+    assert [spec.name for spec in maneuver_register_trainers()] == ["dtnu"]
 
 
 def test_cli_generates_trains_and_resumes(host, tmp_path, capsys):

@@ -14,9 +14,9 @@ torch = needs_extra("torch", "learn")
 
 import maneuver.cli.main as cli  # noqa: E402
 from maneuver.plugins.learning.trainer_checks import max_threads  # noqa: E402
+from maneuver.problems.itinerary.experiments import trainer_cli  # noqa: E402
 from maneuver.problems.itinerary.formats.graph_formats import graph_to_node_link  # noqa: E402
 from maneuver.problems.itinerary.generators import random_connected_graph  # noqa: E402
-from maneuver.problems.itinerary.learning import trainer_cli  # noqa: E402
 from maneuver.testing import plugin_host_for_tests  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

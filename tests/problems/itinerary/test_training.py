@@ -32,7 +32,6 @@ from maneuver.problems.itinerary.learning.models import (  # noqa: E402
     model_specs,
     predict_values,
 )
-from maneuver.problems.itinerary.learning.trainer_cli import trainer_specs  # noqa: E402
 from maneuver.problems.itinerary.learning.training import (  # noqa: E402
     resume_path,
     train_model,
@@ -228,12 +227,14 @@ def command(host, *argv):
 
 
 def test_registration_imports_no_torch():
-    code = ("import sys; import maneuver.problems.itinerary.learning.trainer_cli as m; "
-            "m.trainer_specs(); print('torch' in sys.modules)")
+    code = ("import sys; import maneuver.problems.itinerary.plugin as m; "
+            "m.maneuver_register_trainers(); print('torch' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True)
     assert result.stdout.strip() == "False"
-    assert [spec.name for spec in trainer_specs()] == ["itinerary"]
+    from maneuver.problems.itinerary.plugin import maneuver_register_trainers
+
+    assert [spec.name for spec in maneuver_register_trainers()] == ["itinerary"]
 
 
 def test_cli_trains_and_resumes_end_to_end(host, graph_file, tmp_path, capsys):

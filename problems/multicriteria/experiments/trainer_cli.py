@@ -6,13 +6,15 @@ Steps, each said on stderr as it runs, then a report on stdout:
 1. the terrain: ``--graph FILE`` (node-link JSON whose edges carry ``max_slope``;
    docs/file-formats.md, "Terrain edge attributes") or a generated one of ``--nodes``
    nodes on a ``--side`` metre square (seed ``--seed``);
-2. the data in ``--data-dir`` (:mod:`.dataset`): ``--batches`` batches of
+2. the data in ``--data-dir``
+   (:mod:`maneuver.problems.multicriteria.learning.dataset`): ``--batches`` batches of
    ``--missions-per-batch`` random missions under random weathers, run on the executor
    (``--executor``, ``--workers``); a rerun makes only the missing batches, so an
    interrupted generation continues where it stopped (with or without ``--resume``);
-3. training (:mod:`.training`): the baseline, then the MLP; the MLP's best checkpoint
-   at ``--out``, the baseline's at ``<stem>.logreg.pt``, the resume file at
-   ``<stem>.resume.pt``; ``--resume`` continues an interrupted MLP training on the same
+3. training (:mod:`maneuver.problems.multicriteria.learning.training`): the
+   baseline, then the MLP; the MLP's best checkpoint at ``--out``, the baseline's
+   at ``<stem>.logreg.pt``, the resume file at ``<stem>.resume.pt``; ``--resume``
+   continues an interrupted MLP training on the same
    data.
 
 Every option is checked before any work starts (one line, exit 2).
@@ -36,20 +38,10 @@ from maneuver.plugins.learning.trainer_checks import (
     prepare_training_outputs,
 )
 from maneuver.plugins.learning.trainer_options import add_training_options
-from maneuver.specs import TrainerSpec, lazy
 
-__all__ = ["add_arguments", "run", "trainer_specs"]
+__all__ = ["add_arguments", "run"]
 
-MODULE = "maneuver.problems.multicriteria.learning.trainer_cli"
 WALKS = ("shortest", "random", "mixed")  # dataset.WALKS, kept here: --help imports no numpy
-
-
-def trainer_specs() -> list[TrainerSpec]:
-    """The ``feasibility`` trainer (importing this module imports no numpy or torch)."""
-    return [TrainerSpec(name="feasibility", add_arguments=lazy(f"{MODULE}:add_arguments"),
-                        run=lazy(f"{MODULE}:run"), requires=("torch",), extra="learn",
-                        summary="simulate missions and train the autonomous-feasibility "
-                                "MLP (thesis §5.2.1-5.2.2)")]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

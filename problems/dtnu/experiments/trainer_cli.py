@@ -3,9 +3,11 @@
 
 Steps, each said on stderr as it runs, then a final report on stdout:
 
-1. the data: ``--dataset FILE`` (JSON Lines of :mod:`.dataset`).  With
-   ``--generate N`` the file is first made to hold the examples of DTNUs ``0 ..
-   N-1`` by randomized simulations (§6.2.5, :func:`.simulations.generate_examples`:
+1. the data: ``--dataset FILE`` (JSON Lines of
+   :mod:`maneuver.problems.dtnu.learning.dataset`).  With ``--generate N`` the file is
+   first made to hold the examples of DTNUs ``0 ..
+   N-1`` by randomized simulations (§6.2.5,
+   :func:`maneuver.problems.dtnu.learning.simulations.generate_examples`:
    ``--nu`` explorations of each root child, ``--tau`` seconds each, DTNUs of the
    generator sized by ``--controllables`` / ``--uncontrollables``, drawn from
    ``--seed``), as jobs on ``--executor``; the examples already in the file are kept,
@@ -43,20 +45,10 @@ from maneuver.plugins.learning.trainer_checks import (
     prepare_training_outputs,
 )
 from maneuver.plugins.learning.trainer_options import add_training_options
-from maneuver.specs import TrainerSpec, lazy
 
-__all__ = ["add_arguments", "run", "trainer_specs"]
+__all__ = ["add_arguments", "run"]
 
-MODULE = "maneuver.problems.dtnu.learning.trainer_cli"
 OPTIMIZERS = ("adagrad", "adam")
-
-
-def trainer_specs() -> list[TrainerSpec]:
-    """The ``dtnu`` trainer (importing this module imports neither numpy nor torch)."""
-    return [TrainerSpec(name="dtnu", add_arguments=lazy(f"{MODULE}:add_arguments"),
-                        run=lazy(f"{MODULE}:run"), requires=("torch",), extra="learn",
-                        summary="randomized simulations and the MPNN guide of the R-TDC "
-                                "tree search (thesis §6.2.4-§6.2.6)")]
 
 
 # -- options ---------------------------------------------------------------------------
