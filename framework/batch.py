@@ -17,6 +17,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from maneuver.budget import check_time_limit
 from maneuver.errors import ConfigError, InputError
 from maneuver.executors import job_outputs
 from maneuver.outputs import prepare_output_folder
@@ -148,12 +149,14 @@ def csv_cell(value: Any) -> Any:
 
 
 def check_positive(value: float | None, flag: str, *, integer: bool = False) -> None:
-    """Refuse a ``flag`` value that is not a positive finite number (``None``: not given)."""
+    """Refuse a ``flag`` value that is not a positive finite number (``None``: not given);
+    seconds are judged by :func:`~maneuver.budget.check_time_limit`, as a Budget's are."""
     if value is None:
         return
-    if not (value > 0 and math.isfinite(value)):
-        what = "a positive integer" if integer else "a positive number of seconds"
-        raise ConfigError(f"expected {what}", field=flag, value=value)
+    if not integer:
+        check_time_limit(value, source=None, field=flag)
+    elif not (value > 0 and math.isfinite(value)):
+        raise ConfigError("expected a positive integer", field=flag, value=value)
 
 
 def check_stacks(names: list[str], problem: str, host: Any = None) -> None:

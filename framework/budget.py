@@ -14,6 +14,38 @@ from dataclasses import dataclass
 
 from maneuver.errors import BudgetError
 
+#: What a valid time limit is, in the words every entry point refuses a bad one with.
+TIME_LIMIT_RULE = "must be a positive, finite number of seconds"
+
+
+def is_time_limit(value: object) -> bool:
+    """A number of seconds a clock can count down: a real number (a boolean is no
+    number of seconds), positive, and finite as a float (``nan``, ``inf`` and an
+    integer too large for a float are no deadline)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        seconds = float(value)
+    except OverflowError:
+        return False
+    return math.isfinite(seconds) and seconds > 0
+
+
+def check_time_limit(value: object, *, source: str | None = "Budget",
+                     field: str | None = "time_limit", shown: object = None) -> None:
+    """Refuse ``value`` unless it is a valid time limit (``None``: no limit).
+
+    This is the one place that decides it: :class:`Budget`, a stack file's
+    ``[budget] time_limit``, the CLI's ``--time-limit`` and the benchmarks' options
+    all call it, so each refuses the same values in the same words.  The error names
+    where the value came from (``source``, ``field``) and shows it as the user wrote
+    it (``shown``, by default ``value`` itself: the CLI shows the text typed).
+    """
+    if value is None or is_time_limit(value):
+        return
+    raise BudgetError(TIME_LIMIT_RULE, source=source, field=field,
+                      value=value if shown is None else shown)
+
 
 @dataclass(frozen=True)
 class Budget:
@@ -23,13 +55,7 @@ class Budget:
     node_limit: int | None = None
 
     def __post_init__(self) -> None:
-        limit = self.time_limit
-        if limit is not None and (
-            isinstance(limit, bool) or not isinstance(limit, int | float)
-            or not math.isfinite(limit) or limit <= 0
-        ):
-            raise BudgetError("must be a positive, finite number of seconds",
-                              source="Budget", field="time_limit", value=limit)
+        check_time_limit(self.time_limit)
         nodes = self.node_limit
         if nodes is not None and (
             isinstance(nodes, bool) or not isinstance(nodes, int) or nodes <= 0

@@ -1,4 +1,5 @@
-"""Stack files: which problem, solver, bound, heuristics, backend, model, executor, budget.
+"""Stack files: which problem, solver, bound, heuristics, child order, backend, model,
+executor, budget.
 
 A stack is a TOML file (stdlib ``tomllib``)::
 
@@ -13,6 +14,9 @@ A stack is a TOML file (stdlib ``tomllib``)::
 
     [[heuristics]]         # optional, ordered
     name = "nearest_neighbour_two_opt"
+
+    [child_order]          # optional (AND/OR searches: the DTNU's d-OR children)
+    name = "progress_first"
 
     [backend]              # optional
     name = "highs"
@@ -32,7 +36,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from maneuver.budget import Budget
+from maneuver.budget import Budget, check_time_limit
 from maneuver.errors import ConfigError
 from maneuver.registry import suggest
 from maneuver.specs import stack_tables
@@ -118,11 +122,7 @@ def _budget(value: Any, source: str) -> Budget:
                               source=source, field=f"budget.{key}")
     time_limit = value.get("time_limit")
     node_limit = value.get("node_limit")
-    if time_limit is not None and (isinstance(time_limit, bool)
-                                   or not isinstance(time_limit, int | float)
-                                   or not time_limit > 0):
-        raise ConfigError("expected a positive number of seconds", source=source,
-                          field="budget.time_limit", value=time_limit)
+    check_time_limit(time_limit, source=source, field="budget.time_limit")
     if node_limit is not None and (isinstance(node_limit, bool)
                                    or not isinstance(node_limit, int) or node_limit <= 0):
         raise ConfigError("expected a positive integer", source=source,

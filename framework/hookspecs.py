@@ -89,6 +89,13 @@ def maneuver_register_heuristics() -> Iterable[Any]:
 
 
 @hookspec
+def maneuver_register_child_orders() -> Iterable[Any]:
+    """Return the :class:`~maneuver.specs.ChildOrderSpec` objects this plugin provides:
+    orders of the children of OR nodes in an AND/OR search (``[child_order]``)."""
+    raise NotImplementedError
+
+
+@hookspec
 def maneuver_register_backends() -> Iterable[Any]:
     """Return the :class:`~maneuver.specs.BackendSpec` objects this plugin provides:
     backends for leaves or subproblems (MILP, SAT, difference constraints...)."""

@@ -87,6 +87,100 @@ def _register_module(manager: pluggy.PluginManager, plugin: Any, name: str) -> N
     manager.register(plugin, name=name)
 
 
+def _new_manager() -> pluggy.PluginManager:
+    """A plugin manager that knows every hook (those of later component kinds too)."""
+    manager = pluggy.PluginManager(hookspecs.PROJECT_NAME)
+    manager.add_hookspecs(hookspecs)
+    later_kinds = hookspecs.later_kind_hookspecs()
+    if later_kinds is not None:
+        manager.add_hookspecs(later_kinds)
+    return manager
+
+
+class _Loading:
+    """One build of a host in progress: the manager, which plugin came from where,
+    and the failures of third-party plugins (collected, or raised when ``strict``).
+
+    Built-ins are part of maneuver itself: a failure in one is a bug, always fatal.
+    SystemExit is no Exception: a plugin calling sys.exit() at import or in a hook
+    must not end the command (KeyboardInterrupt still does).
+    """
+
+    def __init__(self, manager: pluggy.PluginManager, strict: bool) -> None:
+        self.manager = manager
+        self.strict = strict
+        self.errors: list[PluginLoadError] = []
+        self.distributions: dict[str, str | None] = {}
+        self.builtin_names: set[str] = set()
+        self.entry_point_names: set[str] = set()
+
+    def fail(self, name: str, dist: str | None, exc: BaseException) -> None:
+        """Report a broken third-party plugin (called inside its ``except``)."""
+        record = PluginLoadError(name, dist, f"{type(exc).__name__}: {exc}",
+                                 traceback.format_exc())
+        if self.strict:
+            raise PluginError(str(record)) from exc
+        self.errors.append(record)
+
+    def register_builtins(self) -> None:
+        """The plugins the maneuver distribution declares."""
+        found = builtin_plugins()
+        if not found:
+            raise PluginError("no built-in plugins found: maneuver is not installed (run "
+                              "pip install -e . in the repository)")
+        for module_name in found.values():
+            _register_module(self.manager, importlib.import_module(module_name), module_name)
+            self.distributions[module_name] = "maneuver"
+            self.builtin_names.add(module_name)
+
+    def register_extra(self, extra_plugins: Iterable[tuple[str, Any]]) -> None:
+        """``(name, object)`` pairs handed over in-process."""
+        for name, plugin in extra_plugins:
+            try:
+                _register_module(self.manager, plugin, name)
+                self.distributions[name] = None
+            except (Exception, SystemExit) as exc:  # a broken plugin must not stop others
+                self.fail(name, None, exc)
+
+    def register_entry_points(self) -> None:
+        """Third-party plugins: the entry points of group ``maneuver``."""
+        for entry_point in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+            dist = entry_point.dist.name if entry_point.dist is not None else None
+            try:
+                plugin = entry_point.load()
+                _register_module(self.manager, plugin, entry_point.name)
+                self.distributions[entry_point.name] = dist
+                self.entry_point_names.add(entry_point.name)
+            except (Exception, SystemExit) as exc:
+                self.fail(entry_point.name, dist, exc)
+
+    def collect_specs(self) -> Registry:
+        """Every spec the registration hooks return, built-ins first whatever a third
+        party's tryfirst/trylast says: of two plugins registering one name the first
+        is kept and the second reported."""
+        manager = self.manager
+        order = {name: index for index, (name, _) in enumerate(manager.list_name_plugin())}
+
+        def rank(impl: Any) -> tuple[int, int]:
+            name = manager.get_name(impl.plugin) or ""
+            return (0 if name in self.builtin_names else 1, order.get(name, len(order)))
+
+        registry = Registry()
+        for hook_name, kind in hookspecs.registration_hooks().items():
+            caller = getattr(manager.hook, hook_name)
+            for impl in sorted(caller.get_hookimpls(), key=rank):
+                plugin_name = manager.get_name(impl.plugin) or repr(impl.plugin)
+                distribution = self.distributions.get(plugin_name)
+                try:
+                    for spec in ensure_specs(impl.function(), SPEC_KINDS[kind], plugin_name):
+                        registry.add(spec, plugin=plugin_name, distribution=distribution)
+                except (Exception, SystemExit) as exc:
+                    if plugin_name in self.builtin_names:
+                        raise
+                    self.fail(plugin_name, distribution, exc)
+        return registry
+
+
 def build_plugin_host(
     *,
     autoload: bool | None = None,
@@ -104,76 +198,17 @@ def build_plugin_host(
         autoload = not _env_flag("MANEUVER_DISABLE_PLUGIN_AUTOLOAD")
     if strict is None:
         strict = _env_flag("MANEUVER_STRICT_PLUGINS")
-    manager = pluggy.PluginManager(hookspecs.PROJECT_NAME)
-    manager.add_hookspecs(hookspecs)
-    later_kinds = hookspecs.later_kind_hookspecs()
-    if later_kinds is not None:
-        manager.add_hookspecs(later_kinds)
-    errors: list[PluginLoadError] = []
-    distributions: dict[str, str | None] = {}
-
-    def fail(name: str, dist: str | None, exc: BaseException) -> None:
-        record = PluginLoadError(name, dist, f"{type(exc).__name__}: {exc}",
-                                 traceback.format_exc())
-        if strict:
-            raise PluginError(str(record)) from exc
-        errors.append(record)
-
-    builtin_names: set[str] = set()
+    loading = _Loading(_new_manager(), strict)
     if builtins:
-        found = builtin_plugins()
-        if not found:
-            raise PluginError("no built-in plugins found: maneuver is not installed (run "
-                              "pip install -e . in the repository)")
-        for module_name in found.values():
-            # Built-ins are part of maneuver itself: a failure here is a bug, always fatal.
-            _register_module(manager, importlib.import_module(module_name), module_name)
-            distributions[module_name] = "maneuver"
-            builtin_names.add(module_name)
-    # SystemExit is no Exception: a plugin calling sys.exit() at import or in a hook
-    # must not end the command (KeyboardInterrupt still does).
-    for name, plugin in extra_plugins:
-        try:
-            _register_module(manager, plugin, name)
-            distributions[name] = None
-        except (Exception, SystemExit) as exc:  # a broken plugin must not stop the others
-            fail(name, None, exc)
-    entry_point_names: set[str] = set()
+        loading.register_builtins()
+    loading.register_extra(extra_plugins)
     if autoload:
-        for entry_point in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
-            dist = entry_point.dist.name if entry_point.dist is not None else None
-            try:
-                plugin = entry_point.load()
-                _register_module(manager, plugin, entry_point.name)
-                distributions[entry_point.name] = dist
-                entry_point_names.add(entry_point.name)
-            except (Exception, SystemExit) as exc:
-                fail(entry_point.name, dist, exc)
-    _check_hook_names(manager, entry_point_names, distributions, fail)
-
-    # Built-ins register first, whatever a third party's tryfirst/trylast says: of two
-    # plugins registering one name the first is kept and the second reported.
-    order = {name: index for index, (name, _) in enumerate(manager.list_name_plugin())}
-
-    def rank(impl: Any) -> tuple[int, int]:
-        name = manager.get_name(impl.plugin) or ""
-        return (0 if name in builtin_names else 1, order.get(name, len(order)))
-
-    registry = Registry()
-    for hook_name, kind in hookspecs.registration_hooks().items():
-        caller = getattr(manager.hook, hook_name)
-        for impl in sorted(caller.get_hookimpls(), key=rank):
-            plugin_name = manager.get_name(impl.plugin) or repr(impl.plugin)
-            try:
-                specs = ensure_specs(impl.function(), SPEC_KINDS[kind], plugin_name)
-                for spec in specs:
-                    registry.add(spec, plugin=plugin_name,
-                                 distribution=distributions.get(plugin_name))
-            except (Exception, SystemExit) as exc:
-                if plugin_name in builtin_names:
-                    raise
-                fail(plugin_name, distributions.get(plugin_name), exc)
-    return PluginHost(manager, registry, errors, distributions, strict=strict)
+        loading.register_entry_points()
+    _check_hook_names(loading.manager, loading.entry_point_names, loading.distributions,
+                      loading.fail)
+    registry = loading.collect_specs()
+    return PluginHost(loading.manager, registry, loading.errors, loading.distributions,
+                      strict=strict)
 
 
 def _check_hook_names(manager: pluggy.PluginManager, entry_point_names: set[str],

@@ -252,13 +252,30 @@ class BoundSpec(GuidanceSpec):
 @component_kind
 @dataclass(frozen=True, kw_only=True)
 class HeuristicSpec(GuidanceSpec):
-    """A heuristic: initial incumbents of exact searches, or child orders of tree
-    searches (interface :class:`maneuver.protocols.Heuristic` or the problem's own)."""
+    """A heuristic: initial incumbents of exact searches (interface
+    :class:`maneuver.protocols.Heuristic`)."""
 
     kind: ClassVar[str] = "heuristic"
     plural: ClassVar[str] = "heuristics"
     stack_table: ClassVar[str | None] = "heuristics"
     stack_many: ClassVar[bool] = True
+
+
+@component_kind
+@dataclass(frozen=True, kw_only=True)
+class ChildOrderSpec(GuidanceSpec):
+    """An order of the children of an OR node of an AND/OR search (the d-OR children
+    of the DTNU search, thesis §6.2.3-§6.2.4): ``prepare(compiled_instance)`` once,
+    then one call per OR node that ranks its children, most promising first.
+
+    Its own kind, not a heuristic: a heuristic proposes incumbents, a child order
+    decides which branch is explored first, and a stack names at most one
+    (``[child_order]``).
+    """
+
+    kind: ClassVar[str] = "child_order"
+    plural: ClassVar[str] = "child_orders"
+    stack_table: ClassVar[str | None] = "child_order"
 
 
 @component_kind

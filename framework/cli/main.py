@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from maneuver.budget import Budget
+from maneuver.budget import Budget, check_time_limit
 from maneuver.cli import examples as examples_cli
-from maneuver.errors import ManeuverError, PluginError
+from maneuver.errors import BudgetError, ManeuverError, PluginError
 from maneuver.examples import find_example
 from maneuver.plugin_host import PluginHost, build_plugin_host
 from maneuver.result import Result
@@ -123,14 +123,18 @@ def version() -> str:
         return maneuver.__version__
 
 
-def _positive_float(text: str) -> float:
+def _time_limit(text: str) -> float:
+    """``--time-limit``: refused by :func:`~maneuver.budget.check_time_limit`, in the
+    words a Budget or a stack file gets, showing the text as typed."""
     try:
-        value = float(text)
+        value: object = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
-    return value
+        value = text  # not a number: refused below like any other non-number
+    try:
+        check_time_limit(value, source=None, field=None, shown=text)
+    except BudgetError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    return float(text)
 
 
 def _positive_int(text: str) -> int:
@@ -331,15 +335,8 @@ def _cmd_demo(args: argparse.Namespace, host: PluginHost) -> int:
     return int(spec.demo(args, host) or 0)
 
 
-def build_parser(host: PluginHost) -> argparse.ArgumentParser:
-    """The argument parser; problem and benchmark plugins add their own options."""
-    parser = ManeuverArgumentParser(
-        prog="maneuver",
-        description="Mission and maneuver planning for autonomous ground vehicles.")
-    parser.add_argument("--version", action="version", version=f"maneuver {version()}",
-                        help="print the version and exit")
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
+def _add_solve(commands: argparse._SubParsersAction) -> None:
+    """``maneuver solve``: the files, the stack, the budget and the outputs."""
     solve = commands.add_parser("solve", help="solve an instance with a solver stack")
     solve.add_argument("files", nargs="*",
                        help="a mission file, or a graph file and an instance file")
@@ -349,7 +346,7 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
     solve.add_argument("--stack", default=None,
                        help="a shipped stack name (see 'maneuver stacks') or a TOML file "
                             "(default: the default stack of the problem the files belong to)")
-    solve.add_argument("--time-limit", type=_positive_float, default=None, metavar="SECONDS",
+    solve.add_argument("--time-limit", type=_time_limit, default=None, metavar="SECONDS",
                        help="seconds per instance (default: the stack's budget.time_limit)")
     solve.add_argument("--node-limit", type=_positive_int, default=None, metavar="N",
                        help="search nodes per instance (default: the stack's "
@@ -365,6 +362,9 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
                        help="write the answer as GeoJSON (graphs with positions)")
     solve.set_defaults(handler=_cmd_solve)
 
+
+def _add_generate(commands: argparse._SubParsersAction, host: PluginHost) -> None:
+    """``maneuver generate PROBLEM``: one subcommand per problem with a generator."""
     generate = commands.add_parser("generate", help="generate graphs and instances")
     problems = generate.add_subparsers(dest="problem", required=True, metavar="PROBLEM")
     for entry in host.registry.entries("problem"):
@@ -374,43 +374,47 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
             sub.defer(spec.add_generate_arguments)
     generate.set_defaults(handler=_cmd_generate)
 
+
+def _add_registered(commands: argparse._SubParsersAction, host: PluginHost, kind: str, command: str,
+                    help_text: str, handler: Callable[..., int]) -> None:
+    """``maneuver bench|train NAME``: one subcommand per registered spec of ``kind``,
+    its options deferred (they may live beside the plugin's heavy modules)."""
+    parser = commands.add_parser(command, help=help_text)
+    subs = parser.add_subparsers(dest=kind, required=True, metavar=kind.upper())
+    for entry in host.registry.entries(kind):
+        sub = subs.add_parser(entry.spec.name, help=entry.spec.summary)
+        sub.defer(entry.spec.add_arguments)
+    parser.set_defaults(handler=handler)
+
+
+def _add_listings(commands: argparse._SubParsersAction) -> None:
+    """``maneuver plugins`` and ``maneuver stacks``: what is installed."""
     plugins = commands.add_parser("plugins", help="list registered components")
     plugins.add_argument("-v", "--verbose", action="store_true",
                          help="add summaries, and the tracebacks of failed plugins")
     plugins.set_defaults(handler=_cmd_plugins)
-
     stacks = commands.add_parser("stacks", help="list the shipped solver stacks")
     stacks.set_defaults(handler=_cmd_stacks)
 
-    bench = commands.add_parser("bench", help="run a benchmark")
-    benchmarks = bench.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
-    for entry in host.registry.entries("benchmark"):
-        sub = benchmarks.add_parser(entry.spec.name, help=entry.spec.summary)
-        sub.defer(entry.spec.add_arguments)
-    bench.set_defaults(handler=_cmd_bench)
 
-    train = commands.add_parser("train", help="generate training data and train a model "
-                                              "(the offline phase)")
-    trainers = train.add_subparsers(dest="trainer", required=True, metavar="TRAINER")
-    for entry in host.registry.entries("trainer"):
-        sub = trainers.add_parser(entry.spec.name, help=entry.spec.summary)
-        sub.defer(entry.spec.add_arguments)
-    train.set_defaults(handler=_cmd_train)
-
+def _add_examples_and_demo(commands: argparse._SubParsersAction) -> None:
+    """``maneuver examples`` and ``maneuver demo``: the shipped example files."""
     examples = commands.add_parser("examples", help="list, locate or copy the shipped "
                                                     "example files")
     examples.defer(examples_cli.add_arguments)
     examples.set_defaults(handler=examples_cli.run)
-
     demo = commands.add_parser("demo", help="solve a shipped example and print it")
     demo.add_argument("problem", nargs="?", default=None,
                       help="the problem whose example to solve (default: every problem "
                            "that ships a demo)")
     demo.set_defaults(handler=_cmd_demo)
 
+
+def _add_plugin_commands(commands: argparse._SubParsersAction, host: PluginHost) -> None:
+    """Commands registered by plugins; one may not shadow a built-in command."""
     for entry in host.registry.entries("command"):
         spec = entry.spec
-        if spec.name in commands.choices:  # a plugin command may not shadow another one
+        if spec.name in commands.choices:
             message = (f"plugin {entry.plugin!r} registers a command {spec.name!r}, which "
                        "is a built-in command; the plugin's command is ignored")
             if host.strict:
@@ -420,6 +424,24 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
         sub = commands.add_parser(spec.name, help=spec.summary)
         sub.defer(spec.add_arguments)
         sub.set_defaults(handler=lambda args, host, spec=spec: int(spec.run(args, host) or 0))
+
+
+def build_parser(host: PluginHost) -> argparse.ArgumentParser:
+    """The argument parser; problem and benchmark plugins add their own options."""
+    parser = ManeuverArgumentParser(
+        prog="maneuver",
+        description="Mission and maneuver planning for autonomous ground vehicles.")
+    parser.add_argument("--version", action="version", version=f"maneuver {version()}",
+                        help="print the version and exit")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_solve(commands)
+    _add_generate(commands, host)
+    _add_listings(commands)
+    _add_registered(commands, host, "benchmark", "bench", "run a benchmark", _cmd_bench)
+    _add_registered(commands, host, "trainer", "train", "generate training data and train "
+                    "a model (the offline phase)", _cmd_train)
+    _add_examples_and_demo(commands)
+    _add_plugin_commands(commands, host)
     return parser
 
 

@@ -222,20 +222,13 @@ class AndOrSearch(Generic[NodeT]):
         try:
             root = open_node(root_node, None)
         except SearchTimeUp:
-            return AndOrOutcome(Truth.UNKNOWN, SearchRecord(root_node, Kind.PASS, "", None),
-                                False, stats["nodes"],
-                                counts, stats["leaves"], stats["undecided"], stats["hits"],
-                                stats["cuts"])
+            return _outcome(SearchRecord(root_node, Kind.PASS, "", None), False, stats, counts)
         stack = [root] if root.truth is Truth.UNKNOWN else []
-        complete = True
         try:
             complete = self._explore(stack, open_node, settle, deadline, check_every, stats)
         except SearchTimeUp:
             complete = False
-        truth = root.truth if complete else (
-            Truth.TRUE if root.truth is Truth.TRUE else Truth.UNKNOWN)
-        return AndOrOutcome(truth, root, complete, stats["nodes"], counts, stats["leaves"],
-                            stats["undecided"], stats["hits"], stats["cuts"])
+        return _outcome(root, complete, stats, counts)
 
     @staticmethod
     def _explore(stack: list[SearchRecord[NodeT]], open_node: Any, settle: Any,
@@ -266,3 +259,13 @@ class AndOrSearch(Generic[NodeT]):
 
 
 _EXHAUSTED: Any = object()
+
+
+def _outcome(root: SearchRecord[NodeT], complete: bool, stats: dict[str, int],
+             counts: dict[str, int]) -> AndOrOutcome[NodeT]:
+    """The outcome of a finished or stopped search: a stopped one reports a root
+    proven ``TRUE`` (its witness tree is complete) and ``UNKNOWN`` otherwise."""
+    truth = root.truth if complete else (
+        Truth.TRUE if root.truth is Truth.TRUE else Truth.UNKNOWN)
+    return AndOrOutcome(truth, root, complete, stats["nodes"], counts, stats["leaves"],
+                        stats["undecided"], stats["hits"], stats["cuts"])

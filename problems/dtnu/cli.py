@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 from typing import Any
 
-from maneuver.budget import Budget
+from maneuver.budget import Budget, check_time_limit
 from maneuver.errors import InputError
 from maneuver.problems.dtnu.formats.cimatti_format import looks_like_cimatti_format
 from maneuver.problems.dtnu.formats.io import read_dtnus
@@ -95,9 +94,7 @@ def run_perroquet(args: argparse.Namespace, host: Any) -> int:
     from maneuver.problems.dtnu.scenarios.perroquet import perroquet
     from maneuver.stack import load_stack
 
-    if not (math.isfinite(args.time_limit) and args.time_limit > 0):
-        raise InputError("must be a finite positive number of seconds", field="--time-limit",
-                         value=args.time_limit)
+    check_time_limit(args.time_limit, source=None, field="--time-limit")
     try:
         dtnu = perroquet(args.pairs, args.delta, args.delta1, args.delta2, args.dmax,
                          args.hmax)

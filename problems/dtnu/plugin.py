@@ -7,12 +7,14 @@ the problem imports none of its search code.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import fields
 
 from maneuver.hookspecs import hookimpl
 from maneuver.plugins.learning.requirements import NEEDS_TORCH
 from maneuver.problems.dtnu.status import STATUSES
 from maneuver.specs import (
     BenchmarkSpec,
+    ChildOrderSpec,
     CommandSpec,
     HeuristicSpec,
     Lazy,
@@ -30,6 +32,17 @@ ONLY = (PROBLEM,)
 def _ref(target: str) -> Lazy:
     """``"module:name"`` under this problem's package, imported when first used."""
     return lazy(f"maneuver.problems.dtnu.{target}")
+
+
+#: The child orders that need no model (the MPNN's is in :mod:`.learning.specs`).
+_CHILD_ORDERS = (
+    ChildOrderSpec(name="progress_first", factory=_ref("components.solver:progress_first"),
+                   applies_to=ONLY,
+                   summary="schedules that satisfy constraints first, then the wait"),
+    ChildOrderSpec(name="creation_order", factory=_ref("components.solver:creation_order"),
+                   applies_to=ONLY,
+                   summary="the thesis' baseline: controllables in order, then the wait"),
+)
 
 
 @hookimpl
@@ -54,7 +67,7 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """The R-TDC tree search."""
     return [SolverSpec(name="rtdc", factory=_ref("components.solver:TreeSearchSolver"),
                        config=_ref("components.solver:TreeSearchOptions"),
-                       applies_to=ONLY, uses=("backend", "heuristics"),
+                       applies_to=ONLY, uses=("backend", "child_order", "heuristics"),
                        backend_capabilities=("dtn",), default_backend="dtn_auto",
                        summary="R-TDC tree search (Algorithm 4) with validated strategies")]
 
@@ -68,20 +81,25 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
 
 
 @hookimpl
-def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
+def maneuver_register_child_orders() -> Iterable[ChildOrderSpec]:
     """Orders of the d-OR children (the MPNN of §6.2.4 is one more): components with
-    ``prepare(compiled_dtnu)`` (:class:`~maneuver.problems.dtnu.solvers.ordering.ChildOrder`)."""
+    ``prepare(compiled_dtnu)``
+    (:class:`~maneuver.problems.dtnu.solvers.ordering.ChildOrder`)."""
     from maneuver.problems.dtnu.learning import specs
 
-    return [
-        HeuristicSpec(name="progress_first", factory=_ref("components.solver:progress_first"),
-                      applies_to=ONLY,
-                      summary="schedules that satisfy constraints first, then the wait"),
-        HeuristicSpec(name="creation_order", factory=_ref("components.solver:creation_order"),
-                      applies_to=ONLY,
-                      summary="the thesis' baseline: controllables in order, then the wait"),
-        *specs.heuristic_specs(),
-    ]
+    return [*_CHILD_ORDERS, *specs.child_order_specs()]
+
+
+@hookimpl
+def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
+    """The child orders under their previous kind, for the ``[[heuristics]]`` tables of
+    DTNU stack files written for the previous release (they warn, and go away in
+    maneuver 0.3: write ``[child_order]``)."""
+    from maneuver.problems.dtnu.learning import specs
+
+    return [HeuristicSpec(**{f.name: getattr(order, f.name) for f in fields(order)}
+                          | {"summary": f"deprecated: write [child_order] {order.name}"})
+            for order in (*_CHILD_ORDERS, *specs.child_order_specs())]
 
 
 @hookimpl

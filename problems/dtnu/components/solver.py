@@ -1,5 +1,5 @@
 """The R-TDC tree search as a stack component (thesis §6.2), and the factories of
-its d-OR child orders (the ``[[heuristics]]`` of a DTNU stack).
+its d-OR child orders (the ``[child_order]`` of a DTNU stack).
 
 The leaf backend is ``components.backend``: the solver's spec declares
 ``default_backend = "dtn_auto"``, so the stack builds that one when the stack file
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -83,12 +84,27 @@ class TreeSearchOptions:
                              f"(0, {MAX_VALIDATION_GRACE:g}], got {grace!r}")
 
 
+def _child_order(components: SolverComponents) -> Any:
+    """The stack's ``[child_order]``; a child order under ``[[heuristics]]`` (stack
+    files of the previous release) is taken with a warning, until maneuver 0.3."""
+    legacy = list(components.heuristics)
+    if not legacy:
+        return components.child_order
+    names = ", ".join(getattr(h, "name", type(h).__name__) for h in legacy)
+    if components.child_order is not None or len(legacy) > 1:
+        raise ConfigError(f"the R-TDC search takes one child order, under [child_order] "
+                          f"(got [[heuristics]] {names})", field="heuristics")
+    warnings.warn("a DTNU child order under [[heuristics]] is deprecated and goes away in "
+                  "maneuver 0.3: name it in a [child_order] table instead",
+                  DeprecationWarning, stacklevel=2)
+    return legacy[0]
+
+
 class TreeSearchSolver:
     """Search, validate, report.
 
     ``components.backend`` solves the DTN leaves (``solve(dtn, deadline)``, the
-    ``dtn`` capability); ``components.heuristics`` holds at most one child order,
-    which orders the d-OR children (a
+    ``dtn`` capability); ``components.child_order`` orders the d-OR children (a
     :class:`~maneuver.problems.dtnu.solvers.ordering.ChildOrder`; none: progress first)."""
 
     def __init__(self, config: TreeSearchOptions, components: SolverComponents) -> None:
@@ -99,12 +115,7 @@ class TreeSearchSolver:
         self.config = config
         self.components = components
         self.backend = components.backend
-        if len(components.heuristics) > 1:
-            names = ", ".join(getattr(h, "name", type(h).__name__)
-                              for h in components.heuristics)
-            raise ConfigError(f"the R-TDC search takes one child order, not "
-                              f"{len(components.heuristics)} ({names})", field="heuristics")
-        self.child_order = components.heuristics[0] if components.heuristics else None
+        self.child_order = _child_order(components)
 
     def solve(self, dtnu: DTNU, context: SolveContextLike) -> Result:
         if not isinstance(dtnu, DTNU):

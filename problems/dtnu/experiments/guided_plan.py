@@ -218,9 +218,9 @@ def variant_config(base: StackConfig, label: str, *, depth: int | None = None,
     ``--guided`` measures, equal to ``dtnu/mpnn-ts`` with another ``max_depth``."""
     choices = dict(base.choices)
     if depth is not None:
-        choices["heuristics"] = (ComponentChoice("mpnn_order", {"max_depth": depth,
-                                                                "threads": 1},
-                                                 "heuristics[0]"),)
+        choices["child_order"] = (ComponentChoice("mpnn_order", {"max_depth": depth,
+                                                                 "threads": 1},
+                                                  "child_order"),)
         choices["model"] = (ComponentChoice("mpnn_dtnu", {"checkpoint": checkpoint}, "model"),)
     if not strong_check:
         solver = base.solver

@@ -47,7 +47,7 @@ from maneuver.errors import ModelError
 from maneuver.plugins.learning.models import LoadedModel
 from maneuver.problems.dtnu.learning.graph_encoding import GraphArrays, encode_view
 from maneuver.problems.dtnu.learning.models import ARCHITECTURE, probabilities
-from maneuver.problems.dtnu.learning.specs import heuristic_specs
+from maneuver.problems.dtnu.learning.specs import child_order_specs
 from maneuver.problems.dtnu.solvers.ordering import (
     Action,
     DecisionView,
@@ -56,7 +56,7 @@ from maneuver.problems.dtnu.solvers.ordering import (
 )
 from maneuver.problems.dtnu.solvers.state import CompiledDtnu, DtnuState
 
-__all__ = ["MpnnChildOrder", "MpnnNodeOrder", "MpnnOrderOptions", "heuristic_specs",
+__all__ = ["MpnnChildOrder", "MpnnNodeOrder", "MpnnOrderOptions", "child_order_specs",
            "mpnn_order"]
 
 #: The most ``max_depth`` a stack may ask for (deeper than any search goes).
@@ -65,7 +65,7 @@ MAX_DEPTH = 1_000_000
 
 @dataclass(frozen=True)
 class MpnnOrderOptions:
-    """Options of ``mpnn_order`` (``[[heuristics]]`` of a DTNU stack).
+    """Options of ``mpnn_order`` (``[child_order]`` of a DTNU stack).
 
     - ``max_depth``: guide the d-OR nodes of depth ``1..max_depth`` (the X of
       MPNN-TS-X; 0 guides none: plain progress-first order);

@@ -9,7 +9,7 @@ lists components, which must import neither numpy nor torch
 from __future__ import annotations
 
 from maneuver.plugins.learning.requirements import NEEDS_TORCH
-from maneuver.specs import HeuristicSpec, Lazy, ModelSpec, lazy
+from maneuver.specs import ChildOrderSpec, Lazy, ModelSpec, lazy
 
 PROBLEM = "dtnu"
 #: The architecture of the thesis' MPNN on the graph encoding of
@@ -32,11 +32,11 @@ def model_specs() -> list[ModelSpec]:
                       summary="MPNN predicting which d-OR children are R-TDC (§6.2.4)")]
 
 
-def heuristic_specs() -> list[HeuristicSpec]:
+def child_order_specs() -> list[ChildOrderSpec]:
     """The child order ``mpnn_order`` of MPNN-TS-X (§6.2.6)."""
-    return [HeuristicSpec(name=ORDER_NAME, factory=_ref("mpnn_order:mpnn_order"),
-                          config=_ref("mpnn_order:MpnnOrderOptions"), applies_to=(PROBLEM,),
-                          **NEEDS_TORCH, uses_model=True,
-                          model_architectures=(ARCHITECTURE,),
-                          summary="d-OR children by decreasing MPNN probability down to "
-                                  "max_depth, progress-first below (MPNN-TS-X, §6.2.6)")]
+    return [ChildOrderSpec(name=ORDER_NAME, factory=_ref("mpnn_order:mpnn_order"),
+                           config=_ref("mpnn_order:MpnnOrderOptions"), applies_to=(PROBLEM,),
+                           **NEEDS_TORCH, uses_model=True,
+                           model_architectures=(ARCHITECTURE,),
+                           summary="d-OR children by decreasing MPNN probability down to "
+                                   "max_depth, progress-first below (MPNN-TS-X, §6.2.6)")]

@@ -75,7 +75,7 @@ class NodeOrder(Protocol):
 
 @runtime_checkable
 class ChildOrder(Protocol):
-    """A child-order component (``[[heuristics]]`` of a DTNU stack).
+    """A child-order component (``[child_order]`` of a DTNU stack).
 
     ``prepare(compiled)`` is called once per solve, before the tree search (the
     widened search of :func:`~maneuver.problems.dtnu.solvers.rtdc.solve_rtdc` reuses

@@ -162,12 +162,8 @@ def _error_response(exc: RequestError, osrm_shape: bool = False) -> JSONResponse
                         headers=headers)
 
 
-def create_app(settings: Settings, graphs: dict[str, ServedGraph] | None = None) -> FastAPI:
-    """Load the graphs (unless given, already warmed), assemble the stacks, start the
-    pool, and return the app.  Raises ConfigError (or InputError for a bad graph
-    file) before anything is served."""
-    if graphs is None:
-        graphs = load_graphs(settings.graphs, settings.weight)
+def _itinerary_stacks(settings: Settings) -> dict[str, Stack]:
+    """Every stack the settings name, assembled once; each must solve itineraries."""
     stacks = worker.assemble_stacks(tuple(settings.stacks))
     for name, stack in stacks.items():
         if stack.config.problem != "itinerary":
@@ -176,7 +172,16 @@ def create_app(settings: Settings, graphs: dict[str, ServedGraph] | None = None)
             raise ConfigError(f"stack of problem {stack.config.problem!r}; the service "
                               "solves itineraries", source="maneuver serve",
                               field="--stack", value=name)
-    service = Service(settings, graphs, stacks)
+    return stacks
+
+
+def create_app(settings: Settings, graphs: dict[str, ServedGraph] | None = None) -> FastAPI:
+    """Load the graphs (unless given, already warmed), assemble the stacks, start the
+    pool, and return the app.  Raises ConfigError (or InputError for a bad graph
+    file) before anything is served."""
+    if graphs is None:
+        graphs = load_graphs(settings.graphs, settings.weight)
+    service = Service(settings, graphs, _itinerary_stacks(settings))
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -187,6 +192,16 @@ def create_app(settings: Settings, graphs: dict[str, ServedGraph] | None = None)
                   description="The online phase (thesis §1.1): shortest walks through "
                               "mandatory nodes, proven optimal by the default stack.")
     app.state.service = service
+    _add_error_handlers(app)
+    _add_listing_routes(app, service)
+    _add_itinerary_route(app, service)
+    _add_trip_route(app, service)
+    return app
+
+
+def _add_error_handlers(app: FastAPI) -> None:
+    """Every refusal as JSON ``{"error", "field", "value"}`` (OSRM's shape under
+    ``/trip/``), never an HTML page or a traceback."""
 
     @app.exception_handler(RequestError)
     async def request_error(request: Request, exc: RequestError) -> JSONResponse:
@@ -208,6 +223,12 @@ def create_app(settings: Settings, graphs: dict[str, ServedGraph] | None = None)
     async def crashed(request: Request, exc: Exception) -> JSONResponse:
         return JSONResponse({"error": f"internal error: {type(exc).__name__}", "field": None,
                              "value": None}, status_code=500)
+
+
+def _add_listing_routes(app: FastAPI, service: Service) -> None:
+    """What a client reads before it asks: the operator page, liveness, the loaded
+    graphs (one with its nodes and edges, for drawing) and the stacks."""
+    graphs = service.graphs
 
     @app.get("/", response_class=HTMLResponse, include_in_schema=False)
     async def page() -> HTMLResponse:
@@ -236,55 +257,71 @@ def create_app(settings: Settings, graphs: dict[str, ServedGraph] | None = None)
         return [{"name": name, "solver": stack.solver_spec.name,
                  "summary": stack.config.description or stack.solver_spec.summary,
                  "exact": bool(stack.solver_spec.exact), "default": i == 0}
-                for i, (name, stack) in enumerate(stacks.items())]
+                for i, (name, stack) in enumerate(service.stacks.items())]
+
+
+def _add_itinerary_route(app: FastAPI, service: Service) -> None:
+    """``POST /v1/itinerary``: the mission JSON (its size checked before parsing) ->
+    the Result JSON plus the snapping report."""
 
     @app.post("/v1/itinerary", summary="solve a mission",
               openapi_extra={"requestBody": {"required": True, "content": {
                   "application/json": {"schema": ITINERARY_SCHEMA}}}})
     async def itinerary(request: Request) -> JSONResponse:
-        raw = await read_body(request, settings.max_body_bytes)
-        job, report = parse_mission(parse_json_body(raw), graphs, service.limits)
+        raw = await read_body(request, service.settings.max_body_bytes)
+        job, report = parse_mission(parse_json_body(raw), service.graphs, service.limits)
         result = await service.solve(job)
         result["snapping"] = report
         return JSONResponse(result)
 
+
+def _add_trip_route(app: FastAPI, service: Service) -> None:
+    """``GET /trip/v1/{profile}/{coordinates}``: OSRM's trip query shape (:mod:`.osrm`)."""
+
     @app.get("/trip/v1/{profile}/{coordinates}", summary="OSRM's trip query shape")
     async def trip(request: Request, profile: str, coordinates: str,
                    graph: str | None = None) -> JSONResponse:
-        query = dict(request.query_params)
-        options = osrm.check_options(query)
+        options = osrm.check_options(dict(request.query_params))
+        graphs = service.graphs
         name = graph if graph is not None else next(iter(graphs))
         if name not in graphs:
             raise RequestError(400, f"unknown graph; loaded: {', '.join(graphs)}", "graph",
                                name, osrm_code="InvalidOptions")
         points = osrm.parse_coordinates(coordinates)
-        if len(points) - 2 > settings.max_mandatory:
+        max_mandatory = service.settings.max_mandatory
+        if len(points) - 2 > max_mandatory:
             raise RequestError(400, f"{len(points)} coordinates, above the server's cap of "
-                                    f"{settings.max_mandatory + 2}", "coordinates",
+                                    f"{max_mandatory + 2}", "coordinates",
                                len(points), osrm_code="TooBig")
-        served = graphs[name]
-        body = {"graph": name, "start": points[0], "dest": points[-1],
-                "mandatory": points[1:-1]}
-        try:
-            job, report = parse_mission(body, graphs, service.limits)
-        except RequestError as exc:
-            if not str(exc.field).startswith("mandatory[") or "duplicate" not in exc.message:
-                raise
-            job, report = _deduplicated(body, graphs, service)
-        by_field = {entry["field"]: entry for entry in report}
-        report = [by_field["start"],
-                  *(by_field[f"mandatory[{i}]"] for i in range(len(points) - 2)),
-                  by_field["dest"]]
+        job, report = _trip_job(service, name, points)
         terminals = [entry["node"] for entry in report]
         answer = await service.solve(job)
         if answer["status"] not in ("optimal", "feasible"):
             raise RequestError(400, f"no trip: {answer.get('message') or answer['status']}",
                                "coordinates", coordinates, osrm_code="NoTrips")
-        response = osrm.trip_response(served, answer, terminals, report, options)
+        response = osrm.trip_response(graphs[name], answer, terminals, report, options)
         response["trips"][0]["service"] = answer["service"]
         return JSONResponse(response)
 
-    return app
+
+def _trip_job(service: Service, name: str,
+              points: list[list[float]]) -> tuple[SolveJob, list[dict[str, Any]]]:
+    """The mission of an OSRM trip (first point the start, last the destination) and
+    its snapping report in the order of the points; points that snap to one node are
+    one mandatory node."""
+    body = {"graph": name, "start": points[0], "dest": points[-1],
+            "mandatory": points[1:-1]}
+    try:
+        job, report = parse_mission(body, service.graphs, service.limits)
+    except RequestError as exc:
+        if not str(exc.field).startswith("mandatory[") or "duplicate" not in exc.message:
+            raise
+        job, report = _deduplicated(body, service.graphs, service)
+    by_field = {entry["field"]: entry for entry in report}
+    report = [by_field["start"],
+              *(by_field[f"mandatory[{i}]"] for i in range(len(points) - 2)),
+              by_field["dest"]]
+    return job, report
 
 
 def _deduplicated(body: dict[str, Any], graphs: dict[str, ServedGraph],

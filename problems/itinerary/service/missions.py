@@ -10,10 +10,10 @@ The job carries node ids only: a worker process holds its own copy of the graphs
 from __future__ import annotations
 
 import json
-import math
 import sys
 from typing import Any, NamedTuple
 
+from maneuver.budget import TIME_LIMIT_RULE, is_time_limit
 from maneuver.errors import InputError
 from maneuver.json_data import no_duplicate_keys
 from maneuver.problems.itinerary.constraints import (
@@ -98,10 +98,8 @@ def _time_limit(data: dict[str, Any], limits: Limits) -> float:
     if "time_limit" not in data or data["time_limit"] is None:
         return limits.max_time_limit
     value = data["time_limit"]
-    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0 or (
-            isinstance(value, float) and not math.isfinite(value)):
-        raise RequestError(400, "must be a positive, finite number of seconds",
-                           "time_limit", value)
+    if not is_time_limit(value):
+        raise RequestError(400, TIME_LIMIT_RULE, "time_limit", value)
     if value > limits.max_time_limit:  # exact for an integer of any size: no float()
         raise RequestError(400, f"above the server's cap of {limits.max_time_limit:g} s",
                            "time_limit", value)

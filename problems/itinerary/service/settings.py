@@ -10,7 +10,6 @@ value, and exit code 2.
 
 from __future__ import annotations
 
-import math
 import multiprocessing
 import os
 from collections.abc import Mapping
@@ -18,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from maneuver.budget import check_time_limit
 from maneuver.errors import ConfigError
 
 DEFAULT_STACK = "itinerary/default"
@@ -119,11 +119,7 @@ def _check(settings: Settings) -> None:
                           "cannot fork: use --pool thread", source="maneuver serve",
                           field=_where("pool"), value=settings.pool)
     limit = settings.max_time_limit
-    if isinstance(limit, bool) or not isinstance(limit, int | float) or not (
-            math.isfinite(limit) and limit > 0):
-        raise ConfigError("must be a positive, finite number of seconds",
-                          source="maneuver serve", field=_where("max_time_limit"),
-                          value=limit)
+    check_time_limit(limit, source="maneuver serve", field=_where("max_time_limit"))
     if not settings.stacks or any(not isinstance(s, str) or not s for s in settings.stacks):
         raise ConfigError("name at least one stack (see 'maneuver stacks')",
                           source="maneuver serve", field=_where("stacks"),

@@ -70,11 +70,30 @@ def test_a_stack_without_backend_gets_the_default_and_refuses_a_milp_one(
 
 def test_two_child_orders_are_refused_not_ignored(pm: PluginHost, tmp_path: Path) -> None:
     path = tmp_path / "two.toml"
-    path.write_text('problem = "dtnu"\n[solver]\nname = "rtdc"\n[[heuristics]]\n'
+    path.write_text('problem = "dtnu"\n[solver]\nname = "rtdc"\n[child_order]\n'
                     'name = "progress_first"\n[[heuristics]]\nname = "creation_order"\n',
                     encoding="utf-8")
-    with pytest.raises(ConfigError, match="one child order, not 2"):
+    with pytest.raises(ConfigError, match="one child order"):
         load_stack(path, host=pm)
+    path.write_text('problem = "dtnu"\n[solver]\nname = "rtdc"\n[child_order]\n'
+                    'name = "progress_first"\n[child_order]\nname = "creation_order"\n',
+                    encoding="utf-8")
+    with pytest.raises(ConfigError):
+        load_stack(path, host=pm)
+
+
+def test_a_child_order_under_heuristics_still_works_with_a_warning(pm: PluginHost,
+                                                                     tmp_path: Path) -> None:
+    """Stack files of the previous release named the child order in [[heuristics]]."""
+    path = tmp_path / "old.toml"
+    path.write_text('problem = "dtnu"\n[solver]\nname = "rtdc"\n[[heuristics]]\n'
+                    'name = "creation_order"\n', encoding="utf-8")
+    with pytest.warns(DeprecationWarning, match=r"in a \[child_order\] table"):
+        old = load_stack(path, host=pm)
+    new = load_stack("dtnu/ts-plain", host=pm)
+    assert type(old.solver.child_order) is type(new.solver.child_order)
+    dtnu = read_dtnu(EXAMPLES / "cimatti-figure-6-2.json")
+    assert str(old.solve(dtnu).status) == str(new.solve(dtnu).status) == "controllable"
 
 
 def test_child_orders_are_two_step_components() -> None:

@@ -22,12 +22,12 @@ from maneuver.errors import ModelError
 from maneuver.problems.dtnu.formats.io import read_dtnu
 from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnus
 from maneuver.problems.dtnu.learning import graph_encoding as ge
-from maneuver.problems.dtnu.learning.specs import heuristic_specs, model_specs
+from maneuver.problems.dtnu.learning.specs import child_order_specs, model_specs
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 from maneuver.problems.dtnu.solvers.ordering import Action, DecisionView, order_progress_first
 from maneuver.problems.dtnu.solvers.rtdc import solve_rtdc
 from maneuver.problems.dtnu.solvers.state import CompiledDtnu, compile_dtnu
-from maneuver.specs import HeuristicSpec
+from maneuver.specs import ChildOrderSpec
 from maneuver.testing import needs_extra, plugin_host_for_tests
 
 EXAMPLES = Path(maneuver.problems.dtnu.__file__).parent / "examples"
@@ -259,14 +259,14 @@ def learning_plugin() -> types.ModuleType:
     module = types.ModuleType("dtnu_learning_probe")
     module.maneuver_register_models = maneuver.hookimpl(
         model_specs, specname="maneuver_register_models")
-    module.maneuver_register_heuristics = maneuver.hookimpl(
-        heuristic_specs, specname="maneuver_register_heuristics")
+    module.maneuver_register_child_orders = maneuver.hookimpl(
+        child_order_specs, specname="maneuver_register_child_orders")
     return module
 
 
 def host_with_mpnn_order():
     host = plugin_host_for_tests()
-    if "mpnn_order" in host.registry.names(HeuristicSpec.kind, "dtnu"):
+    if "mpnn_order" in host.registry.names(ChildOrderSpec.kind, "dtnu"):
         return host
     return plugin_host_for_tests(extra_plugins=[("dtnu_learning_probe", learning_plugin())])
 
@@ -327,7 +327,7 @@ def test_mpnn_ts_verdicts_equal_those_of_ts_on_small_generated_dtnus(checkpoint,
     for dtnu in small_dtnus(20):
         verdicts = {name: str(stack.solve(dtnu, Budget(time_limit=10)).status)
                     for name, stack in (("ts", ts), *searched.items())}
-        order = searched["mpnn-ts-search"].components.heuristics[0]
+        order = searched["mpnn-ts-search"].components.child_order
         assert order.last is not None  # the search ran and prepared the order
         guided_nodes += order.last.stats()["mpnn_guided_nodes"]
         if "unknown" in verdicts.values():

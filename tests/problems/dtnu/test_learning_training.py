@@ -154,7 +154,7 @@ def test_three_epochs_write_a_checkpoint_that_guides_to_the_same_verdicts(
     stack_file = tmp_path / "guided.toml"
     stack_file.write_text(
         'problem = "dtnu"\n[solver]\nname = "rtdc"\n[backend]\nname = "dtn_auto"\n'
-        '[[heuristics]]\nname = "mpnn_order"\nmax_depth = 15\n'
+        '[child_order]\nname = "mpnn_order"\nmax_depth = 15\n'
         f'[model]\nname = "mpnn_dtnu"\ncheckpoint = "{out.as_posix()}"\n',
         encoding="utf-8")
     guided, plain = maneuver.load_stack(stack_file), maneuver.load_stack("dtnu/ts")
@@ -329,8 +329,8 @@ def test_shipped_mpnn_stacks_name_the_packaged_checkpoint():
     folder = Path(maneuver.problems.dtnu.__file__).parent / "stacks"
     for name, depth in (("mpnn-ts.toml", 15), ("mpnn-ts-60.toml", 60)):
         data = tomllib.loads((folder / name).read_text(encoding="utf-8"))
-        assert data["heuristics"] == [{"name": "mpnn_order", "max_depth": depth,
-                                       "threads": 1}]
+        assert data["child_order"] == {"name": "mpnn_order", "max_depth": depth,
+                                       "threads": 1}
         assert data["model"] == {"name": "mpnn_dtnu", "checkpoint":
                                  "package:maneuver.problems.dtnu.learning/mpnn-dtnu.pt"}
         assert data["solver"] == {"name": "rtdc"} and data["backend"]["name"] == "dtn_auto"
