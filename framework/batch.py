@@ -9,6 +9,7 @@ generator is closed at once, which cancels the jobs in flight and stops its work
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 import math
@@ -19,7 +20,7 @@ from typing import Any
 
 from maneuver.budget import check_time_limit
 from maneuver.errors import ConfigError, InputError
-from maneuver.executors import job_outputs
+from maneuver.executors import add_executor_arguments, job_outputs
 from maneuver.outputs import prepare_output_folder
 from maneuver.progress import Progress
 from maneuver.protocols import Executor
@@ -200,3 +201,52 @@ def check_batch_arguments(args: Any) -> None:
     out = getattr(args, "out", None)
     if out is not None:
         check_output_folder(out, field="--out")
+
+
+RESUME_HELP = "keep the rows already in the CSV and measure only the others"
+
+
+def add_batch_arguments(parser: argparse.ArgumentParser, *, out: Path, out_help: str,
+                        default_workers: int = 1, resume_help: str = RESUME_HELP) -> None:
+    """The options a batch command ends with: where its jobs run (the executor's),
+    the folder of its files (``--out``) and ``--resume``, which keeps the rows a
+    previous run wrote (:func:`run_into_csv` with ``previous=``)."""
+    add_executor_arguments(parser, default_workers=default_workers)
+    parser.add_argument("--out", type=Path, default=out, help=out_help)
+    parser.add_argument("--resume", action="store_true", help=resume_help)
+
+
+def comma_names(text: object) -> list[str]:
+    """The non-empty items of a comma-separated option (``"a, b,"`` -> ``["a", "b"]``)."""
+    return [part.strip() for part in str(text).split(",") if part.strip()]
+
+
+def integer_range(text: object, flag: str, *, low: int = 1,
+                  example: str = "5-12") -> tuple[int, int]:
+    """``"K"`` or ``"LOW-HIGH"`` as ``(first, last)``, both included, ``low <= first``;
+    otherwise a :class:`ConfigError` naming ``flag``."""
+    first, sep, last = str(text).partition("-")
+    try:
+        values = (int(first), int(last)) if sep else (int(first), int(first))
+    except ValueError:
+        raise ConfigError(f"expected K or LOW-HIGH, e.g. {example}", field=flag,
+                          value=text) from None
+    if values[0] < low or values[1] < values[0]:
+        raise ConfigError(f"expected {low} <= LOW <= HIGH", field=flag, value=text)
+    return values
+
+
+def distinct_integers(text: object, flag: str, *, low: int = 1, high: int | None = None,
+                      example: str) -> list[int]:
+    """A comma-separated list of distinct integers in ``low..high`` (``high=None``:
+    no upper end); otherwise a :class:`ConfigError` naming ``flag``."""
+    try:
+        values = [int(part) for part in comma_names(text)]
+    except ValueError:
+        values = []
+    top = math.inf if high is None else high
+    if not values or min(values) < low or max(values) > top or len(set(values)) != len(values):
+        within = f"in {low}..{high}" if high is not None else f">= {low}"
+        raise ConfigError(f"expected distinct integers {within}, comma-separated, "
+                          f"e.g. {example}", field=flag, value=text)
+    return values

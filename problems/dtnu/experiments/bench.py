@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from maneuver.batch import (
+    add_batch_arguments,
     check_batch_arguments,
     check_positive,
     check_stacks,
@@ -46,8 +47,8 @@ from maneuver.batch import (
 )
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError
-from maneuver.executors import add_executor_arguments, executor_from_args
-from maneuver.plotting import pyplot_or_none
+from maneuver.executors import executor_from_args
+from maneuver.plotting import finish_axes, pyplot_or_none, save_figure
 from maneuver.problems.dtnu.experiments.benchmark_data import (
     DATA_SUBFOLDER,
     DATA_VARIABLE,
@@ -153,12 +154,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="instead of the thesis' files, DTNUs of its generator (§6.2.5) "
                              "with the B1/B2/B3 sizes, seeded by --seed, named "
                              "B1-generated...: other instances than the thesis'")
-    add_executor_arguments(parser, default_workers=1)
-    parser.add_argument("--out", type=Path, default=Path("bench-out/dtnu"),
-                        help="folder for dtnu.csv (--guided: dtnu-guided.csv), the text "
-                             "report and the PNG plots")
-    parser.add_argument("--resume", action="store_true",
-                        help="keep the rows already in the CSV and measure only the others")
+    add_batch_arguments(parser, out=Path("bench-out/dtnu"),
+                        out_help="folder for dtnu.csv (--guided: dtnu-guided.csv), the text "
+                                  "report and the PNG plots")
     parser.add_argument("--seed", type=int, default=2024,
                         help="seeds the DTNUs of --generate; recorded with every row (the "
                              "R-TDC stacks are deterministic)")
@@ -328,11 +326,8 @@ def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: floa
     axes.set_ylabel("instances decided within allocated time")
     source = "thesis 6.2.5 generator" if generated else thesis.file
     axes.set_title(f"{name} ({source}), thesis {thesis.figure} layout")
-    axes.grid(True, alpha=0.3)
-    axes.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    finish_axes(axes)
+    save_figure(plt, figure, path, dpi=120)
     return True
 
 

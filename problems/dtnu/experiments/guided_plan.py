@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_positive, check_stacks
+from maneuver.batch import check_positive, check_stacks, comma_names, distinct_integers
 from maneuver.config import ComponentChoice, StackConfig
 from maneuver.errors import ConfigError, InputError, MissingDependencyError, ModelError
 from maneuver.problems.dtnu.experiments.benchmark_data import DEFAULT_STACKS
@@ -140,27 +140,12 @@ class GuidedPlan:
     configs: dict[str, StackConfig]
 
 
-def _names(text: str) -> list[str]:
-    return [part.strip() for part in str(text).split(",") if part.strip()]
-
-
-def _integers(text: str, flag: str, low: int, high: int, example: str) -> tuple[int, ...]:
-    try:
-        values = [int(part) for part in _names(text)]
-    except ValueError:
-        values = []
-    if not values or min(values) < low or max(values) > high or len(set(values)) != len(values):
-        raise ConfigError(f"expected distinct integers in {low}..{high}, comma-separated, "
-                          f"e.g. {example}", field=flag, value=text)
-    return tuple(values)
-
-
 def parse_architectures(text: str) -> tuple[Architecture, ...]:
     """``"5x32,3x32,5x32-nores"`` -> architectures (``"none"``: none)."""
     if str(text).strip().lower() == "none":
         return ()
     found = []
-    for part in _names(text):
+    for part in comma_names(text):
         match = re.fullmatch(r"(\d+)x(\d+)(-nores)?", part)
         if match is None or not 1 <= int(match[1]) <= 64 or not 1 <= int(match[2]) <= 1024:
             raise ConfigError("expected LxW or LxW-nores (layers 1..64 x node features "
@@ -285,9 +270,10 @@ def check_guided_arguments(args: argparse.Namespace, host: Any = None) -> Guided
                           "--stacks", field="--stacks", value=args.stacks)
     if not _torch_available():
         raise MissingDependencyError("bench dtnu --guided (the MPNN)", "torch", "learn")
-    depths = _integers(args.depths or ",".join(map(str, DEFAULT_DEPTHS)), "--depths", 1,
-                       1_000_000, "5,15,60")
-    baselines = tuple(dict.fromkeys(_names(args.baselines or ",".join(DEFAULT_BASELINES))))
+    depths = tuple(distinct_integers(args.depths or ",".join(map(str, DEFAULT_DEPTHS)),
+                                     "--depths", low=1, high=1_000_000, example="5,15,60"))
+    baselines = tuple(dict.fromkeys(
+        comma_names(args.baselines or ",".join(DEFAULT_BASELINES))))
     if not baselines:
         raise ConfigError("no stack given", field="--baselines", value=args.baselines)
     check_stacks(list(baselines), "dtnu", host)
@@ -299,8 +285,8 @@ def check_guided_arguments(args: argparse.Namespace, host: Any = None) -> Guided
         raise InputError("no such dataset file (JSON Lines of 'maneuver train dtnu "
                          "--generate')", source=str(args.dataset), field="--dataset")
     pairs_text = args.perroquet_pairs or ",".join(map(str, DEFAULT_PERROQUET_PAIRS))
-    pairs = () if pairs_text.strip().lower() == "none" else _integers(
-        pairs_text, "--perroquet-pairs", 1, MAX_PAIRS, "3,10,20")
+    pairs = () if pairs_text.strip().lower() == "none" else tuple(distinct_integers(
+        pairs_text, "--perroquet-pairs", low=1, high=MAX_PAIRS, example="3,10,20"))
     location = args.model or PACKAGED_MODEL
     digest = model_digest(location)  # a missing checkpoint: one line
     if host is None:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from maneuver.plotting import pyplot_or_none
+from maneuver.plotting import finish_axes, pyplot_or_none, save_figure
 from maneuver.problems.dtnu.experiments.benchmark_data import curve_grid, outcome_counts
 from maneuver.problems.dtnu.experiments.generated_benchmarks import is_generated, thesis_name
 from maneuver.problems.dtnu.experiments.guided_plan import (
@@ -322,11 +322,8 @@ def plot(stacks: dict[str, list[dict[str, Any]]], timeout: float, path: Path,
     axes.set_xlabel("allocated time per instance (s), MPNN inference included")
     axes.set_ylabel("instances decided within allocated time")
     axes.set_title(title, fontsize=10)
-    axes.grid(True, alpha=0.3)
-    axes.legend(fontsize=8)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    finish_axes(axes)
+    save_figure(plt, figure, path, dpi=120)
     return True
 
 

@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_positive
+from maneuver.batch import check_positive, integer_range
 from maneuver.errors import ConfigError, MissingDependencyError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.outputs import prepare_output_file
@@ -112,18 +112,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "resume": "continue the interrupted training of --out on the same data"})
 
 
-def _range(text: str, flag: str, low: int) -> tuple[int, int]:
-    first, sep, second = str(text).partition("-")
-    try:
-        values = (int(first), int(second)) if sep else (int(first), int(first))
-    except ValueError:
-        raise ConfigError("expected K or LOW-HIGH, e.g. 10-20", field=flag,
-                          value=text) from None
-    if values[0] < low or values[1] < values[0]:
-        raise ConfigError(f"expected {low} <= LOW <= HIGH", field=flag, value=text)
-    return values
-
-
 def _validate(args: argparse.Namespace) -> dict[str, Any]:
     """Every option, before any work (one line per problem, exit 2)."""
     for flag, value in (("--generate", args.generate), ("--nu", args.nu),
@@ -155,8 +143,10 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
         raise ConfigError("expected a drop rate in [0, 1)", field="--dropout",
                           value=args.dropout)
     check_seed(args.seed)
-    controllables = _range(args.controllables, "--controllables", 1)
-    uncontrollables = _range(args.uncontrollables, "--uncontrollables", 0)
+    controllables = integer_range(args.controllables, "--controllables", low=1,
+                                  example="10-20")
+    uncontrollables = integer_range(args.uncontrollables, "--uncontrollables", low=0,
+                                    example="10-20")
     from maneuver.problems.dtnu.generators import GeneratorConfig
 
     try:

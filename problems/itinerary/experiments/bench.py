@@ -27,16 +27,18 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.batch import (
+    add_batch_arguments,
     check_batch_arguments,
     check_positive,
     check_stacks,
+    comma_names,
     read_rows,
     run_into_csv,
 )
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError
-from maneuver.executors import add_executor_arguments, executor_from_args
-from maneuver.plotting import pyplot_or_none
+from maneuver.executors import executor_from_args
+from maneuver.plotting import finish_axes, pyplot_or_none, save_figure
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.experiments.table_cells import format_count
 from maneuver.problems.itinerary.experiments.thesis_figures import (
@@ -115,11 +117,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stacks measured in table A")
     parser.add_argument("--seed", type=int, default=2024,
                         help="seeds the graphs and missions (recorded with every row)")
-    add_executor_arguments(parser, default_workers=1)
-    parser.add_argument("--out", type=Path, default=Path("bench-out/itinerary"),
-                        help="folder for the CSV, the text report and the PNG plots")
-    parser.add_argument("--resume", action="store_true",
-                        help="keep the rows already in the CSV and measure only the others")
+    add_batch_arguments(parser, out=Path("bench-out/itinerary"),
+                        out_help="folder for the CSV, the text report and the PNG plots")
     from maneuver.problems.itinerary.experiments.guided_plan import add_guided_arguments
 
     add_guided_arguments(parser)
@@ -142,7 +141,7 @@ def _pick(missions: list[Mission], count: int, seed: int) -> list[Mission]:
 def table_a_jobs(args: argparse.Namespace) -> list[Job]:
     """Algorithm 1 instances on the 22-node terrain, for every stack of table A."""
     graph = table_a_graph(args.seed)
-    stacks = _names(args.stacks)
+    stacks = comma_names(args.stacks)
     jobs = []
     for k in MANDATORY_COUNTS:
         missions = generators.algorithm1_instances(graph, gamma=1, delta=k, seed=args.seed + k)
@@ -155,7 +154,7 @@ def table_a_jobs(args: argparse.Namespace) -> list[Job]:
 
 def table_b_jobs(args: argparse.Namespace) -> list[Job]:
     """Large |M|: 1000-node random graph (p = 0.1) and 200-node terrain."""
-    counts = [int(c) for c in _names(args.scaling_counts)]
+    counts = [int(c) for c in comma_names(args.scaling_counts)]
     graphs = {
         "random-1000": generators.random_connected_graph(1000, 0.1, seed=args.seed),
         "terrain-200": generators.terrain_graph(200, seed=args.seed),
@@ -178,10 +177,6 @@ def _key(row: dict[str, Any]) -> tuple[str, str, int, int, str]:
     return (row["table"], row["graph"], int(row["k"]), int(row["instance"]), row["stack"])
 
 
-def _names(text: str) -> list[str]:
-    return [s.strip() for s in text.split(",") if s.strip()]
-
-
 def check_arguments(args: argparse.Namespace, host: Any) -> None:
     """Refuse a bad option before any work starts (a :class:`ConfigError` naming it)."""
     tables = args.tables.strip().upper()
@@ -195,7 +190,7 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
         raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
     if "B" in tables:
         try:
-            counts = [int(c) for c in _names(args.scaling_counts)]
+            counts = [int(c) for c in comma_names(args.scaling_counts)]
         except ValueError:
             raise ConfigError("expected comma-separated positive integers, e.g. 20,50",
                               field="--scaling-counts", value=args.scaling_counts) from None
@@ -203,7 +198,7 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
             raise ConfigError("expected comma-separated positive integers, e.g. 20,50",
                               field="--scaling-counts", value=args.scaling_counts)
     if "A" in tables:
-        stacks = _names(args.stacks)
+        stacks = comma_names(args.stacks)
         if not stacks:
             raise ConfigError("no stack given", field="--stacks", value=args.stacks)
         check_stacks(stacks, "itinerary", host)
@@ -373,11 +368,8 @@ def plot(summary: dict, path_a: Path, path_b: Path) -> list[Path]:
         axes.set_xlabel("mandatory nodes |M|")
         axes.set_ylabel("solve time of proven optima (s): ours median")
         axes.set_title(title)
-        axes.grid(True, which="both", alpha=0.3)
-        axes.legend(fontsize=8)
-        figure.tight_layout()
-        figure.savefig(path, dpi=120)
-        plt.close(figure)
+        finish_axes(axes, log=True)
+        save_figure(plt, figure, path, dpi=120)
         written.append(path)
     return written
 
@@ -412,7 +404,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
                         label="bench itinerary",
                         describe=lambda row: f"{row['stack']} |M|={row['k']}")
     summary = summarize(rows)
-    stacks = _names(args.stacks)
+    stacks = comma_names(args.stacks)
     report_path = args.out / "itinerary.txt"
     with report_path.open("w") as report:
         for out in (sys.stdout, report):

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from maneuver.batch import check_positive
+from maneuver.batch import check_positive, comma_names, integer_range
 from maneuver.errors import ConfigError, MissingDependencyError, ModelError
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.model import Graph, Mission
@@ -104,25 +104,10 @@ def add_guided_arguments(parser: argparse.ArgumentParser) -> None:
                        help="--guided: the graph-agnostic value model (default packaged)")
 
 
-def _range(text: str, flag: str) -> list[int]:
-    low, sep, high = str(text).partition("-")
-    try:
-        values = (int(low), int(high)) if sep else (int(low), int(low))
-    except ValueError:
-        raise ConfigError("expected K or LOW-HIGH, e.g. 5-12", field=flag, value=text) from None
-    if values[0] < 1 or values[1] < values[0]:
-        raise ConfigError("expected 1 <= LOW <= HIGH", field=flag, value=text)
-    return list(range(values[0], values[1] + 1))
-
-
-def _names(text: str) -> list[str]:
-    return [s.strip() for s in str(text).split(",") if s.strip()]
-
-
 def guided_sizes(args: argparse.Namespace) -> list[int]:
     """The node counts of ``--guided-sizes`` (each at least 4)."""
     try:
-        sizes = [int(s) for s in _names(args.guided_sizes)]
+        sizes = [int(s) for s in comma_names(args.guided_sizes)]
     except ValueError:
         sizes = []
     if not sizes or min(sizes) < 4 or len(set(sizes)) != len(sizes):
@@ -139,8 +124,9 @@ def check_guided_arguments(args: argparse.Namespace) -> dict[str, Any]:
     check_positive(args.train_seconds, "--train-seconds")
     check_positive(args.astar_seconds, "--astar-seconds")
     sizes = guided_sizes(args)
-    counts = _range(args.guided_counts, "--guided-counts")
-    variants = _names(args.variants)
+    first, last = integer_range(args.guided_counts, "--guided-counts", example="5-12")
+    counts = list(range(first, last + 1))
+    variants = comma_names(args.variants)
     unknown = [v for v in variants if v not in VARIANT_OF]
     if not variants or unknown:
         raise ConfigError(f"unknown variant {unknown[0] if unknown else ''!r}; known: "

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from maneuver.plotting import pyplot_or_none
+from maneuver.plotting import finish_axes, pyplot_or_none, save_figure
 from maneuver.problems.itinerary.experiments.guided_plan import VARIANT_OF
 from maneuver.problems.itinerary.experiments.table_cells import format_count
 from maneuver.problems.itinerary.experiments.thesis_figures import (
@@ -316,9 +316,6 @@ def plot(summary: dict, graphs: list[str], variants: list[str], path: Path) -> P
         axis.set_xlabel("mandatory nodes |M|")
         axis.set_ylabel("mean seconds (inference included)")
         axis.set_title(section)
-        axis.grid(True, which="both", alpha=0.3)
-        axis.legend(fontsize=6)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+        finish_axes(axis, log=True, legend_size=6)
+    save_figure(plt, figure, path, dpi=110)
     return path

@@ -350,7 +350,7 @@ def _plot(path: Path, latencies: Any, title: str) -> bool:
     """The latency CDF and histogram (``False`` without matplotlib)."""
     import numpy as np
 
-    from maneuver.plotting import pyplot_or_none
+    from maneuver.plotting import pyplot_or_none, save_figure
 
     plt = pyplot_or_none()
     if plt is None or latencies.size == 0:
@@ -370,9 +370,7 @@ def _plot(path: Path, latencies: Any, title: str) -> bool:
     histogram.set_ylabel("requests")
     histogram.set_title("latency histogram")
     figure.suptitle(title)
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(plt, figure, path, dpi=110)
     return True
 
 

@@ -38,15 +38,18 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.batch import (
+    add_batch_arguments,
     check_batch_arguments,
     check_positive,
+    comma_names,
     csv_cell,
+    distinct_integers,
     read_rows,
     run_into_csv,
 )
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError, ManeuverError, ModelError
-from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.executors import executor_from_args
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.experiments.local_search_references import (
     REFERENCES,
@@ -110,11 +113,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the methods measured, comma-separated")
     parser.add_argument("--no-references", action="store_true",
                         help="leave out LKH-3 (elkai) and OR-Tools")
-    add_executor_arguments(parser, default_workers=1)
-    parser.add_argument("--out", type=Path, default=Path("bench-out/local-search"),
-                        help="folder for the CSV, the text report and the PNG")
-    parser.add_argument("--resume", action="store_true",
-                        help="keep the rows already in the CSV and measure only the others")
+    add_batch_arguments(parser, out=Path("bench-out/local-search"),
+                        out_help="folder for the CSV, the text report and the PNG")
 
 
 @dataclass
@@ -128,21 +128,6 @@ class Plan:
     methods: list[str]
     stacks: dict[str, str]
     missing: dict[str, str]
-
-
-def _names(text: str) -> list[str]:
-    return [s.strip() for s in str(text).split(",") if s.strip()]
-
-
-def _sizes(text: str) -> list[int]:
-    try:
-        sizes = [int(s) for s in _names(text)]
-    except ValueError:
-        sizes = []
-    if not sizes or min(sizes) < 1 or len(set(sizes)) != len(sizes):
-        raise ConfigError("expected distinct positive integers, e.g. 300,500,700",
-                          field="--sizes", value=text)
-    return sizes
 
 
 def _graph(args: argparse.Namespace) -> tuple[Graph, str]:
@@ -226,8 +211,8 @@ def check_arguments(args: argparse.Namespace, host: Any) -> Plan:
                           value=args.prove_sample)
     if args.seed < 0:
         raise ConfigError("expected a seed >= 0", field="--seed", value=args.seed)
-    sizes = _sizes(args.sizes)
-    methods = _names(args.methods)
+    sizes = distinct_integers(args.sizes, "--sizes", example="300,500,700")
+    methods = comma_names(args.methods)
     unknown = [m for m in methods if m not in METHODS]
     if not methods or unknown:
         raise ConfigError(f"unknown method {unknown[0] if unknown else ''!r}; known: "

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from maneuver.plotting import pyplot_or_none
+from maneuver.plotting import finish_axes, pyplot_or_none, save_figure
 
 __all__ = ["TABLE_4_2", "Setting", "bound_violations", "plot", "report_lines", "summarize"]
 
@@ -253,10 +253,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path | None:
     time_axis.set_yscale("log")
     for axis in (cost_axis, time_axis):
         axis.set_xlabel("mandatory nodes |M|")
-        axis.grid(True, which="both", alpha=0.3)
-        axis.legend(fontsize=7)
+        finish_axes(axis, log=True, legend_size=7)
     figure.suptitle("local search, thesis Table 4.2 layout")
-    figure.tight_layout()
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
+    save_figure(plt, figure, path, dpi=110)
     return path

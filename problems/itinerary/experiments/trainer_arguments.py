@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_positive
+from maneuver.batch import check_positive, integer_range
 from maneuver.errors import ConfigError
 from maneuver.executors import add_executor_arguments
 from maneuver.outputs import prepare_output_folder
@@ -146,15 +146,10 @@ def _add_model_options(parser: argparse.ArgumentParser) -> None:
         "seed": "seed of graphs, data, split, initial weights and shuffles"})
 
 
-def _range(text: str, flag: str) -> list[int]:
-    low, sep, high = str(text).partition("-")
-    try:
-        values = (int(low), int(high)) if sep else (int(low), int(low))
-    except ValueError:
-        raise ConfigError("expected K or LOW-HIGH, e.g. 3-8", field=flag, value=text) from None
-    if values[0] < 1 or values[1] < values[0]:
-        raise ConfigError("expected 1 <= LOW <= HIGH", field=flag, value=text)
-    return list(range(values[0], values[1] + 1))
+def _counts(text: str, flag: str) -> list[int]:
+    """The mandatory-node counts of ``K`` or ``LOW-HIGH`` (both included)."""
+    first, last = integer_range(text, flag, example="3-8")
+    return list(range(first, last + 1))
 
 
 def _sizes(text: str) -> list[int]:
@@ -211,8 +206,8 @@ def validate_arguments(args: argparse.Namespace, host: Any = None) -> dict[str, 
     if not (0 < args.graph_p <= 1):
         raise ConfigError("expected a probability in (0, 1]", field="--graph-p",
                           value=args.graph_p)
-    deltas = _range(args.mandatory, "--mandatory")
-    pg_mandatory = _range(args.pg_mandatory, "--pg-mandatory")
+    deltas = _counts(args.mandatory, "--mandatory")
+    pg_mandatory = _counts(args.pg_mandatory, "--pg-mandatory")
     if pg_mandatory[0] < 2:
         raise ConfigError("expected LOW >= 2 (an instance of one mandatory node teaches "
                           "no choice)", field="--pg-mandatory", value=args.pg_mandatory)

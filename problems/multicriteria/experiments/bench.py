@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.batch import (
+    add_batch_arguments,
     check_batch_arguments,
     check_positive,
     csv_cell,
@@ -43,7 +44,7 @@ from maneuver.batch import (
 )
 from maneuver.budget import Budget
 from maneuver.errors import ConfigError, ManeuverError
-from maneuver.executors import add_executor_arguments, executor_from_args
+from maneuver.executors import executor_from_args
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.paths.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
 from maneuver.problems.multicriteria.model import MulticriteriaMission
@@ -90,11 +91,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Pareto fronts plotted (first missions; 0: none)")
     parser.add_argument("--time-limit", type=float, default=60.0,
                         help="seconds per solve")
-    add_executor_arguments(parser, default_workers=1)
-    parser.add_argument("--out", type=Path, default=Path("bench-out/multicriteria"),
-                        help="folder for the CSV, the report, the PNGs, a trained model")
-    parser.add_argument("--resume", action="store_true",
-                        help="keep the rows already in the CSV and measure only the others")
+    add_batch_arguments(parser, out=Path("bench-out/multicriteria"),
+                        out_help="folder for the CSV, the report, the PNGs, a trained model")
 
 
 @dataclass

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from maneuver.plotting import save_figure
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
 
 #: Table 5.1: (distance mean, median, std, interventions mean, median, std)
@@ -173,11 +174,7 @@ def plot(rows: list[dict[str, Any]], fronts: list[dict[str, Any]],
         axis.set_xticks(x, CLASSES)
         axis.set_title(title)
         axis.legend()
-    figure.tight_layout()
-    path = out / "multicriteria.png"
-    figure.savefig(path, dpi=100)
-    plt.close(figure)
-    written.append(path)
+    written.append(save_figure(plt, figure, out / "multicriteria.png", dpi=100))
     if fronts:
         figure, axis = plt.subplots(figsize=(6, 4))
         for front in fronts:
@@ -188,9 +185,5 @@ def plot(rows: list[dict[str, Any]], fronts: list[dict[str, Any]],
         axis.set_ylabel("expected interventions (MLP)")
         axis.set_title("Pareto fronts")
         axis.legend()
-        figure.tight_layout()
-        path = out / "multicriteria-fronts.png"
-        figure.savefig(path, dpi=100)
-        plt.close(figure)
-        written.append(path)
+        written.append(save_figure(plt, figure, out / "multicriteria-fronts.png", dpi=100))
     return written
