@@ -43,13 +43,16 @@ class ToyProblem:
                          iter(body))
 
 
-def brute(tree: Tree) -> bool:
+def brute(tree: Tree, visited: list[Tree] | None = None) -> bool:
+    """Short-circuit evaluation; each node it reaches is appended to ``visited``."""
+    if visited is not None:
+        visited.append(tree)
     kind, body = tree
     if kind == "leaf":
         return bool(body)
     if kind == "and":
-        return all(brute(c) for c in body)
-    return any(brute(c) for c in body)
+        return all(brute(c, visited) for c in body)
+    return any(brute(c, visited) for c in body)
 
 
 def meets_undecided(tree: Tree) -> bool:
@@ -116,17 +119,7 @@ def test_truth_checks_skip_children_once_parent_is_known(tree: Tree) -> None:
     # Every expanded node is reached only through parents still unknown: replay the
     # short-circuit evaluation and compare the visit order.
     visited: list[Tree] = []
-
-    def lazy(node: Tree) -> bool:
-        visited.append(node)
-        kind, body = node
-        if kind == "leaf":
-            return bool(body)
-        if kind == "and":
-            return all(lazy(c) for c in body)
-        return any(lazy(c) for c in body)
-
-    lazy(tree)
+    brute(tree, visited)
     assert problem.expanded == visited
 
 

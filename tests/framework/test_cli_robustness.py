@@ -115,21 +115,10 @@ def test_stacks_marks_aliases(capsys):
     assert "alias" not in lines["itinerary/dp"]
 
 
-def test_plugins_columns_stay_aligned_with_unavailable_rows(monkeypatch, capsys):
-    import types
-
-    import maneuver
-    from maneuver.specs import BackendSpec
-
-    module = types.ModuleType("needy")
-    module.maneuver_register_backends = maneuver.hookimpl(
-        lambda: [BackendSpec(name="needy", factory=lambda c: None,
-                             requires=("definitely_not_a_module_xyz",), extra="sat")],
-        specname="maneuver_register_backends")
-    host = build_plugin_host(autoload=False, extra_plugins=[("needy", module)])
+def test_plugins_columns_stay_aligned_with_unavailable_rows(monkeypatch, capsys, needy_host):
     from maneuver.cli import main as cli
 
-    monkeypatch.setattr(cli, "build_plugin_host", lambda: host)
+    monkeypatch.setattr(cli, "build_plugin_host", lambda: needy_host)
     assert main(["plugins"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines()
             if line.startswith("  ") and " from " in line]

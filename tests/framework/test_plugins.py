@@ -21,15 +21,12 @@ sys.path.insert(0, __file__.rsplit("/", 1)[0])
 import toy_plugin
 
 
-def broken_module() -> types.ModuleType:
-    module = types.ModuleType("broken")
-
-    @maneuver.hookimpl
+@pytest.fixture
+def broken_module(plugin_module) -> types.ModuleType:
     def maneuver_register_solvers():
         raise RuntimeError("this plugin is broken")
 
-    module.maneuver_register_solvers = maneuver_register_solvers
-    return module
+    return plugin_module("broken", maneuver_register_solvers)
 
 
 def test_every_hook_is_documented_and_prefixed():
@@ -74,8 +71,8 @@ def test_autoload_off_skips_entry_points(monkeypatch):
     assert "toy_exhaustive" not in host.registry.names("solver")
 
 
-def test_broken_plugin_does_not_stop_the_others(monkeypatch):
-    fake_entry_points(monkeypatch, {"broken": broken_module(), "toy": toy_plugin})
+def test_broken_plugin_does_not_stop_the_others(monkeypatch, broken_module):
+    fake_entry_points(monkeypatch, {"broken": broken_module, "toy": toy_plugin})
     host = build_plugin_host(autoload=True, strict=False)
     assert "toy_exhaustive" in host.registry.names("solver")
     assert [e.plugin for e in host.errors] == ["broken"]
@@ -83,56 +80,41 @@ def test_broken_plugin_does_not_stop_the_others(monkeypatch):
     assert "RuntimeError" in host.errors[0].traceback
 
 
-def test_strict_mode_makes_a_broken_plugin_fatal(monkeypatch):
-    fake_entry_points(monkeypatch, {"broken": broken_module()})
+def test_strict_mode_makes_a_broken_plugin_fatal(monkeypatch, broken_module):
+    fake_entry_points(monkeypatch, {"broken": broken_module})
     monkeypatch.setenv("MANEUVER_STRICT_PLUGINS", "1")
     with pytest.raises(PluginError, match="broken"):
         build_plugin_host(autoload=True)
 
 
-def test_misspelled_hook_implementation_is_caught():
-    module = types.ModuleType("typo")
-
-    @maneuver.hookimpl
+def test_misspelled_hook_implementation_is_caught(plugin_module):
     def maneuver_register_solver():  # missing the final s
         return []
 
-    module.maneuver_register_solver = maneuver_register_solver
+    module = plugin_module("typo", maneuver_register_solver)
     with pytest.raises(PluginError, match="misspelled"):
         build_plugin_host(autoload=False, extra_plugins=[("typo", module)])
 
 
-def test_a_plugin_returning_the_wrong_spec_type_is_reported():
-    module = types.ModuleType("wrong")
-
-    @maneuver.hookimpl
-    def maneuver_register_bounds():
-        return [BackendSpec(name="oops", factory=lambda c: None)]
-
-    module.maneuver_register_bounds = maneuver_register_bounds
+def test_a_plugin_returning_the_wrong_spec_type_is_reported(plugin_module):
+    module = plugin_module("wrong", maneuver_register_bounds=lambda: [
+        BackendSpec(name="oops", factory=lambda c: None)])
     host = build_plugin_host(autoload=False, extra_plugins=[("wrong", module)])
     assert "oops" not in host.registry.names("bound")
     assert "expected BoundSpec" in str(host.errors[0])
 
 
-def test_duplicate_names_are_reported_with_both_plugins():
-    module = types.ModuleType("dup")
-
-    @maneuver.hookimpl
-    def maneuver_register_executors():
-        from maneuver.specs import ExecutorSpec
-
-        return [ExecutorSpec(name="local", factory=lambda c: None)]
-
-    module.maneuver_register_executors = maneuver_register_executors
+def test_duplicate_names_are_reported_with_both_plugins(plugin_module):
+    module = plugin_module("dup", maneuver_register_executors=lambda: [
+        ExecutorSpec(name="local", factory=lambda c: None)])
     host = build_plugin_host(autoload=False, extra_plugins=[("dup", module)])
     assert "registered by both" in str(host.errors[0])
     assert host.registry.registered("executor", "local").plugin != "dup"
 
 
-def test_every_registration_hook_is_collected():
+def test_every_registration_hook_is_collected(plugin_module):
     calls = {}
-    module = types.ModuleType("everything")
+    hooks = {}
     for hook_name, kind in hookspecs.REGISTRATION_HOOKS.items():
         spec_cls = SPEC_KINDS[kind]
 
@@ -140,32 +122,28 @@ def test_every_registration_hook_is_collected():
             calls[kind] = True
             return [spec_cls(name=f"probe_{kind}", factory=lambda *a: None)]
 
-        setattr(module, hook_name, maneuver.hookimpl(register, specname=hook_name))
+        hooks[hook_name] = register
+    module = plugin_module("everything", **hooks)
     host = build_plugin_host(autoload=False, extra_plugins=[("everything", module)])
     for kind in SPEC_KINDS:
         assert f"probe_{kind}" in host.registry.names(kind), kind
     assert set(calls) == set(SPEC_KINDS)
 
 
-def test_event_hooks_fire_once_per_solve(tmp_path):
+def test_event_hooks_fire_once_per_solve(tmp_path, plugin_module):
     events = []
-    module = types.ModuleType("listener")
 
-    @maneuver.hookimpl
     def maneuver_solve_start(stack, instance):
         events.append("start")
 
-    @maneuver.hookimpl
     def maneuver_solve_finish(stack, instance, result):
         events.append(("finish", str(result.status)))
 
-    @maneuver.hookimpl
     def maneuver_incumbent(stack, objective, source):
         events.append(("incumbent", source))
 
-    module.maneuver_solve_start = maneuver_solve_start
-    module.maneuver_solve_finish = maneuver_solve_finish
-    module.maneuver_incumbent = maneuver_incumbent
+    module = plugin_module("listener", maneuver_solve_start, maneuver_solve_finish,
+                           maneuver_incumbent)
     host = build_plugin_host(autoload=False,
                              extra_plugins=[("listener", module), ("toy", toy_plugin)])
     stack_file = tmp_path / "toy.toml"
@@ -185,19 +163,13 @@ def test_unknown_names_suggest_the_closest(pm):
         resolve_stack("itinerary/dpp", pm)
 
 
-def test_missing_module_names_the_extra():
+def test_missing_module_names_the_extra(needy_host):
     spec = ComponentSpec(name="needs_missing", factory=lambda c: None,
                          requires=("definitely_not_a_module_xyz",), extra="sat")
     assert not spec.available
-    module = types.ModuleType("needy")
-    module.maneuver_register_backends = maneuver.hookimpl(
-        lambda: [BackendSpec(name="needy", factory=lambda c: None,
-                             requires=("definitely_not_a_module_xyz",), extra="sat")],
-        specname="maneuver_register_backends")
-    host = build_plugin_host(autoload=False, extra_plugins=[("needy", module)])
     with pytest.raises(MissingDependencyError,
                        match=r"needs definitely_not_a_module_xyz: pip install 'maneuver\[sat\]'"):
-        host.registry.get(BackendSpec, "needy")
+        needy_host.registry.get(BackendSpec, "needy")
 
 
 def test_stack_rejects_unknown_option_naming_file_and_key(tmp_path):
@@ -211,11 +183,9 @@ def test_stack_rejects_unknown_option_naming_file_and_key(tmp_path):
     assert "did you mean 'penalty'" in message
 
 
-def test_a_plugin_command_is_added_to_the_cli(monkeypatch, capsys):
+def test_a_plugin_command_is_added_to_the_cli(monkeypatch, capsys, plugin_module):
     from maneuver.cli.main import main
     from maneuver.specs import CommandSpec
-
-    module = types.ModuleType("greeter")
 
     def add_arguments(parser):
         parser.add_argument("--name", required=True)
@@ -224,9 +194,8 @@ def test_a_plugin_command_is_added_to_the_cli(monkeypatch, capsys):
         print(f"hello {args.name}")
         return 3
 
-    module.maneuver_register_commands = maneuver.hookimpl(
-        lambda: [CommandSpec(name="hello", add_arguments=add_arguments, run=run)],
-        specname="maneuver_register_commands")
+    module = plugin_module("greeter", maneuver_register_commands=lambda: [
+        CommandSpec(name="hello", add_arguments=add_arguments, run=run)])
     fake_entry_points(monkeypatch, {"greeter": module})
     monkeypatch.delenv("MANEUVER_DISABLE_PLUGIN_AUTOLOAD", raising=False)
     assert main(["hello", "--name", "rover"]) == 3

@@ -14,6 +14,7 @@ import copy
 import importlib.resources
 import tempfile
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +65,7 @@ def _toml(table: dict[str, Any]) -> str:
 
 
 @st.composite
-def mutated_stack(draw: st.DrawFn) -> str:
+def mutated_stack(draw: st.DrawFn, mutate_text: Callable[..., str]) -> str:
     """The text of a shipped stack after a few random mutations."""
     _, text = draw(st.sampled_from(SOURCES))
     if draw(st.booleans()):
@@ -87,25 +88,15 @@ def mutated_stack(draw: st.DrawFn) -> str:
             else:
                 del target[key]
         return _toml(table)
-    for _ in range(draw(st.integers(1, 4))):
-        position = draw(st.integers(0, max(len(text) - 1, 0)))
-        kind = draw(st.sampled_from(["flip", "insert", "delete", "dup"]))
-        if kind == "flip" and text:
-            text = text[:position] + draw(ALPHABET) + text[position + 1:]
-        elif kind == "insert":
-            text = text[:position] + draw(st.text(ALPHABET, max_size=10)) + text[position:]
-        elif kind == "delete":
-            text = text[:position] + text[position + draw(st.integers(1, 25)):]
-        else:
-            size = draw(st.integers(1, 80))
-            text = text[:position] + text[position:position + size] + text[position:]
-    return text
+    return mutate_text(draw, text, ALPHABET, insert=10, delete=25)
 
 
 @pytest.mark.filterwarnings("error")
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(mutated_stack())
-def test_mutated_stack_files_assemble_or_raise_a_maneuver_error(text: str) -> None:
+@given(data=st.data())
+def test_mutated_stack_files_assemble_or_raise_a_maneuver_error(mutate_text: Callable[..., str],
+                                                                data: st.DataObject) -> None:
+    text = data.draw(mutated_stack(mutate_text))
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "fuzz.toml"
         path.write_text(text, encoding="utf-8", errors="surrogatepass")

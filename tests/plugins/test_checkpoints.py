@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import zipfile
 
 import pytest
@@ -126,12 +124,10 @@ def test_model_spec_needs_the_learn_extra():
     assert spec.architecture == ARCH
 
 
-def test_importing_the_package_needs_no_torch():
+def test_importing_the_package_needs_no_torch(python_output):
     code = ("import sys; sys.modules['torch'] = None; "
             "import maneuver.plugins.learning as m; print(m.ModelOptions(checkpoint='x').device)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
-    assert out.stdout.strip() == "cpu"
+    assert python_output(code) == "cpu"
 
 
 # -- options ---------------------------------------------------------------------------

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -297,12 +295,10 @@ def test_the_shared_cli_options_keep_order_defaults_and_help():
         add_training_options(argparse.ArgumentParser(), {"resume": True})
 
 
-def test_the_driver_imports_no_problem_and_the_options_no_numpy():
+def test_the_driver_imports_no_problem_and_the_options_no_numpy(python_output):
     code = ("import sys; import maneuver.plugins.learning.trainer_options; "
             "print('numpy' in sys.modules, 'torch' in sys.modules); "
             "import maneuver.plugins.learning.trainer; "
             "print('torch' in sys.modules, "
             "any(m.startswith('maneuver.problems') for m in sys.modules))")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True)
-    assert result.stdout.split() == ["False", "False", "False", "False"]
+    assert python_output(code).split() == ["False", "False", "False", "False"]

@@ -2,26 +2,14 @@
 
 from __future__ import annotations
 
-import argparse
-import csv
 from pathlib import Path
 
 import pytest
 
-import maneuver.stack
 from maneuver.errors import InputError
 from maneuver.problems.dtnu.experiments import bench, benchmark_data
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
-
-DTNU_TEXT = (
-    "Set of controllables = [0, 1, 2]\n"
-    "Set of uncontrollables = [3]\n"
-    "Set of free constraints = [[[1, 0, Decimal('1'), Decimal('6')]], "
-    "[[2, 0, Decimal('7'), Decimal('10')]], "
-    "[[3, 1, Decimal('0'), Decimal('2')], [3, 2, Decimal('0'), Decimal('10')]]]\n"
-    "Set of contingency links = {0: [3, [[Decimal('5'), Decimal('20')]]]}\n"
-)
 
 
 class FakeStack:
@@ -44,41 +32,24 @@ class FakeStack:
 
 
 @pytest.fixture
-def benchmarks(tmp_path, monkeypatch) -> Path:
-    directory = tmp_path / "dtnu-thesis"
-    directory.mkdir()
-    for name in ("10-20.txt", "20-25.txt", "25-30.txt"):
-        (directory / name).write_text("\n".join([DTNU_TEXT] * 12))
-    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(directory))
-    return directory
+def benchmarks(thesis_benchmarks) -> Path:
+    return thesis_benchmarks(12)
 
 
 @pytest.fixture
-def calls(monkeypatch) -> list[str]:
+def calls(fake_stacks) -> list[str]:
     made: list[str] = []
-    monkeypatch.setattr(bench, "_stack_cache", {})
-    monkeypatch.setattr(maneuver.stack, "load_stack",
-                        lambda name, host=None, budget=None: FakeStack(name, made))
+    fake_stacks(lambda name: FakeStack(name, made))
     return made
 
 
-def parse(*argv: str) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    bench.add_arguments(parser)
-    return parser.parse_args(list(argv))
-
-
-def rows(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
-def test_run_writes_csv_report_plot_and_resumes(benchmarks, calls, tmp_path, capsys):
+def test_run_writes_csv_report_plot_and_resumes(benchmarks, calls, tmp_path, capsys, parse,
+                                                csv_rows):
     out = tmp_path / "out"
     argv = ("--benchmarks", "B1,B2", "--sample", "6", "--stacks", "dtnu/ts,dtnu/ts-plain",
             "--out", str(out))
     assert bench.run(parse(*argv), host=None) == 0
-    measured = rows(out / "dtnu.csv")
+    measured = csv_rows(out / "dtnu.csv")
     assert len(measured) == 2 * 6 * 2
     first = next(r for r in measured if r["benchmark"] == "B1" and r["instance"] == "4")
     assert first["status"] == "not_controllable"
@@ -98,7 +69,7 @@ def test_run_writes_csv_report_plot_and_resumes(benchmarks, calls, tmp_path, cap
     before = len(calls)
     assert bench.run(parse(*argv, "--resume"), host=None) == 0
     assert len(calls) == before + 1  # only the example is solved again
-    assert rows(out / "dtnu.csv") == measured
+    assert csv_rows(out / "dtnu.csv") == measured
 
 
 def test_curve_counts_decided_and_strategies_within_allocated_time():
@@ -136,7 +107,7 @@ def test_report_prints_thesis_values_and_target():
     assert any("not computed (time-out 5 s < 10 s)" in line for line in short)
 
 
-def test_default_time_limits_and_override():
+def test_default_time_limits_and_override(parse):
     assert [benchmark_data.time_limit_of(n, parse()) for n in ("B1", "B2", "B3")] == [
         30.0, 60.0, 180.0]
     assert benchmark_data.time_limit_of("B3", parse("--time-limit", "5")) == 5.0
@@ -163,16 +134,16 @@ def test_benchmark_directory_errors(tmp_path, monkeypatch):
         benchmark_data.benchmark_file("B4", tmp_path)
 
 
-def test_crashing_solve_is_recorded_as_error(benchmarks, monkeypatch, tmp_path):
+def test_crashing_solve_is_recorded_as_error(benchmarks, fake_stacks, tmp_path, parse,
+                                             csv_rows):
     class Broken:
         def solve(self, dtnu, budget):
             if "#" not in dtnu.name:
                 return Result(DtnuStatus.CONTROLLABLE, solution={"text": "S"})
             raise RuntimeError("boom")
 
-    monkeypatch.setattr(bench, "_stack_cache", {})
-    monkeypatch.setattr(maneuver.stack, "load_stack", lambda name, host=None: Broken())
+    fake_stacks(lambda name: Broken())
     out = tmp_path / "out"
     assert bench.run(parse("--benchmarks", "B1", "--sample", "2", "--out", str(out)), None) == 1
-    assert {(r["status"], r["message"]) for r in rows(out / "dtnu.csv")} == {
+    assert {(r["status"], r["message"]) for r in csv_rows(out / "dtnu.csv")} == {
         ("error", "RuntimeError: boom")}

@@ -4,16 +4,13 @@ same protocol on DTNUs of the §6.2.5 generator with the B1/B2/B3 sizes."""
 
 from __future__ import annotations
 
-import argparse
-import csv
 import os
 from pathlib import Path
 
 import pytest
 
-import maneuver.stack
 from maneuver.cli.main import main
-from maneuver.problems.dtnu.experiments import bench, benchmark_data, generated_benchmarks
+from maneuver.problems.dtnu.experiments import benchmark_data, generated_benchmarks
 from maneuver.problems.dtnu.experiments.generated_benchmarks import (
     DISJUNCTS,
     LINK_INTERVALS,
@@ -25,15 +22,6 @@ from maneuver.problems.dtnu.experiments.thesis_figures import BENCHMARKS
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
 
-DTNU_TEXT = (
-    "Set of controllables = [0, 1, 2]\n"
-    "Set of uncontrollables = [3]\n"
-    "Set of free constraints = [[[1, 0, Decimal('1'), Decimal('6')]], "
-    "[[2, 0, Decimal('7'), Decimal('10')]], "
-    "[[3, 1, Decimal('0'), Decimal('2')], [3, 2, Decimal('0'), Decimal('10')]]]\n"
-    "Set of contingency links = {0: [3, [[Decimal('5'), Decimal('20')]]]}\n"
-)
-FILES = ("10-20.txt", "20-25.txt", "25-30.txt")
 #: The variables as the tests were started with (the fixture below clears them).
 STARTED_WITH = {name: os.environ.get(name)
                 for name in (benchmark_data.DATA_VARIABLE, benchmark_data.ENVIRONMENT_VARIABLE)}
@@ -46,36 +34,20 @@ def no_configured_data(monkeypatch):
     monkeypatch.delenv(benchmark_data.ENVIRONMENT_VARIABLE, raising=False)
 
 
-def benchmark_folder(path: Path, files: tuple[str, ...] = FILES) -> Path:
-    """A folder holding (two-DTNU) copies of the benchmark ``files``."""
-    path.mkdir(parents=True)
-    for name in files:
-        (path / name).write_text("\n".join([DTNU_TEXT] * 2))
-    return path
+@pytest.fixture
+def data_root(benchmark_folder):
+    """``data_root(path)``: a data root, the files in ``path/benchmarks/dtnu-thesis``."""
+    def make(path: Path) -> Path:
+        benchmark_folder(path / "benchmarks" / "dtnu-thesis")
+        return path
 
-
-def data_root(path: Path) -> Path:
-    """A data root: the files in ``path/benchmarks/dtnu-thesis``."""
-    benchmark_folder(path / "benchmarks" / "dtnu-thesis")
-    return path
-
-
-def one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("maneuver: error: "), err
-    for fragment in fragments:
-        assert fragment in err[0], (fragment, err[0])
-    return err[0]
-
-
-def rows(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
+    return make
 
 
 # -- where the files are found -------------------------------------------------------
 
-def test_data_root_holds_them_under_benchmarks_dtnu_thesis_or_directly(tmp_path):
+def test_data_root_holds_them_under_benchmarks_dtnu_thesis_or_directly(tmp_path, data_root,
+                                                                       benchmark_folder):
     root = data_root(tmp_path / "root")
     assert benchmark_data.benchmark_directory(root) == root / "benchmarks" / "dtnu-thesis"
     flat = benchmark_folder(tmp_path / "flat")
@@ -83,7 +55,9 @@ def test_data_root_holds_them_under_benchmarks_dtnu_thesis_or_directly(tmp_path)
     assert benchmark_data.benchmark_directory(str(flat)) == flat
 
 
-def test_precedence_data_then_maneuver_data_then_legacy_then_default(tmp_path, monkeypatch):
+def test_precedence_data_then_maneuver_data_then_legacy_then_default(tmp_path, monkeypatch,
+                                                                     data_root,
+                                                                     benchmark_folder):
     option = data_root(tmp_path / "option")
     variable = data_root(tmp_path / "variable")
     legacy = benchmark_folder(tmp_path / "legacy")
@@ -97,7 +71,8 @@ def test_precedence_data_then_maneuver_data_then_legacy_then_default(tmp_path, m
     assert benchmark_data.benchmark_directory(option) == option / "benchmarks" / "dtnu-thesis"
 
 
-def test_a_wrong_setting_is_an_error_not_a_fall_back(tmp_path, monkeypatch):
+def test_a_wrong_setting_is_an_error_not_a_fall_back(tmp_path, monkeypatch,
+                                                     benchmark_folder):
     monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (benchmark_folder(tmp_path / "d"),))
     empty = tmp_path / "empty"
     empty.mkdir()
@@ -157,38 +132,39 @@ def test_the_thesis_files_are_the_b_sizes(monkeypatch):
 
 # -- absent or incomplete data on the command line ---------------------------------
 
-def test_absent_data_is_one_line_exit_2_with_the_way_to_get_them(tmp_path, capsys):
+def test_absent_data_is_one_line_exit_2_with_the_way_to_get_them(tmp_path, one_line_error):
     out = tmp_path / "out"
     assert main(["bench", "dtnu", "--data", str(tmp_path / "nowhere"), "--out", str(out),
                  "--sample", "1"]) == 2
-    line = one_line_error(capsys, "--data", str(tmp_path / "nowhere"), "10-20.txt",
+    line = one_line_error("--data", str(tmp_path / "nowhere"), "10-20.txt",
                           "published with the thesis", "Learning off-road maneuver plans",
                           "$MANEUVER_DATA", "--generate")
     assert "http" not in line  # the thesis gives no address: none is made up
     assert not out.exists()
 
 
-def test_no_setting_and_no_default_says_what_was_tried(tmp_path, capsys, monkeypatch):
+def test_no_setting_and_no_default_says_what_was_tried(tmp_path, one_line_error, monkeypatch):
     monkeypatch.setattr(benchmark_data, "DEFAULT_DIRECTORIES", (tmp_path / "shared-absent",))
     assert main(["bench", "dtnu", "--out", str(tmp_path / "out"), "--sample", "1"]) == 2
-    one_line_error(capsys, "neither --data nor $MANEUVER_DATA", str(tmp_path / "shared-absent"),
+    one_line_error("neither --data nor $MANEUVER_DATA", str(tmp_path / "shared-absent"),
                    "--generate")
 
 
-def test_an_incomplete_folder_names_the_missing_file(tmp_path, capsys):
+def test_an_incomplete_folder_names_the_missing_file(tmp_path, one_line_error,
+                                                     benchmark_folder):
     flat = benchmark_folder(tmp_path / "flat", files=("10-20.txt",))
     out = tmp_path / "out"
     assert main(["bench", "dtnu", "--data", str(flat), "--benchmarks", "B1,B2",
                  "--out", str(out), "--sample", "1"]) == 2
-    one_line_error(capsys, str(flat / "20-25.txt"), "benchmark B2 file is missing",
+    one_line_error(str(flat / "20-25.txt"), "benchmark B2 file is missing",
                    "published with the thesis", "--generate")
     assert not out.exists()
 
 
-def test_a_negative_seed_is_refused_with_generate(tmp_path, capsys):
+def test_a_negative_seed_is_refused_with_generate(tmp_path, one_line_error):
     assert main(["bench", "dtnu", "--generate", "--seed", "-1", "--out",
                  str(tmp_path / "out")]) == 2
-    one_line_error(capsys, "--seed", "-1")
+    one_line_error("--seed", "-1")
 
 
 # -- the generated stand-ins -----------------------------------------------------------
@@ -233,10 +209,8 @@ def test_a_progress_line_only_for_long_generation(capsys, monkeypatch):
     assert "generating: 3/3" in capsys.readouterr().err
 
 
-def test_default_count_is_the_thesis_500(tmp_path):
-    parser = argparse.ArgumentParser()
-    bench.add_arguments(parser)
-    args = parser.parse_args(["--generate", "--benchmarks", "B1"])
+def test_default_count_is_the_thesis_500(parse):
+    args = parse("--generate", "--benchmarks", "B1")
     assert args.sample is None and args.time_limit is None
     [(label, file, dtnus)] = benchmark_data.benchmark_instances(args)
     assert (label, len(dtnus)) == ("B1-generated", 500)
@@ -261,16 +235,14 @@ class CountingStack:
 
 
 def test_generate_runs_the_protocol_under_generated_names_and_resumes_by_seed(
-        tmp_path, capsys, monkeypatch):
+        tmp_path, capsys, monkeypatch, fake_stacks, csv_rows):
     solved: list[str] = []
-    monkeypatch.setattr(bench, "_stack_cache", {})
-    monkeypatch.setattr(maneuver.stack, "load_stack",
-                        lambda name, host=None, budget=None: CountingStack(solved))
+    fake_stacks(lambda name: CountingStack(solved))
     monkeypatch.setenv(benchmark_data.DATA_VARIABLE, str(tmp_path / "nowhere"))  # never looked at
     out = tmp_path / "out"
     argv = ["bench", "dtnu", "--generate", "--sample", "3", "--out", str(out)]
     assert main(argv) == 0
-    table = rows(out / "dtnu.csv")
+    table = csv_rows(out / "dtnu.csv")
     labels = [generated_name(n) for n in BENCHMARKS]
     assert [r["benchmark"] for r in table] == [label for label in labels for _ in range(3)]
     assert {r["time_limit"] for r in table if r["benchmark"] == "B3-generated"} == {"180.0"}
@@ -288,14 +260,14 @@ def test_generate_runs_the_protocol_under_generated_names_and_resumes_by_seed(
     assert len(solved) == 1 and "#" not in solved[0]  # only the example again
     assert main([*argv, "--resume", "--seed", "5"]) == 0  # other DTNUs: measured again
     assert len(solved) == 1 + 1 + 9
-    assert {r["seed"] for r in rows(out / "dtnu.csv")} == {"2024", "5"}
+    assert {r["seed"] for r in csv_rows(out / "dtnu.csv")} == {"2024", "5"}
 
 
-def test_generate_end_to_end_with_the_real_stack(tmp_path):
+def test_generate_end_to_end_with_the_real_stack(tmp_path, csv_rows):
     out = tmp_path / "out"
     assert main(["bench", "dtnu", "--generate", "--benchmarks", "B1", "--sample", "2",
                  "--time-limit", "1", "--out", str(out)]) == 0
-    table = rows(out / "dtnu.csv")
+    table = csv_rows(out / "dtnu.csv")
     assert [(r["benchmark"], r["name"]) for r in table] == [
         ("B1-generated", "B1-generated#0"), ("B1-generated", "B1-generated#1")]
     assert {r["status"] for r in table} <= {"controllable", "not_controllable", "unknown"}

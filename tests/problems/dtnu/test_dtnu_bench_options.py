@@ -7,20 +7,10 @@ from pathlib import Path
 
 import pytest
 
-import maneuver.stack
 from maneuver.cli.main import main
 from maneuver.problems.dtnu.experiments import bench, benchmark_data
 from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.result import Result
-
-DTNU_TEXT = (
-    "Set of controllables = [0, 1, 2]\n"
-    "Set of uncontrollables = [3]\n"
-    "Set of free constraints = [[[1, 0, Decimal('1'), Decimal('6')]], "
-    "[[2, 0, Decimal('7'), Decimal('10')]], "
-    "[[3, 1, Decimal('0'), Decimal('2')], [3, 2, Decimal('0'), Decimal('10')]]]\n"
-    "Set of contingency links = {0: [3, [[Decimal('5'), Decimal('20')]]]}\n"
-)
 
 SHARED = Path(__file__).resolve().parents[3].parent / "shared" / "benchmarks" / "dtnu-thesis"
 
@@ -39,25 +29,11 @@ class FakeStack:
 
 
 @pytest.fixture
-def fake(tmp_path, monkeypatch) -> Path:
+def fake(thesis_benchmarks, fake_stacks) -> Path:
     """Tiny benchmark files (``$MANEUVER_DTNU_BENCHMARKS``) and a fake stack."""
-    directory = tmp_path / "dtnu-thesis"
-    directory.mkdir()
-    for name in ("10-20.txt", "20-25.txt", "25-30.txt"):
-        (directory / name).write_text("\n".join([DTNU_TEXT] * 4))
-    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(directory))
-    monkeypatch.setattr(bench, "_stack_cache", {})
-    monkeypatch.setattr(maneuver.stack, "load_stack",
-                        lambda name, host=None, budget=None: FakeStack())
+    directory = thesis_benchmarks(4)
+    fake_stacks(lambda name: FakeStack())
     return directory
-
-
-def one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("maneuver: error: "), err
-    for fragment in fragments:
-        assert fragment in err[0], (fragment, err[0])
-    return err[0]
 
 
 def bench_dtnu(out: Path, *extra: str) -> int:
@@ -71,26 +47,26 @@ def bench_dtnu(out: Path, *extra: str) -> int:
     ("--benchmarks", "B4"), ("--benchmarks", "B1,X"), ("--benchmarks", ","),
     ("--stacks", "dtnu/nope"), ("--stacks", "itinerary/dp"), ("--stacks", ","),
 ])
-def test_bad_option_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, fake, option,
-                                                          value):
+def test_bad_option_is_one_line_exit_2_and_writes_nothing(tmp_path, one_line_error, fake,
+                                                          option, value):
     out = tmp_path / "out"
     assert bench_dtnu(out, option, value) == 2
-    one_line_error(capsys, option)
+    one_line_error(option)
     assert not out.exists()
 
 
-def test_options_are_checked_before_the_benchmark_files_are_looked_for(tmp_path, capsys,
+def test_options_are_checked_before_the_benchmark_files_are_looked_for(tmp_path, one_line_error,
                                                                        monkeypatch):
     monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(tmp_path / "nowhere"))
     assert bench_dtnu(tmp_path / "out", "--time-limit", "-1") == 2
-    one_line_error(capsys, "--time-limit")
+    one_line_error("--time-limit")
 
 
-def test_out_pointing_at_a_file_is_refused(tmp_path, capsys, fake):
+def test_out_pointing_at_a_file_is_refused(tmp_path, one_line_error, fake):
     target = tmp_path / "a-file"
     target.write_text("x")
     assert bench_dtnu(target) == 2
-    one_line_error(capsys, "--out", "is a file")
+    one_line_error("--out", "is a file")
 
 
 def test_without_matplotlib_says_what_was_written(tmp_path, capsys, fake, monkeypatch):
@@ -142,13 +118,13 @@ def test_resume_drops_a_torn_last_row_and_measures_it_again(tmp_path, capsys, fa
     assert len(again) == len(lines) and sorted(again) == sorted(lines)
 
 
-def test_resume_refuses_a_foreign_csv(tmp_path, capsys, fake):
+def test_resume_refuses_a_foreign_csv(tmp_path, one_line_error, fake):
     out = tmp_path / "out"
     out.mkdir()
     foreign = "table,graph,k\nA,terrain-22,5\n"
     (out / "dtnu.csv").write_text(foreign)
     assert bench_dtnu(out, "--resume") == 2
-    one_line_error(capsys, str(out / "dtnu.csv"), "missing columns benchmark, file, instance")
+    one_line_error(str(out / "dtnu.csv"), "missing columns benchmark, file, instance")
     assert (out / "dtnu.csv").read_text() == foreign
     assert not (out / "dtnu.txt").exists()
 

@@ -5,9 +5,9 @@ and never a hang."""
 
 from __future__ import annotations
 
-import re
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -44,43 +44,25 @@ EXTREMES = ["1e999999999", "-1e999999999", "1e-999999999", "1e400", "-1e400", '"
             "null", "[]", "{}", '""', "-" * 3000 + "1", "[" * 3000 + "]" * 3000,
             "1" * 41, "0." + "0" * 60 + "1", "²", "1_0", "1e", ".", "'a'",
             "1/" + "7" * 400]
-NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
 ALPHABET = st.sampled_from([*"0123456789-+.eE/[]{}(),:\"' \n#acfuDecimalinf", "\x00"])
 
 
 @st.composite
-def mutated(draw: st.DrawFn) -> tuple[str, str]:
+def mutated(draw: st.DrawFn, mutate_text: Callable[..., str]) -> tuple[str, str]:
     """A source file (its name keeps the format detection honest, or is changed to make
     the reader guess) and its text after a few random mutations."""
     name, text = draw(st.sampled_from(SOURCES))
-    for _ in range(draw(st.integers(1, 4))):
-        kind = draw(st.sampled_from(["flip", "insert", "delete", "number", "number", "dup"]))
-        position = draw(st.integers(0, max(len(text) - 1, 0)))
-        if kind == "flip" and text:
-            text = text[:position] + draw(ALPHABET) + text[position + 1:]
-        elif kind == "insert":
-            text = text[:position] + draw(st.text(ALPHABET, max_size=8)) + text[position:]
-        elif kind == "delete":
-            size = draw(st.integers(1, 20))
-            text = text[:position] + text[position + size:]
-        elif kind == "number":
-            numbers = list(NUMBER.finditer(text))
-            if numbers:
-                match = numbers[draw(st.integers(0, len(numbers) - 1))]
-                text = text[:match.start()] + draw(st.sampled_from(EXTREMES)) \
-                    + text[match.end():]
-        else:  # duplicate a line or a slice (duplicate keys, extra blocks)
-            size = draw(st.integers(1, 60))
-            text = text[:position] + text[position:position + size] + text[position:]
+    text = mutate_text(draw, text, ALPHABET, duplicate=60, extremes=EXTREMES)
     suffix = draw(st.sampled_from([Path(name).suffix, Path(name).suffix, ".txt", ""]))
     return f"fuzz{suffix}", text
 
 
 @pytest.mark.filterwarnings("error")  # a warning (SyntaxWarning of ast...) is a failure too
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(mutated())
-def test_mutated_dtnu_files_read_or_raise_a_maneuver_error(case: tuple[str, str]) -> None:
-    name, text = case
+@given(data=st.data())
+def test_mutated_dtnu_files_read_or_raise_a_maneuver_error(mutate_text: Callable[..., str],
+                                                           data: st.DataObject) -> None:
+    name, text = data.draw(mutated(mutate_text))
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / name
         path.write_text(text, encoding="utf-8", errors="surrogatepass")

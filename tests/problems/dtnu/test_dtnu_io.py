@@ -6,6 +6,7 @@ import json
 import time
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import given, settings
@@ -84,6 +85,20 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
     path = tmp_path / name
     path.write_text(text, encoding="utf-8")
     return path
+
+
+def refusal(path: Path, **options: Any) -> InputError:
+    """The InputError that reading ``path`` raises."""
+    with pytest.raises(InputError) as caught:
+        read_dtnus(path, **options)
+    return caught.value
+
+
+def replaced(text: str, line: int, replacement: str) -> str:
+    """``text`` with its line ``line`` (from 1) replaced, without a final newline."""
+    lines = text.splitlines()
+    lines[line - 1] = replacement
+    return "\n".join(lines)
 
 
 def awkward_dtnu() -> DTNU:
@@ -190,11 +205,10 @@ def test_bad_json_names_file_field_and_dtnu(tmp_path: Path, case: str) -> None:
     mutate, field, words = JSON_BAD[case]
     path = write(tmp_path, "bad.json", json.dumps({"dtnus": [
         json.loads(FIGURE_6_2_JSON.read_text()), _json_case(mutate)]}))
-    with pytest.raises(InputError) as caught:
-        read_dtnus(path)
-    text = str(caught.value)
-    assert caught.value.source == str(path)
-    assert (caught.value.field or "").endswith(field)
+    error = refusal(path)
+    text = str(error)
+    assert error.source == str(path)
+    assert (error.field or "").endswith(field)
     assert "DTNU #1" in text and words in text
 
 
@@ -281,13 +295,9 @@ THESIS_BAD = {
 @pytest.mark.parametrize("case", sorted(THESIS_BAD))
 def test_bad_thesis_format_names_file_line_and_dtnu(tmp_path: Path, case: str) -> None:
     replacement, line, words = THESIS_BAD[case]
-    lines = FIGURE_6_2_THESIS.splitlines()
-    lines[line - 1] = replacement
-    text = FIGURE_6_2_THESIS + "\n\n" + "\n".join(lines) + "\n"
+    text = FIGURE_6_2_THESIS + "\n\n" + replaced(FIGURE_6_2_THESIS, line, replacement) + "\n"
     path = write(tmp_path, "bench.txt", text)
-    with pytest.raises(InputError) as caught:
-        read_dtnus(path)
-    message = str(caught.value)
+    message = str(refusal(path))
     assert str(path) in message and words in message
     assert "DTNU #1" in message
     assert f"line {line + 6}" in message or f"lines {7}-{10}" in message
@@ -335,12 +345,8 @@ CIMATTI_BAD = {
 @pytest.mark.parametrize("case", sorted(CIMATTI_BAD))
 def test_bad_cimatti_format_names_file_and_line(tmp_path: Path, case: str) -> None:
     replacement, line, words = CIMATTI_BAD[case]
-    lines = FIGURE_6_2_CIMATTI.splitlines()
-    lines[line - 1] = replacement
-    path = write(tmp_path, "bad.dtnu", "\n".join(lines) + "\n")
-    with pytest.raises(InputError) as caught:
-        read_dtnus(path, format="cimatti")
-    message = str(caught.value)
+    path = write(tmp_path, "bad.dtnu", replaced(FIGURE_6_2_CIMATTI, line, replacement) + "\n")
+    message = str(refusal(path, format="cimatti"))
     assert f"{path}, line {line}" in message and words in message
 
 

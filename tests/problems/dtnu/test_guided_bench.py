@@ -4,8 +4,6 @@ counted and said, options and a missing model refused in one line."""
 
 from __future__ import annotations
 
-import argparse
-import csv
 from pathlib import Path
 
 import pytest
@@ -13,7 +11,6 @@ import pytest
 from maneuver.cli.main import main
 from maneuver.problems.dtnu.experiments import (
     bench,
-    benchmark_data,
     guided_bench,
     guided_plan,
     guided_report,
@@ -22,47 +19,15 @@ from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
 from maneuver.result import Result
 from maneuver.testing import needs_extra
 
-DTNU_TEXT = (
-    "Set of controllables = [0, 1, 2]\n"
-    "Set of uncontrollables = [3]\n"
-    "Set of free constraints = [[[1, 0, Decimal('1'), Decimal('6')]], "
-    "[[2, 0, Decimal('7'), Decimal('10')]], "
-    "[[3, 1, Decimal('0'), Decimal('2')], [3, 2, Decimal('0'), Decimal('10')]]]\n"
-    "Set of contingency links = {0: [3, [[Decimal('5'), Decimal('20')]]]}\n"
-)
 TINY = {"width": 8, "layers": 2, "edge_hidden": 16, "dropout": 0.0}
 
 
 @pytest.fixture
-def benchmarks(tmp_path, monkeypatch) -> Path:
+def benchmarks(thesis_benchmarks, monkeypatch) -> Path:
     """Tiny B1-B3 files (``$MANEUVER_DTNU_BENCHMARKS``), four DTNUs each."""
-    directory = tmp_path / "dtnu-thesis"
-    directory.mkdir()
-    for name in ("10-20.txt", "20-25.txt", "25-30.txt"):
-        (directory / name).write_text("\n".join([DTNU_TEXT] * 4))
-    monkeypatch.delenv(benchmark_data.DATA_VARIABLE, raising=False)
-    monkeypatch.setenv(benchmark_data.ENVIRONMENT_VARIABLE, str(directory))
+    directory = thesis_benchmarks(4)
     monkeypatch.setattr(guided_bench, "_stack_cache", {})
     return directory
-
-
-def parse(*argv: str) -> argparse.Namespace:
-    parser = argparse.ArgumentParser()
-    bench.add_arguments(parser)
-    return parser.parse_args(list(argv))
-
-
-def rows(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as handle:
-        return list(csv.DictReader(handle))
-
-
-def one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("maneuver: error: "), err
-    for fragment in fragments:
-        assert fragment in err[0], (fragment, err[0])
-    return err[0]
 
 
 @pytest.fixture
@@ -87,7 +52,8 @@ def tiny_model(tmp_path) -> Path:
 
 
 def test_a_tiny_real_run_writes_csv_and_report_and_resumes(benchmarks, tiny_model, tmp_path,
-                                                           capsys, monkeypatch):
+                                                           capsys, monkeypatch, parse,
+                                                           csv_rows):
     out = tmp_path / "out"
     argv = ("--guided", "--model", str(tiny_model), "--benchmarks", "B2", "--sample", "2",
             "--time-limit", "2", "--depths", "1,3", "--baselines", "dtnu/ts",
@@ -99,7 +65,7 @@ def test_a_tiny_real_run_writes_csv_and_report_and_resumes(benchmarks, tiny_mode
     # workers forked after it (--workers 2) do not hang in an inherited OpenMP pool
     assert torch.get_num_threads() == 1
     printed = capsys.readouterr().out
-    written = rows(out / "dtnu-guided.csv")
+    written = csv_rows(out / "dtnu-guided.csv")
     # 2 instances x (dtnu/ts, MPNN-TS-1, MPNN-TS-3), then perroquet: dtnu/ts, 2 MPNN-TS,
     # and the three again without the strong check
     assert len(written) == 2 * 3 + 6
@@ -128,7 +94,7 @@ def test_a_tiny_real_run_writes_csv_and_report_and_resumes(benchmarks, tiny_mode
 
     monkeypatch.setattr(guided_bench, "run_job", counting)
     assert bench.run(parse(*argv, "--resume"), host=None) == 0
-    assert calls == [] and len(rows(out / "dtnu-guided.csv")) == len(written)
+    assert calls == [] and len(csv_rows(out / "dtnu-guided.csv")) == len(written)
     # one more depth: only its rows are measured
     more = list(argv)
     more[more.index("1,3")] = "1,3,2"
@@ -165,7 +131,8 @@ def fake(benchmarks, tmp_path, monkeypatch) -> Path:
     return model
 
 
-def test_a_verdict_disagreement_is_counted_said_and_fails_the_run(fake, tmp_path, capsys):
+def test_a_verdict_disagreement_is_counted_said_and_fails_the_run(fake, tmp_path, capsys, parse,
+                                                                  csv_rows):
     out = tmp_path / "out"
     argv = ("--guided", "--model", str(fake), "--benchmarks", "B2,B3", "--sample", "3",
             "--depths", "5,15", "--perroquet-pairs", "none", "--out", str(out))
@@ -181,7 +148,7 @@ def test_a_verdict_disagreement_is_counted_said_and_fails_the_run(fake, tmp_path
     # the default time-out is the target's 10 s: the headline is computed (small sample)
     assert "B2: best MPNN-TS-5 3 vs dtnu/ts 3 of 3 (+0%) -> missed" in report
     assert "-> missed" in report
-    both, found = guided_report.verdict_disagreements(rows(out / "dtnu-guided.csv"))
+    both, found = guided_report.verdict_disagreements(csv_rows(out / "dtnu-guided.csv"))
     assert both == {"MPNN-TS-5": 6, "MPNN-TS-15": 6} and len(found) == 4
 
 
@@ -203,11 +170,11 @@ def test_the_headline_is_met_at_twenty_percent_more():
     assert guided_report.target_met(1, 0) and not guided_report.target_met(0, 0)
 
 
-def test_a_missing_model_is_one_line(benchmarks, tmp_path, capsys):
+def test_a_missing_model_is_one_line(benchmarks, tmp_path, one_line_error):
     absent = tmp_path / "absent.pt"
     assert main(["bench", "dtnu", "--guided", "--model", str(absent),
                  "--out", str(tmp_path / "out")]) == 2
-    one_line_error(capsys, "absent.pt", "checkpoint file not found", "--model")
+    one_line_error("absent.pt", "checkpoint file not found", "--model")
     assert not (tmp_path / "out").exists()
 
 
@@ -222,16 +189,18 @@ def test_a_missing_model_is_one_line(benchmarks, tmp_path, capsys):
     (["--guided", "--train-seconds", "0"], ["--train-seconds"]),
     (["--guided", "--dataset", "absent.jsonl"], ["absent.jsonl", "--dataset"]),
 ])
-def test_bad_guided_options_are_refused_in_one_line(fake, tmp_path, capsys, argv, fragments):
+def test_bad_guided_options_are_refused_in_one_line(fake, tmp_path, one_line_error, argv,
+                                                    fragments):
     out = tmp_path / "out"
     assert main(["bench", "dtnu", *argv, "--model", str(fake), "--out", str(out)]) == 2 \
         if argv[0] == "--guided" else main(["bench", "dtnu", *argv, "--out", str(out)]) == 2
-    one_line_error(capsys, *fragments)
+    one_line_error(*fragments)
     assert not out.exists()
 
 
 def test_the_architecture_comparison_trains_caches_and_measures(benchmarks, tiny_model,
-                                                                tmp_path, capsys, monkeypatch):
+                                                                tmp_path, capsys, monkeypatch,
+                                                                parse, csv_rows):
     from maneuver.problems.dtnu.generators import GeneratorConfig
     from maneuver.problems.dtnu.learning.dataset import open_for_append
     from maneuver.problems.dtnu.learning.simulations import (
@@ -258,7 +227,7 @@ def test_the_architecture_comparison_trains_caches_and_measures(benchmarks, tiny
     models = sorted(p.name for p in (out / "models").glob("mpnn-*.pt")
                     if not p.name.endswith(".resume.pt"))
     assert models == ["mpnn-1x4-nores.pt", "mpnn-1x4.pt"]
-    written = rows(out / "dtnu-guided.csv")
+    written = csv_rows(out / "dtnu-guided.csv")
     compared = [r for r in written if r["section"] == "architecture"]
     assert {r["benchmark"] for r in compared} == {"B2"}
     assert sorted({r["stack"] for r in compared}) == [

@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import io
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -246,12 +244,10 @@ def dataset_file(examples, tmp_path):
     return path
 
 
-def test_registration_imports_no_torch():
+def test_registration_imports_no_torch(python_output):
     code = ("import sys; import maneuver.problems.dtnu.plugin as m; "
             "m.maneuver_register_trainers(); print('torch' in sys.modules, 'numpy' in sys.modules)")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True)
-    assert result.stdout.split() == ["False", "False"]
+    assert python_output(code).split() == ["False", "False"]
     from maneuver.problems.dtnu.plugin import maneuver_register_trainers
 
     assert [spec.name for spec in maneuver_register_trainers()] == ["dtnu"]

@@ -13,14 +13,6 @@ from maneuver.problems.itinerary.experiments import bench
 TINY = ("--tables", "A", "--per-size", "1", "--time-limit", "0.2", "--stacks", "itinerary/dp")
 
 
-def one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("maneuver: error: "), err
-    for fragment in fragments:
-        assert fragment in err[0], (fragment, err[0])
-    return err[0]
-
-
 @pytest.mark.parametrize(("option", "value"), [
     ("--time-limit", "-1"), ("--time-limit", "0"), ("--time-limit", "inf"),
     ("--workers", "0"), ("--workers", "-2"), ("--per-size", "0"), ("--per-size", "-1"),
@@ -28,22 +20,23 @@ def one_line_error(capsys, *fragments: str) -> str:
     ("--scaling-counts", "0,50"), ("--scaling-counts", "x"), ("--stacks", "itinerary/nope"),
     ("--stacks", "dtnu/ts"), ("--stacks", ","), ("--seed", "-1"),
 ])
-def test_bad_option_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, option, value):
+def test_bad_option_is_one_line_exit_2_and_writes_nothing(tmp_path, one_line_error, option,
+                                                          value):
     out = tmp_path / "out"
     tables = "AB" if option in ("--scaling-counts", "--scaling-per-size") else "A"
     argv = ["bench", "itinerary", "--out", str(out), "--tables", tables, option, value]
     assert main(argv) == 2
-    one_line_error(capsys, option)
+    one_line_error(option)
     assert not out.exists()
 
 
-def test_out_pointing_at_a_file_is_refused(tmp_path, capsys):
+def test_out_pointing_at_a_file_is_refused(tmp_path, one_line_error):
     target = tmp_path / "a-file"
     target.write_text("x")
     assert main(["bench", "itinerary", "--out", str(target), *TINY]) == 2
-    one_line_error(capsys, "--out", "is a file")
+    one_line_error("--out", "is a file")
     assert main(["bench", "itinerary", "--out", str(target / "below"), *TINY]) == 2
-    one_line_error(capsys, "--out")
+    one_line_error("--out")
 
 
 def test_without_matplotlib_says_what_was_written(tmp_path, capsys, monkeypatch):
@@ -112,10 +105,10 @@ def test_resume_drops_a_torn_last_row_and_measures_it_again(tmp_path, capsys):
     assert again[-1].split(",")[:5] == lines[-1].rstrip("\r\n").split(",")[:5]
 
 
-def test_resume_refuses_a_foreign_csv(tmp_path, capsys):
+def test_resume_refuses_a_foreign_csv(tmp_path, one_line_error):
     out = tmp_path / "out"
     out.mkdir()
     (out / "itinerary.csv").write_text("benchmark,file,instance\nB1,10-20.txt,0\n")
     assert main(["bench", "itinerary", "--out", str(out), "--resume", *TINY]) == 2
-    one_line_error(capsys, str(out / "itinerary.csv"), "missing columns table, graph, k,")
+    one_line_error(str(out / "itinerary.csv"), "missing columns table, graph, k,")
     assert (out / "itinerary.csv").read_text() == "benchmark,file,instance\nB1,10-20.txt,0\n"

@@ -166,14 +166,36 @@ def test_node_link_errors(tmp_path, data, field, value):
         assert f"field '{field}'" in str(info.value)
 
 
-@pytest.mark.parametrize(("text", "fragment"), [
+MALFORMED_JSON = [
     ('{"nodes": [\n  {"id": 0,}\n]}', "line 2, column"),
     ('{"nodes": [], "edges": [], "nodes": []}', "duplicate key 'nodes'"),
     ('{"nodes": [{"id": 0, "pos": [NaN, 1]}], "edges": []}', "NaN"),
     ("", "line 1, column 1"),
-])
-def test_malformed_json(tmp_path, text, fragment):
-    path = tmp_path / "bad.json"
+]
+BAD_GRAPHML = [
+    ("<graphml><graph", "bad GraphML"),
+    ("not xml at all", "bad GraphML"),
+    ('<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
+     '<graph edgedefault="undirected"><node id="a"/><node id="b"/>'
+     '<edge source="a" target="b"/></graph></graphml>', "'weight'"),
+    ('<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
+     '<key id="w" for="edge" attr.name="weight" attr.type="string"/>'
+     '<graph edgedefault="undirected"><node id="a"/><node id="b"/>'
+     '<edge source="a" target="b"><data key="w">heavy</data></edge></graph></graphml>',
+     "'heavy'"),
+    ('<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
+     '<key id="w" for="edge" attr.name="weight" attr.type="double"/>'
+     '<graph edgedefault="undirected"><node id="a"/><node id="b"/>'
+     '<edge source="a" target="b"><data key="w">heavy</data></edge></graph></graphml>',
+     "bad GraphML"),
+]
+
+
+@pytest.mark.parametrize(("name", "text", "fragment"),
+                         [("bad.json", *case) for case in MALFORMED_JSON]
+                         + [("bad.graphml", *case) for case in BAD_GRAPHML])
+def test_bad_graph_file_names_the_file_and_the_fault(tmp_path, name, text, fragment):
+    path = tmp_path / name
     path.write_text(text)
     with pytest.raises(InputError) as info:
         read_graph(path)
@@ -191,31 +213,6 @@ def test_not_utf8(tmp_path):
     path.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(InputError, match="UTF-8"):
         read_graph(path)
-
-
-@pytest.mark.parametrize(("text", "fragment"), [
-    ("<graphml><graph", "bad GraphML"),
-    ("not xml at all", "bad GraphML"),
-    ('<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
-     '<graph edgedefault="undirected"><node id="a"/><node id="b"/>'
-     '<edge source="a" target="b"/></graph></graphml>', "'weight'"),
-    ('<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
-     '<key id="w" for="edge" attr.name="weight" attr.type="string"/>'
-     '<graph edgedefault="undirected"><node id="a"/><node id="b"/>'
-     '<edge source="a" target="b"><data key="w">heavy</data></edge></graph></graphml>',
-     "'heavy'"),
-    ('<?xml version="1.0"?><graphml xmlns="http://graphml.graphdrawing.org/xmlns">'
-     '<key id="w" for="edge" attr.name="weight" attr.type="double"/>'
-     '<graph edgedefault="undirected"><node id="a"/><node id="b"/>'
-     '<edge source="a" target="b"><data key="w">heavy</data></edge></graph></graphml>',
-     "bad GraphML"),
-])
-def test_bad_graphml(tmp_path, text, fragment):
-    path = tmp_path / "bad.graphml"
-    path.write_text(text)
-    with pytest.raises(InputError) as info:
-        read_graph(path)
-    assert str(path) in str(info.value) and fragment in str(info.value)
 
 
 def test_foreign_graphml_with_string_ids(tmp_path):

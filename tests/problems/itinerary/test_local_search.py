@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -38,18 +39,26 @@ def _matrix(rng: np.random.Generator, size: int, symmetric: bool) -> np.ndarray:
     return costs
 
 
+def _random_cases(seed: int, trials: int, sizes: tuple[int, int],
+                  symmetric: bool) -> Iterator[tuple[np.ndarray, tuple[int, ...]]]:
+    """``trials`` random cost matrices, each of a size drawn in ``[sizes[0], sizes[1])``,
+    with a random order of its terminals (all but the start and the destination)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(trials):
+        size = int(rng.integers(*sizes))
+        costs = _matrix(rng, size, symmetric)
+        yield costs, tuple(int(t) for t in rng.permutation(np.arange(1, size - 1)))
+
+
 def _cost_of(costs: np.ndarray, tour: list[int]) -> float:
     return float(costs[tour[:-1], tour[1:]].sum())
 
 
 @pytest.mark.parametrize("symmetric", [False, True])
 def test_move_prices_equal_full_recomputation(symmetric: bool) -> None:
-    rng = np.random.default_rng(3)
-    for _ in range(5):
-        size = int(rng.integers(5, 12))
-        costs = _matrix(rng, size, symmetric)
-        order = list(rng.permutation(np.arange(1, size - 1)))
-        state = PathState(costs, order, symmetric)
+    for costs, order in _random_cases(3, 5, (5, 12), symmetric):
+        size = len(costs)
+        state = PathState(costs, list(order), symmetric)
         last = size - 2
         for i in range(1, last + 1):
             for j in range(i + 1, last + 1):
@@ -81,13 +90,9 @@ def test_move_prices_equal_full_recomputation(symmetric: bool) -> None:
 
 @pytest.mark.parametrize("symmetric", [False, True])
 def test_local_search_never_returns_worse_than_its_start(symmetric: bool) -> None:
-    rng = np.random.default_rng(5)
-    for trial in range(20):
-        size = int(rng.integers(3, 40))
-        costs = _matrix(rng, size, symmetric)
-        if trial % 4 == 0 and size > 4:  # a directed closure with unreachable pairs
+    for trial, (costs, start) in enumerate(_random_cases(5, 20, (3, 40), symmetric)):
+        if trial % 4 == 0 and len(costs) > 4:  # a directed closure with unreachable pairs
             costs[1, 2] = math.inf
-        start = tuple(int(t) for t in rng.permutation(np.arange(1, size - 1)))
         for settings in (LocalSearchSettings(max_kicks=0, or_opt=False),
                          LocalSearchSettings(max_kicks=0),
                          LocalSearchSettings(max_kicks=50, seed=trial)):
@@ -98,11 +103,8 @@ def test_local_search_never_returns_worse_than_its_start(symmetric: bool) -> Non
 
 
 def test_two_opt_descent_ends_in_a_two_opt_local_optimum() -> None:
-    rng = np.random.default_rng(7)
-    for _ in range(10):
-        size = int(rng.integers(6, 16))
-        costs = _matrix(rng, size, symmetric=False)
-        start = tuple(int(t) for t in rng.permutation(np.arange(1, size - 1)))
+    for costs, start in _random_cases(7, 10, (6, 16), symmetric=False):
+        size = len(costs)
         # full neighbour lists: every reversal is looked at
         settings = LocalSearchSettings(neighbours=size, or_opt=False, max_kicks=0)
         order = two_opt_descent(costs, start, settings=settings).order

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import copy
 import json
-import re
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -64,7 +64,6 @@ EXTREMES = ["1e999999999", "-1e999999999", "1e400", "-1", "-0", "0", "1e308", "1
             "99999999999999999999", "-99999999999999999999"]
 ODD_VALUES: list[Any] = [None, True, -1, 0, 1.5, 10**30, 1e308, "", "zz", "a", [], ["a"],
                          ["a", "a"], ["zz"], [["a"]], {}, {"id": "a"}, "x" * 300]
-NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?")
 ALPHABET = st.sampled_from([*"0123456789-+.eE[]{}(),:\"' \n<>/=#abcdefinstrgw", "\x00"])
 HOST = plugin_host_for_tests()
 STACK = load_stack("itinerary/dp", HOST, budget=Budget(time_limit=2))
@@ -79,28 +78,6 @@ def _paths_in(value: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]
         for index, item in enumerate(value):
             found += _paths_in(item, (*prefix, index))
     return found
-
-
-def _textual(draw: st.DrawFn, text: str) -> str:
-    for _ in range(draw(st.integers(1, 4))):
-        kind = draw(st.sampled_from(["flip", "insert", "delete", "number", "number", "dup"]))
-        position = draw(st.integers(0, max(len(text) - 1, 0)))
-        if kind == "flip" and text:
-            text = text[:position] + draw(ALPHABET) + text[position + 1:]
-        elif kind == "insert":
-            text = text[:position] + draw(st.text(ALPHABET, max_size=8)) + text[position:]
-        elif kind == "delete":
-            text = text[:position] + text[position + draw(st.integers(1, 30)):]
-        elif kind == "number":
-            numbers = list(NUMBER.finditer(text))
-            if numbers:
-                match = numbers[draw(st.integers(0, len(numbers) - 1))]
-                text = text[:match.start()] + draw(st.sampled_from(EXTREMES)) \
-                    + text[match.end():]
-        else:  # duplicate keys, repeated nodes or edges
-            size = draw(st.integers(1, 80))
-            text = text[:position] + text[position:position + size] + text[position:]
-    return text
 
 
 def _structural(draw: st.DrawFn, text: str) -> str:
@@ -127,22 +104,26 @@ def _structural(draw: st.DrawFn, text: str) -> str:
 
 
 @st.composite
-def mutated(draw: st.DrawFn) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def mutated(draw: st.DrawFn,
+            mutate_text: Callable[..., str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """A source, with one of its files mutated textually or structurally."""
     names, texts = draw(st.sampled_from(SOURCES))
     texts = list(texts)
     which = draw(st.integers(0, len(texts) - 1))
-    structural = names[which].endswith(".json") and draw(st.booleans())
-    texts[which] = (_structural if structural else _textual)(draw, texts[which])
+    if names[which].endswith(".json") and draw(st.booleans()):
+        texts[which] = _structural(draw, texts[which])
+    else:
+        texts[which] = mutate_text(draw, texts[which], ALPHABET, delete=30,
+                                   extremes=EXTREMES)
     return names, tuple(texts)
 
 
 @pytest.mark.filterwarnings("error")
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(mutated())
+@given(data=st.data())
 def test_mutated_missions_load_and_solve_or_raise_a_maneuver_error(
-        case: tuple[tuple[str, ...], tuple[str, ...]]) -> None:
-    names, texts = case
+        mutate_text: Callable[..., str], data: st.DataObject) -> None:
+    names, texts = data.draw(mutated(mutate_text))
     with tempfile.TemporaryDirectory() as folder:
         paths = []
         for name, text in zip(names, texts, strict=True):

@@ -44,29 +44,17 @@ CASES = [(k, seed, symmetric, with_inf) for k in (1, 2, 3, 5, 7) for seed in ran
          for symmetric in (True, False) for with_inf in (False, True)]
 
 
+@pytest.mark.parametrize(("vector", "scalar"), [(ZetaNodeBound, zeta_remaining),
+                                              (MinimumSpanningTreeNodeBound, mst_remaining)],
+                         ids=["zeta", "mst"])
 @pytest.mark.parametrize(("k", "seed", "symmetric", "with_inf"), CASES)
-def test_zeta_vector_equals_zeta_remaining(k, seed, symmetric, with_inf):
+def test_vector_bound_equals_scalar_bound(vector, scalar, k, seed, symmetric, with_inf):
     costs = random_costs(k, seed, symmetric, with_inf)
-    bound = ZetaNodeBound(costs)
+    bound = vector(costs)
     for last, visited in every_node(k):
         remaining = np.array([t for t in range(1, k + 1) if not visited >> (t - 1) & 1],
                              dtype=np.intp)
-        expected = zeta_remaining(costs, last, remaining)
-        got = bound.remaining((last, visited, 0.0, None))
-        if np.isinf(expected):
-            assert got == expected, (last, visited)
-        else:
-            assert got == pytest.approx(expected, abs=1e-9, rel=0), (last, visited)
-
-
-@pytest.mark.parametrize(("k", "seed", "symmetric", "with_inf"), CASES)
-def test_mst_vector_equals_mst_remaining(k, seed, symmetric, with_inf):
-    costs = random_costs(k, seed, symmetric, with_inf)
-    bound = MinimumSpanningTreeNodeBound(costs)
-    for last, visited in every_node(k):
-        remaining = np.array([t for t in range(1, k + 1) if not visited >> (t - 1) & 1],
-                             dtype=np.intp)
-        expected = mst_remaining(costs, last, remaining)
+        expected = scalar(costs, last, remaining)
         got = bound.remaining((last, visited, 0.0, None))
         if np.isinf(expected):
             assert got == expected, (last, visited)

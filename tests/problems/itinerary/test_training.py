@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import io
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -226,12 +224,10 @@ def command(host, *argv):
     return args, args.handler(args, host)
 
 
-def test_registration_imports_no_torch():
+def test_registration_imports_no_torch(python_output):
     code = ("import sys; import maneuver.problems.itinerary.plugin as m; "
             "m.maneuver_register_trainers(); print('torch' in sys.modules)")
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            check=True)
-    assert result.stdout.strip() == "False"
+    assert python_output(code) == "False"
     from maneuver.problems.itinerary.plugin import maneuver_register_trainers
 
     assert [spec.name for spec in maneuver_register_trainers()] == ["itinerary"]

@@ -184,14 +184,12 @@ def test_bad_osmnx_values_name_file_field_and_value(tmp_path, edges, weight, fra
     assert_refused(osmnx_file(tmp_path, edges), weight, fragments)
 
 
-def test_a_foreign_graphml_without_weight_lists_numeric_attributes(tmp_path):
+def test_a_foreign_graphml_without_weight_lists_numeric_attributes(tmp_path, refusal):
     path = tmp_path / "plain.graphml"
     source = nx.DiGraph()
     source.add_edge("a", "b", length=3.0, lanes=2, name="Main")
     nx.write_graphml(source, path)
-    with pytest.raises(InputError) as info:
-        read_map(path)
-    assert "numeric edge attributes present: lanes, length" in str(info.value)
+    assert "numeric edge attributes present: lanes, length" in refusal(path)
     road = read_map(path, weight="length")
     assert road.graph.node_ids == ("a", "b") and road.graph.edge_weights.tolist() == [3.0]
 
@@ -228,16 +226,13 @@ def test_a_node_without_x_is_named_when_points_are_snapped(tmp_path):
         mission_on_map(road, {"start": [-122.3, 37.8], "dest": 13, "mandatory": []}, "m.json")
 
 
-def test_numeric_attributes_some_edges_lack_are_listed_apart(tmp_path):
+def test_numeric_attributes_some_edges_lack_are_listed_apart(tmp_path, refusal):
     path = tmp_path / "plain.graphml"
     source = nx.DiGraph()
     source.add_edge("a", "b", length=3.0, lanes=2)
     source.add_edge("b", "c", length=1.0)
     nx.write_graphml(source, path)
-    with pytest.raises(InputError) as info:
-        read_map(path)
-    assert "numeric edge attributes present: length; on some edges only: lanes" in str(
-        info.value)
+    assert "numeric edge attributes present: length; on some edges only: lanes" in refusal(path)
 
 
 def test_lon_lat_out_of_range_blames_the_map_file(tmp_path, assert_refused):

@@ -52,13 +52,12 @@ def test_without_osmnx_the_error_names_the_osm_extra(monkeypatch):
     assert "\n" not in message
 
 
-def test_a_broken_extract_is_an_input_error(tmp_path):
+def test_a_broken_extract_is_an_input_error(tmp_path, refusal):
     pytest.importorskip("osmnx", reason="OSM XML needs osmnx (the 'osm' extra)")
     path = tmp_path / "broken.osm"
     path.write_text("<osm version='0.6'><node id='1' lat='48.1' lon='10.0'/>")
-    with pytest.raises(InputError) as info:
-        read_map(path)
-    assert str(path) in str(info.value) and "bad OSM XML" in str(info.value)
+    message = refusal(path)
+    assert str(path) in message and "bad OSM XML" in message
 
 
 def test_an_absent_extract_is_an_input_error(tmp_path):

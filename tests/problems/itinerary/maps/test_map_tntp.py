@@ -126,24 +126,22 @@ def test_bad_tntp_names_file_field_and_value(tmp_path, rows, links, weight, frag
     assert_refused(network(tmp_path, rows, links), weight, fragments)
 
 
-def test_node_file_missing_a_node_is_refused(tmp_path):
+def test_node_file_missing_a_node_is_refused(tmp_path, refusal):
     path = network(tmp_path, GOOD)
     nodes = tmp_path / "Tiny_node.tntp"
     nodes.write_text("node\tX\tY\t;\n1\t0\t0\t;\n2\t1\t0\t;\n")
-    with pytest.raises(InputError) as info:
-        read_map(path)
-    assert str(nodes) in str(info.value) and "(got 3)" in str(info.value)
+    message = refusal(path)
+    assert str(nodes) in message and "(got 3)" in message
 
 
-def test_geojson_without_ids_is_refused(tmp_path):
+def test_geojson_without_ids_is_refused(tmp_path, refusal):
     path = network(tmp_path, GOOD)
     nodes = tmp_path / "tiny_nodes.geojson"
     nodes.write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {}, "geometry": {"type": "Point",
                                                             "coordinates": [0, 0]}}]}))
-    with pytest.raises(InputError) as info:
-        read_map(path)
-    assert str(nodes) in str(info.value) and "features[0].properties.id" in str(info.value)
+    message = refusal(path)
+    assert str(nodes) in message and "features[0].properties.id" in message
 
 
 def test_a_node_file_given_as_the_network_is_refused(tmp_path):
@@ -231,15 +229,13 @@ def test_a_huge_node_count_is_refused(tmp_path, assert_refused):
     assert_refused(path, None, ["field '<NUMBER OF NODES>'", "must be an integer"])
 
 
-def test_a_geojson_latitude_out_of_range_blames_the_node_file(tmp_path):
+def test_a_geojson_latitude_out_of_range_blames_the_node_file(tmp_path, refusal):
     path = network(tmp_path, GOOD)
     nodes = tmp_path / "tiny_nodes.geojson"
     nodes.write_text(json.dumps({"type": "FeatureCollection", "features": [
         {"type": "Feature", "properties": {"id": i},
          "geometry": {"type": "Point", "coordinates": [10.0, 148 if i == 2 else 45.0]}}
         for i in (1, 2, 3)]}))
-    with pytest.raises(InputError) as info:
-        read_map(path)
-    message = str(info.value)
+    message = refusal(path)
     assert message.startswith(str(nodes))
     assert "features[1].geometry.coordinates[1]" in message and "(got 148)" in message
