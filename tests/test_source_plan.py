@@ -42,26 +42,9 @@ read_modules = plan.read_modules
 #: Cycles left, each a sorted list of modules.
 KNOWN_CYCLES: list[list[str]] = []
 #: Modules over 500 lines left.
-KNOWN_LONG_MODULES = {
-    "maneuver.problems.dtnu.execution.strategy_validator",
-    "maneuver.problems.itinerary.learning.trainer_cli",
-    "maneuver.problems.itinerary.model",
-    "maneuver.problems.itinerary.solvers.local_search",
-}
+KNOWN_LONG_MODULES: set[str] = set()
 #: Functions over 80 lines left, as ``module.function``.
-KNOWN_LONG_FUNCTIONS = {
-    "maneuver.cli.main.build_parser",
-    "maneuver.plugin_host.build_plugin_host",
-    "maneuver.problems.dtnu.solvers.rtdc.solve_rtdc",
-    "maneuver.problems.itinerary.learning.backwards_astar.search_from_termination",
-    "maneuver.problems.itinerary.learning.teacher.teacher_examples",
-    "maneuver.problems.itinerary.service.app.create_app",
-    "maneuver.problems.itinerary.solvers.astar.astar_planning_domain",
-    "maneuver.problems.itinerary.solvers.flow.solve_flow_model",
-    "maneuver.problems.itinerary.solvers.local_search.improve_or_opt",
-    "maneuver.problems.itinerary.solvers.local_search.iterated_local_search",
-    "maneuver.search.and_or.run",
-}
+KNOWN_LONG_FUNCTIONS: set[str] = set()
 MAX_FILES_PER_PROBLEM_FOLDER = 12
 
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
-import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -33,73 +32,20 @@ from maneuver.problems.itinerary.constraints import (
     routing_view,
     validate_constraints,
 )
+from maneuver.problems.itinerary.graph_input import (
+    MAX_TOTAL_WEIGHT,
+    NodeId,
+    check_node_id,
+    check_total_weight,
+    check_weight,
+)
 
-NodeId = int | str
-"""A node id as the user wrote it: JSON ids ``3`` and ``"3"`` are different nodes."""
+__all__ = ["MAX_TOTAL_WEIGHT", "Graph", "Mission", "NodeId"]
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
     array.setflags(write=False)
     return array
-
-
-def _check_node_id(node: Any, source: str | None, field_name: str = "nodes") -> NodeId:
-    """Return ``node`` as a plain ``int`` or ``str``; anything else is an error.
-
-    Only ints and strings survive a JSON round trip unchanged, so they are the only
-    ids a mission file can name.  ``bool`` is refused although it is an ``int``:
-    ``True`` would silently be node ``1``.
-    """
-    if isinstance(node, bool):
-        raise InputError("a node id must be an integer or a string, not a boolean",
-                         source=source, field=field_name, value=node)
-    if isinstance(node, int | np.integer):
-        return int(node)
-    if isinstance(node, str):
-        return node
-    raise InputError(
-        "a node id must be an integer or a string (relabel the graph first, e.g. with "
-        "networkx.convert_node_labels_to_integers)",
-        source=source, field=field_name, value=node)
-
-
-def _check_weight(weight: Any, edge: tuple[Any, Any], source: str | None) -> float:
-    """Return ``weight`` as a float; refuse bools, strings, non-finite and negatives."""
-    if isinstance(weight, bool) or not isinstance(weight, int | float | np.integer | np.floating):
-        raise InputError(f"edge {edge[0]!r}-{edge[1]!r}: weight must be a number",
-                         source=source, field="weight", value=weight)
-    try:
-        value = float(weight)
-    except OverflowError:
-        value = math.inf
-    if not math.isfinite(value) or value < 0:
-        raise InputError(f"edge {edge[0]!r}-{edge[1]!r}: weight must be finite and >= 0",
-                         source=source, field="weight", value=weight)
-    return value
-
-
-#: The edge weights of a graph (parallel edges reduced to the cheapest) may sum to at
-#: most this: every walk a solver builds is a concatenation of at most ``|M| + 1``
-#: simple paths, so its cost, and every sum a solver forms, stays finite in float64
-#: (above it ``1e308 + 1e308 = inf`` would make a reachable node look unreachable).
-MAX_TOTAL_WEIGHT = 1e300
-
-
-def _check_total_weight(weights: np.ndarray, ids: Sequence[NodeId], tails: np.ndarray,
-                        heads: np.ndarray, source: str | None) -> None:
-    """Refuse weights whose path sums could overflow (scaled sum: no overflow here)."""
-    if not weights.size:
-        return
-    scaled = float(np.sum(weights / MAX_TOTAL_WEIGHT))
-    if scaled <= 1.0:
-        return
-    k = int(np.argmax(weights))
-    edge = (ids[tails[k]], ids[heads[k]])
-    raise InputError(
-        f"the edge weights sum to {scaled:.4g} times the limit {MAX_TOTAL_WEIGHT:g} "
-        f"that keeps every path cost finite (largest weight: edge "
-        f"{edge[0]!r}-{edge[1]!r}); rescale the weights",
-        source=source, field="weight", value=float(weights[k]))
 
 
 class Graph:
@@ -128,7 +74,7 @@ class Graph:
                  weights: np.ndarray, *, directed: bool = False,
                  positions: np.ndarray | None = None, source: str | None = None) -> None:
         """Build from index arrays; prefer :meth:`from_edges` or :meth:`from_arrays`."""
-        ids = tuple(_check_node_id(node, source) for node in node_ids)
+        ids = tuple(check_node_id(node, source) for node in node_ids)
         index: dict[NodeId, int] = {}
         for position, node in enumerate(ids):
             if node in index:
@@ -159,7 +105,7 @@ class Graph:
             first = np.ones(tails.size, dtype=bool)
             first[1:] = (tails[1:] != tails[:-1]) | (heads[1:] != heads[:-1])
             tails, heads, weights = tails[first], heads[first], weights[first]
-        _check_total_weight(weights, ids, tails, heads, source)
+        check_total_weight(weights, ids, tails, heads, source)
 
         self._node_ids = ids
         self._index = index
@@ -209,7 +155,7 @@ class Graph:
         edges in order of first appearance.
         """
         infer = nodes is None
-        node_list: list[NodeId] = [] if infer else [_check_node_id(v, source) for v in nodes]
+        node_list: list[NodeId] = [] if infer else [check_node_id(v, source) for v in nodes]
         index: dict[NodeId, int] = {}
         for position, node in enumerate(node_list):
             if node in index:
@@ -226,7 +172,7 @@ class Graph:
                                  source=source, field="edges", value=item) from None
             ends = []
             for end in (u, v):
-                end = _check_node_id(end, source, "edges")
+                end = check_node_id(end, source, "edges")
                 if end not in index:
                     if not infer:
                         raise InputError(f"edge {u!r}-{v!r} names an unknown node",
@@ -236,7 +182,7 @@ class Graph:
                 ends.append(index[end])
             tails.append(ends[0])
             heads.append(ends[1])
-            weights.append(_check_weight(w, (u, v), source))
+            weights.append(check_weight(w, (u, v), source))
         return cls(node_list, np.array(tails, dtype=np.int64), np.array(heads, dtype=np.int64),
                    np.array(weights, dtype=np.float64), directed=directed, positions=positions,
                    source=source)

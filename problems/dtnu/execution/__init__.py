@@ -7,7 +7,9 @@ autonomous vehicles*, PhD thesis, Université PSL (Paris-Dauphine), 2021.
   strategy against one realization of the uncontrollables and checks every
   constraint exactly;
 - :mod:`.strategy_validator`: replays a strategy on many adversarial realizations
-  (Definition 2: valid for *every* occurrence of the uncontrollables);
+  (Definition 2: valid for *every* occurrence of the uncontrollables), on the
+  realizations :mod:`.critical_durations` lists (the extreme and critical durations
+  of each uncontrollable, on one common time scale);
 - :mod:`.replay`: the same agent as a forkable state machine on integer times, so
   that the validator shares the replay of a common prefix between realizations (its
   failures, and spot checks of its passes, are replayed again by the controller).

@@ -7,12 +7,14 @@ The outcomes form a continuum, so this module plays nature adversarially on the
 points where a strategy can break:
 
 1. every combination of the interval ends of every link (when the product is small);
-2. a game tree over *critical* durations, enumerated exhaustively up to a cap: when
-   an activator is executed at ``t_a``, its uncontrollable may occur at every wait
-   boundary and fixed time of the strategy, at every time a constraint bound makes
-   critical relative to a time already fixed or fixed later by the strategy, at
-   interval ends and midpoints, and a tiny exact ``epsilon`` either side of each
-   (so ``end - epsilon`` falls inside the wait, ``end`` in the next one);
+2. a game tree over *critical* durations
+   (:mod:`~maneuver.problems.dtnu.execution.critical_durations`), enumerated
+   exhaustively up to a cap: when an activator is executed at ``t_a``, its
+   uncontrollable may occur at every wait boundary and fixed time of the strategy,
+   at every time a constraint bound makes critical relative to a time already fixed
+   or fixed later by the strategy, at interval ends and midpoints, and a tiny exact
+   ``epsilon`` either side of each (so ``end - epsilon`` falls inside the wait,
+   ``end`` in the next one);
 3. when that tree is too large, every critical duration of each link once (the
    others at random); then random walks over critical durations and random exact
    draws (fractions) inside the intervals, all from a seeded generator.
@@ -35,23 +37,28 @@ order and the report are those of ``simulate`` replaying every one from scratch
 from __future__ import annotations
 
 import itertools
-import math
 import random
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.temporal.time_values import Time, is_finite
-from maneuver.problems.dtnu.execution.controller import in_link, simulate
+from maneuver.problems.dtnu.execution.controller import simulate
+from maneuver.problems.dtnu.execution.critical_durations import (
+    RANDOM_DENOMINATORS,
+    CriticalDurations,
+    common_scale,
+    strategy_nodes,
+)
 from maneuver.problems.dtnu.execution.replay import Compiled, Inexact, Number, Replay, supported
 from maneuver.problems.dtnu.model import DTNU, ContingencyLink
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 
-Durations = dict[str, Time]
+__all__ = ["RANDOM_DENOMINATORS", "SPOT_CHECK_EVERY", "CriticalDurations", "Durations",
+           "ValidationReport", "common_scale", "strategy_nodes", "validate_strategy"]
 
-RANDOM_DENOMINATORS = (7, 60, 1000, 997 * 991)
-"""The denominators of :meth:`CriticalDurations.random_duration`."""
+Durations = dict[str, Time]
 
 SPOT_CHECK_EVERY = 512
 """Besides every failure, the executor replays again the passing realizations numbered
@@ -81,158 +88,6 @@ class ValidationReport:
     def ok(self) -> bool:
         """True when no replayed realization violated anything."""
         return not self.failures
-
-
-def strategy_nodes(strategy: StrategyNode) -> Iterator[StrategyNode]:
-    """Every node of the tree (a node shared by two parents is given once)."""
-    seen: set[int] = set()
-    stack = [strategy]
-    while stack:
-        node = stack.pop()
-        if id(node) in seen:
-            continue
-        seen.add(id(node))
-        yield node
-        stack.extend(node.children.values())
-
-
-class CriticalDurations:
-    """The candidate durations of each link, given where its activator fell.
-
-    Built once per (DTNU, strategy): the fixed times of the strategy (wait starts,
-    ends, leaf times), the constraint bounds that relate each uncontrollable (or a
-    controllable executed in reaction to it) to another timepoint, the absolute
-    bounds on those, and an ``epsilon`` below every gap between the numbers involved.
-    """
-
-    def __init__(self, dtnu: DTNU, strategy: StrategyNode) -> None:
-        self.dtnu = dtnu
-        fixed: set[Fraction] = set()
-        reacting: dict[str, set[str]] = {u: {u} for u in dtnu.uncontrollables}
-        for node in strategy_nodes(strategy):
-            fixed.add(Fraction(node.start))
-            if node.end is not None:
-                fixed.add(Fraction(node.end))
-            fixed.update(Fraction(t) for t in (node.leaf_schedule or {}).values())
-            for u, answer in node.reactions.items():
-                reacting.setdefault(u, {u}).update(answer)
-        self.fixed = sorted(fixed)
-        self.offsets: dict[str, set[Fraction]] = {}
-        self.absolute: dict[str, set[Fraction]] = {}
-        self.partners: dict[str, dict[str, set[Fraction]]] = {}
-        for u, family in reacting.items():
-            offsets: set[Fraction] = {Fraction(0)}
-            absolute: set[Fraction] = set()
-            partners: dict[str, set[Fraction]] = {}
-            for constraint in dtnu.constraints:
-                for conjunct in constraint.conjuncts:
-                    if not family.intersection(conjunct.timepoints()):
-                        continue
-                    bounds = [b for b in (conjunct.lower, conjunct.upper) if is_finite(b)]
-                    if conjunct.is_unary:
-                        absolute.update(bounds)
-                        continue
-                    both = {*bounds, *(-b for b in bounds), Fraction(0)}
-                    offsets.update(both)
-                    for other in set(conjunct.timepoints()) - family:
-                        # the other timepoint, or the uncontrollable it reacts to
-                        for proxy, members in reacting.items():
-                            if other == proxy or other in members:
-                                partners.setdefault(proxy, set()).update(both)
-                        partners.setdefault(other, set()).update(both)
-            self.offsets[u] = offsets
-            self.absolute[u] = absolute
-            self.partners[u] = partners
-        numbers = set(self.fixed)
-        for link in dtnu.links:
-            numbers.update(b for interval in link.intervals for b in interval if is_finite(b))
-        for values in (*self.offsets.values(), *self.absolute.values()):
-            numbers.update(values)
-        ordered = sorted(numbers | {Fraction(0)})
-        gaps = [b - a for a, b in itertools.pairwise(ordered) if b > a]
-        self.epsilon = min([Fraction(1), *gaps]) / 1024
-        magnitude = max((abs(x) for x in ordered), default=Fraction(0))
-        self.far = 2 * magnitude + 1
-        self.static_instants = {
-            u: frozenset({a + o for a in self.fixed for o in self.offsets[u]} | self.absolute[u])
-            for u in self.offsets}
-        self.cache: dict[tuple[str, Fraction, tuple[tuple[str, Fraction], ...]],
-                         list[Fraction]] = {}
-
-    def interval_points(self, link: ContingencyLink) -> list[Fraction]:
-        """Both ends of every interval (a far point for ``+inf``), and its midpoint."""
-        points: list[Fraction] = []
-        for low, high in link.intervals:
-            low_value = Fraction(low)
-            high_value = Fraction(high) if is_finite(high) else low_value + self.far
-            points += [low_value, high_value, (low_value + high_value) / 2]
-        return points
-
-    def interval_ends(self, link: ContingencyLink) -> list[Fraction]:
-        """Both ends of every interval (a far point for ``+inf``), without duplicates."""
-        ends: list[Fraction] = []
-        for low, high in link.intervals:
-            for end in (Fraction(low), Fraction(high) if is_finite(high) else low + self.far):
-                if end not in ends:
-                    ends.append(end)
-        return ends
-
-    def candidates(self, link: ContingencyLink, activation: Fraction,
-                   known: Mapping[str, Fraction]) -> list[Fraction]:
-        """Sorted distinct durations in the link that hit a critical instant, or miss it
-        by ``epsilon`` on either side."""
-        u = link.uncontrollable
-        partners = self.partners.get(u, {})
-        anchored = tuple(sorted((w, known[w]) for w in partners if w in known))
-        key = (u, activation, anchored)
-        found = self.cache.get(key)
-        if found is not None:
-            return found
-        instants = set(self.static_instants.get(u, ()))
-        instants.update(t + o for w, t in anchored for o in partners[w])
-        points = self.interval_points(link)
-        low = activation + min(points) - self.epsilon
-        high = activation + max(points) + self.epsilon
-        durations = {i - activation for i in instants if low <= i <= high}
-        durations.update(points)
-        ordered = sorted(durations)
-        epsilon = min([self.epsilon * 1024, *(b - a for a, b in itertools.pairwise(ordered))])
-        epsilon = min(self.epsilon, epsilon / 1024)
-        spread = {d + s for d in ordered for s in (-epsilon, Fraction(0), epsilon)}
-        found = sorted(d for d in spread if d >= 0 and in_link(link, d))
-        self.cache[key] = found
-        return found
-
-    def random_duration(self, link: ContingencyLink, rng: random.Random) -> Fraction:
-        """An exact random duration in a random interval of the link."""
-        low, high = rng.choice(link.intervals)
-        low_value = Fraction(low)
-        high_value = Fraction(high) if is_finite(high) else low_value + self.far
-        denominator = rng.choice(RANDOM_DENOMINATORS)
-        return low_value + (high_value - low_value) * Fraction(rng.randint(0, denominator),
-                                                               denominator)
-
-
-def common_scale(dtnu: DTNU, critical: CriticalDurations) -> int:
-    """An integer ``D`` such that nearly every time a replay meets is a multiple of
-    ``1 / D``: the denominators of every number of the DTNU and the strategy, the
-    interval midpoints and ``epsilon``, times the denominators of the random draws
-    (a draw divides an interval of the links into 7, 60... parts) and ``1024**3`` for
-    the finer ``epsilon`` of :meth:`CriticalDurations.candidates` (three levels of it).
-    A time that still falls between raises :class:`Inexact` and the validation runs
-    again on fractions, so the scale only decides speed, never a verdict."""
-    scale = 2
-    numbers: list[Fraction] = [*critical.fixed, critical.epsilon, critical.far]
-    for values in (*critical.offsets.values(), *critical.absolute.values()):
-        numbers.extend(values)
-    for link in dtnu.links:
-        numbers.extend(critical.interval_points(link))
-    for constraint in dtnu.constraints:
-        for conjunct in constraint.conjuncts:
-            numbers.extend(b for b in (conjunct.lower, conjunct.upper) if is_finite(b))
-    for number in numbers:
-        scale = math.lcm(scale, Fraction(number).denominator)
-    return scale * math.lcm(*RANDOM_DENOMINATORS) * 1024**3
 
 
 class _Validation:

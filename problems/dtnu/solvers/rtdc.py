@@ -62,6 +62,73 @@ def _run_search(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadl
     return AndOrSearch(problem, memoize=memoize).run(deadline), problem
 
 
+def _strong_check(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
+                  enumeration_limit: int
+                  ) -> tuple[StrongOutcome, dict[str, Any], RtdcOutcome | None]:
+    """The strong-controllability check run before the search (thesis §6.2): its outcome,
+    its stats, and the finished answer when one fixed schedule works for every
+    realization and executes as an R-TDC strategy (``None`` otherwise)."""
+    begun = deadline.elapsed()
+    strong = check_strong(compiled, leaf_solver, deadline, enumeration_limit=enumeration_limit)
+    strong_stats = _strong_stats(strong, deadline.elapsed() - begun)
+    if strong.status == "strong" and strong.schedule is not None:
+        fixed = fixed_schedule_strategy(compiled, strong.schedule)
+        if fixed is not None:
+            stats = {"nodes": 0, "complete": True, "seconds": deadline.elapsed(),
+                     "time_scale": compiled.scale, "strategy_nodes": fixed.count(),
+                     "leaf_methods": dict(strong.leaf_methods), **strong_stats,
+                     "proof": "strongly controllable: one fixed schedule satisfies "
+                              "every constraint for every realization (checked "
+                              "exactly), executed as an R-TDC strategy"}
+            return strong, strong_stats, RtdcOutcome(DtnuStatus.CONTROLLABLE, fixed, stats)
+    return strong, strong_stats, None
+
+
+def _widened_search(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
+                    node_order: NodeOrder, enumeration_limit: int, memoize: bool, widen: bool,
+                    outcome: AndOrOutcome[RtdcNode], problem: RtdcTreeProblem
+                    ) -> tuple[AndOrOutcome[RtdcNode], RtdcTreeProblem, dict[str, Any], str]:
+    """After a search that proved no strategy of the wait rules exists: the unit-wait
+    search (``widen``, see :func:`solve_rtdc`) when time is left.  The outcome and tree
+    problem that the status rests on, the ``widened_search`` stats, and the waits the
+    proof speaks of."""
+    widened: dict[str, Any] = {}
+    waits = RULE_WAITS
+    remaining = None if deadline.budget.time_limit is None else deadline.remaining()
+    disproven = outcome.truth is Truth.FALSE and outcome.proven
+    if disproven and widen and (remaining is None or remaining > 0):
+        unit = compiled.to_time(1)
+        nodes = min(WIDENED_NODE_LIMIT, deadline.budget.node_limit or WIDENED_NODE_LIMIT)
+        budget = Budget(time_limit=remaining, node_limit=nodes).start()
+        wide, wide_problem = _run_search(compiled, leaf_solver, budget, node_order,
+                                         enumeration_limit, memoize, longest_wait=1)
+        widened = {"widened_search": {"unit": time_to_json(unit), "nodes": wide.nodes,
+                                      "complete": wide.complete,
+                                      "truth": wide.truth.name.lower()}}
+        if wide.proven:
+            outcome, problem = wide, wide_problem
+            waits = UNIT_WAITS.format(unit=time_to_json(unit))
+    return outcome, problem, widened, waits
+
+
+def _verdict(outcome: AndOrOutcome[RtdcNode], compiled: CompiledDtnu,
+             strong: StrongOutcome | None, waits: str
+             ) -> tuple[DtnuStatus, StrategyNode | None, str]:
+    """The status the search outcome proves, the strategy it found, and the proof in
+    words (:data:`NOT_RTDC_PROOF` for a complete failure)."""
+    if outcome.truth is Truth.TRUE:
+        return (DtnuStatus.CONTROLLABLE, extract_strategy(outcome.root, compiled),
+                "R-TDC strategy found by the tree search")
+    if outcome.truth is Truth.FALSE and outcome.proven:
+        proof = NOT_RTDC_PROOF.format(waits=waits)
+        if strong is not None and strong.status == "not_strong":
+            proof += "; not strongly controllable either (exact check)"
+        return DtnuStatus.NOT_CONTROLLABLE, None, proof
+    return DtnuStatus.UNKNOWN, None, "undecided: " + (
+        "time or node budget spent" if not outcome.complete
+        else "a leaf was left undecided by its backend")
+
+
 def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
                child_order: ChildOrder | None = None, start_time: Time = Fraction(0),
                memoize: bool = True, enumeration_limit: int = 64,
@@ -90,55 +157,33 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
     strong_stats: dict[str, Any] = {}
     strong = None
     if strong_check:
-        begun = deadline.elapsed()
-        strong = check_strong(compiled, leaf_solver, deadline,
-                              enumeration_limit=enumeration_limit)
-        strong_stats = _strong_stats(strong, deadline.elapsed() - begun)
-        if strong.status == "strong" and strong.schedule is not None:
-            fixed = fixed_schedule_strategy(compiled, strong.schedule)
-            if fixed is not None:
-                stats = {"nodes": 0, "complete": True, "seconds": deadline.elapsed(),
-                         "time_scale": compiled.scale, "strategy_nodes": fixed.count(),
-                         "leaf_methods": dict(strong.leaf_methods), **strong_stats,
-                         "proof": "strongly controllable: one fixed schedule satisfies "
-                                  "every constraint for every realization (checked "
-                                  "exactly), executed as an R-TDC strategy"}
-                return RtdcOutcome(DtnuStatus.CONTROLLABLE, fixed, stats)
+        strong, strong_stats, settled = _strong_check(compiled, leaf_solver, deadline,
+                                                      enumeration_limit)
+        if settled is not None:
+            return settled
     order = child_order if child_order is not None else ProgressFirstOrder()
     node_order = order.prepare(compiled)
     outcome, problem = _run_search(compiled, leaf_solver, deadline, node_order,
                                    enumeration_limit, memoize, longest_wait=None)
-    widened: dict[str, Any] = {}
-    waits = RULE_WAITS
-    remaining = None if deadline.budget.time_limit is None else deadline.remaining()
-    disproven = outcome.truth is Truth.FALSE and outcome.proven
-    if disproven and widen and (remaining is None or remaining > 0):
-        unit = compiled.to_time(1)
-        nodes = min(WIDENED_NODE_LIMIT, deadline.budget.node_limit or WIDENED_NODE_LIMIT)
-        budget = Budget(time_limit=remaining, node_limit=nodes).start()
-        wide, wide_problem = _run_search(compiled, leaf_solver, budget, node_order,
-                                         enumeration_limit, memoize, longest_wait=1)
-        widened = {"widened_search": {"unit": time_to_json(unit), "nodes": wide.nodes,
-                                      "complete": wide.complete,
-                                      "truth": wide.truth.name.lower()}}
-        if wide.proven:
-            outcome, problem = wide, wide_problem
-            waits = UNIT_WAITS.format(unit=time_to_json(unit))
-    strategy = None
-    if outcome.truth is Truth.TRUE:
-        status = DtnuStatus.CONTROLLABLE
-        strategy = extract_strategy(outcome.root, compiled)
-        proof = "R-TDC strategy found by the tree search"
-    elif outcome.truth is Truth.FALSE and outcome.proven:
-        status = DtnuStatus.NOT_CONTROLLABLE
-        proof = NOT_RTDC_PROOF.format(waits=waits)
-        if strong is not None and strong.status == "not_strong":
-            proof += "; not strongly controllable either (exact check)"
-    else:
-        status = DtnuStatus.UNKNOWN
-        proof = "undecided: " + ("time or node budget spent" if not outcome.complete
-                                 else "a leaf was left undecided by its backend")
-    stats = {
+    outcome, problem, widened, waits = _widened_search(
+        compiled, leaf_solver, deadline, node_order, enumeration_limit, memoize, widen,
+        outcome, problem)
+    status, strategy, proof = _verdict(outcome, compiled, strong, waits)
+    stats = {**_search_stats(outcome, problem, deadline, compiled), **strong_stats,
+             **widened, "proof": proof}
+    if strategy is not None:
+        stats["strategy_nodes"] = strategy.count()
+    order_stats = getattr(node_order, "stats", None)
+    if callable(order_stats):  # a child order's own counters (e.g. MPNN inference time)
+        stats["child_order"] = dict(order_stats())
+    return RtdcOutcome(status, strategy, stats)
+
+
+def _search_stats(outcome: AndOrOutcome[RtdcNode], problem: RtdcTreeProblem,
+                  deadline: Deadline, compiled: CompiledDtnu) -> dict[str, Any]:
+    """The tree search's counters (thesis Algorithm 4: nodes by type, leaves and how
+    each was settled, transposition hits, truth-check cuts) and the time spent."""
+    return {
         "nodes": outcome.nodes,
         "nodes_by_type": dict(outcome.nodes_by_label),
         "leaves": outcome.leaves,
@@ -149,13 +194,4 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
         "complete": outcome.complete,
         "seconds": deadline.elapsed(),
         "time_scale": compiled.scale,
-        **strong_stats,
-        **widened,
-        "proof": proof,
     }
-    if strategy is not None:
-        stats["strategy_nodes"] = strategy.count()
-    order_stats = getattr(node_order, "stats", None)
-    if callable(order_stats):  # a child order's own counters (e.g. MPNN inference time)
-        stats["child_order"] = dict(order_stats())
-    return RtdcOutcome(status, strategy, stats)

@@ -108,21 +108,48 @@ def search_from_termination(job: BackwardsSearch) -> BackwardsOutcome:
     into = _predecessor_lists(graph)
     bit = [1 << i for i in range(n)]
     limit = math.inf if job.max_mandatory is None else job.max_mandatory
-    separation = job.min_separation
     max_states = math.inf if job.max_states is None else job.max_states
     started = time.perf_counter()
     end = math.inf if job.seconds is None else started + job.seconds
+    kept = _Kept([], [], [], [], [])
+    popped, pushed, largest, complete = _uniform_cost(into, bit, n, dest, limit,
+                                                      job.min_separation, max_states, end,
+                                                      kept)
+    seconds = time.perf_counter() - started
+    return BackwardsOutcome(
+        dest=dest, current=np.array(kept.currents, dtype=np.int32), masks=kept.masks,
+        next_mandatory=np.array(kept.nexts, dtype=np.int32),
+        first_step=np.array(kept.steps, dtype=np.int32),
+        value=np.array(kept.values, dtype=np.float64),
+        stats={"popped": popped, "pushed": pushed, "kept": len(kept.currents),
+               "seconds": seconds, "max_mandatory": largest, "complete": complete})
 
+
+@dataclass
+class _Kept:
+    """The examples of one search, column by column: start, ``M``, ``d``, ``a``, ``g``."""
+
+    currents: list[int]
+    masks: list[int]
+    nexts: list[int]
+    steps: list[int]
+    values: list[float]
+
+
+def _uniform_cost(into: list[list[tuple[int, float]]], bit: list[int], n: int, dest: int,
+                  limit: float, separation: int, max_states: float, end: float,
+                  kept: _Kept) -> tuple[int, int, int, bool]:
+    """Uniform-cost search from ``F_dest`` along the predecessor rules of Table 3.4,
+    appending every kept popped state to ``kept``; ``(popped, pushed, largest |M|
+    popped, whether OPEN ran empty)``.  The clock (``end``) and ``max_states`` are
+    polled every :data:`_CHECK_EVERY` pops."""
     root = dest  # M = 0, start = dest
     # per state: (g, a(s) as a state or -1 for F_i, d(s) or -1, depth in the tree a(.))
     info: dict[int, tuple[float, int, int, int]] = {root: (0.0, -1, -1, 0)}
     heap: list[tuple[float, int]] = [(0.0, root)]
     push, pop = heapq.heappush, heapq.heappop
-    currents: list[int] = []
-    masks: list[int] = []
-    nexts: list[int] = []
-    steps: list[int] = []
-    values: list[float] = []
+    currents, masks, nexts = kept.currents, kept.masks, kept.nexts
+    steps, values = kept.steps, kept.values
     popped = pushed = 0
     largest = 0
     complete = False
@@ -172,13 +199,7 @@ def search_from_termination(job: BackwardsSearch) -> BackwardsOutcome:
                     info[previous] = (new_cost, state, start, level)
                     push(heap, (new_cost, previous))
                     pushed += 1
-    seconds = time.perf_counter() - started
-    return BackwardsOutcome(
-        dest=dest, current=np.array(currents, dtype=np.int32), masks=masks,
-        next_mandatory=np.array(nexts, dtype=np.int32),
-        first_step=np.array(steps, dtype=np.int32), value=np.array(values, dtype=np.float64),
-        stats={"popped": popped, "pushed": pushed, "kept": len(currents), "seconds": seconds,
-               "max_mandatory": largest, "complete": complete})
+    return popped, pushed, largest, complete
 
 
 def masks_to_bool(masks: Sequence[int], n: int) -> np.ndarray:

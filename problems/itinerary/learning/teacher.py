@@ -287,49 +287,42 @@ def _read_shard(path: Path, graph: Graph, parameters: str) -> tuple[ExampleSet, 
                       "solve_seconds": float(extra["solve_seconds"])}
 
 
-def teacher_examples(graph: Graph, *, gamma: int, deltas: Sequence[int], seed: int,
-                     stack: str = "itinerary/bnb", time_limit: float = 3.0,
-                     executor: Any = None, out_dir: str | Path | None = None,
-                     progress: bool = True, batch_size: int = DEFAULT_BATCH_SIZE,
-                     stream: TextIO | None = None) -> TeacherData:
-    """Solve Algorithm 1 instances with ``stack`` and split them by Lemma 1 (§3.2.3).
+def _batches(graph: Graph, instances: list[tuple[int, int, tuple[int, ...]]], stack: str,
+             time_limit: float, batch_size: int) -> list[TeacherBatch]:
+    """The run's instances cut into jobs of ``batch_size``, numbered in order."""
+    return [TeacherBatch(graph, stack, float(time_limit), first,
+                         tuple(instances[first:first + batch_size]))
+            for first in range(0, len(instances), batch_size)]
 
-    ``deltas`` lists the ``|M|`` values; ``gamma`` instances per kept pair and
-    ``delta``.  Batches of ``batch_size`` instances run on ``executor`` (``None``:
-    here, one after the other).  With ``out_dir`` each batch is a shard file written
-    as it finishes and reused by a rerun (see the module docstring).  With
-    ``progress`` the batches are counted on ``stream`` (stderr) and Table 3.1 is
-    printed at the end.
-    """
-    from maneuver.progress import Progress
 
-    if not deltas:
-        raise ValueError("deltas must list at least one |M|")
-    if batch_size < 1:
-        raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
-    started = time.perf_counter()
-    stream = stream if stream is not None else sys.stderr
-    instances = _instances(graph, gamma, deltas, seed)
-    batches = [TeacherBatch(graph, stack, float(time_limit), first,
-                            tuple(instances[first:first + batch_size]))
-               for first in range(0, len(instances), batch_size)]
-    parameters = [_parameters(graph, gamma, deltas, seed, stack, time_limit, batch_size,
-                              number, len(batch.instances))
-                  for number, batch in enumerate(batches)]
-    folder = None if out_dir is None else Path(out_dir)
+def _reused_shards(folder: Path | None, graph: Graph, parameters: list[str]
+                   ) -> tuple[dict[int, ExampleSet], dict[int, dict[str, Any]]]:
+    """The examples and counters of the shards already in ``folder`` (checked to be
+    made with ``parameters``), by batch number: a rerun solves only the others."""
     pieces: dict[int, ExampleSet] = {}
     counters: dict[int, dict[str, Any]] = {}
-    reused = 0
     if folder is not None:
-        for number in range(len(batches)):
+        for number in range(len(parameters)):
             path = shard_path(folder, number)
             if path.exists():
                 pieces[number], counters[number] = _read_shard(path, graph, parameters[number])
-                reused += 1
+    return pieces, counters
+
+
+def _solve_missing(graph: Graph, batches: list[TeacherBatch], parameters: list[str],
+                   executor: Any, folder: Path | None, pieces: dict[int, ExampleSet],
+                   counters: dict[int, dict[str, Any]], progress: bool,
+                   stream: TextIO) -> int:
+    """Solve the batches not in ``pieces`` (here or on ``executor``) under a progress
+    bar, filling ``pieces`` and ``counters`` and writing each finished batch's shard to
+    ``folder`` at once (an interruption loses only the batches in flight); the number
+    of shards written."""
+    from maneuver.progress import Progress
+
     todo = [number for number in range(len(batches)) if number not in pieces]
     bar = Progress(len(batches), "teacher batches", stream=stream, enabled=progress)
-    if reused:
-        bar.advance(reused, note=f"{reused} shards reused")
+    if pieces:
+        bar.advance(len(pieces), note=f"{len(pieces)} shards reused")
     written = 0
     try:
         if executor is None:
@@ -354,6 +347,12 @@ def teacher_examples(graph: Graph, *, gamma: int, deltas: Sequence[int], seed: i
             bar.advance()
     finally:
         bar.close()
+    return written
+
+
+def _table_counts(counters: dict[int, dict[str, Any]], deltas: Sequence[int]
+                  ) -> tuple[dict[int, int], dict[int, int]]:
+    """Table 3.1's counts summed over the batches: generated and solved per ``|M|``."""
     generated = {int(d): 0 for d in deltas}
     solved = {int(d): 0 for d in deltas}
     for counter in counters.values():
@@ -361,6 +360,40 @@ def teacher_examples(graph: Graph, *, gamma: int, deltas: Sequence[int], seed: i
                                     counter["solved"].tolist(), strict=True):
             generated[size] = generated.get(size, 0) + made
             solved[size] = solved.get(size, 0) + done
+    return generated, solved
+
+
+def teacher_examples(graph: Graph, *, gamma: int, deltas: Sequence[int], seed: int,
+                     stack: str = "itinerary/bnb", time_limit: float = 3.0,
+                     executor: Any = None, out_dir: str | Path | None = None,
+                     progress: bool = True, batch_size: int = DEFAULT_BATCH_SIZE,
+                     stream: TextIO | None = None) -> TeacherData:
+    """Solve Algorithm 1 instances with ``stack`` and split them by Lemma 1 (§3.2.3).
+
+    ``deltas`` lists the ``|M|`` values; ``gamma`` instances per kept pair and
+    ``delta``.  Batches of ``batch_size`` instances run on ``executor`` (``None``:
+    here, one after the other).  With ``out_dir`` each batch is a shard file written
+    as it finishes and reused by a rerun (see the module docstring).  With
+    ``progress`` the batches are counted on ``stream`` (stderr) and Table 3.1 is
+    printed at the end.
+    """
+    if not deltas:
+        raise ValueError("deltas must list at least one |M|")
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
+    started = time.perf_counter()
+    stream = stream if stream is not None else sys.stderr
+    instances = _instances(graph, gamma, deltas, seed)
+    batches = _batches(graph, instances, stack, time_limit, batch_size)
+    parameters = [_parameters(graph, gamma, deltas, seed, stack, time_limit, batch_size,
+                              number, len(batch.instances))
+                  for number, batch in enumerate(batches)]
+    folder = None if out_dir is None else Path(out_dir)
+    pieces, counters = _reused_shards(folder, graph, parameters)
+    reused = len(pieces)
+    written = _solve_missing(graph, batches, parameters, executor, folder, pieces, counters,
+                             progress, stream)
+    generated, solved = _table_counts(counters, deltas)
     ordered = [pieces[number] for number in range(len(batches))]
     examples = (_concat_keeping_groups(ordered) if ordered
                 else ExampleSet.empty(graph.n, graph.fingerprint(), "teacher"))

@@ -217,6 +217,48 @@ def _walk_cost(adjacency: list[list[tuple[int, float]]], walk: Sequence[int]) ->
     return total
 
 
+def _cost_inputs(dist: np.ndarray | None, start: int, dest: int, mandatory: np.ndarray,
+                 heuristic: str, to_targets: np.ndarray | None, closure: np.ndarray | None,
+                 estimator: ValueEstimator | None
+                 ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """``(to_targets, closure)``: cut from ``dist`` when given, else as passed, checked
+    to hold what the heuristic and the budget fallback read (thesis §3.3.5)."""
+    if dist is not None:
+        dist = np.asarray(dist, np.float64)
+        terminals = np.concatenate(([start], mandatory, [dest])).astype(np.intp)
+        return dist[:, terminals[1:]], dist[np.ix_(terminals, terminals)]
+    if closure is None or (heuristic == "mst" and to_targets is None and estimator is None):
+        raise ValueError("give dist, or closure (and to_targets for the mst heuristic)")
+    return to_targets, closure
+
+
+def _adjacency_lists(out_indptr: np.ndarray, out_indices: np.ndarray,
+                     out_weights: np.ndarray, n: int) -> list[list[tuple[int, float]]]:
+    """``adjacency[u]``: ``u``'s out-arcs as ``(head, weight)`` Python pairs, so the
+    search loop reads lists, never numpy scalars (thesis §3.3.3, Table 3.4 successors)."""
+    indptr = np.asarray(out_indptr).tolist()
+    heads = np.asarray(out_indices).tolist()
+    weights = np.asarray(out_weights, dtype=np.float64).tolist()
+    return [list(zip(heads[indptr[u]:indptr[u + 1]], weights[indptr[u]:indptr[u + 1]],
+                     strict=True)) for u in range(n)]
+
+
+def _mandatory_bits(mandatory: np.ndarray, n: int) -> list[int]:
+    """``bit_of[v]``: the bit of ``R`` that entering ``v`` clears (0 off ``mandatory``)."""
+    bit_of = [0] * n
+    for index, node in enumerate(mandatory.tolist()):
+        bit_of[node] = 1 << index
+    return bit_of
+
+
+def _trace_walk(parent: dict[int, int], first: int, goal: int, n: int) -> list[int]:
+    """The graph nodes of the state path ``first .. goal`` read back through ``parent``."""
+    walk = [goal]
+    while walk[-1] != first:
+        walk.append(parent[walk[-1]])
+    return [state % n for state in reversed(walk)]
+
+
 def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
                           out_weights: np.ndarray, dist: np.ndarray | None, start: int,
                           dest: int, mandatory: np.ndarray, deadline: Deadline,
@@ -243,22 +285,10 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
         raise ValueError(f"unknown heuristic {heuristic!r}; known: {list(HEURISTICS)}")
     n = int(np.asarray(out_indptr).size - 1)
     mandatory = np.asarray(mandatory, dtype=np.intp)
-    if dist is not None:
-        dist = np.asarray(dist, np.float64)
-        terminals = np.concatenate(([start], mandatory, [dest])).astype(np.intp)
-        to_targets = dist[:, terminals[1:]]
-        closure = dist[np.ix_(terminals, terminals)]
-    elif closure is None or (heuristic == "mst" and to_targets is None
-                             and estimator is None):
-        raise ValueError("give dist, or closure (and to_targets for the mst heuristic)")
-    indptr = np.asarray(out_indptr).tolist()
-    heads = np.asarray(out_indices).tolist()
-    weights = np.asarray(out_weights, dtype=np.float64).tolist()
-    adjacency = [list(zip(heads[indptr[u]:indptr[u + 1]], weights[indptr[u]:indptr[u + 1]],
-                          strict=True)) for u in range(n)]
-    bit_of = [0] * n
-    for index, node in enumerate(mandatory.tolist()):
-        bit_of[node] = 1 << index
+    to_targets, closure = _cost_inputs(dist, start, dest, mandatory, heuristic, to_targets,
+                                       closure, estimator)
+    adjacency = _adjacency_lists(out_indptr, out_indices, out_weights, n)
+    bit_of = _mandatory_bits(mandatory, n)
     first = ((1 << mandatory.size) - 1) * n + start
     goal = dest  # remaining set 0, standing on dest
     if estimator is not None:
@@ -266,13 +296,7 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
                               deadline, _LearnedHeuristic(estimator, n, mandatory.size, goal))
     estimate = (_MinimumSpanningTreeHeuristic(np.asarray(to_targets, np.float64), mandatory)
                 if heuristic == "mst" else _ZeroHeuristic(n))
-
-    best_g = {first: 0.0}
-    parent: dict[int, int] = {}
     root_h = estimate.vector((1 << mandatory.size) - 1)[start]
-    heap: list[tuple[float, float, int]] = [(root_h, -0.0, first)]
-    expanded = generated = 0
-    complete = reached = False
     # above the fast path one heuristic vector (an MST over |R|) costs milliseconds:
     # poll the deadline at every expansion there
     check_every = _CHECK_EVERY if mandatory.size <= FAST_MASK_BITS else 1
@@ -280,6 +304,56 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
     # second or more: made first, so that it never runs past the deadline
     ready = (_fallback_walk(adjacency, np.asarray(closure, np.float64), start, dest,
                             mandatory) if mandatory.size > FAST_MASK_BITS else None)
+    search = _best_first(adjacency, bit_of, n, first, goal, estimate, root_h, check_every,
+                         deadline)
+    stats = {"states_expanded": search.expanded, "states_generated": search.generated,
+             "heuristic": heuristic}
+    if search.reached:
+        cost = search.best_g[goal]
+        return AStarOutcome(_trace_walk(search.parent, first, goal, n), cost, True, cost,
+                            stats)
+    if search.complete:  # OPEN ran dry: dest cannot be reached through every mandatory node
+        return AStarOutcome([], math.inf, True, math.inf, stats)
+    path = ready if ready is not None else _fallback_walk(
+        adjacency, np.asarray(closure, np.float64), start, dest, mandatory)
+    cost = _walk_cost(adjacency, path)
+    return AStarOutcome(path, cost, False, min(max(search.open_bound(root_h), root_h), cost),
+                        stats)
+
+
+@dataclass
+class _Search:
+    """What one best-first run left: ``g`` and parent per state, OPEN, counters, and
+    whether it reached the goal or emptied OPEN (neither: the budget stopped it)."""
+
+    best_g: dict[int, float]
+    parent: dict[int, int]
+    heap: list[tuple[float, float, int]]
+    expanded: int
+    generated: int
+    reached: bool
+    complete: bool
+
+    def open_bound(self, root_h: float) -> float:
+        """The least ``f`` still open after a stop (``root_h`` when OPEN is empty): a
+        lower bound on every walk not yet found, as the heuristic is admissible."""
+        heap, best_g = self.heap, self.best_g
+        while heap and -heap[0][1] > best_g[heap[0][2]]:
+            heapq.heappop(heap)
+        return heap[0][0] if heap else root_h
+
+
+def _best_first(adjacency: list[list[tuple[int, float]]], bit_of: list[int], n: int,
+                first: int, goal: int,
+                estimate: _MinimumSpanningTreeHeuristic | _ZeroHeuristic, root_h: float,
+                check_every: int, deadline: Deadline) -> _Search:
+    """A* with re-opening from ``first`` until ``goal`` is popped, OPEN is empty or the
+    deadline (polled every ``check_every`` expansions) stops it (thesis §3.3.5)."""
+    best_g = {first: 0.0}
+    parent: dict[int, int] = {}
+    heap: list[tuple[float, float, int]] = [(root_h, -0.0, first)]
+    expanded = generated = 0
+    complete = reached = False
     while True:
         if not heap:
             complete = True
@@ -308,25 +382,7 @@ def astar_planning_domain(out_indptr: np.ndarray, out_indices: np.ndarray,
                 generated += 1
                 h = estimate.vector(next_remaining)[v]
                 heapq.heappush(heap, (next_g + h, -next_g, successor))
-    stats = {"states_expanded": expanded, "states_generated": generated, "heuristic": heuristic}
-
-    if reached:
-        walk = [goal]
-        while walk[-1] != first:
-            walk.append(parent[walk[-1]])
-        path = [state % n for state in reversed(walk)]
-        cost = best_g[goal]
-        return AStarOutcome(path, cost, True, cost, stats)
-    if complete:  # OPEN ran dry: dest cannot be reached through every mandatory node
-        return AStarOutcome([], math.inf, True, math.inf, stats)
-    while heap and -heap[0][1] > best_g[heap[0][2]]:
-        heapq.heappop(heap)
-    bound = heap[0][0] if heap else root_h
-    path = ready if ready is not None else _fallback_walk(
-        adjacency, np.asarray(closure, np.float64), start, dest, mandatory)
-    cost = _walk_cost(adjacency, path)
-    return AStarOutcome(path, cost, False, min(max(bound, root_h), cost), stats)
-
+    return _Search(best_g, parent, heap, expanded, generated, reached, complete)
 
 
 def _learned_astar(adjacency: list[list[tuple[int, float]]], bit_of: list[int], n: int,
@@ -373,10 +429,7 @@ def _learned_astar(adjacency: list[list[tuple[int, float]]], bit_of: list[int], 
     stats = {"states_expanded": expanded, "states_generated": generated,
              "heuristic": "learned", "estimator_calls": learned.calls}
     if reached:
-        walk = [goal]
-        while walk[-1] != first:
-            walk.append(parent[walk[-1]])
-        return AStarOutcome([state % n for state in reversed(walk)], best_g[goal], False,
+        return AStarOutcome(_trace_walk(parent, first, goal, n), best_g[goal], False,
                             -math.inf, stats)
     if complete:  # OPEN ran dry: no walk exists (h never hides a reachable state)
         return AStarOutcome([], math.inf, True, math.inf, stats)

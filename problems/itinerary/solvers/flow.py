@@ -298,6 +298,72 @@ def _read_walk(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndarray
     return walk, float(sum(best[step] for step in steps))
 
 
+def _check_options(formulation: str, incumbent: tuple[list[int], float] | None,
+                   forced_first: int | None, arc_costs: np.ndarray | None,
+                   extra_rows: Sequence[tuple[np.ndarray, float, float]],
+                   crossing_limits: tuple[np.ndarray, np.ndarray] | None) -> None:
+    """Refuse the options of the exact model (incumbent, probe, ε-constraint, crossing
+    limits) on the thesis' literal model, which proves nothing (module docstring)."""
+    if formulation != "connected" and (incumbent is not None or forced_first is not None
+                                       or arc_costs is not None or extra_rows
+                                       or crossing_limits is not None):
+        raise ValueError("an incumbent, a forced first arc, arc costs, extra rows or "
+                         "crossing limits need formulation='connected'")
+
+
+def _build_model(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndarray,
+                 start: int, dest: int, required: np.ndarray, formulation: str,
+                 undirected: bool | None, forced_first: int | None,
+                 arc_costs: np.ndarray | None,
+                 extra_rows: Sequence[tuple[np.ndarray, float, float]],
+                 crossing_limits: tuple[np.ndarray, np.ndarray] | None) -> _LinearModel:
+    """The model of ``formulation`` with the options of :func:`solve_flow_model` applied:
+    the probe's forced arc (§3.2.4), the objective and rows of the ε-constraint (§5.2.3),
+    the crossing limits (§7.2)."""
+    if formulation == "connected":
+        model = _connected_model(n, tails, heads, weights, start, dest, required)
+        if forced_first is not None:
+            _force_first_arc(model, tails, heads, weights, start, forced_first)
+        if arc_costs is not None:
+            model.cost[: tails.size] = np.asarray(arc_costs, dtype=np.float64)
+        if extra_rows:
+            _add_arc_rows(model, tails.size, extra_rows)
+        if crossing_limits is not None:
+            _limit_crossings(model, *crossing_limits)
+        return model
+    if formulation == "thesis":
+        return _thesis_model(n, tails, heads, weights, start, dest, required, undirected)
+    raise ValueError(f"unknown formulation {formulation!r}: use 'connected' or 'thesis'")
+
+
+def _solve_stats(model: _LinearModel, solved: MilpSolution, formulation: str,
+                 backend: MilpBackend) -> dict[str, Any]:
+    """The size of the model, the backend's status and its search counters."""
+    stats: dict[str, Any] = {
+        "variables": int(model.cost.size),
+        "constraints": int(model.matrix.shape[0]),
+        "status": solved.status.value,
+        "formulation": formulation,
+        "backend": backend.name,
+    }
+    for counter in ("mip_nodes", "simplex_iterations"):
+        if counter in solved.stats:
+            stats[counter] = solved.stats[counter]
+    return stats
+
+
+def _solution_walk(n: int, tails: np.ndarray, heads: np.ndarray, weights: np.ndarray,
+                   solved: MilpSolution, start: int, dest: int,
+                   required: np.ndarray) -> tuple[list[int] | None, float]:
+    """The walk read back from the MILP's values and its cost; ``(None, inf)`` when the
+    backend gave no values or they are no valid itinerary."""
+    if solved.values is not None:
+        walk = _read_walk(n, tails, heads, weights, solved.values, start, dest, required)
+        if walk is not None:
+            return walk
+    return None, math.inf
+
+
 def solve_flow_model(
     n: int,
     arc_tails: np.ndarray,
@@ -352,52 +418,30 @@ def solve_flow_model(
     weights = np.asarray(arc_weights, dtype=np.float64)
     required = np.unique(np.asarray(mandatory, dtype=np.int64))
     required = required[(required != start) & (required != dest)]
-    if formulation != "connected" and (incumbent is not None or forced_first is not None
-                                       or arc_costs is not None or extra_rows
-                                       or crossing_limits is not None):
-        raise ValueError("an incumbent, a forced first arc, arc costs, extra rows or "
-                         "crossing limits need formulation='connected'")
-    if formulation == "connected":
-        model = _connected_model(n, tails, heads, weights, start, dest, required)
-        if forced_first is not None:
-            _force_first_arc(model, tails, heads, weights, start, forced_first)
-        if arc_costs is not None:
-            model.cost[: tails.size] = np.asarray(arc_costs, dtype=np.float64)
-        if extra_rows:
-            _add_arc_rows(model, tails.size, extra_rows)
-        if crossing_limits is not None:
-            _limit_crossings(model, *crossing_limits)
-    elif formulation == "thesis":
-        model = _thesis_model(n, tails, heads, weights, start, dest, required, undirected)
-    else:
-        raise ValueError(f"unknown formulation {formulation!r}: use 'connected' or 'thesis'")
+    _check_options(formulation, incumbent, forced_first, arc_costs, extra_rows, crossing_limits)
+    model = _build_model(n, tails, heads, weights, start, dest, required, formulation,
+                         undirected, forced_first, arc_costs, extra_rows, crossing_limits)
     cutoff = incumbent[1] if incumbent is not None else None
     solved = _solve(model, backend, deadline, cutoff)
-    stats: dict[str, Any] = {
-        "variables": int(model.cost.size),
-        "constraints": int(model.matrix.shape[0]),
-        "status": solved.status.value,
-        "formulation": formulation,
-        "backend": backend.name,
-    }
-    for counter in ("mip_nodes", "simplex_iterations"):
-        if counter in solved.stats:
-            stats[counter] = solved.stats[counter]
-    path, cost = None, math.inf
-    if solved.values is not None:
-        walk = _read_walk(n, tails, heads, weights, solved.values, start, dest, required)
-        if walk is not None:
-            path, cost = walk
+    stats = _solve_stats(model, solved, formulation, backend)
+    path, cost = _solution_walk(n, tails, heads, weights, solved, start, dest, required)
     stats["seconds"] = time.perf_counter() - started
     if incumbent is not None:
         stats["cutoff"] = cutoff
         return _with_incumbent(solved, path, cost, incumbent, stats)
+    return _outcome(solved, path, cost, formulation, arc_costs is not None, stats)
+
+
+def _outcome(solved: MilpSolution, path: list[int] | None, cost: float, formulation: str,
+             own_objective: bool, stats: dict[str, Any]) -> FlowOutcome:
+    """What a solve without incumbent proves: nothing for the thesis model; with
+    ``own_objective`` (``arc_costs``), the bound of the MILP objective; else of the walk."""
     if formulation == "thesis":
         # not a valid model of the mission: its optimum proves nothing (see module doc).
         stats["model_objective"] = solved.objective
         return FlowOutcome(path, cost, False, -math.inf, stats)
     optimal = solved.status == MilpStatus.OPTIMAL and path is not None
-    if arc_costs is not None:
+    if own_objective:
         stats["objective"] = solved.objective
         return FlowOutcome(path, cost, optimal,
                            solved.objective if optimal else solved.bound, stats)
