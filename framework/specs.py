@@ -13,7 +13,7 @@ import importlib
 import importlib.util
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, Self, TypeVar
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,17 @@ class Lazy:
 def lazy(target: str) -> Lazy:
     """Shorthand for :class:`Lazy` (``factory=lazy("my_plugin.solver:MySolver")``)."""
     return Lazy(target)
+
+
+def lazy_under(package: str) -> Callable[[str], Lazy]:
+    """:func:`lazy` for targets under one package: a plugin names its own modules
+    without repeating its package (``ref = lazy_under("my_plugin")``, then
+    ``ref("solver:MySolver")`` is ``lazy("my_plugin.solver:MySolver")``)."""
+
+    def under(target: str) -> Lazy:
+        return Lazy(f"{package}.{target}")
+
+    return under
 
 
 def resolve(value: Any) -> Any:
@@ -340,54 +351,60 @@ class ExecutorSpec(ComponentSpec):
     solver_component: ClassVar[bool] = False
 
 
-@component_kind
 @dataclass(frozen=True, kw_only=True)
-class BenchmarkSpec(ComponentSpec):
-    """A benchmark behind ``maneuver bench NAME``.
+class CliCommandSpec(ComponentSpec):
+    """A command the CLI runs: ``factory(config)`` is unused; ``add_arguments(parser)``
+    declares its options and ``run(args, host) -> int`` runs it and returns an exit code.
 
-    ``factory(config)`` is unused; ``add_arguments(parser)`` declares CLI options and
-    ``run(args, host) -> int`` runs it and returns an exit code.
+    Why a base and three kinds: a benchmark, a trainer and a top-level command hold the
+    same fields and run the same way; they differ in where the CLI lists them
+    (``maneuver bench NAME``, ``maneuver train NAME``, ``maneuver NAME``), which is what
+    their registration hooks say.
     """
 
-    kind: ClassVar[str] = "benchmark"
-    plural: ClassVar[str] = "benchmarks"
     factory: Callable[..., Any] = lambda config: None
     add_arguments: Callable[[Any], None] = lambda parser: None
     run: Callable[[Any, Any], int] = lambda args, host: 0
 
+    @classmethod
+    def from_module(cls, name: str, module: str, *, summary: str, **fields: Any) -> Self:
+        """The spec of a command whose ``module`` defines ``add_arguments`` and ``run``,
+        both as :func:`lazy` references: registering it imports nothing of the module."""
+        return cls(name=name, add_arguments=lazy(f"{module}:add_arguments"),
+                   run=lazy(f"{module}:run"), summary=summary, **fields)
+
 
 @component_kind
 @dataclass(frozen=True, kw_only=True)
-class TrainerSpec(ComponentSpec):
+class BenchmarkSpec(CliCommandSpec):
+    """A benchmark behind ``maneuver bench NAME`` (fields: :class:`CliCommandSpec`)."""
+
+    kind: ClassVar[str] = "benchmark"
+    plural: ClassVar[str] = "benchmarks"
+
+
+@component_kind
+@dataclass(frozen=True, kw_only=True)
+class TrainerSpec(CliCommandSpec):
     """The offline phase behind ``maneuver train NAME``: data generation and training of
     a learned model (thesis §1.1: trained for as long as needed on a known terrain).
 
-    ``factory(config)`` is unused; ``add_arguments(parser)`` declares CLI options and
-    ``run(args, host) -> int`` runs it and returns an exit code.  A trainer shows its
-    progress and can be interrupted and resumed without losing finished work.
+    Fields: :class:`CliCommandSpec`.  A trainer shows its progress and can be
+    interrupted and resumed without losing finished work.
     """
 
     kind: ClassVar[str] = "trainer"
     plural: ClassVar[str] = "trainers"
-    factory: Callable[..., Any] = lambda config: None
-    add_arguments: Callable[[Any], None] = lambda parser: None
-    run: Callable[[Any, Any], int] = lambda args, host: 0
 
 
 @component_kind
 @dataclass(frozen=True, kw_only=True)
-class CommandSpec(ComponentSpec):
-    """A top-level CLI command a plugin adds (``maneuver NAME ...``).
-
-    ``factory(config)`` is unused; ``add_arguments(parser)`` declares its options and
-    ``run(args, host) -> int`` runs it and returns an exit code.
-    """
+class CommandSpec(CliCommandSpec):
+    """A top-level CLI command a plugin adds (``maneuver NAME ...``; fields:
+    :class:`CliCommandSpec`)."""
 
     kind: ClassVar[str] = "command"
     plural: ClassVar[str] = "commands"
-    factory: Callable[..., Any] = lambda config: None
-    add_arguments: Callable[[Any], None] = lambda parser: None
-    run: Callable[[Any, Any], int] = lambda args, host: 0
 
 
 def stack_tables() -> dict[str, type[ComponentSpec]]:

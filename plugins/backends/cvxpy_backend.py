@@ -35,7 +35,6 @@ import importlib.util
 import math
 import time
 import warnings
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,17 +48,8 @@ from maneuver.plugins.backends.interrupts import (
     interruptible_here,
     run_interruptibly,
 )
-from maneuver.plugins.backends.milp import (
-    LP_DUALS,
-    MILP,
-    MilpSolution,
-    MilpStatus,
-    RowsFromLists,
-    as_float_array,
-    csr_row_arrays,
-    respect_cutoff,
-)
-from maneuver.plugins.backends.plugin import CVXPY_EXTRA, CVXPY_MODULES
+from maneuver.plugins.backends.milp import ArrayMilpModel, MilpSolution, MilpStatus
+from maneuver.plugins.backends.plugin import CVXPY_EXTRA, CVXPY_MODULES, LP_DUALS, MILP
 from maneuver.plugins.backends.quiet import native_output_silenced
 
 __all__ = ["CvxpyBackend", "CvxpyModel", "CvxpyOptions", "available", "require"]
@@ -164,89 +154,39 @@ class CvxpyBackend:
         return f"CvxpyBackend({self.options!r})"
 
 
-class CvxpyModel(RowsFromLists):
+class CvxpyModel(ArrayMilpModel):
     """A minimisation MILP kept as arrays and solved through a cvxpy ``Problem``."""
 
     def __init__(self) -> None:
-        self._cost = np.zeros(0)
+        super().__init__()
         self._lower = np.zeros(0)
         self._upper = np.zeros(0)
-        self._integer = np.zeros(0, dtype=bool)
         self._row_lower: list[np.ndarray] = []
         self._row_upper: list[np.ndarray] = []
         self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        self._num_rows = 0
         self._matrix: csr_matrix | None = None
 
-    # -- building -------------------------------------------------------------
+    # -- building: the primitives of ArrayMilpModel -------------------------------
 
-    @property
-    def num_variables(self) -> int:
-        """Number of columns."""
-        return int(self._cost.size)
-
-    @property
-    def num_rows(self) -> int:
-        """Number of rows."""
-        return self._num_rows
-
-    def add_variables(
-        self,
-        count: int,
-        *,
-        cost: Sequence[float] | np.ndarray | float = 0.0,
-        lower: Sequence[float] | np.ndarray | float = 0.0,
-        upper: Sequence[float] | np.ndarray | float = INF,
-        integer: Sequence[bool] | np.ndarray | bool = False,
-    ) -> np.ndarray:
-        """Add ``count`` columns; return their indices (``int64``)."""
-        first = self.num_variables
-        if count <= 0:
-            return np.zeros(0, dtype=np.int64)
-        self._cost = np.concatenate([self._cost, as_float_array(cost, count)])
-        self._lower = np.concatenate([self._lower, as_float_array(lower, count)])
-        self._upper = np.concatenate([self._upper, as_float_array(upper, count)])
-        flags = np.broadcast_to(np.asarray(integer, dtype=bool), (count,))
-        self._integer = np.concatenate([self._integer, flags])
+    def _append_columns(self, costs: np.ndarray, lowers: np.ndarray,
+                        uppers: np.ndarray) -> None:
+        self._lower = np.concatenate([self._lower, lowers])
+        self._upper = np.concatenate([self._upper, uppers])
         self._matrix = None
-        return np.arange(first, first + count, dtype=np.int64)
 
-    def add_rows(
-        self,
-        lower: Sequence[float] | np.ndarray | float,
-        upper: Sequence[float] | np.ndarray | float,
-        starts: Sequence[int] | np.ndarray,
-        indices: Sequence[int] | np.ndarray,
-        values: Sequence[float] | np.ndarray,
-    ) -> np.ndarray:
-        """Add rows ``lower <= A x <= upper`` in CSR form; return their indices."""
-        count, starts_array, indices_array, values_array = csr_row_arrays(
-            starts, indices, values)
-        if count == 0:
-            return np.zeros(0, dtype=np.int64)
-        if indices_array.size and (indices_array.min() < 0
-                                   or indices_array.max() >= self.num_variables):
+    def _append_rows(self, lowers: np.ndarray, uppers: np.ndarray, starts: np.ndarray,
+                     indices: np.ndarray, values: np.ndarray) -> None:
+        if indices.size and (indices.min() < 0 or indices.max() >= self.num_variables):
             raise ValueError(f"row entries must index columns 0..{self.num_variables - 1}")
-        first = self._num_rows
-        self._row_lower.append(as_float_array(lower, count))
-        self._row_upper.append(as_float_array(upper, count))
-        self._chunks.append((starts_array.copy(), indices_array.copy(), values_array.copy()))
-        self._num_rows += count
+        self._row_lower.append(lowers)
+        self._row_upper.append(uppers)
+        self._chunks.append((starts.copy(), indices.copy(), values.copy()))
         self._matrix = None
-        return np.arange(first, first + count, dtype=np.int64)
 
-    def set_bounds(
-        self,
-        columns: Sequence[int] | np.ndarray,
-        lower: Sequence[float] | np.ndarray | float,
-        upper: Sequence[float] | np.ndarray | float,
-    ) -> None:
-        """Change the bounds of ``columns`` (e.g. to fix variables)."""
-        columns_array = np.asarray(columns, dtype=np.int64)
-        if columns_array.size == 0:
-            return
-        self._lower[columns_array] = as_float_array(lower, columns_array.size)
-        self._upper[columns_array] = as_float_array(upper, columns_array.size)
+    def _change_bounds(self, columns: np.ndarray, lowers: np.ndarray,
+                       uppers: np.ndarray) -> None:
+        self._lower[columns] = lowers
+        self._upper[columns] = uppers
 
     def _assembled(self) -> csr_matrix:
         """All rows as one CSR matrix (rebuilt only after rows or columns change)."""
@@ -264,14 +204,8 @@ class CvxpyModel(RowsFromLists):
 
     # -- solving --------------------------------------------------------------
 
-    def solve(
-        self,
-        deadline: Deadline | None = None,
-        relax: bool = False,
-        *,
-        gap: float | None = 0.0,
-        cutoff: float | None = None,
-    ) -> MilpSolution:
+    def solve(self, deadline: Deadline | None = None, relax: bool = False, *,
+              gap: float | None = 0.0, cutoff: float | None = None) -> MilpSolution:
         """Build the cvxpy problem and solve it with HiGHS under ``deadline``.
 
         Same contract as :meth:`~maneuver.plugins.backends.milp.MilpModel.solve`: a
@@ -305,8 +239,7 @@ class CvxpyModel(RowsFromLists):
             return MilpSolution(MilpStatus.ERROR, math.nan, -INF, None,
                                 time.perf_counter() - started, stats={"cvxpy_status": str(error)})
         seconds = time.perf_counter() - started
-        return respect_cutoff(self._read_back(cp, problem, parts, sides, is_mip, deadline,
-                                              cutoff, seconds), cutoff)
+        return self._read_back(cp, problem, parts, sides, is_mip, deadline, cutoff, seconds)
 
     def _problem(self, cp: Any, is_mip: bool) -> tuple[Any, list, list]:
         """The cvxpy problem: one variable per kind of column, rows split by side."""
@@ -323,7 +256,7 @@ class CvxpyModel(RowsFromLists):
             variable = cp.Variable(columns.size, integer=is_integer,
                                    bounds=[self._lower[columns], self._upper[columns]])
             parts.append((columns, variable))
-            objective = objective + self._cost[columns] @ variable
+            objective = objective + self._costs[columns] @ variable
             if matrix.shape[0]:
                 product = product + matrix[:, columns] @ variable
         lower = np.concatenate([np.zeros(0), *self._row_lower])
@@ -356,13 +289,11 @@ class CvxpyModel(RowsFromLists):
             if stopped_by_cutoff:
                 status = MilpStatus.OBJECTIVE_BOUND
         values = None
-        objective = math.nan
         reduced_costs = row_duals = None
         if has_primal:
             values = np.zeros(self.num_variables)
             for columns, variable in parts:
                 values[columns] = np.asarray(variable.value, dtype=np.float64).reshape(-1)
-            objective = float(self._cost @ values)
             if not is_mip and status == MilpStatus.OPTIMAL:
                 row_duals = np.zeros(self._num_rows)
                 for rows, sign, constraint in sides:
@@ -371,18 +302,12 @@ class CvxpyModel(RowsFromLists):
                         break
                     row_duals[rows] += sign * np.asarray(constraint.dual_value).reshape(-1)
                 if row_duals is not None:
-                    reduced_costs = self._cost - self._assembled().T @ row_duals
-        if is_mip:
-            bound = float(info.mip_dual_bound) if info is not None else -INF
-            if not math.isfinite(bound) or status == MilpStatus.ERROR:
-                bound = -INF
-        else:
-            bound = objective if status == MilpStatus.OPTIMAL else -INF
-        if status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
-            bound = INF
+                    reduced_costs = self._costs - self._assembled().T @ row_duals
         stats: dict[str, Any] = {"cvxpy_status": str(raw)}
         if info is not None:
             stats["simplex_iterations"] = int(info.simplex_iteration_count)
             stats["mip_nodes"] = int(info.mip_node_count) if is_mip else 0
-        return MilpSolution(status, objective, bound, values, seconds, reduced_costs,
-                            row_duals, stats)
+        return self._outcome(status, values, seconds, is_mip=is_mip,
+                             mip_dual_bound=info.mip_dual_bound if info is not None else -INF,
+                             cutoff=cutoff, reduced_costs=reduced_costs, row_duals=row_duals,
+                             stats=stats)

@@ -28,7 +28,6 @@ import importlib.util
 import math
 import threading
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,17 +39,8 @@ from maneuver.plugins.backends.interrupts import (
     interruptible_here,
     run_interruptibly,
 )
-from maneuver.plugins.backends.milp import (
-    LP_DUALS,
-    MILP,
-    MilpSolution,
-    MilpStatus,
-    RowsFromLists,
-    as_float_array,
-    csr_row_arrays,
-    respect_cutoff,
-)
-from maneuver.plugins.backends.plugin import HIGHS_MODULES
+from maneuver.plugins.backends.milp import ArrayMilpModel, MilpSolution, MilpStatus
+from maneuver.plugins.backends.plugin import HIGHS_MODULES, LP_DUALS, MILP
 from maneuver.plugins.backends.quiet import native_output_silenced
 
 __all__ = ["HighsBackend", "HighsModel", "HighsOptions", "MilpSolution", "MilpStatus",
@@ -115,7 +105,7 @@ class HighsBackend:
         return f"HighsBackend({self.options!r})"
 
 
-class HighsModel(RowsFromLists):
+class HighsModel(ArrayMilpModel):
     """A minimisation MILP held by one HiGHS instance.
 
     Columns and rows are added in bulk and addressed by integer index.  The
@@ -125,103 +115,39 @@ class HighsModel(RowsFromLists):
     """
 
     def __init__(self, *, threads: int | None = None, options: dict[str, Any] | None = None):
+        super().__init__()
         self._highs = _new_highs()
-        self._integer = np.zeros(0, dtype=bool)
         self._solver_integer: np.ndarray | None = None
-        self._costs = np.zeros(0)
         self._abandoned = False
         if threads is not None:
             self.set_option("threads", int(threads))
         for name, value in (options or {}).items():
             self.set_option(name, value)
 
-    # -- building -------------------------------------------------------------
+    # -- building: the primitives of ArrayMilpModel ------------------------------
 
-    @property
-    def num_variables(self) -> int:
-        """Number of columns."""
-        return int(self._highs.getNumCol())
-
-    @property
-    def num_rows(self) -> int:
-        """Number of rows."""
-        return int(self._highs.getNumRow())
-
-    def add_variables(
-        self,
-        count: int,
-        *,
-        cost: Sequence[float] | np.ndarray | float = 0.0,
-        lower: Sequence[float] | np.ndarray | float = 0.0,
-        upper: Sequence[float] | np.ndarray | float = INF,
-        integer: Sequence[bool] | np.ndarray | bool = False,
-    ) -> np.ndarray:
-        """Add ``count`` columns; return their indices (``int64``)."""
-        first = self.num_variables
-        if count <= 0:
-            return np.zeros(0, dtype=np.int64)
-        costs = as_float_array(cost, count)
-        lowers = as_float_array(lower, count)
-        uppers = as_float_array(upper, count)
+    def _append_columns(self, costs: np.ndarray, lowers: np.ndarray,
+                        uppers: np.ndarray) -> None:
         empty = np.zeros(0, dtype=np.int32)
         self._check(
-            self._highs.addCols(count, costs, lowers, uppers, 0, empty, empty, np.zeros(0)),
+            self._highs.addCols(costs.size, costs, lowers, uppers, 0, empty, empty,
+                                np.zeros(0)),
             "addCols",
         )
-        flags = np.broadcast_to(np.asarray(integer, dtype=bool), (count,))
-        self._integer = np.concatenate([self._integer, flags])
-        self._costs = np.concatenate([self._costs, costs])
-        return np.arange(first, first + count, dtype=np.int64)
 
-    def add_rows(
-        self,
-        lower: Sequence[float] | np.ndarray | float,
-        upper: Sequence[float] | np.ndarray | float,
-        starts: Sequence[int] | np.ndarray,
-        indices: Sequence[int] | np.ndarray,
-        values: Sequence[float] | np.ndarray,
-    ) -> np.ndarray:
-        """Add rows ``lower <= A x <= upper`` given in CSR form; return their indices.
-
-        ``starts`` has one entry per row (the offset of its first entry in
-        ``indices``/``values``), as HiGHS expects; a trailing total is accepted too.
-        """
-        count, starts_array, indices_array, values_array = csr_row_arrays(
-            starts, indices, values)
-        if count == 0:
-            return np.zeros(0, dtype=np.int64)
-        first = self.num_rows
+    def _append_rows(self, lowers: np.ndarray, uppers: np.ndarray, starts: np.ndarray,
+                     indices: np.ndarray, values: np.ndarray) -> None:
+        # ``starts`` has one entry per row, as HiGHS expects
         self._check(
-            self._highs.addRows(
-                count,
-                as_float_array(lower, count),
-                as_float_array(upper, count),
-                indices_array.size,
-                starts_array,
-                indices_array,
-                values_array,
-            ),
+            self._highs.addRows(starts.size, lowers, uppers, indices.size, starts, indices,
+                                values),
             "addRows",
         )
-        return np.arange(first, first + count, dtype=np.int64)
 
-    def set_bounds(
-        self,
-        columns: Sequence[int] | np.ndarray,
-        lower: Sequence[float] | np.ndarray | float,
-        upper: Sequence[float] | np.ndarray | float,
-    ) -> None:
-        """Change the bounds of ``columns`` (e.g. to fix variables)."""
-        columns_array = np.ascontiguousarray(columns, dtype=np.int32)
-        if columns_array.size == 0:
-            return
-        size = columns_array.size
-        self._check(
-            self._highs.changeColsBounds(
-                size, columns_array, as_float_array(lower, size), as_float_array(upper, size)
-            ),
-            "changeColsBounds",
-        )
+    def _change_bounds(self, columns: np.ndarray, lowers: np.ndarray,
+                       uppers: np.ndarray) -> None:
+        self._check(self._highs.changeColsBounds(columns.size, columns, lowers, uppers),
+                    "changeColsBounds")
 
     def set_option(self, name: str, value: Any) -> None:
         """Set a HiGHS option by name (raises ``ValueError`` on an unknown one)."""
@@ -231,14 +157,8 @@ class HighsModel(RowsFromLists):
 
     # -- solving --------------------------------------------------------------
 
-    def solve(
-        self,
-        deadline: Deadline | None = None,
-        relax: bool = False,
-        *,
-        gap: float | None = 0.0,
-        cutoff: float | None = None,
-    ) -> MilpSolution:
+    def solve(self, deadline: Deadline | None = None, relax: bool = False, *,
+              gap: float | None = 0.0, cutoff: float | None = None) -> MilpSolution:
         """Solve under ``deadline``; ``relax`` ignores integrality (an LP).
 
         ``gap`` is HiGHS' ``mip_rel_gap`` (``0`` for proofs of optimality);
@@ -270,8 +190,7 @@ class HighsModel(RowsFromLists):
             self.set_option("time_limit", float(self._highs.getRunTime())
                             + deadline.remaining())
             self._run()
-        return respect_cutoff(self._read_back(is_mip, time.perf_counter() - started),
-                              cutoff)
+        return self._read_back(is_mip, time.perf_counter() - started, cutoff)
 
     def _stopped_by_stale_clock(self, deadline: Deadline, started: float) -> bool:
         """The run stopped on its time limit with budget left (a stale clock)."""
@@ -335,7 +254,7 @@ class HighsModel(RowsFromLists):
             )
         self._solver_integer = wanted.copy()
 
-    def _read_back(self, is_mip: bool, seconds: float) -> MilpSolution:
+    def _read_back(self, is_mip: bool, seconds: float, cutoff: float | None) -> MilpSolution:
         import highspy
 
         model_status = self._highs.getModelStatus()
@@ -360,32 +279,20 @@ class HighsModel(RowsFromLists):
         values = None
         reduced_costs = None
         row_duals = None
-        objective = math.nan
         if has_primal:
             solution = self._highs.getSolution()
             values = np.asarray(solution.col_value, dtype=np.float64)
-            # priced here: HiGHS' reported objective can disagree with the point it
-            # returns (seen with a user-supplied start in 1.16).
-            objective = float(self._costs @ values)
             if not is_mip and bool(solution.dual_valid):
                 reduced_costs = np.asarray(solution.col_dual, dtype=np.float64)
                 row_duals = np.asarray(solution.row_dual, dtype=np.float64)
-        if is_mip:
-            bound = float(info.mip_dual_bound)
-            if not math.isfinite(bound) or status == MilpStatus.ERROR:
-                bound = -INF
-        else:
-            bound = objective if status == MilpStatus.OPTIMAL else -INF
-        if status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
-            bound = INF
         stats = {
             "simplex_iterations": int(info.simplex_iteration_count),
             "mip_nodes": int(info.mip_node_count) if is_mip else 0,
             "highs_status": self._highs.modelStatusToString(model_status),
         }
-        return MilpSolution(
-            status, objective, bound, values, seconds, reduced_costs, row_duals, stats
-        )
+        return self._outcome(status, values, seconds, is_mip=is_mip,
+                             mip_dual_bound=info.mip_dual_bound, cutoff=cutoff,
+                             reduced_costs=reduced_costs, row_duals=row_duals, stats=stats)
 
     @staticmethod
     def _check(status: Any, operation: str) -> None:

@@ -41,6 +41,7 @@ from maneuver.plugins.backends.plugin import LP_DUALS, MILP
 __all__ = [
     "LP_DUALS",
     "MILP",
+    "ArrayMilpModel",
     "MilpBackend",
     "MilpModel",
     "MilpSolution",
@@ -49,6 +50,7 @@ __all__ = [
     "as_float_array",
     "csr_row_arrays",
     "list_rows_to_csr",
+    "proven_bound",
     "respect_cutoff",
 ]
 
@@ -209,6 +211,125 @@ class RowsFromLists:
             return np.zeros(0, dtype=np.int64)
         starts, indices, values = list_rows_to_csr(rows)
         return self.add_rows(lower, upper, starts, indices, values)
+
+
+class ArrayMilpModel(RowsFromLists):
+    """What every backend's model does the same way before its solver sees the data.
+
+    Why a base: ``add_variables``, ``add_rows`` and ``set_bounds`` must accept the same
+    scalars, sequences and CSR layouts on every backend (the conformance tests run them
+    all over each), so the broadcasts and checks are written here once and a backend
+    writes three primitives over arrays already checked: :meth:`_append_columns`,
+    :meth:`_append_rows` and :meth:`_change_bounds`.  The base keeps the columns' costs
+    (the objective of a returned point is priced from them) and integrality, and the
+    row count.
+    """
+
+    def __init__(self) -> None:
+        self._costs = np.zeros(0)
+        self._integer = np.zeros(0, dtype=bool)
+        self._num_rows = 0
+
+    @property
+    def num_variables(self) -> int:
+        """Number of columns."""
+        return int(self._costs.size)
+
+    @property
+    def num_rows(self) -> int:
+        """Number of rows."""
+        return self._num_rows
+
+    def add_variables(self, count: int, *, cost: ArrayLike = 0.0, lower: ArrayLike = 0.0,
+                      upper: ArrayLike = INF,
+                      integer: Sequence[bool] | np.ndarray | bool = False) -> np.ndarray:
+        """Add ``count`` columns; return their indices (``int64``)."""
+        first = self.num_variables
+        if count <= 0:
+            return np.zeros(0, dtype=np.int64)
+        costs = as_float_array(cost, count)
+        lowers, uppers = as_float_array(lower, count), as_float_array(upper, count)
+        flags = np.broadcast_to(np.asarray(integer, dtype=bool), (count,))
+        self._append_columns(costs, lowers, uppers)
+        self._integer = np.concatenate([self._integer, flags])
+        self._costs = np.concatenate([self._costs, costs])
+        return np.arange(first, first + count, dtype=np.int64)
+
+    def add_rows(self, lower: ArrayLike, upper: ArrayLike, starts: IndexLike,
+                 indices: IndexLike, values: ArrayLike) -> np.ndarray:
+        """Add rows ``lower <= A x <= upper`` in CSR form (:func:`csr_row_arrays`:
+        ``starts`` with or without a trailing total); return their indices."""
+        count, starts_array, indices_array, values_array = csr_row_arrays(
+            starts, indices, values)
+        if count == 0:
+            return np.zeros(0, dtype=np.int64)
+        first = self._num_rows
+        self._append_rows(as_float_array(lower, count), as_float_array(upper, count),
+                          starts_array, indices_array, values_array)
+        self._num_rows += count
+        return np.arange(first, first + count, dtype=np.int64)
+
+    def set_bounds(self, columns: IndexLike, lower: ArrayLike, upper: ArrayLike) -> None:
+        """Change the bounds of ``columns`` (e.g. to fix variables)."""
+        columns_array = np.ascontiguousarray(columns, dtype=np.int32)
+        size = columns_array.size
+        if size == 0:
+            return
+        self._change_bounds(columns_array, as_float_array(lower, size),
+                            as_float_array(upper, size))
+
+    def _outcome(self, status: MilpStatus, values: np.ndarray | None, seconds: float, *,
+                 is_mip: bool, mip_dual_bound: float, cutoff: float | None,
+                 reduced_costs: np.ndarray | None = None,
+                 row_duals: np.ndarray | None = None,
+                 stats: dict[str, Any] | None = None) -> MilpSolution:
+        """The :class:`MilpSolution` the interface promises from what a solver returned.
+
+        The objective is priced here from the kept costs (a solver's own figure can
+        disagree with the point it returns: seen with HiGHS 1.16 and a user-supplied
+        start), the bound follows :func:`proven_bound` and the cutoff contract
+        :func:`respect_cutoff`.
+        """
+        objective = math.nan if values is None else float(self._costs @ values)
+        bound = proven_bound(status, is_mip, mip_dual_bound, objective)
+        solution = MilpSolution(status, objective, bound, values, seconds, reduced_costs,
+                                row_duals, {} if stats is None else stats)
+        return respect_cutoff(solution, cutoff)
+
+    def _append_columns(self, costs: np.ndarray, lowers: np.ndarray,
+                        uppers: np.ndarray) -> None:
+        """Hand the solver new columns (float64 arrays of one length)."""
+        raise NotImplementedError
+
+    def _append_rows(self, lowers: np.ndarray, uppers: np.ndarray, starts: np.ndarray,
+                     indices: np.ndarray, values: np.ndarray) -> None:
+        """Hand the solver new rows (as :func:`csr_row_arrays` returns them)."""
+        raise NotImplementedError
+
+    def _change_bounds(self, columns: np.ndarray, lowers: np.ndarray,
+                       uppers: np.ndarray) -> None:
+        """Change the bounds of ``columns`` (int32) to ``lowers``/``uppers`` (float64)."""
+        raise NotImplementedError
+
+
+def proven_bound(status: MilpStatus, is_mip: bool, mip_dual_bound: float,
+                 objective: float) -> float:
+    """The ``bound`` of a :class:`MilpSolution` from what the solver reported.
+
+    Why here: the rule is the interface's, not a backend's.  A MIP proves its dual
+    bound when finite (not after an error); an LP its optimum, when optimal; nothing
+    otherwise (``-inf``); an infeasible model or one with nothing better than the
+    cutoff proves ``inf``.
+    """
+    if is_mip:
+        bound = float(mip_dual_bound)
+        if not math.isfinite(bound) or status == MilpStatus.ERROR:
+            bound = -INF
+    else:
+        bound = objective if status == MilpStatus.OPTIMAL else -INF
+    if status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
+        bound = INF
+    return bound
 
 
 def as_float_array(values: ArrayLike, size: int) -> np.ndarray:

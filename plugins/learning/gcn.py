@@ -31,6 +31,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from maneuver.plugins.learning.arguments import require_one_of
+
 #: Up to this many nodes the normalized adjacency is a dense matrix: a dense
 #: ``(n, n)`` float32 product beats a sparse one on small graphs (the thesis' graphs
 #: have tens of nodes) and 2048^2 floats are 16 MiB; above it the matrix is torch
@@ -231,10 +233,8 @@ class GcnNetwork(nn.Module):
                  dropout: float = 0.1, batch_norm: bool = True, readout: str = "flatten",
                  head: str = "node", n_nodes: int | None = None) -> None:
         super().__init__()
-        if readout not in READOUTS:
-            raise ValueError(f"readout must be one of {READOUTS}, got {readout!r}")
-        if head not in HEADS:
-            raise ValueError(f"head must be one of {HEADS}, got {head!r}")
+        require_one_of("readout", readout, READOUTS)
+        require_one_of("head", head, HEADS)
         if in_features < 1 or width < 1 or depth < 1:
             raise ValueError("in_features, width and depth must be >= 1")
         if not 0.0 <= dropout < 1.0:

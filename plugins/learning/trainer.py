@@ -45,6 +45,7 @@ from typing import Any, Literal, TextIO
 
 import numpy as np
 
+from maneuver.plugins.learning.arguments import require_one_of
 from maneuver.plugins.learning.resume import (
     curves_path,
     load_resume,
@@ -205,8 +206,7 @@ class DriverOptions:
     loop_keys: tuple[str, ...] = LOOP_KEYS
 
     def __post_init__(self) -> None:
-        if self.keep not in KEEPS:
-            raise ValueError(f"keep must be one of {KEEPS}, got {self.keep!r}")
+        require_one_of("keep", self.keep, KEEPS)
         if self.save_every < 1:
             raise ValueError(f"save_every must be >= 1, got {self.save_every!r}")
         if self.resume and self.checkpoint is None:

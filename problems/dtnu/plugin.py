@@ -17,21 +17,18 @@ from maneuver.specs import (
     ChildOrderSpec,
     CommandSpec,
     HeuristicSpec,
-    Lazy,
     ModelSpec,
     ProblemSpec,
     SolverSpec,
     TrainerSpec,
-    lazy,
+    lazy_under,
 )
 
 PROBLEM = "dtnu"
 ONLY = (PROBLEM,)
-
-
-def _ref(target: str) -> Lazy:
-    """``"module:name"`` under this problem's package, imported when first used."""
-    return lazy(f"maneuver.problems.dtnu.{target}")
+PACKAGE = "maneuver.problems.dtnu"
+#: ``"module:name"`` under this problem's package, imported when first used.
+_ref = lazy_under(PACKAGE)
 
 
 #: The child orders that need no model (the MPNN's is in :mod:`.learning.specs`).
@@ -113,17 +110,15 @@ def maneuver_register_commands() -> Iterable[CommandSpec]:
 @hookimpl
 def maneuver_register_trainers() -> Iterable[TrainerSpec]:
     """``maneuver train dtnu``: randomized simulations (§6.2.5) and MPNN training."""
-    return [TrainerSpec(name="dtnu",
-                        add_arguments=_ref("experiments.trainer_cli:add_arguments"),
-                        run=_ref("experiments.trainer_cli:run"), **NEEDS_TORCH,
-                        summary="randomized simulations and the MPNN guide of the R-TDC "
-                                "tree search (thesis §6.2.4-§6.2.6)")]
+    return [TrainerSpec.from_module(PROBLEM, f"{PACKAGE}.experiments.trainer_cli",
+                                    **NEEDS_TORCH,
+                                    summary="randomized simulations and the MPNN guide of "
+                                            "the R-TDC tree search (thesis §6.2.4-§6.2.6)")]
 
 
 @hookimpl
 def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench dtnu``: thesis benchmarks B1-B3 (Figures 6.7-6.9 layout)."""
-    return [BenchmarkSpec(name=PROBLEM, add_arguments=_ref("experiments.bench:add_arguments"),
-                          run=_ref("experiments.bench:run"),
-                          factory=lambda config: None,
-                          summary="R-TDC search on the thesis' DTNU benchmarks B1-B3")]
+    return [BenchmarkSpec.from_module(PROBLEM, f"{PACKAGE}.experiments.bench",
+                                      summary="R-TDC search on the thesis' DTNU benchmarks "
+                                              "B1-B3")]

@@ -23,16 +23,14 @@ from maneuver.specs import (
     SolverSpec,
     TrainerSpec,
     lazy,
+    lazy_under,
 )
 
 PROBLEM = "itinerary"
 ONLY = (PROBLEM,)
 PACKAGE = "maneuver.problems.itinerary"
-
-
-def _ref(target: str) -> Lazy:
-    """``"module:name"`` under this problem's package."""
-    return lazy(f"{PACKAGE}.{target}")
+#: ``"module:name"`` under this problem's package, imported when first used.
+_ref = lazy_under(PACKAGE)
 
 
 def _cli(name: str) -> Lazy:
@@ -85,18 +83,16 @@ def maneuver_register_commands() -> Iterable[CommandSpec]:
     """``maneuver import`` (road maps in), ``maneuver plot`` (pictures out), ``maneuver
     serve`` (the online phase as an HTTP service, thesis §1.1)."""
     return [
-        CommandSpec(name="import", add_arguments=_ref("maps.import_cli:add_arguments"),
-                    run=_ref("maps.import_cli:run"),
-                    summary="convert a road map (OSMnx GraphML, OSM XML, TNTP) into "
-                            "maneuver's graph file"),
-        CommandSpec(name="plot", add_arguments=_ref("pictures.plot_cli:add_arguments"),
-                    run=_ref("pictures.plot_cli:run"),
-                    summary="draw a solved itinerary (PNG/SVG) and write it as GeoJSON"),
-        CommandSpec(name="serve", add_arguments=_ref("service.cli:add_arguments"),
-                    run=_ref("service.cli:run"), requires=("fastapi", "uvicorn"),
-                    extra="serve",
-                    summary="answer itinerary requests over HTTP with an operator page "
-                            "(extra 'serve')"),
+        CommandSpec.from_module("import", f"{PACKAGE}.maps.import_cli",
+                                summary="convert a road map (OSMnx GraphML, OSM XML, TNTP) "
+                                        "into maneuver's graph file"),
+        CommandSpec.from_module("plot", f"{PACKAGE}.pictures.plot_cli",
+                                summary="draw a solved itinerary (PNG/SVG) and write it as "
+                                        "GeoJSON"),
+        CommandSpec.from_module("serve", f"{PACKAGE}.service.cli",
+                                requires=("fastapi", "uvicorn"), extra="serve",
+                                summary="answer itinerary requests over HTTP with an "
+                                        "operator page (extra 'serve')"),
     ]
 
 
@@ -176,6 +172,9 @@ GCN_ARCHITECTURES = ("gcn-itinerary", "gcn-itinerary-agnostic")
 @hookimpl
 def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
     """Initial incumbents (upper bounds)."""
+    # what both GCN heuristics take: a GCN model of either architecture, and torch
+    guided = {"config": _ref(f"{LEARNED}:GcnOptions"), "applies_to": ONLY, "uses_model": True,
+              "model_architectures": GCN_ARCHITECTURES, **NEEDS_TORCH}
     return [
         HeuristicSpec(name="nearest_neighbour_two_opt",
                       factory=_ref("components.heuristics:NearestNeighbourTwoOpt"),
@@ -195,15 +194,9 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
                       requires=("fast_tsp",), extra="fast",
                       summary="improver: the compiled local search of fast-tsp "
                               "(symmetric costs)"),
-        HeuristicSpec(name="gcn_order", factory=_ref(f"{LEARNED}:GcnOrder"),
-                      config=_ref(f"{LEARNED}:GcnOptions"), applies_to=ONLY,
-                      uses_model=True, model_architectures=GCN_ARCHITECTURES,
-                      **NEEDS_TORCH,
+        HeuristicSpec(name="gcn_order", factory=_ref(f"{LEARNED}:GcnOrder"), **guided,
                       summary="the GCN's recursive order of the mandatory nodes (§3.3.4)"),
-        HeuristicSpec(name="gcn_value", factory=_ref(f"{LEARNED}:GcnValue"),
-                      config=_ref(f"{LEARNED}:GcnOptions"), applies_to=ONLY,
-                      uses_model=True, model_architectures=GCN_ARCHITECTURES,
-                      **NEEDS_TORCH,
+        HeuristicSpec(name="gcn_value", factory=_ref(f"{LEARNED}:GcnValue"), **guided,
                       summary="the GCN value head as A*'s h (§4.2; not admissible)"),
     ]
 
@@ -234,29 +227,26 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
 def maneuver_register_trainers() -> Iterable[TrainerSpec]:
     """``maneuver train itinerary``: self-supervised data (§3.2.3, §3.3.3, §4.2.1) and
     GCN training."""
-    return [TrainerSpec(name="itinerary",
-                        add_arguments=_ref("experiments.trainer_cli:add_arguments"),
-                        run=_ref("experiments.trainer_cli:run"), **NEEDS_TORCH,
-                        summary="train a GCN guide for the itinerary solvers "
-                                "(thesis §3.2-3.3, §4.2)")]
+    return [TrainerSpec.from_module(PROBLEM, f"{PACKAGE}.experiments.trainer_cli",
+                                    **NEEDS_TORCH,
+                                    summary="train a GCN guide for the itinerary solvers "
+                                            "(thesis §3.2-3.3, §4.2)")]
 
 
 @hookimpl
 def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench itinerary``: thesis Table 3.5 and the large-|M| scaling table;
     ``maneuver bench local-search``: thesis Table 4.2 layout (§4.3.3)."""
-    return [BenchmarkSpec(name=PROBLEM, factory=lambda config: None,
-                          add_arguments=_ref("experiments.bench:add_arguments"),
-                          run=_ref("experiments.bench:run"),
-                          summary="exact solvers: thesis Table 3.5 layout and scaling"),
-            BenchmarkSpec(name="local-search", factory=lambda config: None,
-                          add_arguments=_ref("experiments.local_search_bench:add_arguments"),
-                          run=_ref("experiments.local_search_bench:run"),
-                          summary="local search at hundreds of mandatory nodes: thesis "
-                                  "Table 4.2 layout, LKH-3 and OR-Tools beside"),
-            BenchmarkSpec(name="serve", factory=lambda config: None,
-                          add_arguments=_ref("experiments.load_bench:add_arguments"),
-                          run=_ref("experiments.load_bench:run"),
-                          requires=("fastapi", "uvicorn", "httpx"), extra="serve",
-                          summary="the HTTP service under concurrent clients: latency "
-                                  "percentiles, errors, answers equal to the CLI's")]
+    experiments = f"{PACKAGE}.experiments"
+    return [BenchmarkSpec.from_module(PROBLEM, f"{experiments}.bench",
+                                      summary="exact solvers: thesis Table 3.5 layout and "
+                                              "scaling"),
+            BenchmarkSpec.from_module("local-search", f"{experiments}.local_search_bench",
+                                      summary="local search at hundreds of mandatory nodes: "
+                                              "thesis Table 4.2 layout, LKH-3 and OR-Tools "
+                                              "beside"),
+            BenchmarkSpec.from_module("serve", f"{experiments}.load_bench",
+                                      requires=("fastapi", "uvicorn", "httpx"), extra="serve",
+                                      summary="the HTTP service under concurrent clients: "
+                                              "latency percentiles, errors, answers equal to "
+                                              "the CLI's")]

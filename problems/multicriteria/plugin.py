@@ -16,12 +16,12 @@ from maneuver.hookspecs import hookimpl
 from maneuver.plugins.learning.requirements import NEEDS_TORCH
 from maneuver.specs import (
     BenchmarkSpec,
-    Lazy,
     ModelSpec,
     ProblemSpec,
     SolverSpec,
     TrainerSpec,
     lazy,
+    lazy_under,
 )
 
 PROBLEM = "multicriteria"
@@ -29,11 +29,8 @@ ONLY = (PROBLEM,)
 PACKAGE = "maneuver.problems.multicriteria"
 #: The architecture of the ``feasibility_mlp`` model (learning/models.py ``MLP``).
 MLP_ARCHITECTURE = "mlp-feasibility"
-
-
-def _ref(target: str) -> Lazy:
-    """``"module:name"`` under this problem's package, imported when first used."""
-    return lazy(f"{PACKAGE}.{target}")
+#: ``"module:name"`` under this problem's package, imported when first used.
+_ref = lazy_under(PACKAGE)
 
 
 @hookimpl
@@ -104,19 +101,16 @@ def maneuver_register_models() -> Iterable[ModelSpec]:
 def maneuver_register_trainers() -> Iterable[TrainerSpec]:
     """``maneuver train feasibility``: simulated missions, then the MLP and its
     logistic-regression baseline (§5.2.1-5.2.2)."""
-    return [TrainerSpec(name="feasibility",
-                        add_arguments=_ref("experiments.trainer_cli:add_arguments"),
-                        run=_ref("experiments.trainer_cli:run"), **NEEDS_TORCH,
-                        summary="simulate missions and train the autonomous-feasibility "
-                                "MLP (thesis §5.2.1-5.2.2)")]
+    return [TrainerSpec.from_module("feasibility", f"{PACKAGE}.experiments.trainer_cli",
+                                    **NEEDS_TORCH,
+                                    summary="simulate missions and train the "
+                                            "autonomous-feasibility MLP (thesis §5.2.1-5.2.2)")]
 
 
 @hookimpl
 def maneuver_register_benchmarks() -> Iterable[BenchmarkSpec]:
     """``maneuver bench multicriteria``: PCO vs MLP + PCMCO per weather class, thesis
     Tables 5.1-5.2 layout (§5.2.4)."""
-    return [BenchmarkSpec(name=PROBLEM, factory=lambda config: None,
-                          add_arguments=_ref("experiments.bench:add_arguments"),
-                          run=_ref("experiments.bench:run"),
-                          summary="PCO vs MLP + PCMCO per weather class: thesis Tables "
-                                  "5.1-5.2 layout, Pareto fronts")]
+    return [BenchmarkSpec.from_module(PROBLEM, f"{PACKAGE}.experiments.bench",
+                                      summary="PCO vs MLP + PCMCO per weather class: thesis "
+                                              "Tables 5.1-5.2 layout, Pareto fronts")]

@@ -16,9 +16,8 @@ child it stands for is R-TDC.
 
 from __future__ import annotations
 
-import contextlib
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,7 @@ from maneuver.errors import ModelError
 from maneuver.plugins.learning.checkpoints import CheckpointMetadata, save_checkpoint
 from maneuver.plugins.learning.models import LoadedModel, ModelOptions, model_factory
 from maneuver.plugins.learning.mpnn import GraphBatch, MpnnNetwork, collate_graphs
+from maneuver.plugins.learning.torch_state import torch_threads
 from maneuver.problems.dtnu.learning.graph_encoding import (
     EDGE_FEATURE_COUNT,
     NODE_FEATURE_COUNT,
@@ -106,23 +106,6 @@ def collate(graphs: Sequence[GraphArrays], device: torch.device | str = "cpu",
                            device)
     active = torch.from_numpy(np.concatenate([g.active for g in graphs])).to(device)
     return batch, active
-
-
-@contextlib.contextmanager
-def torch_threads(threads: int | None) -> Iterator[None]:
-    """Run with ``torch.set_num_threads(threads)`` (``None``: as set), then restore.
-    One thread is much faster for the small graphs of a search on a loaded machine."""
-    if threads is None:
-        yield
-        return
-    before = torch.get_num_threads()
-    if before != threads:
-        torch.set_num_threads(threads)
-    try:
-        yield
-    finally:
-        if before != threads:
-            torch.set_num_threads(before)
 
 
 def _module_of(model: LoadedModel | torch.nn.Module) -> tuple[torch.nn.Module, torch.device]:

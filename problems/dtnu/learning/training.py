@@ -59,18 +59,17 @@ import numpy as np
 import torch
 
 from maneuver.errors import InputError
+from maneuver.plugins.learning import trainer
+from maneuver.plugins.learning.arguments import require_one_of
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.mpnn import default_optimizer, masked_bce_with_logits
 from maneuver.plugins.learning.resume import curves_path, resume_path
-from maneuver.plugins.learning.trainer import (
-    DriverOptions,
-    ResumeFormat,
-    Row,
-    TrainingClock,
-    TrainingRun,
-    TrainingTask,
-    run_training,
+from maneuver.plugins.learning.torch_state import (
+    restore_training_state,
+    torch_threads,
+    training_state,
+    weights_copy,
 )
 from maneuver.problems.dtnu.learning.dataset import Example
 from maneuver.problems.dtnu.learning.labelled_graphs import (
@@ -83,7 +82,6 @@ from maneuver.problems.dtnu.learning.models import (
     collate,
     default_hyperparameters,
     save_dtnu_checkpoint,
-    torch_threads,
 )
 
 __all__ = ["OPTIMIZERS", "EncodedExamples", "TrainingReport", "curves_path",
@@ -236,8 +234,7 @@ def train_model(data: Sequence[Example] | EncodedExamples,
     ``tau``, generation seconds...).  ``on_epoch(row)`` runs after each epoch's files
     are written.
     """
-    if optimizer not in OPTIMIZERS:
-        raise ValueError(f"optimizer must be one of {OPTIMIZERS}, got {optimizer!r}")
+    require_one_of("optimizer", optimizer, OPTIMIZERS)
     for name, value in (("batch_size", batch_size), ("max_epochs", max_epochs),
                         ("patience", patience)):
         if not isinstance(value, int) or isinstance(value, bool) or value < 1:
@@ -310,8 +307,8 @@ class _MpnnEpochs:
                        "validation_examples": len(val_data),
                        "labelled_nodes": train_data.nodes + val_data.nodes}
 
-    def task(self) -> TrainingTask:
-        return TrainingTask(
+    def task(self) -> trainer.TrainingTask:
+        return trainer.TrainingTask(
             train_epoch=self.train_epoch, evaluate=self.evaluate, state=self.state,
             load_state=self.load_state, epoch_line=self.epoch_line,
             keep_best=self.keep_best, save_checkpoint=self.save_checkpoint,
@@ -321,7 +318,7 @@ class _MpnnEpochs:
                           "top1_accuracy": math.nan, "epoch": 0})
 
     def train_epoch(self, epoch: int, order: np.ndarray | None,
-                    clock: TrainingClock) -> Row:
+                    clock: trainer.TrainingClock) -> trainer.Row:
         from maneuver.progress import Progress
 
         setup, data = self.setup, self.train_data
@@ -349,19 +346,19 @@ class _MpnnEpochs:
         return {"epoch": epoch, "train_loss": total / nodes if nodes else math.nan,
                 "steps": self.steps}
 
-    def evaluate(self, epoch: int) -> Row:
+    def evaluate(self, epoch: int) -> trainer.Row:
         result = evaluate(self.module, self.val_data, self.setup.device)
         return {"validation_loss": result.loss,
                 "validation_node_accuracy": result.node_accuracy,
                 "validation_top1_accuracy": result.top1_accuracy}
 
-    def keep_best(self, epoch: int, row: Row) -> dict[str, float]:
-        self.best_state = {k: v.detach().clone() for k, v in self.module.state_dict().items()}
+    def keep_best(self, epoch: int, row: trainer.Row) -> dict[str, float]:
+        self.best_state = weights_copy(self.module)
         return {"loss": row["validation_loss"],
                 "node_accuracy": row["validation_node_accuracy"],
                 "top1_accuracy": row["validation_top1_accuracy"], "epoch": epoch}
 
-    def save_checkpoint(self, run: TrainingRun) -> None:
+    def save_checkpoint(self, run: trainer.TrainingRun) -> None:
         setup, best = self.setup, run.best
         if setup.checkpoint is None or self.best_state is None:
             return
@@ -379,23 +376,17 @@ class _MpnnEpochs:
             threads=setup.threads, **setup.summary)
         save_dtnu_checkpoint(setup.checkpoint, self.best_state, setup.hyper, summary)
 
-    def state(self, run: TrainingRun) -> dict[str, Any]:
-        cuda = self.setup.device.type == "cuda"
-        return {"model": self.module.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "torch_rng": torch.get_rng_state(),
-                "cuda_rng": torch.cuda.get_rng_state_all() if cuda else None,
+    def state(self, run: trainer.TrainingRun) -> dict[str, Any]:
+        return {**training_state(self.module, self.optimizer, self.setup.device),
                 "steps": self.steps, "best_model": self.best_state}
 
-    def load_state(self, payload: dict[str, Any], run: TrainingRun) -> None:
-        self.module.load_state_dict(payload["model"])
-        self.optimizer.load_state_dict(payload["optimizer"])
-        torch.set_rng_state(payload["torch_rng"])
-        if self.setup.device.type == "cuda" and payload.get("cuda_rng") is not None:
-            torch.cuda.set_rng_state_all(payload["cuda_rng"])
+    def load_state(self, payload: dict[str, Any], run: trainer.TrainingRun) -> None:
+        restore_training_state(payload, self.module, self.optimizer, self.setup.device)
         self.steps = int(payload["steps"])
         self.best_state = payload.get("best_model")
 
-    def epoch_line(self, row: Row, improved: bool, note: str, run: TrainingRun) -> str:
+    def epoch_line(self, row: trainer.Row, improved: bool, note: str,
+                   run: trainer.TrainingRun) -> str:
         return _epoch_line(row, improved)
 
 
@@ -410,11 +401,11 @@ def _train(train_data: EncodedExamples, val_data: EncodedExamples, dropped: int,
     """The epochs on the shared trainer, then the report."""
     epochs = _MpnnEpochs(train_data, val_data, setup, max_epochs)
     checkpoint = setup.checkpoint
-    run = run_training(epochs.task(), DriverOptions(
+    run = trainer.run_training(epochs.task(), trainer.DriverOptions(
         max_epochs=max_epochs, patience=patience, max_seconds=max_seconds,
         seed=setup.seed, checkpoint=checkpoint, resume=resume,
-        resume_format=ResumeFormat(RESUME_FORMAT, RESUME_VERSION, epochs.config,
-                                   what="DTNU MPNN training resume file"),
+        resume_format=trainer.ResumeFormat(RESUME_FORMAT, RESUME_VERSION, epochs.config,
+                                           what="DTNU MPNN training resume file"),
         curves=curves, progress=setup.progress, stream=setup.stream, on_epoch=on_epoch))
     best = run.best
     return TrainingReport(

@@ -24,9 +24,7 @@ registration and these option classes stay importable without the ``learn`` extr
 
 from __future__ import annotations
 
-import contextlib
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -34,6 +32,7 @@ import numpy as np
 
 from maneuver.budget import Deadline
 from maneuver.errors import ModelError
+from maneuver.plugins.learning.torch_state import torch_threads
 from maneuver.problems.itinerary.paths.prepared import PreparedMission
 from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
 
@@ -53,33 +52,20 @@ class GcnOptions:
             raise ValueError(f"threads must be a non-negative integer, got {self.threads!r}")
 
 
-@contextlib.contextmanager
-def torch_threads(count: int) -> Iterator[None]:
-    """Run the block with ``count`` torch threads (``0``: unchanged), then restore."""
-    if count <= 0:
-        yield
-        return
-    import torch
-
-    before = torch.get_num_threads()
-    if before != count:
-        torch.set_num_threads(count)
-    try:
-        yield
-    finally:
-        if before != count:
-            torch.set_num_threads(before)
-
-
 def _head_of(model: Any) -> str:
     return str(getattr(model.module, "head", "node"))
 
 
-def _mission_of(prepared: PreparedMission, name: str) -> Any:
-    """The mission (its graph): a GCN reads the graph, not only the terminal matrix."""
+def _served_mission(prepared: PreparedMission, name: str, model: Any) -> Any:
+    """The mission (its graph: a GCN reads the graph, not only the terminal matrix),
+    once ``model`` is known to serve that graph (a per-graph model is refused on
+    another graph, naming its checkpoint)."""
+    from maneuver.problems.itinerary.learning.models import check_graph
+
     if prepared.mission is None:
         raise ModelError(f"heuristic {name!r} needs the mission's graph; it was given a "
                          "terminal matrix only", field="heuristics.name", value=name)
+    check_graph(model, prepared.mission.graph)
     return prepared.mission
 
 
@@ -121,12 +107,9 @@ class GcnOrder:
         return logits
 
     def prepare(self, prepared: PreparedMission) -> PreparedGcnOrder:
-        """Check that the model serves this graph (a per-graph model is refused on
-        another graph, naming its checkpoint); the inference waits for ``propose``."""
-        from maneuver.problems.itinerary.learning.models import check_graph
-
-        mission = _mission_of(prepared, self.name)
-        check_graph(self.model, mission.graph)
+        """Check that the model serves this graph (:func:`_served_mission`); the
+        inference waits for ``propose``."""
+        _served_mission(prepared, self.name, self.model)
         return PreparedGcnOrder(self, prepared)
 
 
@@ -210,11 +193,7 @@ class GcnValue:
 
     def prepare(self, prepared: PreparedMission) -> PreparedGcnValue:
         """Bind the model to one mission's graph (refused on a graph it does not serve)."""
-        from maneuver.problems.itinerary.learning.models import check_graph
-
-        mission = _mission_of(prepared, self.name)
-        check_graph(self.model, mission.graph)
-        return PreparedGcnValue(self, mission)
+        return PreparedGcnValue(self, _served_mission(prepared, self.name, self.model))
 
 
 class PreparedGcnValue:

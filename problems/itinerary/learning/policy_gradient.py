@@ -69,18 +69,11 @@ import numpy as np
 import torch
 
 from maneuver.errors import InputError
+from maneuver.plugins.learning import trainer
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.resume import resume_path
-from maneuver.plugins.learning.trainer import (
-    DriverOptions,
-    ResumeFormat,
-    Row,
-    TrainingClock,
-    TrainingRun,
-    TrainingTask,
-    run_training,
-)
+from maneuver.plugins.learning.torch_state import restore_training_state, training_state
 from maneuver.problems.itinerary.learning import encoding
 from maneuver.problems.itinerary.learning.fast_order import (
     FastGuidedOrder,
@@ -274,11 +267,11 @@ def train_policy_gradient(graph: Graph, config: PolicyGradientConfig, *,
     instances = _Instances(graph, config, (low, high), device,
                            improve if improve is not None else _default_improve(),
                            checkpoint, graph_name)
-    run = run_training(instances.task(), DriverOptions(
+    run = trainer.run_training(instances.task(), trainer.DriverOptions(
         max_epochs=config.max_instances, max_seconds=config.max_seconds, seed=config.seed,
         checkpoint=checkpoint, resume=resume,
-        resume_format=ResumeFormat(RESUME_FORMAT, RESUME_VERSION, instances.config,
-                                   what="policy-gradient resume file"),
+        resume_format=trainer.ResumeFormat(RESUME_FORMAT, RESUME_VERSION, instances.config,
+                                           what="policy-gradient resume file"),
         keep="latest", save_every=config.save_every, curves=curves, progress=progress,
         stream=stream if stream is not None else sys.stderr, on_epoch=on_instance,
         limit_reason="instances", done_reason=None, loop_keys=("history",)))
@@ -335,15 +328,15 @@ class _Instances:
         self.dist = graph_inputs(graph, device).dist
         assert self.dist is not None  # graph.n <= encoding.ALL_PAIRS_MAX_NODES
 
-    def task(self) -> TrainingTask:
-        return TrainingTask(
+    def task(self) -> trainer.TrainingTask:
+        return trainer.TrainingTask(
             train_epoch=self.train_epoch, state=self.state, load_state=self.load_state,
             epoch_line=lambda row, improved, note, run: instance_line(row, run.history),
             save_checkpoint=self.save_checkpoint, write_curves=write_policy_curves,
             interrupted_line=self.interrupted_line)
 
     def train_epoch(self, epoch: int, order: np.ndarray | None,
-                    clock: TrainingClock) -> Row | None:
+                    clock: trainer.TrainingClock) -> trainer.Row | None:
         """Instance ``epoch`` (drawn unless a resumed run's was cut in its steps),
         then its steps; ``None`` when the time budget cut them."""
         if self.row is None:
@@ -391,7 +384,7 @@ class _Instances:
                     "window": len(self.window), "order_seconds": ordered - started,
                     "improve_seconds": improved - ordered, "train_seconds": 0.0}
 
-    def _train_steps(self, row: dict[str, float], clock: TrainingClock) -> bool:
+    def _train_steps(self, row: dict[str, float], clock: trainer.TrainingClock) -> bool:
         """The pending steps of ``row`` (line 12); False when the time budget cut them."""
         module, drawing, counters = self.module, self.drawing, self.counters
         module.train()
@@ -423,7 +416,7 @@ class _Instances:
             weights.update(self.drawing["buffers"])  # the batch-norm statistics before it
         return weights
 
-    def save_checkpoint(self, run: TrainingRun) -> None:
+    def save_checkpoint(self, run: trainer.TrainingRun) -> None:
         """The checkpoint of the run as it stands, and the window beside it."""
         if self.checkpoint is None:
             return
@@ -443,24 +436,19 @@ class _Instances:
                                   None, summary)
         self.window.save(window_path(self.checkpoint))
 
-    def state(self, run: TrainingRun) -> dict[str, Any]:
+    def state(self, run: trainer.TrainingRun) -> dict[str, Any]:
         drawing = self.drawing
         self.counters["seconds"] = run.seconds
-        return {"model": self._weights(), "optimizer": self.optimizer.state_dict(),
-                "torch_rng": (drawing["torch"] if drawing["rng"] and drawing["torch"] is not None
-                              else torch.get_rng_state()),
-                "cuda_rng": (torch.cuda.get_rng_state_all() if self.device.type == "cuda"
-                             else None),
+        # cut inside a step: the torch generator of before it (its dropout masks)
+        return {**training_state(self.module, self.optimizer, self.device,
+                                 weights=self._weights(),
+                                 torch_rng=drawing["torch"] if drawing["rng"] else None),
                 "numpy_rng": drawing["rng"] or json.dumps(self.rng.bit_generator.state),
                 "state": dict(self.counters), "row": self.row,
                 "window_added": int(self.window.added)}
 
-    def load_state(self, payload: dict[str, Any], run: TrainingRun) -> None:
-        self.module.load_state_dict(payload["model"])
-        self.optimizer.load_state_dict(payload["optimizer"])
-        torch.set_rng_state(payload["torch_rng"])
-        if self.device.type == "cuda" and payload.get("cuda_rng") is not None:
-            torch.cuda.set_rng_state_all(payload["cuda_rng"])
+    def load_state(self, payload: dict[str, Any], run: trainer.TrainingRun) -> None:
+        restore_training_state(payload, self.module, self.optimizer, self.device)
         self.rng.bit_generator.state = json.loads(payload["numpy_rng"])
         self.counters.update({key: payload["state"][key] for key in self.counters})
         run.seconds = float(self.counters["seconds"])
@@ -475,7 +463,7 @@ class _Instances:
                              "written together", source=str(window_file), field="added")
         self.resumed_from = int(self.counters["instances"])
 
-    def interrupted_line(self, run: TrainingRun, epoch: int) -> str:
+    def interrupted_line(self, run: trainer.TrainingRun, epoch: int) -> str:
         checkpoint = self.checkpoint
         where = (f"checkpoint {checkpoint}, resume file {resume_path(checkpoint)} (after "
                  f"{self.counters['instances']} instances); rerun with --resume to continue"

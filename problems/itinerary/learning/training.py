@@ -58,17 +58,15 @@ import numpy as np
 import torch
 
 from maneuver.errors import InputError
+from maneuver.plugins.learning import trainer
+from maneuver.plugins.learning.arguments import require_one_of
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.devices import resolve_device
 from maneuver.plugins.learning.resume import curves_path, resume_path
-from maneuver.plugins.learning.trainer import (
-    DriverOptions,
-    ResumeFormat,
-    Row,
-    TrainingClock,
-    TrainingRun,
-    TrainingTask,
-    run_training,
+from maneuver.plugins.learning.torch_state import (
+    restore_training_state,
+    training_state,
+    weights_copy,
 )
 from maneuver.problems.itinerary.learning.example_batches import (
     PROGRESS_SECONDS,
@@ -147,7 +145,7 @@ class TrainingReport:
 def fold_value_scale(module: torch.nn.Module, scale: float) -> dict[str, torch.Tensor]:
     """The state dict of a per-graph value network trained on ``cost / scale`` with its
     output layer multiplied by ``scale``: the saved network predicts costs."""
-    state = {key: value.detach().clone() for key, value in module.state_dict().items()}
+    state = weights_copy(module)
     for key in ("output.weight", "output.bias"):
         if key in state:
             state[key] = state[key] * scale
@@ -200,10 +198,10 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
         stream=stream if stream is not None else sys.stderr,
         summary=dict(data_summary or {}))
     epochs = _GcnEpochs(train_data, val_data, setup)
-    run = run_training(epochs.task(), DriverOptions(
+    run = trainer.run_training(epochs.task(), trainer.DriverOptions(
         max_epochs=max_epochs, patience=patience, max_seconds=max_seconds, seed=seed,
         checkpoint=setup.checkpoint, resume=resume,
-        resume_format=ResumeFormat(RESUME_FORMAT, RESUME_VERSION, epochs.config),
+        resume_format=trainer.ResumeFormat(RESUME_FORMAT, RESUME_VERSION, epochs.config),
         curves=curves, progress=progress, stream=setup.stream, on_epoch=on_epoch))
     return _report(epochs, run)
 
@@ -211,10 +209,8 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
 def _check_options(architecture: str, head: str, batch_size: int, max_epochs: int,
                    patience: int, lr: float, resume: bool,
                    checkpoint_path: str | os.PathLike[str] | None) -> None:
-    if architecture not in ARCHITECTURES:
-        raise ValueError(f"architecture must be one of {ARCHITECTURES}, got {architecture!r}")
-    if head not in HEADS:
-        raise ValueError(f"head must be one of {HEADS}, got {head!r}")
+    require_one_of("architecture", architecture, ARCHITECTURES)
+    require_one_of("head", head, HEADS)
     if batch_size < 1 or max_epochs < 1 or patience < 1:
         raise ValueError("batch_size, max_epochs and patience must be >= 1")
     if not (lr >= 0 and math.isfinite(lr)):
@@ -299,8 +295,8 @@ class _GcnEpochs:
         self.steps = 0
         self.best_state: dict[str, torch.Tensor] | None = None
 
-    def task(self) -> TrainingTask:
-        return TrainingTask(
+    def task(self) -> trainer.TrainingTask:
+        return trainer.TrainingTask(
             train_epoch=self.train_epoch, evaluate=self.evaluate, state=self.state,
             load_state=self.load_state, epoch_line=self.epoch_line,
             keep_best=self.keep_best, save_checkpoint=self.save_checkpoint,
@@ -310,7 +306,7 @@ class _GcnEpochs:
             initial_best={"loss": math.inf, "accuracy": math.nan, "epoch": 0})
 
     def train_epoch(self, epoch: int, order: np.ndarray | None,
-                    clock: TrainingClock) -> Row:
+                    clock: trainer.TrainingClock) -> trainer.Row:
         from maneuver.progress import Progress
 
         setup, data = self.setup, self.train_data
@@ -340,7 +336,7 @@ class _GcnEpochs:
                 "train_accuracy": math.nan if setup.head == "value" else right / len(data),
                 "steps": self.steps}
 
-    def evaluate(self, epoch: int) -> Row:
+    def evaluate(self, epoch: int) -> trainer.Row:
         setup = self.setup
         loss, accuracy = evaluate_examples(
             self.module, self.val_data, setup.architecture, setup.head, self.value_scale,
@@ -348,12 +344,12 @@ class _GcnEpochs:
                                  if setup.progress else None), stream=setup.stream)
         return {"validation_loss": loss, "validation_accuracy": accuracy}
 
-    def keep_best(self, epoch: int, row: Row) -> dict[str, float]:
-        self.best_state = {k: v.detach().clone() for k, v in self.module.state_dict().items()}
+    def keep_best(self, epoch: int, row: trainer.Row) -> dict[str, float]:
+        self.best_state = weights_copy(self.module)
         return {"loss": row["validation_loss"], "accuracy": row["validation_accuracy"],
                 "epoch": epoch}
 
-    def save_checkpoint(self, run: TrainingRun) -> None:
+    def save_checkpoint(self, run: trainer.TrainingRun) -> None:
         setup, best = self.setup, run.best
         if setup.checkpoint is None:
             return
@@ -371,30 +367,24 @@ class _GcnEpochs:
         save_itinerary_checkpoint(setup.checkpoint, state, setup.hyper, setup.architecture,
                                   setup.fingerprint, summary)
 
-    def state(self, run: TrainingRun) -> dict[str, Any]:
-        cuda = self.setup.device.type == "cuda"
-        return {"model": self.module.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "torch_rng": torch.get_rng_state(),
-                "cuda_rng": torch.cuda.get_rng_state_all() if cuda else None,
+    def state(self, run: trainer.TrainingRun) -> dict[str, Any]:
+        return {**training_state(self.module, self.optimizer, self.setup.device),
                 "steps": self.steps, "value_scale": self.value_scale,
                 "best_model": self.best_state}
 
-    def load_state(self, payload: dict[str, Any], run: TrainingRun) -> None:
-        self.module.load_state_dict(payload["model"])
-        self.optimizer.load_state_dict(payload["optimizer"])
-        torch.set_rng_state(payload["torch_rng"])
-        if self.setup.device.type == "cuda" and payload.get("cuda_rng") is not None:
-            torch.cuda.set_rng_state_all(payload["cuda_rng"])
+    def load_state(self, payload: dict[str, Any], run: trainer.TrainingRun) -> None:
+        restore_training_state(payload, self.module, self.optimizer, self.setup.device)
         self.steps = int(payload["steps"])
         self.best_state = payload.get("best_model")
         if self.value_scale is not None:
             self.value_scale = float(payload["value_scale"])
 
-    def epoch_line(self, row: Row, improved: bool, note: str, run: TrainingRun) -> str:
+    def epoch_line(self, row: trainer.Row, improved: bool, note: str,
+                   run: trainer.TrainingRun) -> str:
         return _epoch_line(row, self.setup.head, improved) + note
 
 
-def _report(epochs: _GcnEpochs, run: TrainingRun) -> TrainingReport:
+def _report(epochs: _GcnEpochs, run: trainer.TrainingRun) -> TrainingReport:
     """The report of a run, with the best network's validation accuracy by ``|M|``."""
     setup, train_data, val_data = epochs.setup, epochs.train_data, epochs.val_data
     by_size: dict[int, tuple[int, float]] = {}

@@ -202,6 +202,21 @@ def _none_found(planner: FlowPlanner, solver: str) -> Result:
                   message=f"the MILP backend returned no walk (status {status})")
 
 
+def _point_result(instance: MulticriteriaMission, planner: FlowPlanner,
+                  point: PlanPoint | None, solver: str, *, front: bool = False) -> Result:
+    """The result of a planner that returns one walk: optimal when the planner proved
+    it, its distance the objective (and the bound, once proven); ``front``: the walk is
+    also the one-point Pareto front (a lexicographic optimum is Pareto-optimal)."""
+    if point is None:
+        return _none_found(planner, solver)
+    pareto = [ParetoPoint(_objectives(point), _solution(instance, point))] if front else None
+    return _proof_stats(Result(
+        status="optimal" if point.proven else "feasible",
+        solution=_solution(instance, point), objective=point.distance,
+        bound=point.distance if point.proven else None, solver=solver,
+        objectives=_objectives(point), pareto=pareto), [point])
+
+
 class PcoSolver(MulticriteriaSolver):
     """PCO: the distance only (the thesis' baseline); its expected interventions are
     reported."""
@@ -211,13 +226,7 @@ class PcoSolver(MulticriteriaSolver):
     def search(self, instance: MulticriteriaMission, planner: FlowPlanner,
                context: SolveContextLike) -> Result:
         point = planner.shortest(context.deadline)
-        if point is None:
-            return _none_found(planner, self.name)
-        return _proof_stats(Result(
-            status="optimal" if point.proven else "feasible",
-            solution=_solution(instance, point), objective=point.distance,
-            bound=point.distance if point.proven else None, solver=self.name,
-            objectives=_objectives(point)), [point])
+        return _point_result(instance, planner, point, self.name)
 
 
 class PcmcoSolver(MulticriteriaSolver):
@@ -230,16 +239,9 @@ class PcmcoSolver(MulticriteriaSolver):
         point = planner.lexicographic(context.deadline,
                                       incumbent=self.incumbent(instance, planner),
                                       slack=float(self.config.distance_slack))
-        if point is None:
-            return _none_found(planner, self.name)
         # optimal only when every stage (distance, interventions, and with a slack
         # the shortest walk of those interventions) proved its part
-        return _proof_stats(Result(
-            status="optimal" if point.proven else "feasible",
-            solution=_solution(instance, point), objective=point.distance,
-            bound=point.distance if point.proven else None, solver=self.name,
-            objectives=_objectives(point),
-            pareto=[ParetoPoint(_objectives(point), _solution(instance, point))]), [point])
+        return _point_result(instance, planner, point, self.name, front=True)
 
 
 class ParetoSolver(MulticriteriaSolver):

@@ -32,18 +32,10 @@ from typing import Any, TextIO
 import numpy as np
 import torch
 
+from maneuver.plugins.learning import trainer
 from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.resume import resume_path
-from maneuver.plugins.learning.trainer import (
-    DriverOptions,
-    ResumeFormat,
-    Row,
-    TrainingClock,
-    TrainingRun,
-    TrainingTask,
-    read_resume,
-    run_training,
-)
+from maneuver.plugins.learning.torch_state import restore_training_state, training_state
 from maneuver.problems.multicriteria.learning.dataset import FEATURES, Dataset
 from maneuver.problems.multicriteria.learning.models import (
     DEFAULT_DROPOUT,
@@ -232,8 +224,8 @@ def train_feasibility(dataset: Dataset, options: TrainingOptions, *,
                                  dropout=float(options.dropout))
     payload = None
     if resume and checkpoint is not None:  # before the baseline: refused at once
-        payload = read_resume(_driver_options(dataset, options, mlp_hyper, checkpoint,
-                                              progress, out, resume=True))
+        payload = trainer.read_resume(_driver_options(dataset, options, mlp_hyper,
+                                                      checkpoint, progress, out, resume=True))
     logreg_hyper = _hyperparameters(mean, std)
     logreg, logreg_report = train_logistic_regression(
         x, y, x_val, y_val, logreg_hyper, options.logreg_iterations, options.seed,
@@ -292,8 +284,8 @@ class _MlpEpochs:
         self.optimizer = torch.optim.Adam(self.module.parameters(), lr=options.lr)
         self.initial, _ = _evaluate(self.module, self.x, self.y)
 
-    def task(self) -> TrainingTask:
-        return TrainingTask(
+    def task(self) -> trainer.TrainingTask:
+        return trainer.TrainingTask(
             train_epoch=self.train_epoch, evaluate=self.evaluate, state=self.state,
             load_state=self.load_state, epoch_line=self.epoch_line,
             keep_best=self.keep_best, save_checkpoint=self.save_checkpoint,
@@ -303,7 +295,7 @@ class _MlpEpochs:
                           "train_loss": math.nan})
 
     def train_epoch(self, epoch: int, order: np.ndarray | None,
-                    clock: TrainingClock) -> Row:
+                    clock: trainer.TrainingClock) -> trainer.Row:
         options, x, y = self.options, self.x, self.y
         self.module.train()
         rows = torch.as_tensor(order, device=x.device)
@@ -325,16 +317,16 @@ class _MlpEpochs:
         bar.close()
         return {"epoch": epoch, "train_loss": total / len(y)}
 
-    def evaluate(self, epoch: int) -> Row:
+    def evaluate(self, epoch: int) -> trainer.Row:
         loss, accuracy = _evaluate(self.module, self.x_val, self.y_val)
         return {"validation_loss": loss, "validation_accuracy": accuracy}
 
-    def keep_best(self, epoch: int, row: Row) -> dict[str, float]:
+    def keep_best(self, epoch: int, row: trainer.Row) -> dict[str, float]:
         train_loss, _ = _evaluate(self.module, self.x, self.y)
         return {"loss": row["validation_loss"], "accuracy": row["validation_accuracy"],
                 "epoch": epoch, "train_loss": train_loss}
 
-    def save_checkpoint(self, run: TrainingRun) -> None:
+    def save_checkpoint(self, run: trainer.TrainingRun) -> None:
         if self.checkpoint is None:
             return
         options, best = self.options, run.best
@@ -345,23 +337,22 @@ class _MlpEpochs:
             batch_size=int(options.batch_size), **self.summary_extra)
         save_feasibility_checkpoint(self.checkpoint, self.module, MLP, self.hyper, summary)
 
-    def state(self, run: TrainingRun) -> dict[str, Any]:
-        return {"model": self.module.state_dict(), "optimizer": self.optimizer.state_dict(),
-                "torch_rng": torch.get_rng_state(), "initial_train_loss": self.initial}
+    def state(self, run: trainer.TrainingRun) -> dict[str, Any]:
+        return {**training_state(self.module, self.optimizer, self.x.device),
+                "initial_train_loss": self.initial}
 
-    def load_state(self, payload: dict[str, Any], run: TrainingRun) -> None:
-        self.module.load_state_dict(payload["model"])
-        self.optimizer.load_state_dict(payload["optimizer"])
-        torch.set_rng_state(payload["torch_rng"])
+    def load_state(self, payload: dict[str, Any], run: trainer.TrainingRun) -> None:
+        restore_training_state(payload, self.module, self.optimizer, self.x.device)
         self.initial = float(payload["initial_train_loss"])
 
-    def epoch_line(self, row: Row, improved: bool, note: str, run: TrainingRun) -> str:
+    def epoch_line(self, row: trainer.Row, improved: bool, note: str,
+                   run: trainer.TrainingRun) -> str:
         return (f"MLP epoch {row['epoch']}/{self.options.max_epochs}: train loss "
                 f"{row['train_loss']:.4f}, validation loss {row['validation_loss']:.4f}, "
                 f"accuracy {row['validation_accuracy']:.1%}{' *' if improved else ''} "
                 f"({row['seconds']:.1f} s{note})")
 
-    def interrupted_line(self, run: TrainingRun, epoch: int) -> str:
+    def interrupted_line(self, run: trainer.TrainingRun, epoch: int) -> str:
         checkpoint = self.checkpoint
         where = (f"best checkpoint {checkpoint}, resume file {resume_path(checkpoint)} "
                  f"(after epoch {len(run.history)}); rerun with --resume to continue"
@@ -378,9 +369,10 @@ def _train_mlp(dataset: Dataset, options: TrainingOptions,
     caller)."""
     epochs = _MlpEpochs(dataset, options, tensors, hyper, checkpoint, progress, out,
                         summary_extra)
-    run = run_training(epochs.task(), _driver_options(dataset, options, hyper, checkpoint,
-                                                      progress, out, payload is not None),
-                       payload)
+    run = trainer.run_training(epochs.task(),
+                               _driver_options(dataset, options, hyper, checkpoint, progress,
+                                               out, payload is not None),
+                               payload)
     best = run.best
     return ModelReport(architecture=MLP, initial_train_loss=epochs.initial,
                        train_loss=float(best["train_loss"]),
@@ -394,9 +386,9 @@ def _train_mlp(dataset: Dataset, options: TrainingOptions,
 
 def _driver_options(dataset: Dataset, options: TrainingOptions, hyper: dict[str, Any],
                     checkpoint: Path | None, progress: bool, out: TextIO,
-                    resume: bool) -> DriverOptions:
+                    resume: bool) -> trainer.DriverOptions:
     """How the shared trainer runs the MLP: best epoch kept, no curves PNG."""
-    return DriverOptions(
+    return trainer.DriverOptions(
         max_epochs=options.max_epochs, patience=options.patience,
         max_seconds=options.max_seconds, seed=options.seed, checkpoint=checkpoint,
         resume=resume, resume_format=_resume_format(dataset, options, hyper),
@@ -404,6 +396,7 @@ def _driver_options(dataset: Dataset, options: TrainingOptions, hyper: dict[str,
 
 
 def _resume_format(dataset: Dataset, options: TrainingOptions,
-                   hyper: dict[str, Any]) -> ResumeFormat:
-    return ResumeFormat(RESUME_FORMAT, RESUME_VERSION, _mlp_config(dataset, options, hyper),
-                        what="feasibility training resume file")
+                   hyper: dict[str, Any]) -> trainer.ResumeFormat:
+    return trainer.ResumeFormat(RESUME_FORMAT, RESUME_VERSION,
+                                _mlp_config(dataset, options, hyper),
+                                what="feasibility training resume file")
