@@ -187,14 +187,21 @@ def _check_names(dtnu: DTNU, source: str | None, who: str) -> None:
             seen[name] = kind
 
 
+def _item_place(item: object, expected: type, name: str, i: int, who: str,
+                source: str | None) -> tuple[str, str]:
+    """``(field, description)`` of item ``i`` of the DTNU's ``name + "s"``, after
+    refusing an item of the wrong type."""
+    field = f"{name}s[{i}]"
+    if not isinstance(item, expected):
+        raise InputError(f"{who}: {name} #{i}: not a {expected.__name__}", source=source,
+                         field=field, value=item)
+    return field, f"{who}: {_describe_item(name, i, item.label)}"
+
+
 def _check_constraints(dtnu: DTNU, source: str | None, who: str) -> None:
     known = dtnu.index
     for i, constraint in enumerate(dtnu.constraints):
-        field = f"constraints[{i}]"
-        if not isinstance(constraint, Constraint):
-            raise InputError(f"{who}: constraint #{i}: not a Constraint", source=source,
-                             field=field, value=constraint)
-        what = f"{who}: {_describe_item('constraint', i, constraint.label)}"
+        field, what = _item_place(constraint, Constraint, "constraint", i, who, source)
         if not isinstance(constraint.conjuncts, tuple) or not constraint.conjuncts:
             raise InputError(f"{what}: a constraint needs at least one conjunct",
                              source=source, field=f"{field}.conjuncts",
@@ -209,11 +216,7 @@ def _check_links(dtnu: DTNU, source: str | None, who: str) -> None:
     uncontrollable = set(dtnu.uncontrollables)
     linked: dict[str, int] = {}
     for i, link in enumerate(dtnu.links):
-        field = f"links[{i}]"
-        if not isinstance(link, ContingencyLink):
-            raise InputError(f"{who}: link #{i}: not a ContingencyLink", source=source,
-                             field=field, value=link)
-        what = f"{who}: {_describe_item('link', i, link.label)}"
+        field, what = _item_place(link, ContingencyLink, "link", i, who, source)
         if link.activator not in controllable:
             reason = ("the activator must be controllable, not uncontrollable"
                       if link.activator in uncontrollable else "unknown activator timepoint")

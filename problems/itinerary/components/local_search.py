@@ -124,6 +124,24 @@ class _FixedOrder:
 
 # -- improvers -------------------------------------------------------------------------
 
+class _OrderImprover:
+    """A heuristic that improves a given order (the ``local`` solver reads
+    ``improves_orders``), holding its options."""
+
+    improves_orders = True
+
+    def __init__(self, options: Any) -> None:
+        self.options = options
+
+
+class _PreparedImprover:
+    """An improver prepared on one mission: its owner and the terminal costs."""
+
+    def __init__(self, owner: _OrderImprover, prepared: PreparedMission) -> None:
+        self.owner = owner
+        self.costs = prepared.costs
+
+
 @dataclass(frozen=True)
 class IteratedLocalSearchOptions:
     """The search of :func:`~maneuver.problems.itinerary.solvers.local_search.
@@ -152,25 +170,20 @@ class IteratedLocalSearchOptions:
                                    self.max_kicks, self.seed, self.patience)
 
 
-class IteratedLocalSearch:
+class IteratedLocalSearch(_OrderImprover):
     """``[[heuristics]] name = "local_search"``: improves an order by 2-opt, or-opt
     and double-bridge kicks (alone in a stack: from the nearest-neighbour order)."""
 
     name = "local_search"
-    #: the ``local`` solver reads this flag: the component improves a given order.
-    improves_orders = True
 
     def __init__(self, options: IteratedLocalSearchOptions | None = None) -> None:
-        self.options = options or IteratedLocalSearchOptions()
+        super().__init__(options or IteratedLocalSearchOptions())
 
     def prepare(self, prepared: PreparedMission) -> _PreparedSearch:
         return _PreparedSearch(self, prepared)
 
 
-class _PreparedSearch:
-    def __init__(self, owner: IteratedLocalSearch, prepared: PreparedMission) -> None:
-        self.owner = owner
-        self.costs = prepared.costs
+class _PreparedSearch(_PreparedImprover):
 
     def improve(self, order: tuple[int, ...], deadline: Deadline,
                 on_improve: Any = None) -> OrderSolution:
@@ -208,7 +221,7 @@ class FastTspOptions:
             raise ValueError(f"threads must be a positive integer, got {self.threads!r}")
 
 
-class FastTsp:
+class FastTsp(_OrderImprover):
     """``[[heuristics]] name = "fast_tsp"`` (extra ``fast``): the compiled local search
     of the ``fast-tsp`` library on the symmetric closure, the start-to-destination
     path made a tour by a forced ``dest -> start`` edge.  fast-tsp takes 16-bit
@@ -220,21 +233,17 @@ class FastTsp:
     ``fallback_reason``)."""
 
     name = "fast_tsp"
-    improves_orders = True
 
     def __init__(self, options: FastTspOptions | None = None) -> None:
         import fast_tsp  # noqa: F401  (the spec's requires: fails at stack build time)
 
-        self.options = options or FastTspOptions()
+        super().__init__(options or FastTspOptions())
 
     def prepare(self, prepared: PreparedMission) -> _PreparedFastTsp:
         return _PreparedFastTsp(self, prepared)
 
 
-class _PreparedFastTsp:
-    def __init__(self, owner: FastTsp, prepared: PreparedMission) -> None:
-        self.owner = owner
-        self.costs = prepared.costs
+class _PreparedFastTsp(_PreparedImprover):
 
     def _fallback(self, order: tuple[int, ...], deadline: Deadline,
                   reason: str) -> OrderSolution:

@@ -11,7 +11,7 @@ well under a second.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -104,22 +104,41 @@ def _best_two_opt_move(costs: np.ndarray, sequence: np.ndarray,
     return float(delta.flat[flat]), row + 1, column + 1
 
 
+def _descend(costs: np.ndarray, order: Sequence[int], deadline: Deadline | None,
+             finite: bool | None, step: Callable[..., np.ndarray | None]) -> tuple[int, ...]:
+    """Apply ``step(costs, sequence, finite, threshold)`` (the walk after the best
+    improving move, ``None`` when no move gains more than the threshold) until it
+    finds none or the deadline passes.  The walk is ``start, *order, dest``; the
+    threshold is the smallest gain that counts; ``finite`` says whether ``costs``
+    holds no ``inf`` (callers looping may pass it)."""
+    sequence = np.array([0, *order, costs.shape[0] - 1], dtype=np.intp)
+    if sequence.size < 4:
+        return tuple(int(t) for t in order)
+    if finite is None:
+        finite = bool(np.isfinite(costs).all())
+    threshold = _threshold(costs, sequence)
+    while deadline is None or not deadline.expired():
+        moved = step(costs, sequence, finite, threshold)
+        if moved is None:
+            break
+        sequence = moved
+    return tuple(int(t) for t in sequence[1:-1])
+
+
+def _two_opt_step(costs: np.ndarray, sequence: np.ndarray, finite: bool,
+                  threshold: float) -> np.ndarray | None:
+    delta, i, j = _best_two_opt_move(costs, sequence, finite)
+    if not delta < threshold:
+        return None
+    sequence[i:j + 1] = sequence[i:j + 1][::-1].copy()
+    return sequence
+
+
 def two_opt(costs: np.ndarray, order: Sequence[int],
             deadline: Deadline | None = None,
             finite: bool | None = None) -> tuple[int, ...]:
     """Apply improving segment reversals until none is left (Algorithm 8, Appendix B)."""
-    sequence = np.array([0, *order, costs.shape[0] - 1], dtype=np.intp)
-    if sequence.size < 4:
-        return tuple(int(t) for t in order)
-    threshold = _threshold(costs, sequence)
-    if finite is None:  # whether costs holds no inf (callers looping may pass it)
-        finite = bool(np.isfinite(costs).all())
-    while deadline is None or not deadline.expired():
-        delta, i, j = _best_two_opt_move(costs, sequence, finite)
-        if not delta < threshold:
-            break
-        sequence[i:j + 1] = sequence[i:j + 1][::-1].copy()
-    return tuple(int(t) for t in sequence[1:-1])
+    return _descend(costs, order, deadline, finite, _two_opt_step)
 
 
 def _best_or_opt_move(costs: np.ndarray, sequence: np.ndarray,
@@ -164,24 +183,21 @@ def _apply_or_opt(sequence: np.ndarray, start: int, length: int, gap: int) -> np
     return np.concatenate((rest[:insert_at], segment, rest[insert_at:]))
 
 
+def _or_opt_step(costs: np.ndarray, sequence: np.ndarray, finite: bool,
+                 threshold: float) -> np.ndarray | None:
+    delta, start, gap, length = min(
+        ((*_best_or_opt_move(costs, sequence, length, finite), length)
+         for length in (1, 2, 3)), key=lambda move: move[0])
+    if not delta < threshold:
+        return None
+    return _apply_or_opt(sequence, start, length, gap)
+
+
 def or_opt(costs: np.ndarray, order: Sequence[int],
            deadline: Deadline | None = None,
            finite: bool | None = None) -> tuple[int, ...]:
     """Move segments of 1 to 3 terminals elsewhere while that improves the cost."""
-    sequence = np.array([0, *order, costs.shape[0] - 1], dtype=np.intp)
-    if sequence.size < 4:
-        return tuple(int(t) for t in order)
-    threshold = _threshold(costs, sequence)
-    if finite is None:  # whether costs holds no inf (callers looping may pass it)
-        finite = bool(np.isfinite(costs).all())
-    while deadline is None or not deadline.expired():
-        best = min(((*_best_or_opt_move(costs, sequence, length, finite), length)
-                    for length in (1, 2, 3)), key=lambda move: move[0])
-        delta, start, gap, length = best
-        if not delta < threshold:
-            break
-        sequence = _apply_or_opt(sequence, start, length, gap)
-    return tuple(int(t) for t in sequence[1:-1])
+    return _descend(costs, order, deadline, finite, _or_opt_step)
 
 
 def nearest_neighbour_two_opt(costs: np.ndarray,
