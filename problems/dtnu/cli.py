@@ -104,3 +104,60 @@ def run_perroquet(args: argparse.Namespace, host: Any) -> int:
     result = stack.solve(dtnu, Budget(time_limit=args.time_limit))
     print(result.to_json() if args.json else format_result(dtnu, result))
     return 0
+
+
+def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
+    """``maneuver generate dtnu``: random DTNUs of the thesis' generator (§6.2.5)."""
+    parser.add_argument("--count", type=int, default=10, help="DTNUs in the file")
+    parser.add_argument("--controllables", default="10-20", metavar="LOW-HIGH",
+                        help="controllable timepoints per DTNU, drawn uniformly "
+                             "(thesis: 10-20; B1 10-20, B2 20-25, B3 25-30)")
+    parser.add_argument("--uncontrollables", default="1-3", metavar="LOW-HIGH",
+                        help="uncontrollable timepoints per DTNU (thesis: 1-3)")
+    parser.add_argument("--disjuncts", default="1-5", metavar="LOW-HIGH",
+                        help="disjuncts per constraint (thesis: at most 5; its published "
+                             "files hold 2-3)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="random seed: the same seed gives the same file")
+    parser.add_argument("-o", "--output", type=Path, required=True,
+                        help="the JSON file of the DTNUs (read by 'maneuver solve')")
+
+
+def generate(args: argparse.Namespace, host: Any = None) -> int:
+    """Run ``maneuver generate dtnu``: every option checked before anything is drawn."""
+    from maneuver.batch import integer_range
+    from maneuver.outputs import prepare_output_file
+    from maneuver.problems.dtnu.formats.io import write_dtnus
+    from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnus
+
+    if isinstance(args.count, bool) or args.count < 1:
+        raise InputError("must be at least 1", field="--count", value=args.count)
+    if args.seed < 0:
+        raise InputError("expected a seed >= 0", field="--seed", value=args.seed)
+    config = GeneratorConfig(
+        controllables=integer_range(args.controllables, "--controllables", example="10-20"),
+        uncontrollables=integer_range(args.uncontrollables, "--uncontrollables", low=0,
+                                      example="1-3"),
+        disjuncts=integer_range(args.disjuncts, "--disjuncts", example="2-3"))
+    path = prepare_output_file(args.output, field="--output")
+    dtnus = generate_dtnus(args.count, seed=args.seed, config=config)
+    write_dtnus(dtnus, path)
+    sizes = [len(d.controllables) for d in dtnus]
+    print(f"wrote {path}: {len(dtnus)} DTNUs, {min(sizes)}-{max(sizes)} controllables")
+    return 0
+
+
+def demo(args: argparse.Namespace, host: Any) -> int:
+    """Solve the shipped example of Cimatti et al. (thesis Figure 6.2) with the default
+    stack and print the strategy found (Listing 6.1 layout)."""
+    from maneuver.problems.dtnu.formats.io import EXAMPLES, read_dtnu
+    from maneuver.stack import load_stack
+
+    path = EXAMPLES / "cimatti-figure-6-2.json"
+    dtnu = read_dtnu(path)
+    result = load_stack("dtnu", host=host).solve(dtnu)
+    print(f"DTNU: {path.name}: {len(dtnu.controllables)} controllable and "
+          f"{len(dtnu.uncontrollables)} uncontrollable timepoints, "
+          f"{len(dtnu.constraints)} constraints")
+    print(format_result(dtnu, result))
+    return 0

@@ -55,6 +55,9 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         examples_package="maneuver.problems.dtnu",
         default_stack="ts",
         format_result=_ref("cli:format_result"),
+        add_generate_arguments=_ref("cli:add_generate_arguments"),
+        generate=_ref("cli:generate"),
+        demo=_ref("cli:demo"),
         statuses=STATUSES,
     )]
 
