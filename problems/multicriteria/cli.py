@@ -1,4 +1,5 @@
-"""``maneuver generate multicriteria``: multi-criteria mission files (thesis §5.2.4).
+"""``maneuver generate multicriteria``: multi-criteria mission files (thesis §5.2.4), and
+``maneuver demo multicriteria``: the shipped example solved by the default stack.
 
 The benchmark's missions, as files a user can edit and solve: Algorithm 1 (or
 uniform) missions on a generated terrain (``--nodes``/``--side``/``--seed``, written as
@@ -8,11 +9,16 @@ weather of the class ``--weather`` (``fine``, ``moderate``, ``difficult``; ``ran
 the three in turn), with the itinerary's route constraints when asked (§7.2:
 ``--exclude-nodes``, ``--exclude-edges``, ``--max-crossings``).  Seeded: the same
 options give the same files.
+
+The demo's mission (``examples/moderate-30.json``) is one such file: ``--nodes 30
+--seed 3 --weather moderate --count 1 --mandatory 3``, small enough that PCO (the
+default stack, §5.2.3) proves it in a fraction of a second.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.resources
 import os
 from pathlib import Path
 from typing import Any
@@ -23,6 +29,8 @@ from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.constraints import constraints_to_dict
 from maneuver.problems.itinerary.formats.io import format_json
 from maneuver.problems.itinerary.formats.json_files import write_text_file
+from maneuver.problems.multicriteria.model import read_multicriteria_mission
+from maneuver.problems.multicriteria.results import format_result
 from maneuver.problems.multicriteria.terrain import (
     DEFAULT_SIDE,
     generate_terrain,
@@ -34,6 +42,8 @@ from maneuver.problems.multicriteria.weather import sample_weather
 
 CLASSES = tuple(CLASS_RANGES)
 WEATHER_CHOICES = (*CLASSES, "random")
+#: The shipped example mission, under ``examples/`` of this package.
+EXAMPLE_MISSION = "moderate-30.json"
 
 
 def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
@@ -129,4 +139,30 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
     print(f"wrote {written} multi-criteria missions to {args.output}"
           + (f" (Algorithm 1 gave {len(missions)} on this terrain)"
              if written < args.count else ""))
+    return 0
+
+
+def example_mission_path() -> Path:
+    """The shipped example mission (30-node generated terrain, moderate weather), found
+    through the package so that the demo runs from a wheel as from a checkout."""
+    resource = importlib.resources.files("maneuver.problems.multicriteria") / "examples"
+    return Path(str(resource / EXAMPLE_MISSION))
+
+
+def demo(args: argparse.Namespace, host: Any) -> int:
+    """Solve the shipped example with the problem's default stack (PCO, thesis §5.2.3)
+    through :meth:`~maneuver.stack.Stack.solve`, the one path of every solve, and print
+    the mission in a line, then the walk and its two criteria."""
+    from maneuver.stack import load_stack
+
+    path = example_mission_path()
+    instance = read_multicriteria_mission(path)
+    mission, weather = instance.mission, instance.weather
+    stack = load_stack("multicriteria", host=host)
+    result = stack.solve(instance)
+    print(f"mission: {path.name}: {mission.graph.n} nodes, {mission.graph.m} edges, "
+          f"start {mission.start}, destination {mission.dest}, "
+          f"{len(mission.mandatory)} mandatory nodes, {weather.category} weather "
+          f"(rain {weather.rain:g}, fog {weather.fog:g}, wind {weather.wind:g})")
+    print(format_result(instance, result))
     return 0

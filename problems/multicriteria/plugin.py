@@ -1,6 +1,6 @@
-"""The multi-criteria problem's plugin: its problem spec (mission files, stacks), the
-planners ``pco``, ``pcmco`` and ``pareto`` (thesis §5.2.3), the ``feasibility`` trainer
-and the ``feasibility_mlp`` model (thesis ch. 5).
+"""The multi-criteria problem's plugin: its problem spec (mission files, stacks, the
+shipped example and its demo), the planners ``pco``, ``pcmco`` and ``pareto`` (thesis
+§5.2.3), the ``feasibility`` trainer and the ``feasibility_mlp`` model (thesis ch. 5).
 
 Registered through the same hooks as any plugin.  Every callable is a
 :func:`~maneuver.specs.lazy` reference, so registering the problem imports neither
@@ -47,10 +47,12 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         statuses=("optimal", "feasible", "infeasible", "unknown"),
         depends_on=("itinerary",),
         stacks_package=f"{PACKAGE}.stacks",
+        examples_package=PACKAGE,
         default_stack="pco",
         instance_features=_ref("model:mission_features"),
         add_generate_arguments=_ref("cli:add_generate_arguments"),
         generate=_ref("cli:generate"),
+        demo=_ref("cli:demo"),
         # the itinerary's pictures: the map with the chosen walk, the front beside it
         solve_options=("plot", "geojson"),
         write_output=lazy("maneuver.problems.itinerary.pictures.outputs:write_output"),
