@@ -11,7 +11,8 @@ the modules it lists as public).  The folder by role:
 - :mod:`.solvers`: the cores of §5.2.3 (PCO, PCMCO, the Pareto front);
   :mod:`.components`: the same as stack components, and the model component;
 - :mod:`.experiments`: the benchmark of §5.2.4 (thesis Tables 5.1-5.2);
-- :mod:`.plugin`, :mod:`.cli`, :mod:`.results`: the framework side.
+- :mod:`.plugin`, :mod:`.cli`: the framework side (loading, printing, the
+  generator and the demo on the command line).
 
 "thesis" means K. Osanlou, *Learning off-road maneuver plans for autonomous vehicles*,
 PhD thesis, Université PSL (Paris-Dauphine), 2021.
@@ -24,6 +25,7 @@ from maneuver.module_aliases import install_module_aliases
 MOVED_MODULES = {
     f"{__name__}.mission": f"{__name__}.model",
     f"{__name__}.generate_cli": f"{__name__}.cli",
+    f"{__name__}.results": f"{__name__}.cli",
     f"{__name__}.model_loading": f"{__name__}.components.feasibility_model",
     **{f"{__name__}.{name}": f"{__name__}.solvers.{name}"
        for name in ("planning", "enumeration", "probe")},

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.resources
+import json
 import os
 from pathlib import Path
 from typing import Any
@@ -29,8 +30,7 @@ from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.constraints import constraints_to_dict
 from maneuver.problems.itinerary.formats.io import format_json
 from maneuver.problems.itinerary.formats.json_files import write_text_file
-from maneuver.problems.multicriteria.model import read_multicriteria_mission
-from maneuver.problems.multicriteria.results import format_result
+from maneuver.problems.multicriteria.model import MulticriteriaMission, read_multicriteria_mission
 from maneuver.problems.multicriteria.terrain import (
     DEFAULT_SIDE,
     generate_terrain,
@@ -39,6 +39,7 @@ from maneuver.problems.multicriteria.terrain import (
 )
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
 from maneuver.problems.multicriteria.weather import sample_weather
+from maneuver.result import Result
 
 CLASSES = tuple(CLASS_RANGES)
 WEATHER_CHOICES = (*CLASSES, "random")
@@ -166,3 +167,52 @@ def demo(args: argparse.Namespace, host: Any) -> int:
           f"(rain {weather.rain:g}, fog {weather.fog:g}, wind {weather.wind:g})")
     print(format_result(instance, result))
     return 0
+
+
+def load_instance(*paths: Path) -> MulticriteriaMission:
+    """``ProblemSpec.load_instance``: one multi-criteria mission file."""
+    if len(paths) != 1:
+        raise InputError("expected one multi-criteria mission file", field="files",
+                         value=[str(p) for p in paths])
+    return read_multicriteria_mission(paths[0])
+
+
+def recognizes(*paths: Path) -> bool:
+    """One JSON object with a ``terrain`` and a ``weather`` (never raises; lenient: the
+    loader then names what is wrong)."""
+    if len(paths) != 1:
+        return False
+    try:
+        data = json.loads(Path(paths[0]).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
+        return False
+    return isinstance(data, dict) and "terrain" in data and "weather" in data
+
+
+def _number(value: Any, digits: int = 1) -> str:
+    return f"{value:.{digits}f}" if isinstance(value, int | float) else "-"
+
+
+def format_result(instance: Any, result: Result) -> str:
+    """Status, the chosen walk and its two criteria, and the front's points."""
+    lines = [f"status:  {result.status!s}"]
+    if result.message:
+        lines.append(f"reason:  {result.message}")
+    if result.objectives:
+        lines.append(f"distance: {_number(result.objectives.get('distance'))} m   "
+                     "expected interventions: "
+                     f"{_number(result.objectives.get('expected_interventions'), 3)}")
+    if result.solution is not None:
+        lines.append("path:    " + " ".join(str(v) for v in result.solution["path"]))
+    if result.pareto and len(result.pareto) > 1:
+        chosen = result.stats.get("chosen_index")
+        lines.append(f"pareto front: {len(result.pareto)} points (distance m, expected "
+                     "interventions)")
+        for i, point in enumerate(result.pareto):
+            mark = "  <- chosen" if i == chosen else ""
+            lines.append(f"  {_number(point.objectives['distance'])}  "
+                         f"{_number(point.objectives['expected_interventions'], 3)}{mark}")
+    total = result.stats.get("total_seconds")
+    lines.append(f"solver:  {result.solver}   time: {_number(total, 3)} s   "
+                 f"(MILP solves {result.stats.get('milp_solves', 0)})")
+    return "\n".join(lines)

@@ -10,7 +10,6 @@ parameters of the generator, so that a mission is reproducible from its file alo
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -145,23 +144,3 @@ def read_multicriteria_mission(path: str | Path) -> MulticriteriaMission:
     """Read a multi-criteria mission file."""
     file = Path(path)
     return mission_from_dict(read_json_file(file), str(file), folder=file.parent)
-
-
-def load_instance(*paths: Path) -> MulticriteriaMission:
-    """``ProblemSpec.load_instance``: one multi-criteria mission file."""
-    if len(paths) != 1:
-        raise InputError("expected one multi-criteria mission file", field="files",
-                         value=[str(p) for p in paths])
-    return read_multicriteria_mission(paths[0])
-
-
-def recognizes(*paths: Path) -> bool:
-    """One JSON object with a ``terrain`` and a ``weather`` (never raises; lenient: the
-    loader then names what is wrong)."""
-    if len(paths) != 1:
-        return False
-    try:
-        data = json.loads(Path(paths[0]).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError):
-        return False
-    return isinstance(data, dict) and "terrain" in data and "weather" in data

@@ -41,9 +41,9 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         name=PROBLEM,
         summary="itinerary minimising distance and human interventions, with a learned "
                 "autonomous feasibility (thesis ch. 5)",
-        load_instance=_ref("model:load_instance"),
-        recognizes=_ref("model:recognizes"),
-        format_result=_ref("results:format_result"),
+        load_instance=_ref("cli:load_instance"),
+        recognizes=_ref("cli:recognizes"),
+        format_result=_ref("cli:format_result"),
         statuses=("optimal", "feasible", "infeasible", "unknown"),
         depends_on=("itinerary",),
         stacks_package=f"{PACKAGE}.stacks",

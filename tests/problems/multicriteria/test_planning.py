@@ -14,11 +14,11 @@ import pytest
 from maneuver.budget import Budget
 from maneuver.config import parse_stack_text
 from maneuver.errors import ConfigError, InputError, ModelError
+from maneuver.problems.multicriteria.cli import recognizes
 from maneuver.problems.multicriteria.model import (
     MulticriteriaMission,
     mission_from_dict,
     read_multicriteria_mission,
-    recognizes,
 )
 from maneuver.problems.multicriteria.simulator import crossing_probability
 from maneuver.problems.multicriteria.terrain import generate_terrain
