@@ -29,6 +29,7 @@ from maneuver.module_aliases import install_module_aliases
 #: Module names of the previous release, kept for one release (docs/architecture.md,
 #: "Deprecated module names").
 MOVED_MODULES = {
+    f"{__name__}.learning.models": f"{__name__}.learning.networks",
     f"{__name__}.search": f"{__name__}.solvers",
     **{f"{__name__}.search.{name}": f"{__name__}.solvers.{name}"
        for name in ("extract", "fixed_schedule", "leaf", "ordering", "propagation", "rtdc",

@@ -14,6 +14,7 @@ from maneuver.module_aliases import install_module_aliases
 #: Module names of the previous release, kept for one release (docs/architecture.md,
 #: "Deprecated module names").
 MOVED_MODULES = {
+    f"{__name__}.learning.models": f"{__name__}.learning.networks",
     **{f"{__name__}.{name}": f"{__name__}.paths.{name}"
        for name in ("shortest_paths", "terminal_paths", "path_table", "mission_paths",
                     "terminals", "reduction", "prepared")},

@@ -165,7 +165,7 @@ def maneuver_register_bounds() -> Iterable[BoundSpec]:
 
 
 LEARNED = "components.learned"
-#: The model architectures the learned components accept (learning/models.py).
+#: The model architectures the learned components accept (learning/networks.py).
 GCN_ARCHITECTURES = ("gcn-itinerary", "gcn-itinerary-agnostic")
 
 
@@ -201,7 +201,7 @@ def maneuver_register_heuristics() -> Iterable[HeuristicSpec]:
     ]
 
 
-MODELS = "learning.models"
+MODELS = "learning.networks"
 #: The option class of every model component (checkpoint, device, strict).
 MODEL_OPTIONS = lazy("maneuver.plugins.learning.models:ModelOptions")
 

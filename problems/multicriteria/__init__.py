@@ -23,6 +23,7 @@ from maneuver.module_aliases import install_module_aliases
 #: Module names of the previous release, kept for one release (docs/architecture.md,
 #: "Deprecated module names").
 MOVED_MODULES = {
+    f"{__name__}.learning.models": f"{__name__}.learning.networks",
     f"{__name__}.mission": f"{__name__}.model",
     f"{__name__}.generate_cli": f"{__name__}.cli",
     f"{__name__}.results": f"{__name__}.cli",

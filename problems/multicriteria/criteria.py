@@ -21,7 +21,7 @@ from maneuver.errors import ConfigError, ModelError
 from maneuver.problems.multicriteria.model import MulticriteriaMission
 from maneuver.problems.multicriteria.simulator import crossing_probability
 
-#: The architectures of the feasibility checkpoints (learning/models.py).
+#: The architectures of the feasibility checkpoints (learning/networks.py).
 FEASIBILITY_ARCHITECTURES = ("mlp-feasibility", "logreg-feasibility")
 
 
@@ -42,7 +42,7 @@ def simulator_probabilities(instance: MulticriteriaMission) -> np.ndarray:
 def model_probabilities(instance: MulticriteriaMission, model: Any) -> np.ndarray:
     """The crossing probability of every edge predicted by a loaded feasibility model
     (a ``LoadedModel`` of architecture ``mlp-feasibility`` or ``logreg-feasibility``)."""
-    from maneuver.problems.multicriteria.learning.models import predict
+    from maneuver.problems.multicriteria.learning.networks import predict
 
     probabilities = np.asarray(predict(model.module, edge_features(instance)),
                                dtype=np.float64).reshape(-1)

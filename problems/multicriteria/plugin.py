@@ -27,7 +27,7 @@ from maneuver.specs import (
 PROBLEM = "multicriteria"
 ONLY = (PROBLEM,)
 PACKAGE = "maneuver.problems.multicriteria"
-#: The architecture of the ``feasibility_mlp`` model (learning/models.py ``MLP``).
+#: The architecture of the ``feasibility_mlp`` model (learning/networks.py ``MLP``).
 MLP_ARCHITECTURE = "mlp-feasibility"
 #: ``"module:name"`` under this problem's package, imported when first used.
 _ref = lazy_under(PACKAGE)

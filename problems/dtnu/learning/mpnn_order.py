@@ -30,7 +30,7 @@ were guided, how many passes ran and the seconds spent encoding and inferring; t
 component keeps the last prepared order (:attr:`MpnnChildOrder.last`) so that a
 caller can read them after a solve.
 
-This module imports torch (through :mod:`.models`) at the top: the plugin names it
+This module imports torch (through :mod:`.networks`) at the top: the plugin names it
 by a lazy reference, so only a stack that uses it imports it.
 """
 
@@ -46,7 +46,7 @@ import numpy as np
 from maneuver.errors import ModelError
 from maneuver.plugins.learning.models import LoadedModel
 from maneuver.problems.dtnu.learning.graph_encoding import GraphArrays, encode_view
-from maneuver.problems.dtnu.learning.models import ARCHITECTURE, probabilities
+from maneuver.problems.dtnu.learning.networks import ARCHITECTURE, probabilities
 from maneuver.problems.dtnu.learning.specs import child_order_specs
 from maneuver.problems.dtnu.solvers.ordering import (
     Action,

@@ -287,8 +287,8 @@ def generation_parameters(*, seed: int, sizes: GeneratorConfig | None, nu: int,
 def guide_order(checkpoint: str, max_depth: int = GUIDE_DEPTH) -> Any:
     """The MPNN child order of a checkpoint, loaded once per process (workers too)."""
     from maneuver.plugins.learning.models import ModelOptions
-    from maneuver.problems.dtnu.learning.models import load_dtnu_model
     from maneuver.problems.dtnu.learning.mpnn_order import MpnnChildOrder, MpnnOrderOptions
+    from maneuver.problems.dtnu.learning.networks import load_dtnu_model
 
     model = load_dtnu_model(ModelOptions(checkpoint=checkpoint))
     return MpnnChildOrder(MpnnOrderOptions(max_depth=max_depth, threads=1), model)

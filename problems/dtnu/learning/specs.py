@@ -2,7 +2,7 @@
 
 Why a module of its own: the DTNU plugin registers these when ``maneuver --help``
 lists components, which must import neither numpy nor torch
-(``tests/framework/test_lazy_registration.py``); :mod:`.models` and
+(``tests/framework/test_lazy_registration.py``); :mod:`.networks` and
 :mod:`.mpnn_order` re-export them.
 """
 
@@ -25,7 +25,7 @@ def _ref(target: str) -> Lazy:
 
 def model_specs() -> list[ModelSpec]:
     """The ``[model]`` component ``mpnn_dtnu`` (a checkpoint of ``"mpnn-dtnu"``)."""
-    return [ModelSpec(name=MODEL_NAME, factory=_ref("models:load_dtnu_model"),
+    return [ModelSpec(name=MODEL_NAME, factory=_ref("networks:load_dtnu_model"),
                       config=lazy("maneuver.plugins.learning.models:ModelOptions"),
                       applies_to=(PROBLEM,), **NEEDS_TORCH,
                       architecture=ARCHITECTURE,

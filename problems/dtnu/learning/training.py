@@ -5,8 +5,8 @@ simulations (:mod:`.dataset`, §6.2.5) into graphs whose active nodes carry thei
 child's label; an example without any labelled node is left out (counted in the
 report).
 
-:func:`train_model` fits the network of :mod:`.models` with mini-batches of graphs
-of different sizes (:func:`~.models.collate`: nodes stacked, message passing never
+:func:`train_model` fits the network of :mod:`.networks` with mini-batches of graphs
+of different sizes (:func:`~.networks.collate`: nodes stacked, message passing never
 crosses graphs) and the thesis' loss, the mean binary cross-entropy over the labelled
 active nodes (the "multi-class binary cross-entropy" of §6.2.4.1: each child is an
 independent yes/no), by default with Adagrad at learning rate ``1e-4`` (§6.2.4.1;
@@ -25,7 +25,7 @@ Two validation accuracies, both of the best network so far:
 
 Files: the epochs run on the shared trainer (:mod:`maneuver.plugins.learning.trainer`).
 The best network by validation loss is written atomically with
-:func:`~.models.save_dtnu_checkpoint` (its metadata holds the training summary:
+:func:`~.networks.save_dtnu_checkpoint` (its metadata holds the training summary:
 data size, ``nu``, ``tau``, seconds, device, both accuracies); early stopping after
 ``patience`` epochs without a lower validation loss.  Beside it,
 ``<stem>.resume.pt`` holds plain data only (tensors, numbers, lists and dicts: the
@@ -77,7 +77,7 @@ from maneuver.problems.dtnu.learning.labelled_graphs import (
     encode_example,
     encode_examples,
 )
-from maneuver.problems.dtnu.learning.models import (
+from maneuver.problems.dtnu.learning.networks import (
     build_dtnu_mpnn,
     collate,
     default_hyperparameters,
@@ -222,7 +222,7 @@ def train_model(data: Sequence[Example] | EncodedExamples,
     ``data``/``validation``: examples of :mod:`.dataset`, taken in index order (or
     already encoded, taken as given); ``validation=None`` splits ``data`` 80/20 with
     ``seed``.  ``hyperparameters``
-    override :func:`~.models.default_hyperparameters` (thesis: 5 layers, width 32,
+    override :func:`~.networks.default_hyperparameters` (thesis: 5 layers, width 32,
     edge MLPs of 128, residual, batch norm, dropout 0.1).  ``optimizer``
     ``"adagrad"`` (thesis) or ``"adam"``, learning rate ``lr``; stops after
     ``max_epochs`` or ``patience`` epochs without a lower validation loss, or when

@@ -60,7 +60,7 @@ def _served_mission(prepared: PreparedMission, name: str, model: Any) -> Any:
     """The mission (its graph: a GCN reads the graph, not only the terminal matrix),
     once ``model`` is known to serve that graph (a per-graph model is refused on
     another graph, naming its checkpoint)."""
-    from maneuver.problems.itinerary.learning.models import check_graph
+    from maneuver.problems.itinerary.learning.networks import check_graph
 
     if prepared.mission is None:
         raise ModelError(f"heuristic {name!r} needs the mission's graph; it was given a "
@@ -76,7 +76,7 @@ class GcnOrder:
     name = "gcn_order"
 
     def __init__(self, options: GcnOptions | None, model: Any) -> None:
-        from maneuver.problems.itinerary.learning.models import AGNOSTIC, GuidedOrder
+        from maneuver.problems.itinerary.learning.networks import AGNOSTIC, GuidedOrder
 
         self.options = options or GcnOptions()
         if _head_of(model) != "node":
@@ -126,7 +126,7 @@ class PreparedGcnOrder:
         (``None`` when the budget is already spent).
 
         The recursion of §3.3.2.2 (one forward pass per step, the model's
-        :class:`~maneuver.problems.itinerary.learning.models.GuidedOrder`) polls the
+        :class:`~maneuver.problems.itinerary.learning.networks.GuidedOrder`) polls the
         deadline between steps; should it pass, the order is completed nearest
         neighbour first on the terminal matrix (``stats["inference_complete"]`` False).
         """
@@ -209,7 +209,7 @@ class PreparedGcnValue:
     def estimate(self, nodes: np.ndarray, remaining: np.ndarray) -> np.ndarray:
         """``h`` of states ``(nodes[i], remaining[i])`` (``remaining`` bool ``(N, k)``
         over the mission's required nodes) in one forward pass."""
-        from maneuver.problems.itinerary.learning.models import predict_values
+        from maneuver.problems.itinerary.learning.networks import predict_values
 
         graph = self.mission.routing_graph
         count = int(np.asarray(nodes).size)

@@ -167,7 +167,7 @@ def next_accuracy(location: str, agnostic: bool, graph: Graph, examples: Any) ->
     import torch
 
     from maneuver.plugins.learning.models import ModelOptions
-    from maneuver.problems.itinerary.learning.models import (
+    from maneuver.problems.itinerary.learning.networks import (
         _Inference,
         load_agnostic_model,
         load_per_graph_model,

@@ -29,7 +29,7 @@ from maneuver.errors import InputError
 from maneuver.plugins.learning.gcn import block_diagonal, masked_log_softmax, pad_by_graph
 from maneuver.problems.itinerary.learning import encoding
 from maneuver.problems.itinerary.learning.examples import ExampleSet
-from maneuver.problems.itinerary.learning.models import PER_GRAPH, graph_adjacency
+from maneuver.problems.itinerary.learning.networks import PER_GRAPH, graph_adjacency
 from maneuver.problems.itinerary.model import Graph
 
 __all__ = ["EVAL_BATCH", "PROGRESS_SECONDS", "EncodedBatch", "Parts", "TrainingExamples",

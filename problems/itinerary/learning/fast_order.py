@@ -2,7 +2,7 @@
 
 Why: the policy-gradient scheme of §4.3.2 (Algorithm 3) asks the GCN for a complete
 order of ``|M|`` = 300-700 mandatory nodes on a 1000-node graph for every training
-instance, one forward pass per step.  :class:`~.models.GuidedOrder` runs the
+instance, one forward pass per step.  :class:`~.networks.GuidedOrder` runs the
 network's own ``forward`` each step: the dense ``(n, n)`` propagation matrix in all
 three layers, the encoding rebuilt from :func:`~.encoding.distance_rows`, and the
 per-node readout scored on every node.  :class:`FastGuidedOrder` returns the same
@@ -63,7 +63,7 @@ from maneuver.errors import ModelError
 from maneuver.plugins.learning.gcn import GcnNetwork
 from maneuver.plugins.learning.models import LoadedModel
 from maneuver.problems.itinerary.learning import encoding
-from maneuver.problems.itinerary.learning.models import (
+from maneuver.problems.itinerary.learning.networks import (
     AGNOSTIC,
     graph_adjacency,
     recursive_orders,
@@ -78,7 +78,7 @@ class GraphInputs:
     """What the recursion reads of one graph, built once: the propagation matrix as
     sparse CSR, its row sums (for a first-layer bias), the all-pairs distances
     (``None`` above :data:`~.encoding.ALL_PAIRS_MAX_NODES` nodes: rows by Dijkstra),
-    and the dense matrix where :func:`~.models.graph_adjacency` keeps one (up to
+    and the dense matrix where :func:`~.networks.graph_adjacency` keeps one (up to
     :data:`~maneuver.plugins.learning.gcn.DENSE_MAX_NODES` nodes)."""
 
     graph: Graph
@@ -175,7 +175,7 @@ def node_scores(module: GcnNetwork, inputs: GraphInputs, features: torch.Tensor,
 
 
 class FastGuidedOrder:
-    """The recursive order of §3.3.2.2 (the same as :meth:`~.models.GuidedOrder.orders`)
+    """The recursive order of §3.3.2.2 (the same as :meth:`~.networks.GuidedOrder.orders`)
     for a per-node-readout GCN, fast on large graphs (see the module docstring).
 
     ``module``: a :class:`GcnNetwork` with ``readout="per_node"`` and the node head
@@ -217,7 +217,7 @@ class FastGuidedOrder:
                mandatory: Sequence[Sequence[int] | np.ndarray]) -> list[np.ndarray]:
         """The order of each mission ``(starts[i], dests[i], mandatory[i])`` on ``graph``
         (node indices); mandatory nodes equal to the start or the destination are
-        dropped, as :meth:`~.models.GuidedOrder.orders` does."""
+        dropped, as :meth:`~.networks.GuidedOrder.orders` does."""
         inputs = graph_inputs(graph, self.device)
 
         def step(current: np.ndarray, dest: np.ndarray, remaining: np.ndarray) -> torch.Tensor:

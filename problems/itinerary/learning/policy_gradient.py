@@ -80,7 +80,7 @@ from maneuver.problems.itinerary.learning.fast_order import (
     graph_inputs,
     node_scores,
 )
-from maneuver.problems.itinerary.learning.models import (
+from maneuver.problems.itinerary.learning.networks import (
     AGNOSTIC,
     build_itinerary_gcn,
     default_hyperparameters,

@@ -1,6 +1,6 @@
 """The training loop of the itinerary GCNs (thesis §3.2.3.3, §3.3.2.1, §3.3.5, §4.2).
 
-:func:`train_model` fits a network of :mod:`.models` to an
+:func:`train_model` fits a network of :mod:`.networks` to an
 :class:`~maneuver.problems.itinerary.learning.examples.ExampleSet` (the per-graph
 model) or to several graphs' sets (the graph-agnostic model, whose mini-batches mix
 graphs through the block-diagonal adjacency of
@@ -13,13 +13,13 @@ Targets (``head``):
   order of §3.3.2.2 makes;
 - ``"first"`` (§3.2): the node right after ``current``.  The logits are masked to
   the out-neighbours of ``current`` (the first node of a walk is always one of
-  them, and :func:`~.models.first_node_preferences` takes its softmax over them
+  them, and :func:`~.networks.first_node_preferences` takes its softmax over them
   too), so the network is not trained to rule out impossible nodes;
 - ``"value"`` (§4.2, Eq. 4.1): mean squared error on the optimal cost divided by a
   normaliser, so that targets are about 1 whatever the graph's unit: per graph the
   largest training target (stored in the checkpoint's training summary, and folded
   into the output layer when the checkpoint is written, so the saved network
-  predicts costs as :func:`~.models.predict_values` expects); for the agnostic
+  predicts costs as :func:`~.networks.predict_values` expects); for the agnostic
   model the per-example scale of the agnostic encoding
   (:func:`~.encoding.agnostic_scale_batch`), which ``predict_values`` multiplies back.
 
@@ -31,7 +31,7 @@ batches, losses and evaluation passes are those of :mod:`.example_batches`.
 
 Accuracy is ``argmax`` over the masked logits equal to the label.  The epochs run on
 the shared trainer (:mod:`maneuver.plugins.learning.trainer`).  The best network
-by validation loss is written atomically with :func:`~.models.save_itinerary_checkpoint`
+by validation loss is written atomically with :func:`~.networks.save_itinerary_checkpoint`
 (early stopping after ``patience`` epochs without a lower validation loss).  Beside
 it, ``<checkpoint stem>.resume.pt`` holds the model and optimiser state, the epoch,
 the torch RNG state, the history and the best so far, rewritten atomically after
@@ -82,7 +82,7 @@ from maneuver.problems.itinerary.learning.example_batches import (
     select_examples,
 )
 from maneuver.problems.itinerary.learning.examples import ExampleSet
-from maneuver.problems.itinerary.learning.models import (
+from maneuver.problems.itinerary.learning.networks import (
     AGNOSTIC,
     ARCHITECTURES,
     PER_GRAPH,
@@ -167,7 +167,7 @@ def train_model(data: ExampleSet | Parts, validation: ExampleSet | Parts | None 
     ``data``: an :class:`ExampleSet` of ``graph`` or a list of ``(graph, ExampleSet)``
     (the agnostic model across graphs; batches mix them).  ``validation`` the same;
     ``None`` splits ``data`` 80/20 by root instance (:meth:`ExampleSet.split`, seed
-    ``seed``).  ``hyperparameters`` override :func:`~.models.default_hyperparameters`
+    ``seed``).  ``hyperparameters`` override :func:`~.networks.default_hyperparameters`
     (width 100, depth 3, dropout 0.1, batch norm).  Adam with learning rate ``lr``;
     stops after ``max_epochs`` epochs or ``patience`` epochs without a lower validation
     loss.  ``checkpoint_path``: the best network is written there (and the resume file

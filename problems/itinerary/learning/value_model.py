@@ -8,7 +8,7 @@ they reach the network (per graph: the largest finite shortest-path cost of the
 graph, so targets lie in about ``[0, |M| + 1]``; agnostic: the per-example scale of
 the agnostic encoding), and predictions are multiplied back: value iteration sees
 costs in the graph's own unit.  :meth:`GcnValueModel.save` writes a checkpoint whose
-network predicts costs directly, as :func:`~.models.predict_values` reads it.
+network predicts costs directly, as :func:`~.networks.predict_values` reads it.
 
 Imports torch: only the training command imports this module.
 """
@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from maneuver.plugins.learning.devices import resolve_device
-from maneuver.problems.itinerary.learning.models import (
+from maneuver.problems.itinerary.learning.networks import (
     PER_GRAPH,
     build_itinerary_gcn,
     default_hyperparameters,
@@ -41,7 +41,7 @@ class GcnValueModel:
     """A value-head GCN of ``architecture`` on ``graph`` with its Adam optimiser.
 
     ``hyperparameters`` override the defaults of
-    :func:`~.models.default_hyperparameters` (the head is always ``"value"``).
+    :func:`~.networks.default_hyperparameters` (the head is always ``"value"``).
     """
 
     def __init__(self, graph: Graph, *, architecture: str = PER_GRAPH,

@@ -18,7 +18,7 @@ from maneuver.errors import ModelError
 
 
 def load_feasibility_model(options: Any) -> Any:
-    """``ModelSpec.factory``: load the checkpoint (learning/models.py), or refuse a
+    """``ModelSpec.factory``: load the checkpoint (learning/networks.py), or refuse a
     missing file naming the command that trains one."""
     location = str(options.checkpoint)
     if not location.startswith("package:") and not Path(location).expanduser().exists():
@@ -26,7 +26,7 @@ def load_feasibility_model(options: Any) -> Any:
                          f"feasibility --out {location}' (extra 'learn'), or set "
                          "[model] checkpoint to an existing file", source=location,
                          field="model.checkpoint", value=location)
-    from maneuver.problems.multicriteria.learning.models import load_feasibility_mlp
+    from maneuver.problems.multicriteria.learning.networks import load_feasibility_mlp
 
     model = load_feasibility_mlp(options)
     check_finite_weights(model)

@@ -1,7 +1,7 @@
 """Learned autonomous feasibility (thesis §5.2.2): the data set of simulated missions
-(:mod:`.dataset`), the MLP and its logistic-regression baseline (:mod:`.models`), their
+(:mod:`.dataset`), the MLP and its logistic-regression baseline (:mod:`.networks`), their
 training (:mod:`.training`) and ``maneuver train feasibility`` (:mod:`.trainer_cli`).
 
-Importing this package imports nothing heavy: torch is needed by :mod:`.models` and
+Importing this package imports nothing heavy: torch is needed by :mod:`.networks` and
 :mod:`.training` only (the ``learn`` extra).
 """

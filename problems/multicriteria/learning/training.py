@@ -37,7 +37,7 @@ from maneuver.plugins.learning.checkpoints import training_summary
 from maneuver.plugins.learning.resume import resume_path
 from maneuver.plugins.learning.torch_state import restore_training_state, training_state
 from maneuver.problems.multicriteria.learning.dataset import FEATURES, Dataset
-from maneuver.problems.multicriteria.learning.models import (
+from maneuver.problems.multicriteria.learning.networks import (
     DEFAULT_DROPOUT,
     DEFAULT_HIDDEN,
     LOGREG,

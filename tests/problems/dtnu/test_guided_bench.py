@@ -35,7 +35,7 @@ def tiny_model(tmp_path) -> Path:
     """An untrained tiny MPNN checkpoint: the order it gives is arbitrary, which is
     what a verdict check wants (the order must never change a verdict)."""
     torch = needs_extra("torch", "learn")
-    from maneuver.problems.dtnu.learning.models import (
+    from maneuver.problems.dtnu.learning.networks import (
         build_dtnu_mpnn,
         default_hyperparameters,
         save_dtnu_checkpoint,

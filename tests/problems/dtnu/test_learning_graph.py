@@ -203,8 +203,7 @@ def torch_one_thread():
 
 @pytest.fixture
 def checkpoint(tmp_path, torch_one_thread):
-    from maneuver.problems.dtnu.learning import models
-
+    from maneuver.problems.dtnu.learning import networks as models
     torch_one_thread.manual_seed(0)
     hyperparameters = models.default_hyperparameters(width=8, layers=3, edge_hidden=16)
     module = models.build_dtnu_mpnn(**hyperparameters)
@@ -215,8 +214,7 @@ def checkpoint(tmp_path, torch_one_thread):
 
 def test_checkpoint_round_trip_gives_the_same_probabilities(checkpoint):
     from maneuver.plugins.learning.models import ModelOptions
-    from maneuver.problems.dtnu.learning import models
-
+    from maneuver.problems.dtnu.learning import networks as models
     path, module = checkpoint
     loaded = models.load_dtnu_model(ModelOptions(checkpoint=str(path)))
     assert loaded.architecture == "mpnn-dtnu" and loaded.problem == "dtnu"
@@ -233,8 +231,7 @@ def test_checkpoint_round_trip_gives_the_same_probabilities(checkpoint):
 def test_a_checkpoint_of_another_architecture_is_refused(tmp_path, torch_one_thread):
     from maneuver.plugins.learning.checkpoints import CheckpointMetadata, save_checkpoint
     from maneuver.plugins.learning.models import ModelOptions
-    from maneuver.problems.dtnu.learning import models
-
+    from maneuver.problems.dtnu.learning import networks as models
     other = save_checkpoint(tmp_path / "gcn.pt", {"w": torch_one_thread.zeros(1)},
                             CheckpointMetadata(architecture="gcn-itinerary-agnostic",
                                                problem="itinerary"))
@@ -279,7 +276,7 @@ def small_dtnus(count: int) -> list[DTNU]:
 
 def test_the_mpnn_order_returns_permutations_and_stops_at_max_depth(checkpoint):
     from maneuver.plugins.learning.models import ModelOptions
-    from maneuver.problems.dtnu.learning import models
+    from maneuver.problems.dtnu.learning import networks as models
     from maneuver.problems.dtnu.learning.mpnn_order import MpnnOrderOptions, mpnn_order
 
     loaded = models.load_dtnu_model(ModelOptions(checkpoint=str(checkpoint[0])))

@@ -28,7 +28,7 @@ from maneuver.plugins.learning.checkpoints import (  # noqa: E402
 from maneuver.problems.dtnu.generators import GeneratorConfig  # noqa: E402
 from maneuver.problems.dtnu.learning import training  # noqa: E402
 from maneuver.problems.dtnu.learning.dataset import open_for_append  # noqa: E402
-from maneuver.problems.dtnu.learning.models import (  # noqa: E402
+from maneuver.problems.dtnu.learning.networks import (  # noqa: E402
     build_dtnu_mpnn,
     default_hyperparameters,
     load_dtnu_model,

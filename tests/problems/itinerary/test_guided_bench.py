@@ -38,7 +38,7 @@ def agnostic_models(tmp_path_factory):
 
     from maneuver.problems.itinerary import generators
     from maneuver.problems.itinerary.learning.backwards_astar import backwards_astar_examples
-    from maneuver.problems.itinerary.learning.models import AGNOSTIC
+    from maneuver.problems.itinerary.learning.networks import AGNOSTIC
     from maneuver.problems.itinerary.learning.training import train_model
 
     torch.set_num_threads(1)

@@ -51,7 +51,7 @@ def torch():
 def models(torch, tmp_path_factory) -> dict[str, Path]:
     """Tiny untrained checkpoints: agnostic node head, agnostic value head, and a
     per-graph node head for :func:`home_graph`."""
-    from maneuver.problems.itinerary.learning.models import (
+    from maneuver.problems.itinerary.learning.networks import (
         AGNOSTIC,
         PER_GRAPH,
         build_itinerary_gcn,
@@ -166,7 +166,7 @@ def test_gcn_order_is_the_initial_upper_bound_and_inference_is_timed(guided):
 def test_gcn_order_proposes_terminal_indices(models, pm):
     from maneuver.plugins.learning import ModelOptions
     from maneuver.problems.itinerary.components.learned import GcnOptions, GcnOrder
-    from maneuver.problems.itinerary.learning.models import GuidedOrder, load_agnostic_model
+    from maneuver.problems.itinerary.learning.networks import GuidedOrder, load_agnostic_model
 
     model = load_agnostic_model(ModelOptions(checkpoint=str(models["node"])))
     mission = random_missions(1, seed=8)[0]
@@ -197,7 +197,7 @@ class ExpiresAfter:
 def test_gcn_order_completes_nearest_first_when_the_deadline_passes(models):
     from maneuver.plugins.learning import ModelOptions
     from maneuver.problems.itinerary.components.learned import GcnOptions, GcnOrder
-    from maneuver.problems.itinerary.learning.models import load_agnostic_model
+    from maneuver.problems.itinerary.learning.networks import load_agnostic_model
 
     model = load_agnostic_model(ModelOptions(checkpoint=str(models["node"])))
     mission = next(m for m in random_missions(10, seed=2) if m.k >= 5)

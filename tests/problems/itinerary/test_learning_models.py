@@ -19,7 +19,7 @@ from maneuver.plugins.learning.gcn import masked_log_softmax  # noqa: E402
 from maneuver.plugins.learning.models import LoadedModel  # noqa: E402
 from maneuver.problems.itinerary.generators import random_connected_graph  # noqa: E402
 from maneuver.problems.itinerary.learning import encoding  # noqa: E402
-from maneuver.problems.itinerary.learning.models import (  # noqa: E402
+from maneuver.problems.itinerary.learning.networks import (  # noqa: E402
     AGNOSTIC,
     PER_GRAPH,
     GuidedOrder,

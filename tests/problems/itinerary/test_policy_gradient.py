@@ -27,7 +27,7 @@ from maneuver.problems.itinerary.learning.fast_order import (  # noqa: E402
     FastGuidedOrder,
     graph_inputs,
 )
-from maneuver.problems.itinerary.learning.models import (  # noqa: E402
+from maneuver.problems.itinerary.learning.networks import (  # noqa: E402
     AGNOSTIC,
     GuidedOrder,
     build_itinerary_gcn,

@@ -23,7 +23,7 @@ from maneuver.problems.itinerary.generators import random_connected_graph  # noq
 from maneuver.problems.itinerary.learning.backwards_astar import (  # noqa: E402
     backwards_astar_examples,
 )
-from maneuver.problems.itinerary.learning.models import (  # noqa: E402
+from maneuver.problems.itinerary.learning.networks import (  # noqa: E402
     AGNOSTIC,
     PER_GRAPH,
     GuidedOrder,

@@ -46,7 +46,7 @@ def test_registering_the_plugin_imports_nothing_heavy():
 
 def test_train_feasibility_writes_a_loadable_checkpoint(run_cli, tmp_path, capsys):
     pytest.importorskip("torch", reason="needs the 'learn' extra")
-    from maneuver.problems.multicriteria.learning.models import load_feasibility_checkpoint
+    from maneuver.problems.multicriteria.learning.networks import load_feasibility_checkpoint
 
     out = tmp_path / "models" / "f.pt"
     arguments = ["train", "feasibility", "--nodes", "30", "--batches", "3",

@@ -16,7 +16,7 @@ from maneuver.problems.multicriteria.learning.dataset import (  # noqa: E402
     generate_dataset,
     load_dataset,
 )
-from maneuver.problems.multicriteria.learning.models import (  # noqa: E402
+from maneuver.problems.multicriteria.learning.networks import (  # noqa: E402
     LOGREG,
     MLP,
     PROBLEM,
