@@ -250,3 +250,12 @@ def distinct_integers(text: object, flag: str, *, low: int = 1, high: int | None
         raise ConfigError(f"expected distinct integers {within}, comma-separated, "
                           f"e.g. {example}", field=flag, value=text)
     return values
+
+
+def add_seeded_output_arguments(parser: argparse.ArgumentParser, *, made: str,
+                                output_help: str) -> None:
+    """``--seed`` and ``-o/--output`` of a generator: the same seed writes the same
+    ``made`` (a graph, a file), so generated data can be made again from its options."""
+    parser.add_argument("--seed", type=int, default=0,
+                        help=f"random seed: the same seed gives the same {made}")
+    parser.add_argument("-o", "--output", type=Path, required=True, help=output_help)

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from maneuver.batch import add_seeded_output_arguments
 from maneuver.budget import Budget, check_time_limit
 from maneuver.errors import InputError
 from maneuver.problems.dtnu.formats.cimatti_format import looks_like_cimatti_format
@@ -117,10 +118,8 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--disjuncts", default="1-5", metavar="LOW-HIGH",
                         help="disjuncts per constraint (thesis: at most 5; its published "
                              "files hold 2-3)")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="random seed: the same seed gives the same file")
-    parser.add_argument("-o", "--output", type=Path, required=True,
-                        help="the JSON file of the DTNUs (read by 'maneuver solve')")
+    add_seeded_output_arguments(
+        parser, made="file", output_help="the JSON file of the DTNUs (read by 'maneuver solve')")
 
 
 def generate(args: argparse.Namespace, host: Any = None) -> int:

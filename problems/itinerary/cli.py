@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from maneuver.batch import check_output_folder
+from maneuver.batch import add_seeded_output_arguments, check_output_folder
 from maneuver.errors import InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
 from maneuver.problems.itinerary import generators
@@ -171,10 +171,8 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     graph.add_argument("--directed", action="store_true",
                        help="random graphs only: a directed G(n, p) kept strongly connected "
                             "by a random Hamiltonian cycle (default: off)")
-    graph.add_argument("--seed", type=int, default=0,
-                       help="random seed: the same seed gives the same graph")
-    graph.add_argument("-o", "--output", type=Path, required=True,
-                       help="graph file (.json node-link, .graphml or .edgelist)")
+    add_seeded_output_arguments(
+        graph, made="graph", output_help="graph file (.json node-link, .graphml or .edgelist)")
     instances = what.add_parser("instances", help="missions on a graph")
     instances.add_argument("--graph", type=Path, required=True, nargs="+",
                            help="graph file(s); with several, one folder per graph under "
