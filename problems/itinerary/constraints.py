@@ -34,16 +34,13 @@ from typing import Any
 import numpy as np
 
 from maneuver.errors import InputError
-
-#: Instance features (``ProblemSpec.instance_features``) that a solver declares in
-#: ``SolverSpec.supports``.
-EXCLUDED_NODES = "excluded_nodes"
-EXCLUDED_EDGES = "excluded_edges"
-MAX_CROSSINGS = "max_crossings"
-ROUTE_FEATURES = (EXCLUDED_NODES, EXCLUDED_EDGES, MAX_CROSSINGS)
-
-#: What every itinerary solver supports: the exclusions, through the routing graph.
-EXCLUSIONS = (EXCLUDED_NODES, EXCLUDED_EDGES)
+from maneuver.problems.itinerary.route_features import (  # noqa: F401  (public here too)
+    EXCLUDED_EDGES,
+    EXCLUDED_NODES,
+    EXCLUSIONS,
+    MAX_CROSSINGS,
+    ROUTE_FEATURES,
+)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
 from maneuver.plugins.learning.requirements import NEEDS_TORCH
+from maneuver.problems.itinerary.route_features import EXCLUSIONS, ROUTE_FEATURES
 from maneuver.specs import (
     BenchmarkSpec,
     BoundSpec,
@@ -45,6 +46,7 @@ PUBLIC_MODULES = (
     "formats",
     "generators",
     "paths",
+    "route_features",
     "results",
     "solvers",
     "components",
@@ -97,11 +99,6 @@ def maneuver_register_commands() -> Iterable[CommandSpec]:
 
 
 SOLVERS = "components.solvers"
-#: Route constraints (constraints.py; spelled out here so that registering imports no
-#: numpy): every solver honours the exclusions through the routing graph, only the flow
-#: model the crossing limits.
-EXCLUSIONS = ("excluded_nodes", "excluded_edges")
-ROUTE_CONSTRAINTS = (*EXCLUSIONS, "max_crossings")
 MILP_SOLVERS = "components.milp_solvers"
 LOCAL = "components.local_search"
 
@@ -135,7 +132,7 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
                    summary="A* on the planning domain with a learned value as h (feasible)"),
         SolverSpec(name="flow", factory=_ref(f"{MILP_SOLVERS}:FlowModelSolver"),
                    config=_ref(f"{MILP_SOLVERS}:FlowOptions"), exact=True, applies_to=ONLY,
-                   supports=ROUTE_CONSTRAINTS,
+                   supports=ROUTE_FEATURES,
                    uses=("backend", "heuristics"), backend_capabilities=("milp",),
                    default_backend="highs",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),

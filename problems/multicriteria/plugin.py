@@ -14,6 +14,7 @@ from collections.abc import Iterable
 
 from maneuver.hookspecs import hookimpl
 from maneuver.plugins.learning.requirements import NEEDS_TORCH
+from maneuver.problems.itinerary.route_features import ROUTE_FEATURES
 from maneuver.specs import (
     BenchmarkSpec,
     ModelSpec,
@@ -64,10 +65,9 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
 def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """The planners of §5.2.3 on the itinerary's flow model, on any ``milp`` backend."""
     # every planner runs the itinerary's flow model on the routing graph: all the route
-    # constraints of the itinerary problem (its constraints.py) hold
+    # constraints of the itinerary problem hold
     common = {"applies_to": ONLY, "backend_capabilities": ("milp",),
-              "default_backend": "highs",
-              "supports": ("excluded_nodes", "excluded_edges", "max_crossings")}
+              "default_backend": "highs", "supports": ROUTE_FEATURES}
     return [
         SolverSpec(name="pco", factory=_ref("components.solvers:PcoSolver"),
                    config=_ref("components.solvers:PcoOptions"), exact=True,
