@@ -207,13 +207,13 @@ RESUME_HELP = "keep the rows already in the CSV and measure only the others"
 
 
 def add_batch_arguments(parser: argparse.ArgumentParser, *, out: Path, out_help: str,
-                        default_workers: int = 1, resume_help: str = RESUME_HELP) -> None:
+                        default_workers: int = 1) -> None:
     """The options a batch command ends with: where its jobs run (the executor's),
     the folder of its files (``--out``) and ``--resume``, which keeps the rows a
     previous run wrote (:func:`run_into_csv` with ``previous=``)."""
     add_executor_arguments(parser, default_workers=default_workers)
     parser.add_argument("--out", type=Path, default=out, help=out_help)
-    parser.add_argument("--resume", action="store_true", help=resume_help)
+    parser.add_argument("--resume", action="store_true", help=RESUME_HELP)
 
 
 def comma_names(text: object) -> list[str]:

@@ -21,14 +21,11 @@ def pyplot_or_none() -> Any | None:
     return plt
 
 
-def finish_axes(axes: Any, *, log: bool = False, legend_size: float | None = 8) -> None:
+def finish_axes(axes: Any, *, log: bool = False, legend_size: float = 8) -> None:
     """The benchmarks' common finish of one panel: a light grid (on every decade of
     a log axis), the legend."""
     axes.grid(True, which="both" if log else "major", alpha=0.3)
-    if legend_size is None:
-        axes.legend()
-    else:
-        axes.legend(fontsize=legend_size)
+    axes.legend(fontsize=legend_size)
 
 
 def save_figure(plt: Any, figure: Any, path: Any, *, dpi: int) -> Any:
