@@ -55,11 +55,17 @@ def top_level_keys() -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class ComponentChoice:
-    """A component named in a stack, with its raw options and where they came from."""
+    """A component named in a stack, with its raw options and where they came from.
+
+    ``fallback``: the component built instead (with its default options) when this
+    one's extra is not installed, e.g. a compiled local search replaced by the
+    pure-Python one; the stack records the substitution and every result says so.
+    """
 
     name: str
     options: dict[str, Any] = field(default_factory=dict)
     table: str = ""
+    fallback: str | None = None
 
 
 @dataclass(frozen=True)
@@ -107,7 +113,11 @@ def _component(value: Any, table: str, source: str) -> ComponentChoice:
     if not isinstance(name, str) or not name:
         raise ConfigError("missing or empty 'name'", source=source, field=f"{table}.name",
                           value=name)
-    return ComponentChoice(name, options, table)
+    fallback = options.pop("fallback", None)
+    if fallback is not None and (not isinstance(fallback, str) or not fallback):
+        raise ConfigError("expected the name of a component", source=source,
+                          field=f"{table}.fallback", value=fallback)
+    return ComponentChoice(name, options, table, fallback)
 
 
 def _budget(value: Any, source: str) -> Budget:

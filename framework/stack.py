@@ -50,6 +50,8 @@ class Stack:
     def __init__(self, config: StackConfig, host: PluginHost) -> None:
         self.config = config
         self.host = host
+        self.substitutions: list[str] = []
+        """One line per component replaced by its ``fallback`` (its extra is absent)."""
         registry = host.registry
         self.problem = registry.get(ProblemSpec, config.problem)
         self.solver_spec = registry.get(SolverSpec, config.solver.name, problem=config.problem)
@@ -61,7 +63,7 @@ class Stack:
             if not stack_tables()[table].solver_component or table == "model":
                 continue
             chosen = [backend_choice] if table == "backend" and backend_choice else \
-                list(self.config.many(table))
+                [self._installed(table, choice) for choice in self.config.many(table)]
             objects = [self._build(table, choice, model) for choice in chosen]
             built[table] = objects if is_array else (objects[0] if objects else None)
         built["model"] = model
@@ -91,13 +93,33 @@ class Stack:
         return self.host.registry.lookup(stack_tables()[table].kind, choice.name,
                                          problem=problem)
 
+    def _installed(self, table: str, choice: ComponentChoice) -> ComponentChoice:
+        """``choice``, or its ``fallback`` when the modules ``choice`` requires are not
+        installed (recorded in :attr:`substitutions`, which every result reports)."""
+        if choice.fallback is None:
+            return choice
+        spec = self.host.registry.lookup(stack_tables()[table].kind, choice.name,
+                                         problem=self.config.problem, check_available=False)
+        missing = spec.missing_modules()
+        if not missing:
+            return choice
+        substitute = ComponentChoice(choice.fallback, {}, choice.table)
+        self._spec_of(table, substitute)  # the fallback must exist and be installed
+        install = f" (pip install 'maneuver[{spec.extra}]')" if spec.extra else ""
+        line = (f"{table} {choice.name!r} needs module {missing[0]!r}{install}: "
+                f"{choice.fallback!r} runs instead")
+        if line not in self.substitutions:
+            self.substitutions.append(line)
+        return substitute
+
     def _model_users(self) -> list[tuple[ComponentChoice, ComponentSpec]]:
         """The chosen components whose spec says they are guided by a model."""
         users = []
         for table, choices in self.config.choices.items():
             if not stack_tables()[table].solver_component or table == "model":
                 continue
-            for choice in choices:
+            for chosen in choices:
+                choice = self._installed(table, chosen)
                 spec = self._spec_of(table, choice)
                 if getattr(spec, "uses_model", False):
                     users.append((choice, spec))
@@ -108,6 +130,8 @@ class Stack:
         capability the solver needs."""
         needed = self.solver_spec.backend_capabilities
         choice = self.config.one("backend")
+        if choice is not None:
+            choice = self._installed("backend", choice)
         if choice is None and self.solver_spec.default_backend:
             choice = ComponentChoice(self.solver_spec.default_backend, {}, "backend")
         if choice is None:
@@ -242,6 +266,8 @@ class Stack:
             raise PluginError(f"solver {self.name!r} returned a {type(result).__name__}, "
                               "not a maneuver.Result")
         result.stats.setdefault("total_seconds", time.perf_counter() - started)
+        if self.substitutions:
+            result.stats.setdefault("substitutions", list(self.substitutions))
         if result.solver is None:
             result.solver = self.name
         if result.status not in self.problem.statuses:

@@ -101,17 +101,20 @@ def maneuver_register_commands() -> Iterable[CommandSpec]:
 SOLVERS = "components.solvers"
 MILP_SOLVERS = "components.milp_solvers"
 LOCAL = "components.local_search"
+LOCAL_SOLVER = "components.local_solver"
+AUTOMATIC = "components.automatic"
 
 
 @hookimpl
 def maneuver_register_solvers() -> Iterable[SolverSpec]:
     """Exact itinerary solvers."""
     return [
-        SolverSpec(name="auto", factory=_ref(f"{MILP_SOLVERS}:AutomaticSolver"),
-                   config=_ref(f"{MILP_SOLVERS}:AutomaticOptions"), exact=True,
-                   applies_to=ONLY, supports=EXCLUSIONS, uses=("backend",),
+        SolverSpec(name="auto", factory=_ref(f"{AUTOMATIC}:AutomaticSolver"),
+                   config=_ref(f"{AUTOMATIC}:AutomaticOptions"), exact=True,
+                   applies_to=ONLY, supports=ROUTE_FEATURES, uses=("backend", "heuristics"),
                    backend_capabilities=("milp", "lp_duals"), default_backend="highs",
-                   summary="Held-Karp for few mandatory nodes, closure MILP for many"),
+                   summary="the best method for the instance: Held-Karp, closure MILP, "
+                           "local search then closure MILP; flow model for crossing limits"),
         SolverSpec(name="dp", factory=_ref(f"{SOLVERS}:DynamicProgrammingSolver"),
                    config=_ref(f"{SOLVERS}:DynamicProgrammingOptions"), exact=True,
                    applies_to=ONLY, supports=EXCLUSIONS,
@@ -136,8 +139,8 @@ def maneuver_register_solvers() -> Iterable[SolverSpec]:
                    uses=("backend", "heuristics"), backend_capabilities=("milp",),
                    default_backend="highs",
                    summary="flow model on the graph (integer flows, connectivity) on a MILP"),
-        SolverSpec(name="local", factory=_ref(f"{LOCAL}:LocalSolver"),
-                   config=_ref(f"{LOCAL}:LocalSolverOptions"), exact=False,
+        SolverSpec(name="local", factory=_ref(f"{LOCAL_SOLVER}:LocalSolver"),
+                   config=_ref(f"{LOCAL_SOLVER}:LocalSolverOptions"), exact=False,
                    applies_to=ONLY, supports=EXCLUSIONS, uses=("backend", "heuristics"),
                    backend_capabilities=("milp", "lp_duals"), default_backend="highs",
                    summary="local search from a start order, with a certified gap (§4.3)"),

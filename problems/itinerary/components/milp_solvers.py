@@ -1,4 +1,5 @@
-"""The MILP-based itinerary solvers as stack components: flow model, closure MILP, auto.
+"""The MILP-based itinerary solvers as stack components: flow model and closure MILP
+(the default solver ``auto`` is in :mod:`~maneuver.problems.itinerary.components.automatic`).
 
 They build their models on the MILP backend the stack names (``[backend]``, or the
 solver's ``default_backend``): ``self.components.backend`` is an object of the
@@ -25,7 +26,6 @@ from maneuver.problems.itinerary.paths.reduction import expand_order
 from maneuver.problems.itinerary.results import infeasible_result, path_result, unknown_result
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.flow import solve_flow_model
-from maneuver.problems.itinerary.solvers.held_karp import held_karp
 from maneuver.protocols import SolveContextLike
 from maneuver.result import Result
 from maneuver.stack import SolverComponents
@@ -179,32 +179,3 @@ class ClosureMilpSolver(MilpSolver):
                                    self.backend, initial=incumbent)
         return self.finish(prepared, solution, {"search_seconds": seconds,
                                                 "heuristic_seconds": heuristic_seconds})
-
-
-@dataclass(frozen=True)
-class AutomaticOptions:
-    """``dp_up_to``: largest number of mandatory nodes solved by Held-Karp; above it the
-    closure MILP runs (both exact; the switch point is where the MILP becomes faster)."""
-
-    dp_up_to: int = 12
-
-    def __post_init__(self) -> None:
-        if not 0 <= self.dp_up_to <= 25:
-            raise ValueError(f"dp_up_to must be within 0..25, got {self.dp_up_to}")
-
-
-class AutomaticSolver(MilpSolver):
-    """Picks the fastest exact solver for the instance's size (measured: docs/benchmarks.md)."""
-
-    def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
-        if prepared.k <= self.config.dp_up_to:
-            solution, seconds = timed(held_karp, prepared.costs, context.deadline)
-            chosen = "dp"
-        else:
-            solution, seconds = timed(solve_closure_milp, prepared.costs, context.deadline,
-                                      self.backend)
-            chosen = "closure_milp"
-        result = self.finish(prepared, solution, {"search_seconds": seconds})
-        result.stats["chosen_solver"] = chosen
-        return result
-

@@ -12,11 +12,14 @@ Every mission is solved by each method (``--methods``):
   move; ours prices a move in O(1)), capped by ``--descent-time-limit``.  The GCN
   start is the graph-agnostic model of ``--model``; its inference is in the seconds;
 - ``local/gcn``: ``itinerary/local`` started from the GCN's order (Figure 4.3);
+- ``default``: the default stack ``itinerary`` at ``--time-limit`` (its own row: what
+  a user gets without choosing);
 - ``local``, ``local-fast``: the stacks ``itinerary/local`` and
   ``itinerary/local-fast`` (when ``fast_tsp`` imports) at ``--time-limit``, with the
   certified gap of the closure MILP's cut LP;
-- ``local-prove``: ``itinerary/local-prove`` on the first ``--prove-sample``
-  missions of each size at ``--prove-time-limit``;
+- ``local-prove``, ``local-fast-prove``, ``default-prove``: ``itinerary/local-prove``,
+  ``itinerary/local-fast-prove`` and the default stack on the first
+  ``--prove-sample`` missions of each size at ``--prove-time-limit``;
 - ``lkh3``, ``ortools``: the reference solvers of
   :mod:`~maneuver.problems.itinerary.experiments.local_search_references` (extra ``bench``;
   ``--no-references`` leaves them out).
@@ -64,12 +67,13 @@ __all__ = ["CSV_FIELDS", "METHODS", "add_arguments", "check_arguments", "run", "
 
 DESCENTS = {"2-opt/random": "random_order", "2-opt/nn": "nearest_neighbour",
             "2-opt/gcn": "gcn_order"}
-NAMED = {"local": "itinerary/local", "local-fast": "itinerary/local-fast",
-         "local-prove": "itinerary/local-prove", "local-fast-prove": "itinerary/local-fast-prove"}
+NAMED = {"default": "itinerary", "local": "itinerary/local",
+         "local-fast": "itinerary/local-fast", "local-prove": "itinerary/local-prove",
+         "local-fast-prove": "itinerary/local-fast-prove", "default-prove": "itinerary"}
 #: the methods that need fast-tsp (extra ``fast``)
 FAST = ("local-fast", "local-fast-prove")
 #: the methods run on the first ``--prove-sample`` missions only, at ``--prove-time-limit``
-PROVING = ("local-prove", "local-fast-prove")
+PROVING = ("local-prove", "local-fast-prove", "default-prove")
 #: ``itinerary/local`` started from the GCN's order instead of nearest neighbour.
 LOCAL_GCN = "local/gcn"
 #: the methods that read the GCN checkpoint

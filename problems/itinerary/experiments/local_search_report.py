@@ -36,8 +36,9 @@ BETTER_THAN = {"2-opt/gcn": ("2-opt/random", "2-opt/nn"), "2-opt/random": ("2-op
                "local/gcn": ("local",)}
 REFERENCE = "lkh3"
 WITHIN = 0.01
-METHOD_ORDER = ("2-opt/random", "2-opt/nn", "2-opt/gcn", "local", "local/gcn", "local-fast",
-                "local-prove", "local-fast-prove", "lkh3", "ortools")
+METHOD_ORDER = ("2-opt/random", "2-opt/nn", "2-opt/gcn", "default", "local", "local/gcn",
+                "local-fast", "local-prove", "local-fast-prove", "default-prove", "lkh3",
+                "ortools")
 LABELS = {"lkh3": "LKH-3", "ortools": "OR-Tools"}
 
 
@@ -191,7 +192,10 @@ def report_lines(rows: list[dict[str, Any]], setting: Setting) -> list[str]:
         "convergence with O(1) move deltas (the thesis re-prices the whole order per move);",
         "  'better than' = share of missions with a strictly lower cost; the thesis' "
         "2-OPT share is against GCN+2-OPT, its GCN+2-OPT share against 2-OPT;",
-        "  local-prove / local-fast-prove run on the first missions of each |M| only "
+        "  default = the default stack 'itinerary' at the local columns' limit; "
+        "default-prove = the same stack at local-prove's;",
+        "  local-prove / local-fast-prove / default-prove run on the first missions of each "
+        "|M| only "
         "(their mean cost is over those; their 'vs LKH-3' compares the same missions);",
         "  2-opt/gcn seconds include the GCN inference; cert. gap = (cost - bound) / cost "
         "with the closure MILP's cut LP as bound;",

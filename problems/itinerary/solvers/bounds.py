@@ -20,6 +20,7 @@ import numpy as np
 
 __all__ = [
     "FAST_MASK_BITS",
+    "instant_lower_bound",
     "mask_indices",
     "minimum_spanning_tree_weight",
     "mst_remaining",
@@ -130,3 +131,20 @@ def mst_remaining(costs: np.ndarray, current: int, remaining: np.ndarray) -> flo
     block = costs[np.ix_(remaining, remaining)]
     tree = minimum_spanning_tree_weight(np.minimum(block, block.T))
     return float(tree + costs[current, remaining].min() + costs[remaining, dest].min())
+
+
+def instant_lower_bound(costs: np.ndarray) -> float:
+    """A lower bound on the whole instance in ``O(k²)``: the larger of ``zeta`` and the
+    spanning-tree bound from the start through every mandatory terminal.
+
+    What an anytime solver reports before its first LP round has finished (the cut
+    LP of the closure MILP is much tighter, §4.3): never ``-inf`` once the terminal
+    matrix is known.  ``-inf`` when the matrix has an infinite entry among the
+    terminals' cheapest links (an infeasible or directed instance it cannot bound).
+    """
+    k = costs.shape[0] - 2
+    if k < 0:
+        return -np.inf
+    everything = np.arange(1, k + 1)
+    bound = max(zeta_remaining(costs, 0, everything), mst_remaining(costs, 0, everything))
+    return float(bound) if np.isfinite(bound) else -np.inf

@@ -54,6 +54,7 @@ from scipy.sparse import csr_matrix
 from maneuver.budget import Deadline
 from maneuver.plugins.backends.milp import MilpBackend, MilpModel, MilpStatus
 from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
+from maneuver.problems.itinerary.solvers.bounds import instant_lower_bound
 from maneuver.problems.itinerary.solvers.closure_cuts import (
     TourGraph,
     blossom_rows,
@@ -185,7 +186,8 @@ class _ClosureSolver:
         self.fixed_one = np.zeros_like(self.fixed_zero)
         if tour.closed_by_dummy:
             self.fixed_one[tour.index[tour.dest, 0]] = True
-        self.lower_bound = -math.inf
+        # anytime: until an LP round finishes, the O(k²) bound is the one reported
+        self.lower_bound = instant_lower_bound(costs)
         self.random = np.random.default_rng(0)
 
     def _parked_edges(self) -> np.ndarray:

@@ -181,8 +181,11 @@ def test_exclusions_change_the_answer():
 
 @pytest.mark.parametrize("directed", [False, True])
 @pytest.mark.parametrize("limit", [1, 2])
-def test_crossing_limits_flow_matches_brute_force(directed, limit):
-    stack = load_stack("itinerary/flow")
+@pytest.mark.parametrize("name", ["itinerary/flow", "itinerary"])
+def test_crossing_limits_match_brute_force(directed, limit, name):
+    """The flow model and the default stack (closure first, then the flow model when
+    the closure walk breaks a limit) against the brute force."""
+    stack = load_stack(name)
     missions = small_missions(directed, 8, 5 + limit, excluded_nodes=0, excluded_edges=1,
                               max_crossings=limit)
     verdicts = set()
@@ -200,17 +203,37 @@ def test_crossing_limits_flow_matches_brute_force(directed, limit):
     assert "optimal" in verdicts
 
 
+def test_default_stack_certifies_the_closure_walk_or_runs_the_flow_model():
+    """Both ways of the default stack are taken and each gives the brute-force optimum:
+    the closure optimum when its walk respects the limits, the flow model otherwise."""
+    stack = load_stack("itinerary")
+    ways = set()
+    for seed in range(3):
+        for mission in small_missions(False, 8, 40 + seed, excluded_nodes=0,
+                                      excluded_edges=0, max_crossings=1):
+            expected = brute_force(mission.graph, mission)
+            result = stack.solve(mission, Budget(time_limit=30))
+            if expected is None:
+                assert str(result.status) == "infeasible"
+                continue
+            assert result.objective == pytest.approx(expected[0])
+            assert result.bound == pytest.approx(expected[0])
+            ways.add(result.stats["chosen_solver"].endswith("_then_flow"))
+    assert ways == {False, True}
+
+
 def test_crossing_limit_forces_a_detour_and_an_infeasible_verdict():
     # a mandatory leaf "m" hangs on one edge: it must be crossed twice
     graph = Graph.from_edges(None, [("s", "a", 1), ("a", "m", 1), ("a", "d", 1),
                                     ("s", "b", 2), ("b", "d", 2)])
-    stack = load_stack("itinerary/flow")
     once = Mission.create(graph, "s", "d", ["m"],
                           constraints=RouteConstraints(max_crossings=1))
-    result = stack.solve(once)
-    assert str(result.status) == "infeasible"
-    assert "crossing limits" in result.message
     assert brute_force(graph, once) is None
+    for name in ("itinerary", "itinerary/flow"):
+        result = load_stack(name).solve(once)
+        assert str(result.status) == "infeasible", name
+        assert "crossing limits" in result.message
+    stack = load_stack("itinerary/flow")
     # the edge s-a may be crossed once only: going out and back needs the b detour
     graph2 = Graph.from_edges(None, [("s", "a", 1), ("a", "m", 1), ("a", "d", 5),
                                      ("s", "d", 1)])
