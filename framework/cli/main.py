@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -207,6 +208,24 @@ def _solve_paths(args: argparse.Namespace, host: PluginHost) -> list[Path]:
     return paths
 
 
+#: A solve whose files took its whole time limit to read still runs, this long: its
+#: solver returns at once with what it has (``unknown``, or ``feasible``).
+LEAST_SOLVE_SECONDS = 1e-3
+
+
+def _budget_left(budget: Budget, stack: Stack, args: argparse.Namespace) -> Budget:
+    """``budget`` less the seconds since the command started (:func:`main`): the one
+    place where the time limit of a one-instance solve (``--time-limit``, else the
+    stack's) is made to bound loading the plugins, assembling the stack and reading
+    the files too, so that the answer comes at the limit however large the graph."""
+    limit = stack.config.budget.merged(budget).time_limit
+    started = getattr(args, "command_started", None)
+    if limit is None or started is None:
+        return budget
+    left = limit - (time.perf_counter() - started)
+    return Budget(time_limit=max(left, LEAST_SOLVE_SECONDS), node_limit=budget.node_limit)
+
+
 def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
     paths = _solve_paths(args, host)
     config = resolve_stack(args.stack or _default_stack(paths, host), host)
@@ -234,7 +253,7 @@ def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
                 printed += 1
         return 0
     instance = stack.problem.load_instance(*paths, **loading)
-    result = stack.solve(instance, budget)
+    result = stack.solve(instance, _budget_left(budget, stack, args))
     if args.json:
         print(result.to_json(indent=2 if args.pretty else None))
     else:
@@ -347,7 +366,9 @@ def _add_solve(commands: argparse._SubParsersAction) -> None:
                        help="a shipped stack name (see 'maneuver stacks') or a TOML file "
                             "(default: the default stack of the problem the files belong to)")
     solve.add_argument("--time-limit", type=_time_limit, default=None, metavar="SECONDS",
-                       help="seconds per instance (default: the stack's budget.time_limit)")
+                       help="seconds per instance; for one instance they count from the "
+                            "command's start, reading the files included (default: the "
+                            "stack's budget.time_limit)")
     solve.add_argument("--node-limit", type=_positive_int, default=None, metavar="N",
                        help="search nodes per instance (default: the stack's "
                             "budget.node_limit)")
@@ -447,6 +468,7 @@ def build_parser(host: PluginHost) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``maneuver`` console script."""
+    started = time.perf_counter()  # a solve's time limit counts from here (_budget_left)
     arguments = list(sys.argv[1:] if argv is None else argv)
     if arguments == ["--version"]:  # no plugin host needed
         print(f"maneuver {version()}")
@@ -457,6 +479,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"maneuver: warning: {error}", file=sys.stderr)
         parser = build_parser(host)
         args = parser.parse_args(arguments)
+        args.command_started = started
         return args.handler(args, host)
     except ManeuverError as error:
         print(f"maneuver: error: {error}", file=sys.stderr)

@@ -1,4 +1,10 @@
-"""Command-line pieces of the itinerary problem: loading, printing, generating, the demo."""
+"""Command-line pieces of the itinerary problem: loading, printing, generating, the demo.
+
+Every ``maneuver solve`` without ``--stack`` asks each problem whether the files are
+its own (:func:`recognizes`), so importing this module must stay cheap: the readers,
+the generators and the model (numpy, scipy, networkx: most of a second) are imported
+by the functions that use them.
+"""
 
 from __future__ import annotations
 
@@ -6,26 +12,15 @@ import argparse
 import importlib.resources
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from maneuver.batch import add_seeded_output_arguments, check_output_folder
 from maneuver.errors import InputError
 from maneuver.executors import add_executor_arguments, executor_from_args
-from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.formats.io import (
-    read_graph,
-    read_mission,
-    write_graph,
-)
-from maneuver.problems.itinerary.instance_batches import (
-    DEFAULT_UNIFORM_COUNT,
-    MAX_ALGORITHM1_INSTANCES,
-    InstanceJob,
-    generate_for_graph,
-    output_folders,
-)
-from maneuver.problems.itinerary.model import Mission
 from maneuver.result import Result, Status
+
+if TYPE_CHECKING:
+    from maneuver.problems.itinerary.model import Mission
 
 EXAMPLE_MISSION = "crisis-22.json"
 
@@ -39,6 +34,8 @@ def load_instance(*paths: Path, weight: str | None = None) -> Mission:
             raise InputError("--weight applies to a graph file given with an instance "
                              "file; a mission file's graph has its 'weight'",
                              source=str(paths[0]), field="--weight", value=weight)
+        from maneuver.problems.itinerary.formats.io import read_mission
+
         return read_mission(paths[0])
     if len(paths) == 2:
         from maneuver.problems.itinerary.maps.missions import read_map_mission
@@ -158,6 +155,11 @@ def _origin_lines(origin: dict[str, Any] | None) -> list[str]:
 
 def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     """``maneuver generate itinerary graph|instances``."""
+    from maneuver.problems.itinerary.instance_batches import (
+        DEFAULT_UNIFORM_COUNT,
+        MAX_ALGORITHM1_INSTANCES,
+    )
+
     what = parser.add_subparsers(dest="what", required=True, metavar="WHAT")
     graph = what.add_parser("graph", help="a random connected or terrain-like graph")
     graph.add_argument("--kind", choices=["random", "terrain"], default="terrain",
@@ -215,6 +217,14 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
 
 def generate(args: argparse.Namespace, host: Any = None) -> int:
     """Run ``maneuver generate itinerary ...``."""
+    from maneuver.problems.itinerary import generators
+    from maneuver.problems.itinerary.formats.io import read_graph, write_graph
+    from maneuver.problems.itinerary.instance_batches import (
+        InstanceJob,
+        generate_for_graph,
+        output_folders,
+    )
+
     if args.what == "graph":
         check_output_folder(args.output.parent, field="--output")
         if args.nodes < 2:
@@ -267,6 +277,7 @@ def example_mission_path() -> Path:
 
 def demo(args: argparse.Namespace, host: Any) -> int:
     """Solve the shipped example mission with the default stack and print the itinerary."""
+    from maneuver.problems.itinerary.formats.io import read_mission
     from maneuver.stack import load_stack
 
     path = example_mission_path()

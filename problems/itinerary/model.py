@@ -48,6 +48,25 @@ def _readonly(array: np.ndarray) -> np.ndarray:
     return array
 
 
+def _cheapest_edges(tails: np.ndarray, heads: np.ndarray, weights: np.ndarray,
+                    n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Edges sorted by (tail, head), each pair once with its minimum weight.
+
+    One stable sort of the integer key ``tail * n + head`` (``n**2`` fits an int64 for
+    any graph that fits in memory) and a grouped minimum: what a three-key
+    ``lexsort`` then "keep the first of each pair" gives, at a fraction of its cost on
+    a large graph.
+    """
+    keys = tails * n + heads
+    order = np.argsort(keys, kind="stable")
+    keys, weights = keys[order], weights[order]
+    if keys.size:
+        starts = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))
+        keys, weights = keys[starts], np.minimum.reduceat(weights, starts)
+    divisor = max(n, 1)  # no node, no edge
+    return keys // divisor, keys % divisor, weights
+
+
 class Graph:
     """An immutable weighted graph, directed or undirected (thesis §3.1).
 
@@ -99,12 +118,7 @@ class Graph:
         tails, heads, weights = tails[keep], heads[keep], weights[keep] + 0.0  # -0.0 -> 0.0
         if not directed:
             tails, heads = np.minimum(tails, heads), np.maximum(tails, heads)
-        order = np.lexsort((weights, heads, tails))
-        tails, heads, weights = tails[order], heads[order], weights[order]
-        if tails.size:
-            first = np.ones(tails.size, dtype=bool)
-            first[1:] = (tails[1:] != tails[:-1]) | (heads[1:] != heads[:-1])
-            tails, heads, weights = tails[first], heads[first], weights[first]
+        tails, heads, weights = _cheapest_edges(tails, heads, weights, n)
         check_total_weight(weights, ids, tails, heads, source)
 
         self._node_ids = ids
@@ -119,7 +133,7 @@ class Graph:
             self.arc_tails = _readonly(np.concatenate([tails, heads]))
             self.arc_heads = _readonly(np.concatenate([heads, tails]))
             self.arc_weights = _readonly(np.concatenate([weights, weights]))
-        order = np.lexsort((self.arc_heads, self.arc_tails))
+        order = np.argsort(self.arc_tails * n + self.arc_heads, kind="stable")
         self.out_indices = _readonly(self.arc_heads[order].copy())
         self.out_weights = _readonly(self.arc_weights[order].copy())
         self.out_indptr = _readonly(

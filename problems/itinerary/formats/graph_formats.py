@@ -39,7 +39,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-import networkx as nx
+import numpy as np
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.formats.json_files import (
@@ -108,7 +108,31 @@ def graph_from_node_link(data: Any, source: str | None = None, directed: bool | 
     ``directed`` overrides the data's own ``"directed"`` flag: reading a directed graph
     as undirected keeps the cheaper of two opposite arcs.  ``prefix`` is prepended to
     field names in errors (``"graph."`` inside a mission file).
+
+    Data as JSON gives it (plain ints and strings as ids, plain numbers as weights and
+    positions) is read a column at a time (:func:`_node_link_columns`): a road map has
+    hundreds of thousands of edges, and ``maneuver solve`` reads them within its time
+    limit.  Any item the column reading cannot vouch for sends the whole graph through
+    :func:`_checked_node_link`, item by item, which names the first fault (file, field,
+    value); both accept the same data and build the same graph.
     """
+    file_directed, edge_key = _node_link_header(data, source, prefix)
+    target_directed = file_directed if directed is None else directed
+    try:
+        ids, positions, tails, heads, weights = _node_link_columns(data["nodes"],
+                                                                   data[edge_key])
+    except _NotPlain:
+        return _checked_node_link(data, source, prefix, edge_key, file_directed,
+                                  target_directed)
+    if target_directed and not file_directed:  # both arcs of each edge, as _reoriented
+        tails, heads = np.concatenate([tails, heads]), np.concatenate([heads, tails])
+        weights = np.concatenate([weights, weights])
+    return Graph(ids, tails, heads, weights, directed=target_directed, positions=positions,
+                 source=source)
+
+
+def _node_link_header(data: Any, source: str | None, prefix: str) -> tuple[bool, str]:
+    """The file's ``directed`` flag and the key of its edge list (``edges``/``links``)."""
     if not isinstance(data, dict):
         raise InputError("a graph must be a JSON object in node-link form", source=source,
                          field=prefix.rstrip(".") or None, value=shorten(data))
@@ -126,6 +150,83 @@ def graph_from_node_link(data: Any, source: str | None = None, directed: bool | 
     edge_key = "links" if "links" in data else "edges"
     if edge_key not in data:
         raise InputError("missing field", source=source, field=f"{prefix}edges")
+    return file_directed, edge_key
+
+
+class _NotPlain(Exception):
+    """An item the column reading cannot vouch for: the checked reader takes over."""
+
+
+_ID_TYPES = frozenset({int, str})
+_NUMBER_TYPES = frozenset({int, float})
+#: Node ids, positions (or ``None``), edge tail and head indices, edge weights.
+_Columns = tuple[list[NodeId], np.ndarray | None, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _types(items: list[Any]) -> set[type]:
+    """The exact types in ``items`` (a ``bool`` is not an ``int`` here)."""
+    return set(map(type, items))
+
+
+def _node_link_columns(nodes: Any, edges: Any) -> _Columns:
+    """Node ids, positions (``None``: none given) and the edges' tail and head indices
+    and float weights of plainly valid node-link lists; :class:`_NotPlain` at the first
+    doubt (a missing key, a bool, a duplicate id, an unknown node, a negative weight...).
+
+    Types are checked per column (the set of the types present), conversions and range
+    checks run in numpy; the only per-edge Python work left is the id -> index lookup.
+    """
+    if type(nodes) is not list or type(edges) is not list \
+            or not _types(nodes) <= {dict} or not _types(edges) <= {dict}:
+        raise _NotPlain
+    try:
+        ids = [item["id"] for item in nodes]
+        sources = [item["source"] for item in edges]
+        targets = [item["target"] for item in edges]
+        raw_weights = [item["weight"] for item in edges]
+    except KeyError:
+        raise _NotPlain from None
+    if not (_types(ids) <= _ID_TYPES and _types(sources) <= _ID_TYPES
+            and _types(targets) <= _ID_TYPES and _types(raw_weights) <= _NUMBER_TYPES):
+        raise _NotPlain
+    index = dict(zip(ids, range(len(ids)), strict=True))
+    if len(index) != len(ids):
+        raise _NotPlain  # a duplicate id
+    try:
+        tails = np.fromiter(map(index.__getitem__, sources), np.int64, len(sources))
+        heads = np.fromiter(map(index.__getitem__, targets), np.int64, len(targets))
+        weights = np.array(raw_weights, dtype=np.float64)  # an int past float: Overflow
+    except (KeyError, OverflowError):
+        raise _NotPlain from None
+    if not np.isfinite(weights).all() or (weights < 0).any():
+        raise _NotPlain
+    return ids, _node_positions(nodes), tails, heads, weights
+
+
+def _node_positions(nodes: list[dict[str, Any]]) -> np.ndarray | None:
+    """The ``n x 2`` positions when every node has a plain ``[x, y]`` of finite numbers,
+    ``None`` when none has one; :class:`_NotPlain` otherwise."""
+    given = [item.get("pos") for item in nodes]
+    missing = given.count(None)
+    if missing == len(given):
+        return None
+    if missing or _types(given) != {list} or set(map(len, given)) != {2} \
+            or not _types([c for pair in given for c in pair]) <= _NUMBER_TYPES:
+        raise _NotPlain
+    try:
+        positions = np.array(given, dtype=np.float64)
+    except OverflowError:
+        raise _NotPlain from None
+    if not np.isfinite(positions).all():
+        raise _NotPlain
+    return positions
+
+
+def _checked_node_link(data: dict[str, Any], source: str | None, prefix: str, edge_key: str,
+                       file_directed: bool, target_directed: bool) -> Graph:
+    """:func:`graph_from_node_link` item by item, naming the first fault met (the nodes,
+    then each edge's fields, then the edges' unknown endpoints) with its field
+    (``edges[40000].weight``) and value."""
     nodes = []
     positions = []
     for i, item in enumerate(_list_field(data, "nodes", source, f"{prefix}nodes")):
@@ -161,7 +262,6 @@ def graph_from_node_link(data: Any, source: str | None = None, directed: bool | 
             raise InputError(f"edge {u!r}-{v!r}: weight must be a finite number >= 0",
                              source=source, field=f"{field}.weight", value=weight)
         edges.append((u, v, weight))
-    target_directed = file_directed if directed is None else directed
     known = set(nodes)
     for i, (u, v, _) in enumerate(edges):
         for key, end in (("source", u), ("target", v)):
@@ -255,6 +355,8 @@ def _write_edge_list(graph: Graph, path: Path) -> None:
 # -- GraphML ------------------------------------------------------------------------------
 
 def _write_graphml(graph: Graph, path: Path) -> None:
+    import networkx as nx  # here only: reading a node-link file needs no networkx
+
     out: nx.Graph = nx.DiGraph() if graph.directed else nx.Graph()
     names = [str(v) for v in graph.node_ids]
     if len(set(names)) != len(names):

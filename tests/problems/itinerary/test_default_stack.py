@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+import maneuver
 from maneuver import Budget
 from maneuver.errors import MissingDependencyError, UnknownComponentError
 from maneuver.plugin_host import build_plugin_host
@@ -22,8 +23,6 @@ from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.testing import COST_KINDS, random_terminal_costs
 from maneuver.specs import HeuristicSpec
 from maneuver.stack import load_stack, stack_from_text
-
-import maneuver
 
 
 def _missions(k: int, count: int, seed: int, nodes: int = 60):
