@@ -208,22 +208,24 @@ def _solve_paths(args: argparse.Namespace, host: PluginHost) -> list[Path]:
     return paths
 
 
-#: A solve whose files took its whole time limit to read still runs, this long: its
-#: solver returns at once with what it has (``unknown``, or ``feasible``).
-LEAST_SOLVE_SECONDS = 1e-3
+#: The share of the time limit a solve keeps however long start-up and reading took
+#: (a loaded machine must not turn a 2 s limit into a solver with no time at all).
+LEAST_SOLVE_SHARE = 0.5
 
 
 def _budget_left(budget: Budget, stack: Stack, args: argparse.Namespace) -> Budget:
     """``budget`` less the seconds since the command started (:func:`main`): the one
     place where the time limit of a one-instance solve (``--time-limit``, else the
     stack's) is made to bound loading the plugins, assembling the stack and reading
-    the files too, so that the answer comes at the limit however large the graph."""
+    the files too, so that the answer comes at the limit; the solve keeps at least
+    :data:`LEAST_SOLVE_SHARE` of the limit."""
     limit = stack.config.budget.merged(budget).time_limit
     started = getattr(args, "command_started", None)
     if limit is None or started is None:
         return budget
     left = limit - (time.perf_counter() - started)
-    return Budget(time_limit=max(left, LEAST_SOLVE_SECONDS), node_limit=budget.node_limit)
+    return Budget(time_limit=max(left, LEAST_SOLVE_SHARE * limit),
+                  node_limit=budget.node_limit)
 
 
 def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:

@@ -1,6 +1,6 @@
 """``maneuver solve`` of one instance: the time limit counts from the command's start, so
 reading the files comes out of it (docs/cli.md, "maneuver solve"); a command whose
-reading took the whole limit still gets an answer."""
+reading took the whole limit still keeps half of it."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import time
 from types import SimpleNamespace
 
 from maneuver.budget import Budget
-from maneuver.cli.main import LEAST_SOLVE_SECONDS, _budget_left, main
+from maneuver.cli.main import LEAST_SOLVE_SHARE, _budget_left, main
 from maneuver.problems.itinerary.cli import example_mission_path
 from maneuver.stack import Stack
 
@@ -27,7 +27,7 @@ def started(seconds_ago: float) -> argparse.Namespace:
 def test_the_seconds_already_spent_come_out_of_the_given_limit():
     left = _budget_left(Budget(time_limit=10, node_limit=7), stack_with(Budget()),
                         started(4))
-    assert LEAST_SOLVE_SECONDS <= left.time_limit <= 6
+    assert 10 * LEAST_SOLVE_SHARE <= left.time_limit <= 6
     assert left.node_limit == 7
 
 
@@ -38,9 +38,9 @@ def test_the_stack_s_own_limit_counts_from_the_start_too():
     assert left.node_limit is None  # the stack's own node limit still applies (merged)
 
 
-def test_a_limit_spent_on_reading_leaves_the_least_solve():
+def test_a_limit_spent_on_reading_leaves_the_least_share():
     left = _budget_left(Budget(time_limit=1), stack_with(Budget()), started(5))
-    assert left.time_limit == LEAST_SOLVE_SECONDS
+    assert left.time_limit == LEAST_SOLVE_SHARE
 
 
 def test_without_a_time_limit_the_budget_is_left_as_given():
@@ -65,4 +65,4 @@ def test_the_command_hands_the_solver_what_is_left(monkeypatch, capsys):
     assert main(["solve", str(example_mission_path()), "--time-limit", "30", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["status"] == "optimal"
     (budget,) = seen
-    assert LEAST_SOLVE_SECONDS <= budget.time_limit < 30
+    assert 30 * LEAST_SOLVE_SHARE <= budget.time_limit < 30
