@@ -20,7 +20,8 @@ Every mission is solved by each method (``--methods``):
 - ``local-prove``, ``local-fast-prove``, ``default-prove``: ``itinerary/local-prove``,
   ``itinerary/local-fast-prove`` and the default stack on the first
   ``--prove-sample`` missions of each size at ``--prove-time-limit``;
-- ``lkh3``, ``ortools``: the reference solvers of
+- ``lkh3``, ``ortools``, ``cpsat`` (on the prove sample, at ``--prove-time-limit``):
+  the reference solvers of
   :mod:`~maneuver.problems.itinerary.experiments.local_search_references` (extra ``bench``;
   ``--no-references`` leaves them out).
 
@@ -73,7 +74,7 @@ NAMED = {"default": "itinerary", "local": "itinerary/local",
 #: the methods that need fast-tsp (extra ``fast``)
 FAST = ("local-fast", "local-fast-prove")
 #: the methods run on the first ``--prove-sample`` missions only, at ``--prove-time-limit``
-PROVING = ("local-prove", "local-fast-prove", "default-prove")
+PROVING = ("local-prove", "local-fast-prove", "default-prove", "cpsat")
 #: ``itinerary/local`` started from the GCN's order instead of nearest neighbour.
 LOCAL_GCN = "local/gcn"
 #: the methods that read the GCN checkpoint
@@ -311,8 +312,13 @@ def run_job(job: Job) -> dict[str, Any]:
         outcome = solve_reference(job.method, prepare(job.mission).costs, job.time_limit)
         if job.method == "lkh3":  # elkai takes no time limit
             row["time_limit"] = ""
-        row.update(status="feasible" if outcome.order is not None else "unknown",
-                   cost=csv_cell(outcome.cost), seconds=outcome.seconds, note=outcome.note)
+        status = "optimal" if outcome.proven else "feasible"
+        gap = None
+        if outcome.bound is not None and outcome.cost:
+            gap = max(0.0, (outcome.cost - outcome.bound) / outcome.cost)
+        row.update(status=status if outcome.order is not None else "unknown",
+                   cost=csv_cell(outcome.cost), bound=csv_cell(outcome.bound),
+                   gap=csv_cell(gap), seconds=outcome.seconds, note=outcome.note)
         return row
     result = stack_from_text(job.stack_text, job.method).solve(job.mission,
                                                       Budget(time_limit=job.time_limit))

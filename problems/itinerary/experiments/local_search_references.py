@@ -1,4 +1,5 @@
-"""Reference solvers of ``maneuver bench local-search``: LKH-3 and OR-Tools routing.
+"""Reference solvers of ``maneuver bench local-search``: LKH-3, OR-Tools routing and
+OR-Tools CP-SAT.
 
 The instances of thesis Table 4.2 (§4.3.3) are solved by
 two well-known TSP codes as well, so that our costs can be read against the best
@@ -16,6 +17,10 @@ mission, and their orders are re-priced on the real matrix with
 - **OR-Tools routing** models the open path directly (start depot 0, end depot
   ``k + 1``), first solution by cheapest arc, then guided local search until the
   time limit (it always uses all of it).
+- **OR-Tools CP-SAT** proves: one literal per arc of the terminal matrix, an
+  ``AddCircuit`` over them with the ``dest -> start`` arc forced, the cost minimised
+  within the time limit on one worker; its status says whether the optimum was
+  proven and its best bound is kept (the exact solver users compare ours with).
 
 Both libraries take integer costs: the matrix is scaled by its decimal granularity
 (:mod:`~maneuver.problems.itinerary.solvers.tour_matrices`); a
@@ -30,6 +35,7 @@ import time
 import numpy as np
 
 from maneuver.problems.itinerary.paths.terminals import order_cost
+from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
 from maneuver.problems.itinerary.solvers.tour_matrices import (
     integer_costs,
     open_path_matrix,
@@ -42,20 +48,24 @@ __all__ = ["REFERENCES", "ReferenceOutcome", "reference_missing", "solve_referen
 REFERENCES: dict[str, tuple[str, str]] = {
     "lkh3": ("elkai", "LKH-3 through elkai"),
     "ortools": ("ortools.constraint_solver.pywrapcp", "OR-Tools routing (guided local search)"),
+    "cpsat": ("ortools.sat.python.cp_model", "OR-Tools CP-SAT (circuit constraint)"),
 }
 
 
 class ReferenceOutcome:
     """What a reference solver returned: the order of terminals ``1..k`` (``None``
     when it could not run on this matrix), its cost on the real matrix, the seconds of
-    the library call and a note (why it did not run)."""
+    the library call and a note (why it did not run); ``proven`` and ``bound`` for a
+    solver that proves (CP-SAT; ``bound`` in the matrix's own units)."""
 
     def __init__(self, order: tuple[int, ...] | None, cost: float | None, seconds: float,
-                 note: str = "") -> None:
+                 note: str = "", proven: bool = False, bound: float | None = None) -> None:
         self.order = order
         self.cost = cost
         self.seconds = seconds
         self.note = note
+        self.proven = proven
+        self.bound = bound
 
 
 def reference_missing(method: str) -> str | None:
@@ -68,15 +78,50 @@ def reference_missing(method: str) -> str | None:
     return None
 
 
-def _lkh3(scaled: np.ndarray, time_limit: float) -> list[int]:
+#: What a reference solver returns: the terminal path, whether it is proven optimal,
+#: and a proven lower bound in scaled units (``None``: none).
+Found = tuple[list[int], bool, "float | None"]
+
+
+def _lkh3(scaled: np.ndarray, time_limit: float) -> Found:
     import elkai
 
     matrix = open_path_matrix(scaled)
     tour = elkai.DistanceMatrix(matrix.tolist()).solve_tsp(runs=1)
-    return tour_to_path([int(t) for t in tour], scaled.shape[0] - 1)
+    return tour_to_path([int(t) for t in tour], scaled.shape[0] - 1), False, None
 
 
-def _ortools(scaled: np.ndarray, time_limit: float) -> list[int]:
+def _cpsat(scaled: np.ndarray, time_limit: float) -> Found:
+    from ortools.sat.python import cp_model
+
+    size = scaled.shape[0]
+    model = cp_model.CpModel()
+    arcs, literals = [], {}
+    for tail in range(size):
+        for head in range(size):
+            if tail != head:
+                literal = model.NewBoolVar("")
+                literals[tail, head] = literal
+                arcs.append((tail, head, literal))
+    model.AddCircuit(arcs)
+    model.Add(literals[size - 1, 0] == 1)  # the free dest -> start arc closes the path
+    model.Minimize(sum(int(scaled[t, h]) * x for (t, h), x in literals.items()
+                       if (t, h) != (size - 1, 0)))
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = float(time_limit)
+    solver.parameters.num_workers = 1
+    status = solver.Solve(model)
+    if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        raise RuntimeError(f"CP-SAT found no path ({solver.StatusName(status)})")
+    successor = {t: h for (t, h), x in literals.items() if solver.Value(x)}
+    path, node = [0], 0
+    while node != size - 1:
+        node = successor[node]
+        path.append(node)
+    return path, status == cp_model.OPTIMAL, float(solver.BestObjectiveBound())
+
+
+def _ortools(scaled: np.ndarray, time_limit: float) -> Found:
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     size = scaled.shape[0]
@@ -98,10 +143,10 @@ def _ortools(scaled: np.ndarray, time_limit: float) -> list[int]:
         path.append(manager.IndexToNode(index))
         index = solution.Value(routing.NextVar(index))
     path.append(manager.IndexToNode(index))
-    return path
+    return path, False, None
 
 
-_SOLVERS = {"lkh3": _lkh3, "ortools": _ortools}
+_SOLVERS = {"lkh3": _lkh3, "ortools": _ortools, "cpsat": _cpsat}
 
 
 def solve_reference(method: str, costs: np.ndarray, time_limit: float) -> ReferenceOutcome:
@@ -116,10 +161,14 @@ def solve_reference(method: str, costs: np.ndarray, time_limit: float) -> Refere
         return ReferenceOutcome(None, None, 0.0, "costs are not finite integers on a "
                                                  "decimal grid")
     started = time.perf_counter()
-    path = _SOLVERS[method](scaled, time_limit)
+    path, proven, bound = _SOLVERS[method](scaled, time_limit)
     seconds = time.perf_counter() - started
     if path[0] != 0 or path[-1] != size - 1 or sorted(path) != list(range(size)):
         raise RuntimeError(f"{method} returned a path that is not a start-to-destination "
                            "order of every terminal")
     order = tuple(int(t) for t in path[1:-1])
-    return ReferenceOutcome(order, order_cost(costs, order), seconds)
+    cost = order_cost(costs, order)
+    real_bound = None if bound is None else bound * cost_granularity(costs)
+    return ReferenceOutcome(order, cost, seconds, proven=proven,
+                            bound=cost if proven else real_bound)
+

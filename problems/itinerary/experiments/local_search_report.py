@@ -38,8 +38,8 @@ REFERENCE = "lkh3"
 WITHIN = 0.01
 METHOD_ORDER = ("2-opt/random", "2-opt/nn", "2-opt/gcn", "default", "local", "local/gcn",
                 "local-fast", "local-prove", "local-fast-prove", "default-prove", "lkh3",
-                "ortools")
-LABELS = {"lkh3": "LKH-3", "ortools": "OR-Tools"}
+                "ortools", "cpsat")
+LABELS = {"lkh3": "LKH-3", "ortools": "OR-Tools", "cpsat": "CP-SAT"}
 
 
 @dataclass
@@ -200,8 +200,9 @@ def report_lines(rows: list[dict[str, Any]], setting: Setting) -> list[str]:
         "  2-opt/gcn seconds include the GCN inference; cert. gap = (cost - bound) / cost "
         "with the closure MILP's cut LP as bound;",
         "  vs LKH-3 = mean over missions of cost / LKH-3 cost - 1 (same missions);",
-        "  LKH-3 / OR-Tools seconds = the library call on the terminal matrix (shortest "
-        "paths excluded; LKH-3 has no time limit, OR-Tools uses all of its own).",
+        "  LKH-3 / OR-Tools / CP-SAT seconds = the library call on the terminal matrix "
+        "(shortest paths excluded; LKH-3 has no time limit, OR-Tools uses all of its own, "
+        "CP-SAT runs on the prove sample at local-prove's limit, one worker, and proves).",
     ]
     return lines
 

@@ -37,7 +37,8 @@ def available(method: str) -> bool:
     module = {"2-opt/gcn": "torch", "local/gcn": "torch", "local-fast": "fast_tsp",
               "local-fast-prove": "fast_tsp",
               "lkh3": "elkai",
-              "ortools": "ortools.constraint_solver.pywrapcp"}.get(method)
+              "ortools": "ortools.constraint_solver.pywrapcp",
+              "cpsat": "ortools.sat.python.cp_model"}.get(method)
     if module is None:
         return True
     try:
@@ -65,7 +66,8 @@ def test_tiny_run_writes_every_method_row_the_thesis_table_and_a_png(tiny_run, c
     for k, instance in missions:
         here = sorted(r["method"] for r in measured
                       if (r["k"], r["instance"]) == (k, instance))
-        want = [m for m in expected if not m.endswith("-prove") or instance == "0"]
+        want = [m for m in expected
+                if m not in local_search_bench.PROVING or instance == "0"]
         assert here == sorted(want), (k, instance)
     for row in measured:
         assert float(row["cost"]) > 0 and float(row["seconds"]) >= 0, row
@@ -79,7 +81,7 @@ def test_tiny_run_writes_every_method_row_the_thesis_table_and_a_png(tiny_run, c
         if row["method"].startswith("2-opt/"):
             assert row["bound"] == "" and row["status"] == "feasible"
         if row["method"] in ("local", "local/gcn", "local-fast", "local-prove",
-                             "local-fast-prove"):
+                             "local-fast-prove", "default", "default-prove", "cpsat"):
             assert float(row["bound"]) <= float(row["cost"]) + 1e-9
     if available("2-opt/gcn"):
         assert all(float(r["inference_seconds"]) > 0 for r in measured
