@@ -18,9 +18,8 @@ import json
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 import scipy.sparse
 
@@ -39,6 +38,9 @@ from maneuver.problems.itinerary.graph_input import (
     check_total_weight,
     check_weight,
 )
+
+if TYPE_CHECKING:  # networkx costs a large share of start-up; only two methods use it
+    import networkx as nx
 
 __all__ = ["MAX_TOTAL_WEIGHT", "Graph", "Mission", "NodeId"]
 
@@ -227,7 +229,13 @@ class Graph:
                               positions=positions, source=source)
 
     def to_networkx(self) -> nx.Graph:
-        """A networkx ``Graph``/``DiGraph`` with attribute ``weight`` (and ``pos``)."""
+        """A networkx ``Graph``/``DiGraph`` with attribute ``weight`` (and ``pos``).
+
+        networkx is imported here, not with the module: a solve that never converts
+        does not pay its import time.
+        """
+        import networkx as nx
+
         graph: nx.Graph = nx.DiGraph() if self.directed else nx.Graph()
         if self.positions is None:
             graph.add_nodes_from(self._node_ids)

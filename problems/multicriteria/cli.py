@@ -22,33 +22,35 @@ import importlib.resources
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from maneuver.batch import check_output_folder
 from maneuver.errors import InputError
-from maneuver.problems.itinerary import generators
-from maneuver.problems.itinerary.constraints import constraints_to_dict
-from maneuver.problems.itinerary.formats.io import format_json
-from maneuver.problems.itinerary.formats.json_files import write_text_file
-from maneuver.problems.multicriteria.model import MulticriteriaMission, read_multicriteria_mission
-from maneuver.problems.multicriteria.terrain import (
-    DEFAULT_SIDE,
-    generate_terrain,
-    read_terrain,
-    side_problem,
-)
-from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
-from maneuver.problems.multicriteria.weather import sample_weather
-from maneuver.result import Result
 
-CLASSES = tuple(CLASS_RANGES)
-WEATHER_CHOICES = (*CLASSES, "random")
+if TYPE_CHECKING:
+    from maneuver.problems.multicriteria.model import MulticriteriaMission
+    from maneuver.result import Result
+
+# The terrain, weather, model and generator modules load numpy, scipy and networkx:
+# they are imported inside the functions that use them, because ``maneuver solve``
+# asks every problem's :func:`recognizes` about the files, and a solve of another
+# problem's files should not pay their start-up.
+
 #: The shipped example mission, under ``examples/`` of this package.
 EXAMPLE_MISSION = "moderate-30.json"
 
 
+def weather_classes() -> tuple[str, ...]:
+    """The weather classes (``fine``, ``moderate``, ``difficult``), from weather.py."""
+    from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
+
+    return tuple(CLASS_RANGES)
+
+
 def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``maneuver generate multicriteria``."""
+    from maneuver.problems.multicriteria.terrain import DEFAULT_SIDE
+
     parser.add_argument("--terrain", type=Path, default=None, metavar="FILE",
                         help="a node-link JSON terrain with the edge attributes of "
                              "docs/file-formats.md (default: a generated one)")
@@ -59,7 +61,8 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0,
                         help="seeds the terrain, the missions, the weathers and the "
                              "constraints")
-    parser.add_argument("--weather", default="random", choices=WEATHER_CHOICES,
+    parser.add_argument("--weather", default="random",
+                        choices=(*weather_classes(), "random"),
                         help="the weather class of every mission (random: fine, "
                              "moderate and difficult in turn)")
     parser.add_argument("--count", type=int, default=10, help="missions written")
@@ -81,6 +84,8 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _check(args: argparse.Namespace) -> None:
     """Every option before any work: one line naming the flag."""
+    from maneuver.problems.multicriteria.terrain import side_problem
+
     for flag, value, least in (("--nodes", args.nodes, 3), ("--count", args.count, 1),
                                ("--mandatory", args.mandatory, 0), ("--seed", args.seed, 0),
                                ("--exclude-nodes", args.excluded_nodes, 0),
@@ -99,6 +104,13 @@ def _check(args: argparse.Namespace) -> None:
 def generate(args: argparse.Namespace, host: Any = None) -> int:
     """Write ``--count`` mission files into ``--output`` (module docstring)."""
     import numpy as np
+
+    from maneuver.problems.itinerary import generators
+    from maneuver.problems.itinerary.constraints import constraints_to_dict
+    from maneuver.problems.itinerary.formats.io import format_json
+    from maneuver.problems.itinerary.formats.json_files import write_text_file
+    from maneuver.problems.multicriteria.terrain import generate_terrain, read_terrain
+    from maneuver.problems.multicriteria.weather import sample_weather
 
     _check(args)
     if args.terrain is not None:
@@ -127,8 +139,9 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
     except ValueError as exc:
         raise InputError(str(exc), field="--mandatory", value=args.mandatory) from exc
     args.output.mkdir(parents=True, exist_ok=True)
+    classes = weather_classes()
     for number, mission in enumerate(missions[:args.count]):
-        name = CLASSES[number % len(CLASSES)] if args.weather == "random" else args.weather
+        name = classes[number % len(classes)] if args.weather == "random" else args.weather
         weather = sample_weather(name, np.random.default_rng([args.seed, 2, number]))
         data: dict[str, Any] = {
             "name": f"{name} #{number}", "terrain": spec, "seed": args.seed,
@@ -154,6 +167,7 @@ def demo(args: argparse.Namespace, host: Any) -> int:
     """Solve the shipped example with the problem's default stack (PCO, thesis §5.2.3)
     through :meth:`~maneuver.stack.Stack.solve`, the one path of every solve, and print
     the mission in a line, then the walk and its two criteria."""
+    from maneuver.problems.multicriteria.model import read_multicriteria_mission
     from maneuver.stack import load_stack
 
     path = example_mission_path()
@@ -171,6 +185,8 @@ def demo(args: argparse.Namespace, host: Any) -> int:
 
 def load_instance(*paths: Path) -> MulticriteriaMission:
     """``ProblemSpec.load_instance``: one multi-criteria mission file."""
+    from maneuver.problems.multicriteria.model import read_multicriteria_mission
+
     if len(paths) != 1:
         raise InputError("expected one multi-criteria mission file", field="files",
                          value=[str(p) for p in paths])

@@ -18,15 +18,16 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 from xml.etree import ElementTree
-
-import networkx as nx
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph
 from maneuver.problems.itinerary.maps.networkx_maps import map_from_networkx
 from maneuver.problems.itinerary.model import NodeId
+
+if TYPE_CHECKING:  # imported where a GraphML file is read, so that a solve on
+    import networkx as nx  # another format does not pay networkx's start-up
 
 _DECIMAL = re.compile(r"[+-]?[0-9]+")
 GEOGRAPHIC_CRS = ("epsg:4326", "wgs84", "+proj=longlat")
@@ -68,6 +69,8 @@ def check_structure(path: Path, source: str) -> None:
 
 def load_graphml(path: Path) -> nx.Graph:
     """networkx's reading of ``path``; any failure is an InputError naming the file."""
+    import networkx as nx
+
     source = str(path)
     try:
         raw = nx.read_graphml(path)

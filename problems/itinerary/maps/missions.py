@@ -21,6 +21,7 @@ from maneuver.problems.itinerary.constraints import with_no_through
 from maneuver.problems.itinerary.formats.io import instance_from_dict
 from maneuver.problems.itinerary.formats.json_files import read_json_file
 from maneuver.problems.itinerary.maps import MapGraph, Snapper, read_map, resolve_points
+from maneuver.problems.itinerary.maps.snapping import is_point
 from maneuver.problems.itinerary.model import Mission
 
 #: What the answer repeats of the map reader's stats (``MapGraph.stats``).
@@ -28,12 +29,23 @@ MAP_FACTS = ("format", "weight", "weight_default", "parallel_edges_dropped",
              "self_loops_dropped", "opposite_arcs_merged")
 
 
+def gives_points(data: Any) -> bool:
+    """Whether an instance object gives ``start``, ``dest`` or a mandatory entry as a
+    point: only then is a snapper (a k-d tree, and scipy.spatial's import) needed."""
+    if not isinstance(data, dict):
+        return False
+    mandatory = data.get("mandatory")
+    entries = [data.get("start"), data.get("dest"),
+               *(mandatory if isinstance(mandatory, list) else [])]
+    return any(is_point(entry) for entry in entries)
+
+
 def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
                    snapper: Snapper | None = None) -> Mission:
     """The mission of an instance object on ``mapped`` (module docstring); ``snapper``:
     the map's, when the caller keeps one (a service), else one is built here."""
     graph = mapped.graph
-    if snapper is None and graph.positions is not None:
+    if snapper is None and graph.positions is not None and gives_points(data):
         snapper = Snapper(graph, mapped.geographic, source)
     resolved, report = resolve_points(data, graph, snapper, source,
                                       no_positions=mapped.stats.get("positions_missing"))

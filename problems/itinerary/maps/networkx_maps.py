@@ -11,9 +11,8 @@ that could serve.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from maneuver.errors import InputError
@@ -24,6 +23,9 @@ from maneuver.problems.itinerary.maps.mapgraph import (
     number_value,
 )
 from maneuver.problems.itinerary.model import NodeId
+
+if TYPE_CHECKING:  # the graphs come from the readers; their annotations only name it
+    import networkx as nx
 
 OSMNX_DEFAULT_WEIGHT = "length"
 #: Identifiers that parse as numbers but are no cost (left out of the suggestions).

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.maps.mapgraph import lonlat_in_range
@@ -94,6 +93,10 @@ class Snapper:
             raise InputError(f"the graph's positions are not (lon, lat) degrees: node "
                              f"{graph.node_ids[k]!r} is at {positions[k].tolist()}",
                              field="pos", value=positions[k].tolist())
+        # imported here, not with the module: scipy.spatial is a large share of a short
+        # solve's start-up, and a solve whose mission gives node ids builds no snapper
+        from scipy.spatial import cKDTree
+
         self._tree = cKDTree(_unit_vectors(positions) if self.geographic else positions)
 
     @property
