@@ -54,7 +54,13 @@ from maneuver.result import Status
 TABLE_A_STACKS = ("itinerary/dp", "itinerary/bnb", "itinerary/bnb-plain", "itinerary/astar",
                   "itinerary/flow", "itinerary/closure_milp", "itinerary")
 #: Stacks too slow for large |M| are skipped above these sizes in Table B.
-TABLE_B_STACKS = {"itinerary/closure_milp": 10_000, "itinerary/dp": 20}
+TABLE_B_STACKS = {"itinerary": 10_000, "itinerary/closure_milp": 10_000, "itinerary/dp": 20}
+#: The reference solvers measured beside ours (``--references``), and the largest
+#: |M| each gets in table B (CP-SAT's circuit model grows as |M|²).
+REFERENCE_LARGEST = {"cpsat": 100, "lkh3": 10_000, "ortools": 10_000}
+#: The references that prove (their rows count proven optima; the others only cost).
+PROVING_REFERENCES = ("cpsat",)
+DEFAULT_REFERENCES = "cpsat,lkh3"
 SCALING_COUNTS = (20, 50, 100, 200)
 
 #: Which counter stands for "node visits" in each stack's stats.
@@ -78,10 +84,33 @@ class Job:
     k_asked: int
 
 
+def _reference_row(job: Job) -> dict[str, Any]:
+    """One reference solver (``lkh3``, ``ortools``, ``cpsat``) on the mission's terminal
+    matrix: the yardsticks a user compares the stacks with, in the same run."""
+    from maneuver.problems.itinerary.experiments.local_search_references import (
+        solve_reference,
+    )
+    from maneuver.problems.itinerary.paths.prepared import prepare
+
+    outcome = solve_reference(job.stack, prepare(job.mission).costs, job.time_limit)
+    status = "unknown" if outcome.order is None else \
+        ("optimal" if outcome.proven else "feasible")
+    return {"table": job.table, "graph": job.graph_name, "k": job.k, "k_asked": job.k_asked,
+            "instance": job.instance, "stack": job.stack, "status": status,
+            "objective": "" if outcome.cost is None else outcome.cost,
+            "bound": "" if outcome.bound is None else outcome.bound,
+            "seconds": outcome.seconds, "visits": ""}
+
+
 def run_job(job: Job) -> dict[str, Any]:
-    """Solve one mission with one stack (in whatever process the executor picked)."""
+    """Solve one mission with one stack or reference solver (in whatever process the
+    executor picked)."""
     from maneuver.stack import load_stack
 
+    if job.stack in REFERENCE_LARGEST:
+        if job.mission.graph.n <= ALL_PAIRS_MAX_NODES:
+            shortest_paths(job.mission.graph)
+        return _reference_row(job)
     stack = _stack_cache.get(job.stack)
     if stack is None:
         stack = _stack_cache[job.stack] = load_stack(job.stack)
@@ -115,6 +144,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="table B: the mandatory-node counts |M| measured, comma-separated")
     parser.add_argument("--stacks", default=",".join(TABLE_A_STACKS),
                         help="stacks measured in table A")
+    parser.add_argument("--references", default=DEFAULT_REFERENCES, metavar="LIST",
+                        help="reference solvers measured beside ours on the same missions "
+                             "(cpsat, lkh3, ortools; 'none': no reference; extra 'bench')")
     parser.add_argument("--seed", type=int, default=2024,
                         help="seeds the graphs and missions (recorded with every row)")
     add_batch_arguments(parser, out=Path("bench-out/itinerary"),
@@ -141,7 +173,7 @@ def _pick(missions: list[Mission], count: int, seed: int) -> list[Mission]:
 def table_a_jobs(args: argparse.Namespace) -> list[Job]:
     """Algorithm 1 instances on the 22-node terrain, for every stack of table A."""
     graph = table_a_graph(args.seed)
-    stacks = comma_names(args.stacks)
+    stacks = comma_names(args.stacks) + args.reference_names
     jobs = []
     for k in MANDATORY_COUNTS:
         missions = generators.algorithm1_instances(graph, gamma=1, delta=k, seed=args.seed + k)
@@ -165,8 +197,10 @@ def table_b_jobs(args: argparse.Namespace) -> list[Job]:
             k = min(k_asked, graph.n - 2)
             missions = generators.uniform_instances(graph, args.scaling_per_size, k,
                                                     seed=args.seed + k)
+            chosen = {**TABLE_B_STACKS, **{name: REFERENCE_LARGEST[name]
+                                           for name in args.reference_names}}
             for number, mission in enumerate(missions):
-                for stack, largest in TABLE_B_STACKS.items():
+                for stack, largest in chosen.items():
                     if k <= largest:
                         jobs.append(Job("B", name, k, number, stack, mission, args.time_limit,
                                         k_asked))
@@ -202,12 +236,36 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
         if not stacks:
             raise ConfigError("no stack given", field="--stacks", value=args.stacks)
         check_stacks(stacks, "itinerary", host)
+    args.reference_names = _references(args.references)
     check_batch_arguments(args)
     if getattr(args, "guided", False):
         from maneuver.problems.itinerary.experiments.guided_plan import check_guided_arguments
 
         args.guided_parsed = check_guided_arguments(args)
 
+
+
+def _references(text: str) -> list[str]:
+    """The installed reference solvers named by ``--references`` (a missing library is
+    a warning, an unknown name an error)."""
+    from maneuver.problems.itinerary.experiments.local_search_references import (
+        reference_missing,
+    )
+
+    names = [] if text.strip().lower() == "none" else comma_names(text)
+    unknown = [name for name in names if name not in REFERENCE_LARGEST]
+    if unknown:
+        raise ConfigError(f"unknown reference {unknown[0]!r}; known: "
+                          f"{', '.join(REFERENCE_LARGEST)}, none", field="--references",
+                          value=text)
+    installed = []
+    for name in names:
+        missing = reference_missing(name)
+        if missing:
+            print(f"maneuver: warning: {missing}", file=sys.stderr)
+        else:
+            installed.append(name)
+    return installed
 
 
 def _number(text: Any) -> float | None:
@@ -239,6 +297,8 @@ def summarize(rows: list[dict[str, Any]]) -> dict[tuple[str, str, str, int], dic
     summary = {}
     for key, members in groups.items():
         proven = [r for r in members if r["status"] == Status.OPTIMAL.value]
+        if key[2] in REFERENCE_LARGEST and key[2] not in PROVING_REFERENCES:
+            proven = [r for r in members if r["status"] == Status.FEASIBLE.value]
         seconds = [float(r["seconds"]) for r in proven]
         visits = [v for v in (_number(r["visits"]) for r in proven) if v is not None]
         summary[key] = {
@@ -288,6 +348,10 @@ def print_table_a(summary: dict, stacks: list[str], out: Any) -> None:
             cells_v.append(format_count(entry["mean_visits"]))
             cells_t.append(_format_seconds(entry["mean_seconds"]) + timeouts)
         print(f"{stack}", file=out)
+        if stack in REFERENCE_LARGEST:  # a library on the terminal matrix: no visits
+            print(f"{'  avg time (reference)':<34}" + "".join(f"{c:>22}" for c in cells_t),
+                  file=out)
+            continue
         print(f"{'  avg visits (ours)':<34}" + "".join(f"{c:>22}" for c in cells_v), file=out)
         print(f"{'  avg time (ours)':<34}" + "".join(f"{c:>22}" for c in cells_t), file=out)
         row = THESIS_ROW_OF_STACK.get(stack)
@@ -320,8 +384,9 @@ def print_table_b(summary: dict, out: Any) -> None:
     verdicts = []
     for graph, stack, k in keys:
         entry = summary[("B", graph, stack, k)]
-        target = SCALING_TARGETS.get(entry["k_asked"])
-        verdict = target_verdict(entry)
+        ours = stack not in REFERENCE_LARGEST  # the targets are ours to meet
+        target = SCALING_TARGETS.get(entry["k_asked"]) if ours else None
+        verdict = target_verdict(entry) if ours else ""
         solved = f"{entry['count'] - entry['timeouts']}/{entry['count']}"
         print(f"{graph:<14}{stack:<26}{k:>6}{solved:>10}"
               f"{_format_seconds(entry['median_seconds']):>14}"
@@ -335,6 +400,10 @@ def print_table_b(summary: dict, out: Any) -> None:
         met = len(verdicts) - len(missed)
         line = f"targets: {met} met, {len(missed)} missed"
         print(line + (f": {', '.join(missed)}" if missed else ""), file=out)
+    if any(stack in REFERENCE_LARGEST for _, stack, _ in keys):
+        print("references on the same terminal matrices (shortest paths excluded): cpsat "
+              "counts its proven optima; lkh3 and ortools prove nothing, their 'solved' "
+              "counts answers", file=out)
 
 
 def plot(summary: dict, path_a: Path, path_b: Path) -> list[Path]:
@@ -404,7 +473,7 @@ def run(args: argparse.Namespace, host: Any) -> int:
                         label="bench itinerary",
                         describe=lambda row: f"{row['stack']} |M|={row['k']}")
     summary = summarize(rows)
-    stacks = comma_names(args.stacks)
+    stacks = comma_names(args.stacks) + args.reference_names
     report_path = args.out / "itinerary.txt"
     with report_path.open("w") as report:
         for out in (sys.stdout, report):

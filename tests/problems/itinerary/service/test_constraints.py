@@ -38,19 +38,21 @@ def test_exclusions_and_limits_in_a_request(graph_file: Path) -> None:
     assert inner, "the free path passes through other nodes"
     body = {"graph": "terrain", "start": ids[0], "dest": ids[1], "mandatory": [ids[5]],
             "excluded_nodes": [inner[0]], "max_crossings": 1}
-    with _client((graph_file,), stacks=("itinerary/default", "itinerary/flow")) as client:
-        refused = client.post("/v1/itinerary", json=body)
+    stacks = ("itinerary/default", "itinerary/flow", "itinerary/dp")
+    with _client((graph_file,), stacks=stacks) as client:
+        refused = client.post("/v1/itinerary", json={**body, "stack": "itinerary/dp"})
         assert refused.status_code == 400
         assert refused.json()["field"] == "solver"
         assert "max_crossings" in refused.json()["error"]
-        answer = client.post("/v1/itinerary", json={**body, "stack": "itinerary/flow"})
-        assert answer.status_code == 200, answer.json()
-        path = answer.json()["solution"]["path"]
-        assert inner[0] not in path
         expected = load_stack("itinerary/flow").solve(Mission.create(
             graph, ids[0], ids[1], [ids[5]], constraints=RouteConstraints(
                 excluded_nodes=(inner[0],), max_crossings=1)))
-        assert answer.json()["objective"] == pytest.approx(expected.objective)
+        for stack in ("itinerary/flow", "itinerary/default"):
+            answer = client.post("/v1/itinerary", json={**body, "stack": stack})
+            assert answer.status_code == 200, answer.json()
+            path = answer.json()["solution"]["path"]
+            assert inner[0] not in path
+            assert answer.json()["objective"] == pytest.approx(expected.objective)
         bad = client.post("/v1/itinerary", json={**body, "excluded_nodes": [ids[0]]})
         assert bad.status_code == 400 and bad.json()["field"] == "excluded_nodes"
         shape = client.post("/v1/itinerary", json={**body, "max_crossings": 0})
