@@ -8,17 +8,25 @@ are used:
 
 1. already in memory (any size: the generators may have computed them) -> used;
 2. small graph and a valid file in ``MANEUVER_CACHE_DIR`` -> loaded;
-3. small graph and no time limit -> computed and cached (as before any budget);
+3. small graph and no time limit -> computed and cached;
 4. otherwise the terminals' rows run first, one Dijkstra each under the deadline
    (rows memoized from earlier missions are not rerun).  On a small graph the
    remaining rows follow when the time they will take (estimated from the
-   terminals' fresh runs) is at most :data:`ALL_PAIRS_BUDGET_SHARE` of what is left
+   terminals' latest runs) is at most :data:`ALL_PAIRS_BUDGET_SHARE` of what is left
    of the budget, and they get at most that share: the search keeps most of the
    budget.  The all-pairs matrices are then cached.  Else the solve
    goes on with the terminals' rows alone and a later mission with more time
-   computes them.
+   computes them.  A mission whose rows ran pruned (below) goes on with them alone
+   too: it has many terminals, so its search needs the budget, and a later mission
+   on the graph finds the rows it shares with this one in the memo and runs the
+   others on pruned arcs, at the price they would cost this one now.
 
-The answers are the same either way: every row comes from the same Dijkstra run.
+On a dense graph the rows of 3. and 4. run through
+:class:`~maneuver.problems.itinerary.paths.terminal_paths.TerminalPaths`, on the
+graph less the arcs that lie on no shortest path
+(:mod:`~maneuver.problems.itinerary.paths.pruning`): several times faster, which also
+makes the estimate of 4. that of the rows to come.  The costs are the same either
+way, bit for bit; among equal-cost shortest paths the walk may differ.
 
 A mission with exclusions routes on a graph of its own (its routing graph, see
 :mod:`~maneuver.problems.itinerary.constraints`), which few other missions share: for
@@ -36,6 +44,7 @@ from maneuver.budget import Budget, Deadline
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.paths import shortest_paths as all_pairs
 from maneuver.problems.itinerary.paths.path_table import OutOfTime, PathTable
+from maneuver.problems.itinerary.paths.pruning import PRUNE_SOURCES, worth_pruning
 from maneuver.problems.itinerary.paths.reduction import terminal_nodes
 from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
 
@@ -65,17 +74,31 @@ def mission_paths(mission: Mission, deadline: Deadline | None = None,
         table.compute(terminal_nodes(mission).tolist(), deadline)
         return table
     if small and (deadline is None or math.isinf(deadline.remaining())):
+        if worth_pruning(graph, graph.n - PRUNE_SOURCES):
+            return _complete(TerminalPaths(graph), cache_dir)
         return all_pairs.shortest_paths(graph, cache_dir=cache_dir)
     table = TerminalPaths(graph)
     table.compute(terminal_nodes(mission).tolist(), deadline)
-    if not small or deadline is None or table.runs == 0:
-        return table  # large graph, or no measured run to estimate the rest from
+    if not small or deadline is None or table.row_seconds is None or table.pruned:
+        return table  # large graph, no measured run to estimate the rest from, or pruned
     left = ALL_PAIRS_BUDGET_SHARE * deadline.remaining()
-    if left <= 0 or table.run_seconds / table.runs * (graph.n - len(table.sources)) > left:
+    if left <= 0 or table.row_seconds * (graph.n - len(table.sources)) > left:
         return table
     try:
-        return all_pairs.shortest_paths(graph, cache_dir=cache_dir,
-                                        deadline=Budget(time_limit=left).start(),
-                                        known=table.forward_rows())
+        return _complete(table, cache_dir, Budget(time_limit=left).start())
     except OutOfTime:
         return table  # the estimate was off: most of the budget is left for the search
+
+
+def _complete(table: TerminalPaths, cache_dir: Path | str | None,
+              deadline: Deadline | None = None) -> PathTable:
+    """The all-pairs matrices from ``table``'s rows and the rest run through it, cached.
+
+    Through the table, not a plain all-pairs run, so that on a dense graph the rows
+    run on its arcs less those on no shortest path
+    (:mod:`~maneuver.problems.itinerary.paths.pruning`): the same distances, several
+    times faster.  The rows added here stay out of the row memo (the matrices are
+    cached on their own)."""
+    table.compute(range(table.n), deadline, memoize=False)
+    return all_pairs.shortest_paths(table.graph, cache_dir=cache_dir,
+                                    known=table.forward_rows())

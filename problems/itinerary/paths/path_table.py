@@ -63,9 +63,10 @@ class PathTable:
     """Shortest-path costs and paths from some sources, as a solve reads them.
 
     A subclass provides :meth:`row` (distances and predecessors from one source) and
-    may override the bulk reads with faster versions; every answer must be the same
+    may override the bulk reads with faster versions; every cost must be the same
     whichever table gives it, down to the last bit, so that a solve does not depend
-    on the graph's size class.
+    on the graph's size class (on a dense graph whose rows ran pruned, a walk may be
+    another shortest path of the same cost).
     """
 
     __slots__ = ()

@@ -89,7 +89,7 @@ def prepare(mission: Mission, deadline: Deadline | None = None) -> PreparedMissi
     except OutOfTime as stop:
         stop.seconds = time.perf_counter() - started
         raise
-    reason = check_feasible(mission, paths)
     terminals, costs = terminal_costs(mission, paths)
+    reason = check_feasible(mission, paths, costs)
     return PreparedMission(mission, paths, terminals, costs, reason,
                            time.perf_counter() - started)

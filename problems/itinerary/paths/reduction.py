@@ -46,7 +46,8 @@ def expand_order(mission: Mission, sp: PathTable, order: Sequence[int]) -> list[
     return sp.walk([int(terminals[t]) for t in (0, *order, k + 1)])
 
 
-def check_feasible(mission: Mission, sp: PathTable) -> str | None:
+def check_feasible(mission: Mission, sp: PathTable,
+                   costs: np.ndarray | None = None) -> str | None:
     """A human reason why no walk solves ``mission``, or ``None`` when one exists.
 
     A walk exists exactly when the start reaches every required node, every required
@@ -54,20 +55,29 @@ def check_feasible(mission: Mission, sp: PathTable) -> str | None:
     reachability (one reaches the other); otherwise two of them lie on diverging
     branches of a directed graph and no single walk can visit both.  On a connected
     undirected graph (the thesis' setting, §3.1) every instance is feasible.
+
+    ``costs``: the terminal matrix of :func:`terminal_costs` when the caller has it
+    (the preparation does), so that it is not gathered twice; read from ``sp`` else.
     """
     _check_same_graph(mission, sp)
     ids = mission.graph.node_ids
     s, d = mission.start_index, mission.dest_index
     required = mission.required_indices
     k = required.size
-    # terminal t: 0 = start, 1..k = required, k + 1 = dest (reads the terminals' rows only)
-    finite = np.isfinite(sp.costs(terminal_nodes(mission), terminal_nodes(mission)))
-    for t, m in enumerate(required, start=1):
-        if not finite[0, t]:
-            return f"mandatory node {ids[m]!r} cannot be reached from start {ids[s]!r}"
-    for t, m in enumerate(required, start=1):
-        if not finite[t, k + 1]:
-            return f"destination {ids[d]!r} cannot be reached from mandatory node {ids[m]!r}"
+    if costs is None:
+        costs = sp.costs(terminal_nodes(mission), terminal_nodes(mission))
+    elif costs.shape != (k + 2, k + 2):
+        raise ValueError(f"expected the {k + 2} x {k + 2} terminal matrix, got {costs.shape}")
+    # terminal t: 0 = start, 1..k = required, k + 1 = dest
+    finite = np.isfinite(costs)
+    unreached = np.flatnonzero(~finite[0, 1:k + 1])
+    if unreached.size:
+        return (f"mandatory node {ids[required[unreached[0]]]!r} cannot be reached from "
+                f"start {ids[s]!r}")
+    stuck = np.flatnonzero(~finite[1:k + 1, k + 1])
+    if stuck.size:
+        return (f"destination {ids[d]!r} cannot be reached from mandatory node "
+                f"{ids[required[stuck[0]]]!r}")
     if not finite[0, k + 1]:
         return f"destination {ids[d]!r} cannot be reached from start {ids[s]!r}"
     if k > 1:

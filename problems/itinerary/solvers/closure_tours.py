@@ -15,6 +15,15 @@ from maneuver.budget import Deadline
 from maneuver.problems.itinerary.paths.terminals import order_cost
 from maneuver.problems.itinerary.solvers.closure_cuts import TourGraph
 from maneuver.problems.itinerary.solvers.heuristics import or_opt, two_opt
+from maneuver.problems.itinerary.solvers.local_search import (
+    LocalSearchSettings,
+    iterated_local_search,
+)
+
+#: Above this many mandatory terminals :func:`polish` uses the neighbour-list descent
+#: (``O(1)`` move prices) instead of the exhaustive ``O(k²)``-per-move 2-opt: at
+#: |M| = 700 the exhaustive one took a sixth of a proof's time.
+NEIGHBOUR_DESCENT_FROM = 100
 
 __all__ = ["cycle_to_order", "cycles_of", "greedy_tour", "patch_cycles", "polish"]
 
@@ -102,7 +111,11 @@ def patch_cycles(tour: TourGraph, cycles: list[list[int]]) -> list[int]:
 
 
 def polish(costs: np.ndarray, order: tuple[int, ...], deadline: Deadline) -> tuple[int, ...]:
-    """2-opt and or-opt in turn until neither improves (the heuristics module's moves)."""
+    """2-opt and or-opt in turn until neither improves (the heuristics module's moves;
+    on many terminals the local search's neighbour-list descent, no kick)."""
+    if costs.shape[0] - 2 > NEIGHBOUR_DESCENT_FROM:
+        return iterated_local_search(costs, order, deadline,
+                                     LocalSearchSettings(max_kicks=0)).order
     best, best_cost = order, order_cost(costs, order)
     while not deadline.expired():
         candidate = or_opt(costs, two_opt(costs, best, deadline), deadline)
