@@ -13,7 +13,9 @@ Every mission is solved by each method (``--methods``):
   start is the graph-agnostic model of ``--model``; its inference is in the seconds;
 - ``local/gcn``: ``itinerary/local`` started from the GCN's order (Figure 4.3);
 - ``default``: the default stack ``itinerary`` at ``--time-limit`` (its own row: what
-  a user gets without choosing);
+  a user gets without choosing); ``default-cli``: the same through ``maneuver solve
+  GRAPH INSTANCE --time-limit`` in a fresh process, its seconds the command's wall
+  time (start-up, reading the graph file and the mission's shortest paths included);
 - ``local``, ``local-fast``: the stacks ``itinerary/local`` and
   ``itinerary/local-fast`` (when ``fast_tsp`` imports) at ``--time-limit``, with the
   certified gap of the closure MILP's cut LP;
@@ -79,7 +81,10 @@ PROVING = ("local-prove", "local-fast-prove", "default-prove", "cpsat")
 LOCAL_GCN = "local/gcn"
 #: the methods that read the GCN checkpoint
 GUIDED = ("2-opt/gcn", LOCAL_GCN)
-METHODS: tuple[str, ...] = (*DESCENTS, *NAMED, LOCAL_GCN, *REFERENCES)
+#: The default stack through ``maneuver solve GRAPH INSTANCE`` in a fresh process
+#: (start-up, reading and shortest paths included: experiments/cli_runs.py).
+CLI_METHOD = "default-cli"
+METHODS: tuple[str, ...] = (*DESCENTS, *NAMED, CLI_METHOD, LOCAL_GCN, *REFERENCES)
 DEFAULT_MODEL = "package:maneuver.problems.itinerary.learning/gcn-agnostic.pt"
 DEFAULT_SIZES = "300,500,700"
 
@@ -297,6 +302,24 @@ class Job:
     mission: Mission
     time_limit: float
     stack_text: str | None
+    graph_file: Path | None = None
+
+
+def _cli_row(job: Job, row: dict[str, Any]) -> dict[str, Any]:
+    """``default-cli``: the command's answer, its wall seconds, its preparation."""
+    from maneuver.problems.itinerary.experiments.cli_runs import solve_in_fresh_process
+
+    assert job.graph_file is not None
+    answer = solve_in_fresh_process(job.graph_file, job.mission, job.time_limit)
+    stats = answer.get("stats", {})
+    note = answer.get("note", "")
+    if "prepare_seconds" in stats:
+        note = (f"prepare {stats['prepare_seconds']:.3f} s, solver "
+                f"{stats.get('total_seconds', 0.0):.3f} s")
+    row.update(status=answer["status"], cost=csv_cell(answer.get("objective")),
+               bound=csv_cell(answer.get("bound")), gap=csv_cell(answer.get("gap")),
+               seconds=answer["wall_seconds"], note=note)
+    return row
 
 
 def run_job(job: Job) -> dict[str, Any]:
@@ -306,6 +329,8 @@ def run_job(job: Job) -> dict[str, Any]:
     row = {"graph": job.graph_name, "k": job.k, "instance": job.instance,
            "method": job.method, "time_limit": job.time_limit, "inference_seconds": "",
            "bound": "", "gap": "", "note": ""}
+    if job.method == CLI_METHOD:
+        return _cli_row(job, row)
     if job.stack_text is None:
         from maneuver.problems.itinerary.paths.prepared import prepare
 
@@ -344,8 +369,8 @@ def missions_of(plan: Plan, args: argparse.Namespace) -> dict[int, list[Mission]
             for k in plan.sizes}
 
 
-def make_jobs(plan: Plan, args: argparse.Namespace,
-              missions: dict[int, list[Mission]]) -> list[Job]:
+def make_jobs(plan: Plan, args: argparse.Namespace, missions: dict[int, list[Mission]],
+              graph_file: Path | None = None) -> list[Job]:
     """Every (mission, method) solve, mission after mission so that a partial run
     holds comparable rows."""
     limits = {**dict.fromkeys(PROVING, args.prove_time_limit),
@@ -358,11 +383,24 @@ def make_jobs(plan: Plan, args: argparse.Namespace,
                     continue
                 jobs.append(Job(plan.graph_name, k, number, method, mission,
                                 limits.get(method, args.time_limit),
-                                plan.stacks.get(method)))
+                                plan.stacks.get(method), graph_file))
     return jobs
 
 
 # -- the command ------------------------------------------------------------------------
+
+def _graph_file(plan: Plan, args: argparse.Namespace) -> Path:
+    """The graph file the ``default-cli`` commands read: ``--graph``, or the generated
+    graph written once into ``--out``."""
+    if args.graph is not None:
+        return args.graph
+    from maneuver.problems.itinerary.formats.io import write_graph
+
+    path = args.out / f"{plan.graph_name}.json"
+    if not path.is_file():
+        write_graph(plan.graph, path)
+    return path
+
 
 def run(args: argparse.Namespace, host: Any) -> int:
     """Measure, write the CSV row by row, print the Table 4.2 layout, plot."""
@@ -376,8 +414,9 @@ def run(args: argparse.Namespace, host: Any) -> int:
     for line in plan.missing.values():
         print(f"maneuver: warning: {line}", file=sys.stderr)
     missions = missions_of(plan, args)
+    graph_file = _graph_file(plan, args) if CLI_METHOD in plan.methods else None
     done = {_key(row) for row in previous}
-    todo = [job for job in make_jobs(plan, args, missions)
+    todo = [job for job in make_jobs(plan, args, missions, graph_file)
             if (job.graph_name, job.k, job.instance, job.method) not in done]
     rows = run_into_csv(executor, run_job, todo, csv_path, CSV_FIELDS, previous=previous,
                         label="bench local-search",

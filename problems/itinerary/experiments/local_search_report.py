@@ -36,7 +36,8 @@ BETTER_THAN = {"2-opt/gcn": ("2-opt/random", "2-opt/nn"), "2-opt/random": ("2-op
                "local/gcn": ("local",)}
 REFERENCE = "lkh3"
 WITHIN = 0.01
-METHOD_ORDER = ("2-opt/random", "2-opt/nn", "2-opt/gcn", "default", "local", "local/gcn",
+METHOD_ORDER = ("2-opt/random", "2-opt/nn", "2-opt/gcn", "default", "default-cli", "local",
+                "local/gcn",
                 "local-fast", "local-prove", "local-fast-prove", "default-prove", "lkh3",
                 "ortools", "cpsat")
 LABELS = {"lkh3": "LKH-3", "ortools": "OR-Tools", "cpsat": "CP-SAT"}
@@ -193,7 +194,8 @@ def report_lines(rows: list[dict[str, Any]], setting: Setting) -> list[str]:
         "  'better than' = share of missions with a strictly lower cost; the thesis' "
         "2-OPT share is against GCN+2-OPT, its GCN+2-OPT share against 2-OPT;",
         "  default = the default stack 'itinerary' at the local columns' limit; "
-        "default-prove = the same stack at local-prove's;",
+        "default-prove = the same stack at local-prove's; default-cli = 'maneuver solve "
+        "GRAPH INSTANCE' in a fresh process, its time the command's wall time;",
         "  local-prove / local-fast-prove / default-prove run on the first missions of each "
         "|M| only "
         "(their mean cost is over those; their 'vs LKH-3' compares the same missions);",
