@@ -149,7 +149,11 @@ class AutomaticSolver(MilpSolver):
                 return infeasible_result(prepared, "no walk visits every mandatory node "
                                          "within the crossing limits (the flow MILP is "
                                          "infeasible)", stats)
-            return unknown_result(prepared, stats, "the MILP backend returned no walk")
+            result = unknown_result(prepared, stats, "the budget ran out before the flow "
+                                    "model found a walk within the crossing limits")
+            if math.isfinite(lower):  # still proven: no walk within the limits is cheaper
+                result.bound = lower
+            return result
         bound = max(outcome.bound, lower) if math.isfinite(lower) else outcome.bound
         proven = outcome.proven_optimal or bound >= outcome.cost - 1e-9 * max(1.0, outcome.cost)
         return path_result(prepared, outcome.path, proven=proven, bound=bound, stats=stats,

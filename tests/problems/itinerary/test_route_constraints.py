@@ -14,6 +14,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import json
+import math
 import pickle
 import subprocess
 import sys
@@ -559,3 +560,25 @@ def test_a_routing_graph_gets_terminal_rows_not_an_all_pairs_table():
     other = load_stack("itinerary/flow").solve(mission, Budget(time_limit=60))
     assert str(result.status) == str(other.status) == "optimal"
     assert result.objective == pytest.approx(other.objective)
+
+
+def test_default_stack_out_of_time_in_the_flow_model_keeps_the_closure_bound(monkeypatch):
+    """When the closure walk breaks a limit and the flow model finds no walk in time,
+    the answer is ``unknown`` with the closure optimum as its proven bound."""
+    from maneuver.problems.itinerary.components import automatic
+    from maneuver.problems.itinerary.solvers.flow import FlowOutcome
+
+    def out_of_time(*args, **kwargs):
+        return FlowOutcome(None, math.inf, False, -math.inf, {"status": "time_limit"})
+
+    monkeypatch.setattr(automatic, "solve_flow_model", out_of_time)
+    # the mandatory leaf "m" hangs on a-m: the closure walk crosses that edge twice
+    graph = Graph.from_edges(None, [("s", "a", 1), ("a", "m", 1), ("a", "d", 1),
+                                    ("s", "b", 2), ("b", "d", 2)])
+    mission = Mission.create(graph, "s", "d", ["m"],
+                             constraints=RouteConstraints(edge_max_crossings=(("a", "m", 1),)))
+    free = load_stack("itinerary/dp").solve(Mission.create(graph, "s", "d", ["m"]))
+    result = load_stack("itinerary").solve(mission)
+    assert str(result.status) == "unknown"
+    assert result.bound == free.objective
+    assert "flow model" in result.message
