@@ -17,9 +17,12 @@ docs/benchmarks.md, "Itinerary" and "hundreds of mandatory nodes"):
   the instant ``zeta`` / spanning-tree bound does.
 - **crossing limits** (``max_crossings``, ``edge_max_crossings``): the closure
   optimum first, which no walk within the limits can beat; when its walk already
-  respects the limits it is the answer, proven.  Otherwise the flow model on the
-  graph with the limits as rows (the one formulation that expresses them, §3.2.1.2),
-  the closure bound kept when it is the better one.
+  respects the limits it is the answer, proven.  Otherwise the walk is repaired
+  (:mod:`~maneuver.problems.itinerary.components.limit_repair`: the edges it overuses
+  made dearer, the order solved again) into one within the limits, proven when it
+  meets the closure bound; else it is the incumbent and cutoff of the flow model on
+  the graph with the limits as rows (the one formulation that expresses them,
+  §3.2.1.2), the closure bound kept when it is the better one.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from typing import Any
 
 from maneuver.budget import Budget, Deadline
 from maneuver.problems.itinerary.components.heuristics import share_of
+from maneuver.problems.itinerary.components.limit_repair import repaired_walk
 from maneuver.problems.itinerary.components.local_solver import (
     certified_order,
     improved_order,
@@ -52,6 +56,8 @@ __all__ = ["AutomaticOptions", "AutomaticSolver"]
 #: Share of the budget the closure stage of a mission with crossing limits may take
 #: before the flow model gets the rest.
 CLOSURE_SHARE_WITH_LIMITS = 0.5
+#: Share of what is left that the repair of a closure walk breaking the limits may take.
+REPAIR_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -136,11 +142,24 @@ class AutomaticSolver(MilpSolver):
                 return path_result(prepared, walk, proven=closure.proven_optimal,
                                    bound=lower, stats=stats)
             stats["closure_walk_breaks"] = broken
+            started = time.perf_counter()
+            incumbent = repaired_walk(mission, walk,
+                                      share_of(context.deadline, REPAIR_SHARE))
+            stats["repair_seconds"] = time.perf_counter() - started
+            if incumbent is not None:
+                stats["repaired_cost"] = incumbent[1]
+                if incumbent[1] <= lower + 1e-9 * max(1.0, abs(lower)):
+                    stats["limits"] = "the repaired walk meets the closure bound"
+                    return path_result(prepared, incumbent[0], proven=True, bound=lower,
+                                       stats=stats, solver_cost=incumbent[1])
+        else:
+            incumbent = None
         graph = mission.routing_graph
         outcome, seconds = timed(
             solve_flow_model, graph.n, graph.arc_tails, graph.arc_heads, graph.arc_weights,
             mission.start_index, mission.dest_index, mission.required_indices,
-            context.deadline, self.backend, crossing_limits=crossing_limits(mission))
+            context.deadline, self.backend, incumbent=incumbent,
+            crossing_limits=crossing_limits(mission))
         stats.update({"flow_" + key: value for key, value in outcome.stats.items()})
         stats["flow_seconds"] = seconds
         stats["chosen_solver"] = f"{stats['chosen_solver']}_then_flow"

@@ -582,3 +582,33 @@ def test_default_stack_out_of_time_in_the_flow_model_keeps_the_closure_bound(mon
     assert str(result.status) == "unknown"
     assert result.bound == free.objective
     assert "flow model" in result.message
+
+
+def test_a_repaired_walk_respects_the_limits_and_costs_what_it_says():
+    """The repair of a closure walk that breaks a limit, checked by the independent
+    count and the brute force (it is a heuristic: never below the optimum)."""
+    from maneuver.problems.itinerary.components.limit_repair import repaired_walk
+    from maneuver.problems.itinerary.paths.prepared import prepare
+    from maneuver.problems.itinerary.paths.reduction import expand_order
+    from maneuver.problems.itinerary.solvers.held_karp import held_karp
+
+    repaired = 0
+    for seed in range(6):
+        for mission in small_missions(False, 8, 60 + seed, excluded_nodes=0,
+                                      excluded_edges=0, max_crossings=1):
+            prepared = prepare(mission)
+            if prepared.infeasible_reason is not None:
+                continue
+            order = held_karp(prepared.costs, Budget().start()).order
+            walk = expand_order(mission, prepared.paths, order)
+            if mission.routing.crossings_within_limits(walk) is None:
+                continue
+            found = repaired_walk(mission, walk, Budget(time_limit=10).start())
+            if found is None:
+                continue
+            path = [mission.graph.node_ids[i] for i in found[0]]
+            assert respects(mission.graph, mission, path)
+            assert walk_cost(mission.graph, path) == pytest.approx(found[1])
+            assert found[1] >= brute_force(mission.graph, mission)[0] - 1e-9
+            repaired += 1
+    assert repaired > 0
