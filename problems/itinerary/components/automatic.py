@@ -5,7 +5,7 @@ docs/benchmarks.md, "Itinerary" and "hundreds of mandatory nodes"):
 
 - **up to** ``dp_up_to`` **mandatory nodes**: Held-Karp (thesis §3.3.5), exact in
   milliseconds;
-- **up to** ``improve_from``: the closure MILP (§3.3.4 reduction, subtour cuts) from
+- **below** ``improve_from``: the closure MILP (§3.3.4 reduction, subtour cuts) from
   nearest neighbour + 2-opt, which proves these sizes in well under a second;
 - **more**: the stack's start orders and improvers first (the default stack names
   fast-tsp's compiled local search, with the pure-Python one as its ``fallback``
@@ -69,7 +69,7 @@ class AutomaticOptions:
     allowance when the solve has no time limit)."""
 
     dp_up_to: int = 12
-    improve_from: int = 100
+    improve_from: int = 150
     improve_share: float = 0.5
     improve_seconds_per_node: float = 0.003
 
