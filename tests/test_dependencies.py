@@ -46,7 +46,9 @@ def test_every_lower_bound_is_met_by_the_last_green_run():
 
 def test_the_readme_test_command_installs_what_ci_installs():
     extras = re.compile(r"pip install (?:--quiet )?-e '\.\[([a-z,]+)\]'")
-    readme = extras.findall((ROOT / "README.md").read_text())
+    test_lines = [line for line in (ROOT / "README.md").read_text().splitlines()
+                  if "pytest" in line]
+    readme = extras.findall("\n".join(test_lines))
     ci = extras.findall((ROOT / ".ci" / "run").read_text())
     assert len(ci) == 1 and readme
     assert sorted(readme[0].split(",")) == sorted(ci[0].split(","))
