@@ -126,7 +126,7 @@ DASK = ("--executor", "dask", "--executor-option", "workers=2")
 
 def test_bench_itinerary_gives_the_same_rows_on_dask(tmp_path):
     argv = ("--tables", "A", "--per-size", "1", "--stacks", "itinerary/dp,itinerary/bnb",
-            "--time-limit", "60")
+            "--time-limit", "60", "--references", "none")
     local = bench_rows("itinerary", tmp_path / "local", *argv)
     dask = bench_rows("itinerary", tmp_path / "dask", *argv, *DASK)
     assert len(local) == 10 and {row["status"] for row in local} == {"optimal"}

@@ -13,7 +13,9 @@ mission, and their orders are re-priced on the real matrix with
   closed tour: the open start-to-destination path becomes one by a free
   ``dest -> start`` edge, every other entry raised by a constant larger than any
   path (as the ``fast_tsp`` improver of ``components/local_search.py`` does), so
-  the best tour always uses it.  LKH takes no time limit.
+  the best tour always uses it.  Past :data:`LKH_LARGEST_ENTRY` the matrix is given
+  in coarser units (LKH's 32-bit arithmetic); the order is re-priced exactly either
+  way.  LKH takes no time limit.
 - **OR-Tools routing** models the open path directly (start depot 0, end depot
   ``k + 1``), first solution by cheapest arc, then guided local search until the
   time limit (it always uses all of it).
@@ -83,10 +85,18 @@ def reference_missing(method: str) -> str | None:
 Found = tuple[list[int], bool, "float | None"]
 
 
+#: Largest entry handed to LKH-3: it multiplies the matrix by its own precision in
+#: 32-bit integers, and past this its tours stop taking the free edge.
+LKH_LARGEST_ENTRY = 10_000_000
+
+
 def _lkh3(scaled: np.ndarray, time_limit: float) -> Found:
     import elkai
 
     matrix = open_path_matrix(scaled)
+    if matrix.max() > LKH_LARGEST_ENTRY:  # coarser units; the order is re-priced exactly
+        factor = int(np.ceil(matrix.max() / LKH_LARGEST_ENTRY))
+        matrix = open_path_matrix(np.rint(scaled / factor).astype(np.int64))
     tour = elkai.DistanceMatrix(matrix.tolist()).solve_tsp(runs=1)
     return tour_to_path([int(t) for t in tour], scaled.shape[0] - 1), False, None
 

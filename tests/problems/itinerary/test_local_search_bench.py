@@ -268,3 +268,21 @@ def test_graph_file_is_read_and_named_by_its_stem(tmp_path):
     measured = rows(out / "local-search.csv")
     assert {r["graph"] for r in measured} == {"field"} and len(measured) == 4
     assert "graph field (30 nodes)" in (out / "local-search.txt").read_text()
+
+
+def test_lkh3_takes_a_matrix_past_its_integer_range():
+    """Entries whose closed-tour form passes LKH-3's 32-bit range are given in coarser
+    units: the order is still a start-to-destination path, re-priced exactly."""
+    needs_extra("elkai", "bench")
+    from maneuver import Budget
+    from maneuver.problems.itinerary.solvers.held_karp import held_karp
+    from maneuver.problems.itinerary.testing import random_terminal_costs
+
+    costs = random_terminal_costs(np.random.default_rng(3), 9, "metric") * 1e6
+    assert local_search_references.open_path_matrix(
+        np.rint(costs).astype(np.int64)).max() > local_search_references.LKH_LARGEST_ENTRY
+    outcome = solve_reference("lkh3", costs, 1.0)
+    assert sorted(outcome.order) == list(range(1, 10))
+    assert outcome.cost == pytest.approx(order_cost(costs, outcome.order))
+    optimum = held_karp(costs, Budget().start()).cost
+    assert optimum <= outcome.cost <= 1.01 * optimum
