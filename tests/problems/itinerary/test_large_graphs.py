@@ -129,13 +129,8 @@ def big_graph() -> Graph:
     return sparse_graph(BIG, seed=11)
 
 
-@pytest.fixture(autouse=True)
-def fresh_caches():
-    clear_memory_cache()
-    clear_row_cache()
-    yield
-    clear_memory_cache()
-    clear_row_cache()
+#: Every test starts and ends with empty shortest-path caches (conftest.py).
+pytestmark = pytest.mark.usefixtures("fresh_path_caches")
 
 
 def test_default_stack_solves_a_200k_node_graph_with_ten_mandatory_nodes(pm, big_graph):

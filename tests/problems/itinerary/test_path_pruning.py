@@ -29,10 +29,9 @@ from maneuver.problems.itinerary.paths.prepared import prepare
 from maneuver.problems.itinerary.paths.reduction import expand_order, terminal_nodes
 from maneuver.problems.itinerary.paths.shortest_paths import (
     ShortestPaths,
-    clear_memory_cache,
     shortest_path_problem,
 )
-from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths, clear_row_cache
+from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
 
 N = 300
 #: Enough terminals for both prunings of an undirected graph (``worth_pruning``).
@@ -40,13 +39,8 @@ TERMINALS = pruning.REPRUNE_ROWS + pruning.PRUNE_MIN_ROWS + 20
 WEIGHTS = ("ties", "zeros", "integers", "floats", "decimals")
 
 
-@pytest.fixture(autouse=True)
-def fresh_caches():
-    clear_memory_cache()
-    clear_row_cache()
-    yield
-    clear_memory_cache()
-    clear_row_cache()
+#: Every test starts and ends with empty shortest-path caches (conftest.py).
+pytestmark = pytest.mark.usefixtures("fresh_path_caches")
 
 
 def draw_weights(rng: np.random.Generator, kind: str, size: int) -> np.ndarray:
