@@ -17,12 +17,13 @@ docs/benchmarks.md, "Itinerary" and "hundreds of mandatory nodes"):
   the instant ``zeta`` / spanning-tree bound does.
 - **crossing limits** (``max_crossings``, ``edge_max_crossings``): the closure
   optimum first, which no walk within the limits can beat; when its walk already
-  respects the limits it is the answer, proven.  Otherwise the walk is repaired
-  (:mod:`~maneuver.problems.itinerary.components.limit_repair`: the edges it overuses
-  made dearer, the order solved again) into one within the limits, proven when it
-  meets the closure bound; else it is the incumbent and cutoff of the flow model on
-  the graph with the limits as rows (the one formulation that expresses them,
-  §3.2.1.2), the closure bound kept when it is the better one.
+  respects the limits it is the answer, proven.  Otherwise the best-first branching
+  of :mod:`~maneuver.problems.itinerary.components.limit_branching` on the edges it
+  crosses too often (exact).  Only where that hands over (a limit above two
+  crossings on an edge it must branch on) is the walk repaired
+  (:mod:`~maneuver.problems.itinerary.components.limit_repair`) into the incumbent and
+  cutoff of the flow model on the graph with the limits as rows (§3.2.1.2), the
+  closure bound kept when it is the better one.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from typing import Any
 
 from maneuver.budget import Budget, Deadline
 from maneuver.problems.itinerary.components.heuristics import share_of
+from maneuver.problems.itinerary.components.limit_branching import solve_within_limits
 from maneuver.problems.itinerary.components.limit_repair import repaired_walk
 from maneuver.problems.itinerary.components.local_solver import (
     certified_order,
@@ -129,7 +131,7 @@ class AutomaticSolver(MilpSolver):
 
     def _within_limits(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
         """Crossing limits: the closure optimum when its walk respects them, else the
-        flow model with the limits as rows (see the module docstring)."""
+        branching, else the flow model with the limits as rows (module docstring)."""
         mission = prepared.mission
         closure_deadline = share_of(context.deadline, CLOSURE_SHARE_WITH_LIMITS)
         closure, stats = self._closure_optimum(prepared, context, closure_deadline)
@@ -142,6 +144,9 @@ class AutomaticSolver(MilpSolver):
                 return path_result(prepared, walk, proven=closure.proven_optimal,
                                    bound=lower, stats=stats)
             stats["closure_walk_breaks"] = broken
+            branched = self._branch(prepared, context, walk, lower, stats)
+            if branched is not None:
+                return branched
             started = time.perf_counter()
             incumbent = repaired_walk(mission, walk,
                                       share_of(context.deadline, REPAIR_SHARE))
@@ -177,6 +182,37 @@ class AutomaticSolver(MilpSolver):
         proven = outcome.proven_optimal or bound >= outcome.cost - 1e-9 * max(1.0, outcome.cost)
         return path_result(prepared, outcome.path, proven=proven, bound=bound, stats=stats,
                            solver_cost=outcome.cost)
+
+
+    def _branch(self, prepared: PreparedMission, context: SolveContextLike,
+                walk: list[int], lower: float, stats: dict[str, Any]) -> Result | None:
+        """The branching of :mod:`~maneuver.problems.itinerary.components.limit_branching`
+        from the closure walk; ``None`` when it leaves the answer to the flow model (a
+        limit above two crossings on an edge it must branch on, or no walk found)."""
+        started = time.perf_counter()
+        outcome = solve_within_limits(prepared.mission, context.deadline, self.backend,
+                                      walk, lower)
+        stats.update(branching_nodes=outcome.nodes,
+                     branching_seconds=time.perf_counter() - started)
+        if outcome.unsupported:
+            return None
+        bound = max(outcome.bound, lower) if math.isfinite(lower) else outcome.bound
+        stats["chosen_solver"] = f"{stats['chosen_solver']}_then_branching"
+        if outcome.path is not None:
+            proven = outcome.proven_optimal or \
+                outcome.cost <= bound + 1e-9 * max(1.0, abs(outcome.cost))
+            return path_result(prepared, outcome.path, proven=proven, bound=bound,
+                               stats=stats, solver_cost=outcome.cost)
+        if outcome.proven_optimal:  # every branch closed without a walk: a proof
+            return infeasible_result(prepared, "no walk visits every mandatory node "
+                                     "within the crossing limits (every branch on the "
+                                     "edges crossed too often is empty)", stats)
+        if context.deadline.expired():
+            result = unknown_result(prepared, stats, "the budget ran out before a walk "
+                                    "within the crossing limits was found")
+            result.bound = bound if math.isfinite(bound) else None
+            return result
+        return None
 
 
 class _SubContext:

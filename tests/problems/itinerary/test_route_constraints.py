@@ -204,9 +204,10 @@ def test_crossing_limits_match_brute_force(directed, limit, name):
     assert "optimal" in verdicts
 
 
-def test_default_stack_certifies_the_closure_walk_or_runs_the_flow_model():
-    """Both ways of the default stack are taken and each gives the brute-force optimum:
-    the closure optimum when its walk respects the limits, the flow model otherwise."""
+def test_default_stack_certifies_the_closure_walk_or_branches():
+    """Both ways of the default stack are taken and each gives the brute-force optimum
+    and bound: the closure optimum when its walk respects the limits, the branching on
+    the edges it crosses too often otherwise."""
     stack = load_stack("itinerary")
     ways = set()
     for seed in range(3):
@@ -219,7 +220,7 @@ def test_default_stack_certifies_the_closure_walk_or_runs_the_flow_model():
                 continue
             assert result.objective == pytest.approx(expected[0])
             assert result.bound == pytest.approx(expected[0])
-            ways.add(result.stats["chosen_solver"].endswith("_then_flow"))
+            ways.add(result.stats["chosen_solver"].endswith("_then_branching"))
     assert ways == {False, True}
 
 
@@ -566,12 +567,16 @@ def test_default_stack_out_of_time_in_the_flow_model_keeps_the_closure_bound(mon
     """When the closure walk breaks a limit and the flow model finds no walk in time,
     the answer is ``unknown`` with the closure optimum as its proven bound."""
     from maneuver.problems.itinerary.components import automatic
+    from maneuver.problems.itinerary.components.limit_branching import LimitOutcome
     from maneuver.problems.itinerary.solvers.flow import FlowOutcome
 
     def out_of_time(*args, **kwargs):
         return FlowOutcome(None, math.inf, False, -math.inf, {"status": "time_limit"})
 
     monkeypatch.setattr(automatic, "solve_flow_model", out_of_time)
+    # the branching hands over to the flow model (as for a limit above two crossings)
+    monkeypatch.setattr(automatic, "solve_within_limits", lambda *args, **kwargs:
+                        LimitOutcome(None, math.inf, False, -math.inf, unsupported=True))
     # the mandatory leaf "m" hangs on a-m: the closure walk crosses that edge twice
     graph = Graph.from_edges(None, [("s", "a", 1), ("a", "m", 1), ("a", "d", 1),
                                     ("s", "b", 2), ("b", "d", 2)])
