@@ -13,12 +13,11 @@ returns is priced in the true weights and checked by the routing view's own coun
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
 from maneuver.budget import Deadline
-from maneuver.problems.itinerary.model import Graph, Mission
+from maneuver.problems.itinerary.components.limit_branching import crossings
+from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.paths.path_table import OutOfTime
 from maneuver.problems.itinerary.paths.reduction import terminal_nodes
 from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
@@ -31,20 +30,6 @@ __all__ = ["REPAIR_ROUNDS", "repaired_walk"]
 REPAIR_ROUNDS = 8
 #: Largest number of mandatory nodes ordered exactly (Held-Karp) in a repair round.
 EXACT_ORDER_UP_TO = 12
-
-
-def _crossings(graph: Graph, walk: list[int]) -> np.ndarray:
-    """How many times ``walk`` crosses each edge of ``graph`` (edge index order)."""
-    counts = np.zeros(graph.m, dtype=np.int64)
-    key = {}
-    pairs = zip(graph.edge_tails.tolist(), graph.edge_heads.tolist(), strict=True)
-    for edge, (u, v) in enumerate(pairs):
-        key[(u, v)] = edge
-        if not graph.directed:
-            key[(v, u)] = edge
-    for a, b in itertools.pairwise(walk):
-        counts[key[(a, b)]] += 1
-    return counts
 
 
 def repaired_walk(mission: Mission, walk: list[int], deadline: Deadline
@@ -62,7 +47,7 @@ def repaired_walk(mission: Mission, walk: list[int], deadline: Deadline
     for _ in range(REPAIR_ROUNDS):
         if deadline.expired():
             return None
-        counts = _crossings(graph, walk)
+        counts = crossings(graph, walk)
         over = counts > limits
         if not over.any():
             return walk, float(counts @ weights)
