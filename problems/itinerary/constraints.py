@@ -138,29 +138,36 @@ class RoutingView:
             return self.edge_limits
         return np.concatenate([self.edge_limits, self.edge_limits])
 
+    def crossing_counts(self, path: Iterable[int]) -> np.ndarray:
+        """How many times the node-index ``path`` crosses each edge of ``graph`` (edge
+        index order); ``ValueError`` naming the first step that has no edge."""
+        graph = self.graph
+        position = _edge_positions(graph)
+        counts = np.zeros(graph.m, dtype=np.int64)
+        for a, b in itertools.pairwise(list(path)):
+            edge = position.get((a, b) if graph.directed else (min(a, b), max(a, b)))
+            if edge is None:
+                ids = graph.node_ids
+                raise ValueError(f"the path steps from {ids[a]!r} to {ids[b]!r} without "
+                                 "an edge")
+            counts[edge] += 1
+        return counts
+
     def crossings_within_limits(self, path: Iterable[int]) -> str | None:
         """``None`` when the node-index ``path`` respects every limit, else a sentence
         naming the first edge driven too often (an independent count of the path)."""
         if self.edge_limits is None:
             return None
-        graph = self.graph
-        position = _edge_positions(graph)
-        counts: dict[int, int] = {}
-        nodes = list(path)
-        for a, b in itertools.pairwise(nodes):
-            key = (a, b) if graph.directed else (min(a, b), max(a, b))
-            edge = position.get(key)
-            if edge is None:
-                ids = graph.node_ids
-                return f"the path steps from {ids[a]!r} to {ids[b]!r} without an edge"
-            counts[edge] = counts.get(edge, 0) + 1
-        for edge, count in sorted(counts.items()):
-            limit = self.edge_limits[edge]
-            if count > limit:
-                ids = graph.node_ids
-                u, v = ids[graph.edge_tails[edge]], ids[graph.edge_heads[edge]]
-                return (f"edge {u!r}-{v!r} is driven {count} times, above its limit of "
-                        f"{int(limit)}")
+        try:
+            counts = self.crossing_counts(path)
+        except ValueError as error:
+            return str(error)
+        for edge in np.flatnonzero(counts > self.edge_limits).tolist():
+            graph = self.graph
+            ids = graph.node_ids
+            u, v = ids[graph.edge_tails[edge]], ids[graph.edge_heads[edge]]
+            return (f"edge {u!r}-{v!r} is driven {counts[edge]} times, above its limit of "
+                    f"{int(self.edge_limits[edge])}")
         return None
 
 

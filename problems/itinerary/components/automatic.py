@@ -56,7 +56,7 @@ from maneuver.result import Result
 __all__ = ["AutomaticOptions", "AutomaticSolver"]
 
 #: Share of the budget the closure stage of a mission with crossing limits may take
-#: before the flow model gets the rest.
+#: before the branching (or the flow model) gets the rest.
 CLOSURE_SHARE_WITH_LIMITS = 0.5
 #: Share of what is left that the repair of a closure walk breaking the limits may take.
 REPAIR_SHARE = 0.2
@@ -182,7 +182,6 @@ class AutomaticSolver(MilpSolver):
         proven = outcome.proven_optimal or bound >= outcome.cost - 1e-9 * max(1.0, outcome.cost)
         return path_result(prepared, outcome.path, proven=proven, bound=bound, stats=stats,
                            solver_cost=outcome.cost)
-
 
     def _branch(self, prepared: PreparedMission, context: SolveContextLike,
                 walk: list[int], lower: float, stats: dict[str, Any]) -> Result | None:

@@ -37,7 +37,7 @@ from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.held_karp import held_karp
 
-__all__ = ["LimitOutcome", "crossings", "solve_within_limits"]
+__all__ = ["LimitOutcome", "solve_within_limits"]
 
 #: Largest limit of an edge this search branches on (1 or 2 crossings).
 MOST_BRANCHED_LIMIT = 2
@@ -69,24 +69,11 @@ class _Node:
     walk: list[int] = field(compare=False)
 
 
-def crossings(graph: Graph, walk: list[int]) -> np.ndarray:
-    """How many times ``walk`` crosses each edge of ``graph`` (edge index order)."""
-    counts = np.zeros(graph.m, dtype=np.int64)
-    key = {}
-    pairs = zip(graph.edge_tails.tolist(), graph.edge_heads.tolist(), strict=True)
-    for edge, (u, v) in enumerate(pairs):
-        key[(u, v)] = edge
-        if not graph.directed:
-            key[(v, u)] = edge
-    for a, b in itertools.pairwise(walk):
-        counts[key[(a, b)]] += 1
-    return counts
-
-
 class _Search:
     """One mission's search: its routing graph, limits, terminals and budget."""
 
     def __init__(self, mission: Mission, deadline: Deadline, backend: MilpBackend) -> None:
+        self.routing = mission.routing
         self.graph = mission.routing.graph
         self.limits = mission.routing.edge_limits
         self.start, self.dest = mission.start_index, mission.dest_index
@@ -184,7 +171,7 @@ def solve_within_limits(mission: Mission, deadline: Deadline, backend: MilpBacke
         if deadline.expired():
             break
         heapq.heappop(heap)
-        counts = crossings(search.graph, node.walk)
+        counts = search.routing.crossing_counts(node.walk)
         over = np.flatnonzero(counts > limits)
         if over.size == 0:
             cost = float(counts @ search.graph.edge_weights)

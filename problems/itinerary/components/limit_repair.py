@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 
 from maneuver.budget import Deadline
-from maneuver.problems.itinerary.components.limit_branching import crossings
 from maneuver.problems.itinerary.model import Mission
 from maneuver.problems.itinerary.paths.path_table import OutOfTime
 from maneuver.problems.itinerary.paths.reduction import terminal_nodes
@@ -47,7 +46,7 @@ def repaired_walk(mission: Mission, walk: list[int], deadline: Deadline
     for _ in range(REPAIR_ROUNDS):
         if deadline.expired():
             return None
-        counts = crossings(graph, walk)
+        counts = routing.crossing_counts(walk)
         over = counts > limits
         if not over.any():
             return walk, float(counts @ weights)
