@@ -38,7 +38,7 @@ from maneuver.problems.itinerary.solvers.local_search import (
 )
 from maneuver.problems.itinerary.solvers.tour_matrices import (
     bounded_tour_matrix,
-    tour_to_path,
+    cycle_to_path,
 )
 
 __all__ = [
@@ -217,7 +217,7 @@ class FastTsp(_OrderImprover):
     path made a tour by a forced ``dest -> start`` edge.  fast-tsp takes 16-bit
     distances: the matrix is scaled into them, the tour re-priced in the true costs
     and polished by the exact-cost descent.  It builds its own start (the input
-    order only sets the forcing constant and is kept when nothing better is found).
+    order is kept when nothing better is found).
     An asymmetric matrix (a directed graph), or one whose cost ratio is too large for
     16 bits, is handed to ``local_search`` instead, which the stats say (``engine``,
     ``fallback_reason``)."""
@@ -255,20 +255,16 @@ class _PreparedFastTsp(_PreparedImprover):
         start_cost = order_cost(self.costs, order)
         if len(order) < 3:
             return self._fallback(order, deadline, "fewer than 3 mandatory nodes")
-        bounded = bounded_tour_matrix(self.costs, start_cost)
+        bounded = bounded_tour_matrix(self.costs)
         if bounded.matrix is None:
             return self._fallback(order, deadline, bounded.reason)
         remaining = deadline.remaining()
         seconds = options.seconds if remaining == math.inf else \
             max(0.01, remaining * options.time_share * FAST_TSP_SHARE)
         started = time.perf_counter()
-        tour = fast_tsp.find_tour(bounded.matrix.tolist(), seconds,
-                                  max_threads=options.threads)
+        tour = fast_tsp.find_tour(bounded.matrix, seconds, max_threads=options.threads)
         elapsed = time.perf_counter() - started
-        try:
-            found = tuple(tour_to_path(list(tour), self.costs.shape[0] - 1)[1:-1])
-        except RuntimeError:  # a tour worse than the start order: keep the order
-            found = tuple(order)
+        found = tuple(cycle_to_path(list(tour), self.costs.shape[0] - 1, self.costs)[1:-1])
         polished = iterated_local_search(self.costs, found, deadline,
                                          LocalSearchSettings(max_kicks=0))
         found, cost = polished.order, polished.cost

@@ -26,6 +26,7 @@ from maneuver.problems.itinerary.paths.prepared import PreparedMission
 from maneuver.problems.itinerary.paths.terminals import OrderSolution
 from maneuver.problems.itinerary.solvers.bounds import instant_lower_bound
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
+from maneuver.problems.itinerary.solvers.path_lagrangian import path_held_karp_bound
 from maneuver.protocols import SolveContextLike
 from maneuver.result import Result
 from maneuver.stack import SolverComponents
@@ -87,19 +88,33 @@ def improved_order(heuristics: Sequence[Any], prepared: PreparedMission,
     return best, stats
 
 
+#: From this many mandatory terminals on, the Held-Karp ascent bounds the answer
+#: first: the closure MILP's cut LP over ``k² / 2`` columns rarely finishes a round
+#: within seconds there (docs/benchmarks.md, "Past the thesis' sizes").
+LAGRANGIAN_FROM = 1000
+
+#: With ``prove``, the share of the remaining budget the ascent may take before the
+#: closure MILP's rounds.
+LAGRANGIAN_SHARE_WHEN_PROVING = 0.5
+
+
 def certified_order(prepared: PreparedMission, best: OrderSolution,
                     context: SolveContextLike, backend: MilpBackend, stats: dict[str, Any],
                     prove: bool) -> OrderSolution:
     """The closure MILP's cut LP (and, with ``prove``, its integer rounds) from
     ``best``: a lower bound, sometimes a better order.  The bound is anytime: the
-    rounds that finished give it, and before the first one the degree bound does."""
+    rounds that finished give it, and before the first one the degree bound does.
+    From :data:`LAGRANGIAN_FROM` terminals on the Held-Karp ascent
+    (:mod:`~maneuver.problems.itinerary.solvers.path_lagrangian`) gives the bound,
+    and the closure MILP follows only with ``prove``."""
     started = time.perf_counter()
-    if context.deadline.expired():  # no LP round fits: the instant bound
-        bound = instant_lower_bound(prepared.costs)
+    bound = instant_lower_bound(prepared.costs)
+    if prepared.k >= LAGRANGIAN_FROM and not context.deadline.expired():
+        bound = max(bound, _lagrangian_bound(prepared, best, context, stats, prove))
+    if context.deadline.expired() or bound >= best.cost or (
+            prepared.k >= LAGRANGIAN_FROM and not prove):
         stats["bound_seconds"] = time.perf_counter() - started
-        proven = bound >= best.cost
-        return OrderSolution(best.order, best.cost, proven, best.cost if proven else bound,
-                             best.stats)
+        return _bounded(best, bound)
     certified = solve_closure_milp(prepared.costs, context.deadline, backend,
                                    initial=best, lp_only=not prove)
     stats["bound_seconds"] = time.perf_counter() - started
@@ -108,9 +123,29 @@ def certified_order(prepared: PreparedMission, best: OrderSolution,
     if certified.cost < best.cost:
         context.report_incumbent(certified.cost, "closure_milp")
         return certified
-    bound = certified.bound if math.isfinite(certified.bound) else -math.inf
-    proven = bound >= best.cost or (certified.proven_optimal
-                                    and certified.cost <= best.cost)
+    if math.isfinite(certified.bound):
+        bound = max(bound, certified.bound)
+    if certified.proven_optimal and certified.cost <= best.cost:
+        bound = max(bound, best.cost)
+    return _bounded(best, bound)
+
+
+def _lagrangian_bound(prepared: PreparedMission, best: OrderSolution,
+                      context: SolveContextLike, stats: dict[str, Any], prove: bool) -> float:
+    """The Held-Karp ascent within the remaining budget (a share of it with ``prove``)."""
+    deadline = context.deadline
+    if prove and deadline.remaining() != math.inf:
+        deadline = Budget(time_limit=max(
+            1e-3, deadline.remaining() * LAGRANGIAN_SHARE_WHEN_PROVING)).start()
+    found = path_held_karp_bound(prepared.costs, best.cost, deadline)
+    stats["lagrangian_stats"] = found.stats
+    return found.bound
+
+
+def _bounded(best: OrderSolution, bound: float) -> OrderSolution:
+    """``best`` with ``bound``, proven when the bound reaches its cost."""
+    bound = bound if math.isfinite(bound) else -math.inf
+    proven = bound >= best.cost - 1e-9 * max(1.0, abs(best.cost))
     return OrderSolution(best.order, best.cost, proven, best.cost if proven else bound,
                          best.stats)
 

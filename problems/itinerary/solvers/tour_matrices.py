@@ -2,9 +2,9 @@
 
 Compiled TSP codes (fast-tsp, LKH-3, OR-Tools) take integer distances and solve
 closed tours.  The terminal matrix becomes one: scaled to exact integers on its
-decimal grid, every entry but the ``dest -> start`` edge raised by a constant larger
-than any path, so that the best tour uses that edge, and the tour opened there is the
-best path.  Used by the reference columns of ``maneuver bench local-search``.
+decimal grid, every entry but the ``dest -> start`` edge raised by a constant large
+enough that the best tour uses that edge, and the tour opened there is the best
+path.  Used by the reference columns of ``maneuver bench local-search``.
 
 fast-tsp takes 16-bit distances only (``0..65535``), where exact integers rarely
 fit: :func:`bounded_tour_matrix` scales the matrix into that range instead (the
@@ -14,14 +14,22 @@ search), and refuses when the scaling would blur the costs too much.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
 
-__all__ = ["BoundedTourMatrix", "bounded_tour_matrix", "integer_costs", "open_path_matrix",
-           "tour_to_path"]
+__all__ = [
+    "BoundedTourMatrix",
+    "bounded_tour_matrix",
+    "cycle_to_path",
+    "integer_costs",
+    "open_path_matrix",
+    "tour_to_path",
+    "typical_edge_cost",
+]
 
 #: Integer costs stay exact in int64 and float64 below this.
 INTEGER_LIMIT = 2**52
@@ -29,9 +37,9 @@ INTEGER_LIMIT = 2**52
 #: The largest distance fast-tsp accepts (unsigned 16 bits).
 UINT16_LIMIT = 65535
 
-#: The cheapest positive cost must scale to at least this many units: below it,
-#: rounding changes it by more than an eighth and distinct costs start to merge.
-MIN_RESOLUTION = 4.0
+#: A typical tour edge must scale to at least this many units: below it, rounding
+#: moves each edge by more than 1.5% and the compiled search optimises noise.
+MIN_RESOLUTION = 32.0
 
 
 def integer_costs(costs: np.ndarray) -> np.ndarray | None:
@@ -81,6 +89,32 @@ def tour_to_path(tour: list[int], dest: int) -> list[int]:
     return cycle
 
 
+def cycle_to_path(tour: list[int], dest: int, costs: np.ndarray) -> list[int]:
+    """The cyclic ``tour`` as a start-to-``dest`` path: opened at the free edge when
+    the tour uses it, else by the construction of :func:`bounded_tour_matrix` (drop
+    an edge at the start, reverse the part after ``dest``), the cheaper of the two
+    orientations in ``costs``.  Always a path through every node once."""
+    try:
+        return tour_to_path(tour, dest)
+    except RuntimeError:
+        pass
+    cycle = list(tour[:-1]) if len(tour) > 1 and tour[0] == tour[-1] else list(tour)
+    at = cycle.index(0)
+    cycle = cycle[at:] + cycle[:at]
+    best: list[int] | None = None
+    for oriented in (cycle, [0, *cycle[1:][::-1]]):
+        where = oriented.index(dest)
+        path = [*oriented[:where], *oriented[where + 1:][::-1], dest]
+        if best is None or _path_cost(costs, path) < _path_cost(costs, best):
+            best = path
+    assert best is not None
+    return best
+
+
+def _path_cost(costs: np.ndarray, path: list[int]) -> float:
+    return float(costs[path[:-1], path[1:]].sum())
+
+
 @dataclass(frozen=True)
 class BoundedTourMatrix:
     """A closed-tour matrix in ``0..limit`` (``matrix``) and the factor the costs were
@@ -91,19 +125,22 @@ class BoundedTourMatrix:
     reason: str = ""
 
 
-def bounded_tour_matrix(costs: np.ndarray, path_cost: float,
-                        limit: int = UINT16_LIMIT) -> BoundedTourMatrix:
-    """The closed-tour matrix of the symmetric ``costs``, scaled so that every entry
-    fits in ``0..limit``.
+def bounded_tour_matrix(costs: np.ndarray, limit: int = UINT16_LIMIT) -> BoundedTourMatrix:
+    """The closed-tour matrix of the symmetric metric ``costs``, scaled so that every
+    entry fits in ``0..limit``.
 
-    The forcing constant only has to exceed the scaled cost of a path as good as
-    ``path_cost`` (a known order's cost): a tour through the free ``dest -> start``
-    edge pays the constant once less than any other tour, so every tour at least as
-    good as that order uses it.  An entry is a cost plus the constant, so the
-    largest cost plus ``path_cost`` (plus rounding slack) is mapped to ``limit``.
+    The forcing constant only has to exceed ``d(start, dest)``: on a metric matrix any
+    closed tour ``H`` opens into a start-to-destination path of cost at most
+    ``H + d(start, dest)`` (drop an edge at the start, reverse the part after the
+    destination; two triangle inequalities), so a tour through the free
+    ``dest -> start`` edge, which pays the constant once less, is the cheapest.  The
+    constant is therefore about one cost of the matrix, not a whole path: the 16 bits
+    go to the costs themselves.  Rounding moves a tour of ``size`` edges by at most
+    ``size / 2`` units, which the constant's slack covers.  A tour that still avoids
+    the free edge (a heuristic's local optimum) is opened by :func:`cycle_to_path`.
     Refused (``matrix`` None, with the reason) when the costs are not finite,
-    non-negative and symmetric, or when the cheapest positive cost would get fewer
-    than :data:`MIN_RESOLUTION` units (the ratio of costs is too large for 16 bits).
+    non-negative and symmetric, or when a typical tour edge (the median cost to a
+    nearest neighbour) would get fewer than :data:`MIN_RESOLUTION` units.
     """
     costs = np.asarray(costs, dtype=np.float64)
     size = costs.shape[0]
@@ -115,25 +152,35 @@ def bounded_tour_matrix(costs: np.ndarray, path_cost: float,
     largest = float(symmetric.max(initial=0.0))
     if largest == 0.0:
         return BoundedTourMatrix(np.zeros((size, size), dtype=np.int64), 1.0)
-    exact = _exact_tour_matrix(symmetric, path_cost, limit)
+    exact = _exact_tour_matrix(symmetric, limit)
     if exact is not None:
         return exact
-    # rounding moves a path of ``size - 1`` arcs by at most ``size / 2`` units: slack
-    scale = (limit - size - 2) / (largest + max(path_cost, largest))
-    positive = symmetric[symmetric > 0]
-    if scale <= 0 or float(positive.min()) * scale < MIN_RESOLUTION:
-        ratio = (largest + max(path_cost, largest)) / float(positive.min())
+    ends = float(symmetric[0, size - 1])
+    scale = (limit - size - 2) / (largest + ends)
+    typical = typical_edge_cost(symmetric)
+    if scale <= 0 or typical * scale < MIN_RESOLUTION:
+        ratio = (largest + ends) / typical if typical > 0 else math.inf
         return BoundedTourMatrix(None, 0.0, f"cost ratio {ratio:.3g} too large for "
                                             f"{limit + 1} integer levels")
-    matrix = _with_free_edge(np.rint(symmetric * scale), int(np.rint(path_cost * scale))
+    matrix = _with_free_edge(np.rint(symmetric * scale), int(np.rint(ends * scale))
                              + size + 1)
     if int(matrix.max()) > limit:  # pragma: no cover - the scale leaves the slack
         return BoundedTourMatrix(None, 0.0, "scaled costs exceed the integer range")
     return BoundedTourMatrix(matrix, scale)
 
 
-def _exact_tour_matrix(symmetric: np.ndarray, path_cost: float,
-                       limit: int) -> BoundedTourMatrix | None:
+def typical_edge_cost(symmetric: np.ndarray) -> float:
+    """The median cost from a node to its nearest other node: what a good tour's
+    edges cost, the unit the scaling must resolve (0.0 when every cost is 0)."""
+    size = symmetric.shape[0]
+    if size < 2:
+        return 0.0
+    nearest = np.where(np.eye(size, dtype=bool), np.inf, symmetric).min(axis=1)
+    positive = nearest[nearest > 0]
+    return float(np.median(positive)) if positive.size else 0.0
+
+
+def _exact_tour_matrix(symmetric: np.ndarray, limit: int) -> BoundedTourMatrix | None:
     """The closed-tour matrix on the costs' own integer grid when it fits ``limit``
     (integer weights of a few hundred units, the thesis' 1-100): no rounding at all,
     so fast-tsp optimises the true costs.  ``None`` when it does not fit."""
@@ -141,7 +188,7 @@ def _exact_tour_matrix(symmetric: np.ndarray, path_cost: float,
     if step == 0.0:
         return None
     units = np.rint(symmetric / step)
-    big = int(np.rint(path_cost / step)) + 1
+    big = int(units[0, -1]) + 1
     if float(units.max(initial=0.0)) + big > limit:
         return None
     return BoundedTourMatrix(_with_free_edge(units, big), 1.0 / step)

@@ -25,6 +25,7 @@ from maneuver.problems.itinerary.solvers.brute_force import brute_force_order
 from maneuver.problems.itinerary.solvers.tour_matrices import (
     UINT16_LIMIT,
     bounded_tour_matrix,
+    cycle_to_path,
     tour_to_path,
 )
 from maneuver.result import Status
@@ -123,41 +124,85 @@ def test_fast_tsp_stacks_run_past_twenty_terminals_at_every_scale(name, scale):
 
 
 def test_bounded_tour_matrix_fits_16_bits_and_forces_the_free_edge():
+    """Brute force over every tour of 8 nodes: on metric costs of any magnitude the
+    cheapest tour of the scaled matrix uses the free edge, and opened there it is a
+    cheapest path within the rounding."""
     rng = np.random.default_rng(5)
     for magnitude in (1e9, 0.5, 1e-9):
-        raw = rng.uniform(0.2, 1.0, (12, 12)) * magnitude
-        costs = (raw + raw.T) / 2
-        np.fill_diagonal(costs, 0.0)
-        order = tuple(range(1, 11))
-        start_cost = float(sum(costs[a, b] for a, b in itertools.pairwise((0, *order, 11))))
-        bounded = bounded_tour_matrix(costs, start_cost)
+        points = rng.uniform(0.0, 1.0, (8, 2))
+        costs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+        costs *= magnitude
+        bounded = bounded_tour_matrix(costs)
         assert bounded.matrix is not None, bounded.reason
         matrix = bounded.matrix
         assert int(matrix.min()) >= 0 and int(matrix.max()) <= UINT16_LIMIT
         assert np.array_equal(matrix, matrix.T)
-        # the start order as a tour (through the free edge) beats every tour without it
-        tour = [0, *order, 11]
-        through = sum(int(matrix[a, b]) for a, b in itertools.pairwise([*tour, 0]))
-        assert through < 12 * (int(matrix[matrix > 0].min()))
-        assert tour_to_path(tour, 11) == tour
+        tours = [[0, *rest] for rest in itertools.permutations(range(1, 8))]
+        tour_costs = [sum(int(matrix[a, b]) for a, b in itertools.pairwise([*t, 0]))
+                      for t in tours]
+        best = tours[int(np.argmin(tour_costs))]
+        path = tour_to_path(best, 7)
+        best_path = min(sum(costs[a, b] for a, b in itertools.pairwise((0, *rest, 7)))
+                        for rest in itertools.permutations(range(1, 7)))
+        found = sum(costs[a, b] for a, b in itertools.pairwise(path))
+        assert found <= best_path + 8 / bounded.scale
 
 
 def test_bounded_tour_matrix_refuses_a_cost_ratio_too_large_for_16_bits():
-    costs = np.full((30, 30), 1e9)
-    costs[1, 2] = costs[2, 1] = 1.0
+    costs = np.full((30, 30), 1.3)
+    costs[1, 2] = costs[2, 1] = 1e9
+    costs[0, 5] = costs[5, 0] = 0.7  # no common grid small enough to be exact
     np.fill_diagonal(costs, 0.0)
-    bounded = bounded_tour_matrix(costs, 29e9)
+    bounded = bounded_tour_matrix(costs)
     assert bounded.matrix is None and "cost ratio" in bounded.reason
     asymmetric = np.arange(16.0).reshape(4, 4)
-    assert "asymmetric" in bounded_tour_matrix(asymmetric, 10.0).reason
+    assert "asymmetric" in bounded_tour_matrix(asymmetric).reason
+
+
+def test_a_cheap_outlier_cost_does_not_refuse_the_matrix():
+    """One cost a billionth of the others rounds to 0 units: harmless, the tour is
+    re-priced in the true costs; only the typical edge must be resolved."""
+    costs = np.full((30, 30), 1e9) + np.arange(30.0)[:, None] + np.arange(30.0)
+    costs[1, 2] = costs[2, 1] = 1.0
+    np.fill_diagonal(costs, 0.0)
+    bounded = bounded_tour_matrix(costs)
+    assert bounded.matrix is not None, bounded.reason
+    assert int(bounded.matrix.max()) <= UINT16_LIMIT
+
+
+def test_the_forcing_constant_is_one_cost_not_a_path():
+    """On a metric matrix the constant need only exceed d(start, dest): the costs
+    keep most of the 16 bits even when a path is thousands of edges long."""
+    rng = np.random.default_rng(3)
+    points = rng.uniform(0, 1000, (400, 2))
+    costs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    bounded = bounded_tour_matrix(costs)
+    assert bounded.matrix is not None, bounded.reason
+    assert bounded.scale * (costs.max() + costs[0, -1]) == pytest.approx(
+        UINT16_LIMIT - 402)
+
+
+def test_cycle_to_path_opens_any_tour_into_a_path_from_start_to_dest():
+    rng = np.random.default_rng(8)
+    points = rng.uniform(0, 10, (9, 2))
+    costs = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+    for _ in range(50):
+        tour = [0, *rng.permutation(np.arange(1, 9)).tolist()]
+        path = cycle_to_path(tour, 8, costs)
+        assert path[0] == 0 and path[-1] == 8 and sorted(path) == list(range(9))
+        cycle = sum(costs[a, b] for a, b in itertools.pairwise([*tour, 0]))
+        opened = sum(costs[a, b] for a, b in itertools.pairwise(path))
+        assert opened <= cycle + costs[0, 8] + 1e-9  # the bound the constant relies on
+    assert cycle_to_path([0, 3, 1, 2], 3, costs[:4, :4]) == [0, 2, 1, 3]
 
 
 def test_fast_tsp_stats_say_when_the_python_search_took_over():
     pytest.importorskip("fast_tsp")
     from maneuver.problems.itinerary.components.local_search import FastTsp
 
-    costs = np.full((30, 30), 1e9)
-    costs[1, 2] = costs[2, 1] = 1.0
+    costs = np.full((30, 30), 1.3)
+    costs[1, 2] = costs[2, 1] = 1e9
+    costs[0, 5] = costs[5, 0] = 0.7
     np.fill_diagonal(costs, 0.0)
     improver = FastTsp().prepare(PreparedMission.of_terminal_costs(costs))
     found = improver.improve(tuple(range(1, 29)), Budget(time_limit=1).start())
@@ -171,15 +216,15 @@ def test_integer_costs_that_fit_keep_their_own_grid() -> None:
     rng = np.random.default_rng(4)
     upper = np.triu(rng.integers(1, 101, (30, 30)).astype(np.float64), 1)
     costs = upper + upper.T
-    path = float(costs[np.arange(29), np.arange(1, 30)].sum())
-    bounded = bounded_tour_matrix(costs, path)
+
+    bounded = bounded_tour_matrix(costs)
     assert bounded.matrix is not None and bounded.scale == 1.0
-    big = int(path) + 1
+    big = int(costs[0, -1]) + 1
     inner = np.ones_like(costs, dtype=bool)
     np.fill_diagonal(inner, False)
     inner[0, -1] = inner[-1, 0] = False
     assert np.array_equal(bounded.matrix[inner], costs[inner].astype(np.int64) + big)
     tenths = costs / 10.0  # one decimal: the grid 0.1, still exact
-    again = bounded_tour_matrix(tenths, path / 10.0)
+    again = bounded_tour_matrix(tenths)
     assert again.scale == pytest.approx(10.0)
     assert np.array_equal(again.matrix, bounded.matrix)
