@@ -19,6 +19,10 @@ leaves open are parameters here: the number of intervals of a contingency link
 drawn (random timepoints, random type).  The published files use 2 or 3 disjuncts
 per constraint: ``GeneratorConfig(disjuncts=(2, 3))`` mimics them.  The number of
 constraints follows from step 3, as in the thesis.
+
+:data:`SIZE_PRESETS` names the sizes of the thesis' benchmarks B1-B3 (§6.2.6: 10-20,
+20-25 and 25-30 controllables, 1-3 uncontrollables, the published files' 2-3
+disjuncts and 1-5 link intervals) and two larger ones beyond the thesis.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ import numpy as np
 from maneuver.problems.dtnu.instance_checks import validate
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 
-__all__ = ["GeneratorConfig", "generate_dtnu", "generate_dtnus"]
+__all__ = ["SIZE_PRESETS", "GeneratorConfig", "generate_dtnu", "generate_dtnus"]
 
 Range = tuple[int, int]
 
@@ -67,6 +71,23 @@ class GeneratorConfig:
         for name in ("bounded_probability", "extra_constraint_probability"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"{name} must lie in [0, 1]")
+
+
+def _preset(controllables: Range) -> GeneratorConfig:
+    return GeneratorConfig(controllables=controllables, uncontrollables=(1, 3),
+                           disjuncts=(2, 3), link_intervals=(1, 5))
+
+
+SIZE_PRESETS: dict[str, GeneratorConfig] = {
+    "B1": _preset((10, 20)),
+    "B2": _preset((20, 25)),
+    "B3": _preset((25, 30)),
+    "XL": _preset((30, 40)),
+    "XXL": _preset((40, 50)),
+}
+"""``maneuver generate dtnu --size NAME``: B1, B2, B3 are the sizes of the thesis'
+benchmark files ``10-20.txt``, ``20-25.txt``, ``25-30.txt`` (§6.2.6); XL (30-40
+controllables) and XXL (40-50) are larger than any the thesis measured."""
 
 
 def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:

@@ -24,7 +24,11 @@ from pathlib import Path
 from maneuver.errors import InputError
 from maneuver.problems.dtnu.formats.cimatti_format import loads_cimatti, looks_like_cimatti_format
 from maneuver.problems.dtnu.formats.json_format import dumps_dtnus, loads_dtnus
-from maneuver.problems.dtnu.formats.thesis_format import loads_thesis, looks_like_thesis_format
+from maneuver.problems.dtnu.formats.thesis_format import (
+    dumps_thesis,
+    loads_thesis,
+    looks_like_thesis_format,
+)
 from maneuver.problems.dtnu.model import DTNU
 
 __all__ = ["EXAMPLES", "FORMATS", "detect_format", "read_dtnu", "read_dtnus", "write_dtnus"]
@@ -80,15 +84,24 @@ def read_dtnu(path: str | Path, format: str | None = None) -> DTNU:
     return dtnus[0]
 
 
-def write_dtnus(dtnus: DTNU | Sequence[DTNU], path: str | Path) -> Path:
-    """Write maneuver JSON: one DTNU as one object, a sequence as ``{"dtnus": [...]}``.
+def write_dtnus(dtnus: DTNU | Sequence[DTNU], path: str | Path, format: str = "json") -> Path:
+    """Write ``dtnus`` as maneuver JSON (one DTNU as one object, a sequence as
+    ``{"dtnus": [...]}``) or, with ``format="thesis"``, in the thesis' benchmark text.
 
-    Bounds are written exactly (integers, ``"p/q"``, ``"inf"``), so :func:`read_dtnus`
-    gives back equal DTNUs.
+    Bounds are written exactly (integers, ``"p/q"``, ``"inf"``; the thesis text holds
+    decimals only), so :func:`read_dtnus` gives back equal DTNUs (in the thesis
+    format, up to the names of timepoints and DTNUs).
     """
     path = Path(path)
+    if format not in ("json", "thesis"):
+        raise InputError("unknown DTNU format to write; known: json, thesis",
+                         source=str(path), field="format", value=format)
     try:
-        path.write_text(dumps_dtnus(dtnus), encoding="utf-8")
+        text = dumps_dtnus(dtnus) if format == "json" else dumps_thesis(dtnus)
+    except ValueError as exc:
+        raise InputError(str(exc), source=str(path), field="format", value=format) from None
+    try:
+        path.write_text(text, encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot write the file: {exc.strerror or exc}",
                          source=str(path)) from None

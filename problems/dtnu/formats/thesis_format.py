@@ -18,12 +18,18 @@ ever evaluated.  Timepoint ``i`` becomes the name ``str(i)``; the n-th DTNU of
 exactly (``0.1`` is 1/10, ``1e400`` is refused by the number limits, never rounded to
 a float or to infinity); a key given twice in the links' dict is an error, and so is
 nesting too deep for the parser.
+
+:func:`dumps_thesis` writes DTNUs in this format, so that generated sets can be read
+by the thesis' own code too: timepoints are numbered in their fixed order
+(controllables, then uncontrollables) and every bound is ``Decimal('...')``.
 """
 
 from __future__ import annotations
 
 import ast
 import warnings
+from collections.abc import Sequence
+from fractions import Fraction
 from typing import Any
 
 from maneuver.errors import InputError
@@ -31,7 +37,7 @@ from maneuver.plugins.backends.temporal.time_values import Time, to_time
 from maneuver.problems.dtnu.instance_checks import describe_dtnu, validate
 from maneuver.problems.dtnu.model import DTNU, Conjunct, Constraint, ContingencyLink
 
-__all__ = ["HEADERS", "loads_thesis", "looks_like_thesis_format"]
+__all__ = ["HEADERS", "dumps_thesis", "loads_thesis", "looks_like_thesis_format"]
 
 HEADERS = ("Set of controllables", "Set of uncontrollables", "Set of free constraints",
            "Set of contingency links")
@@ -257,3 +263,60 @@ def loads_thesis(text: str, *, source: str | None = None, stem: str = "dtnu") ->
     if not blocks:
         raise InputError("no DTNU in the file", source=source)
     return [_Block(source, i, f"{stem}#{i}", lines).dtnu() for i, lines in enumerate(blocks)]
+
+
+def _decimal(value: Time) -> str:
+    """``Decimal('...')`` of an exact bound: integers, finite decimals, ``Infinity``;
+    a fraction without a finite decimal expansion (``1/3``) raises ``ValueError``."""
+    if not isinstance(value, Fraction):
+        return "Decimal('Infinity')" if value > 0 else "Decimal('-Infinity')"
+    if value.denominator == 1:
+        return f"Decimal('{value.numerator}')"
+    denominator, twos, fives = value.denominator, 0, 0
+    while denominator % 2 == 0:
+        denominator, twos = denominator // 2, twos + 1
+    while denominator % 5 == 0:
+        denominator, fives = denominator // 5, fives + 1
+    if denominator != 1:
+        raise ValueError(f"the thesis format writes decimals; {value} has no finite "
+                         f"decimal expansion")
+    places = max(twos, fives)
+    scaled = value * 10 ** places
+    sign = "-" if scaled < 0 else ""
+    digits = str(abs(scaled.numerator)).rjust(places + 1, "0")
+    return f"Decimal('{sign}{digits[:-places]}.{digits[-places:]}')"
+
+
+def _thesis_block(dtnu: DTNU) -> str:
+    """The four lines of one DTNU (thesis §6.2.6 layout)."""
+    number = dtnu.index
+    activators = [link.activator for link in dtnu.links]
+    if len(set(activators)) != len(activators):
+        raise ValueError(f"{dtnu.name or 'a DTNU'}: the thesis format keys links by their "
+                         "activator, and two links share one")
+
+    def conjunct(c: Conjunct) -> str:
+        points = [number[c.later]] + ([] if c.earlier is None else [number[c.earlier]])
+        return "[" + ", ".join([*map(str, points), _decimal(c.lower), _decimal(c.upper)]) + "]"
+
+    constraints = ", ".join("[" + ", ".join(conjunct(c) for c in constraint.conjuncts) + "]"
+                            for constraint in dtnu.constraints)
+    links = ", ".join(
+        f"{number[link.activator]}: [{number[link.uncontrollable]}, ["
+        + ", ".join(f"[{_decimal(x)}, {_decimal(y)}]" for x, y in link.intervals) + "]]"
+        for link in dtnu.links)
+    controllables = [number[a] for a in dtnu.controllables]
+    uncontrollables = [number[u] for u in dtnu.uncontrollables]
+    return (f"{HEADERS[0]} = {controllables}\n{HEADERS[1]} = {uncontrollables}\n"
+            f"{HEADERS[2]} = [{constraints}]\n{HEADERS[3]} = {{{links}}}\n")
+
+
+def dumps_thesis(dtnus: DTNU | Sequence[DTNU]) -> str:
+    """The thesis' text of ``dtnus``, blank lines between DTNUs.
+
+    :func:`loads_thesis` reads it back as the same DTNUs up to the names (timepoint
+    ``i`` is named ``str(i)``; names and labels are not part of the format).
+    Raises ``ValueError`` for what the format cannot hold: two links with one
+    activator, a bound without a finite decimal expansion."""
+    items = [dtnus] if isinstance(dtnus, DTNU) else list(dtnus)
+    return "\n".join(_thesis_block(d) for d in items)
