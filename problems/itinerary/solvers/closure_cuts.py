@@ -163,8 +163,13 @@ def shrunk_cuts(weights: np.ndarray, threshold: float,
     The support graph of a near-tour has long paths of ``x = 1`` edges; contracting
     them leaves a few dozen super-nodes, where Stoer-Wagner is cheap.  Every set
     found is a real node set whose cut weight is what the contracted graph says, so
-    each is a violated subtour cut; a cut that splits a contracted path can be missed
-    (:func:`stoer_wagner_cuts` on the whole graph then finds it).
+    each is a violated subtour cut.  And none is lost (Padberg and Rinaldi's first
+    shrinking rule): with every degree at 2, a violated set ``S`` that splits an
+    ``x = 1`` path can give that path's segment inside ``S`` to the other side
+    (the segment's nodes have all their weight on the path, so the cut does not
+    grow, and ``S`` cannot be the whole segment, whose cut is at least 2), until
+    no such path is split: a violated set exists in the contracted graph whenever
+    one exists in the support.
     """
     size = weights.shape[0]
     heavy = csr_matrix(np.triu(weights >= 1 - SUPPORT_EPSILON, 1))

@@ -60,7 +60,6 @@ from maneuver.problems.itinerary.solvers.closure_cuts import (
     blossom_rows,
     components,
     shrunk_cuts,
-    stoer_wagner_cuts,
     subtour_rows,
     support_weights,
 )
@@ -253,25 +252,18 @@ class _ClosureSolver:
         tour.  False when the LP could not be solved within the budget."""
         history: list[float] = []
         while not self.deadline.expired():
+            begun = time.perf_counter()
             solution = self.model.solve(self.deadline, relax=True)
+            self._time("lp_seconds", begun)
             self.stats["lp_solves"] += 1
             if solution.status != MilpStatus.OPTIMAL or solution.values is None:
                 return False
             bound = self.priced_bound(solution.objective, solution.reduced_costs)
             self.lower_bound = max(self.lower_bound, bound)
             history.append(bound)
-            weights = support_weights(self.tour, solution.values)
-            node_sets = (components(weights) or shrunk_cuts(weights, 2.0, self.deadline)
-                         or stoer_wagner_cuts(weights, 2.0, self.deadline))
-            added = _add_cuts(self.model, self.tour, node_sets, self.fixed_zero)
-            if added == 0 and self.tour.symmetric:
-                rows = blossom_rows(self.tour, solution.values, self.fixed_zero)
-                if rows is not None:
-                    upper, starts, indices = rows
-                    self.model.add_rows(-np.inf, upper, starts, indices, np.ones(indices.size))
-                    added = int(upper.size)
-                    self.stats["blossoms"] = self.stats.get("blossoms", 0) + added
-            self.stats["cuts"] += added
+            begun = time.perf_counter()
+            added = self._separate(solution.values)
+            self._time("separation_seconds", begun)
             if added and not self._stalled(history):
                 continue
             if self.parked.any() and solution.reduced_costs is not None:
@@ -284,10 +276,33 @@ class _ClosureSolver:
             if added:
                 self.stats["stalled_cut_loops"] = self.stats.get("stalled_cut_loops", 0) + 1
             if solution.reduced_costs is not None:
+                begun = time.perf_counter()
                 self.lp_greedy(solution.values, solution.reduced_costs)
+                self._time("greedy_seconds", begun)
                 self.fix(bound, solution.reduced_costs)
             return True
         return False
+
+    def _separate(self, values: np.ndarray) -> int:
+        """Subtour cuts violated by the LP point (components, else Stoer-Wagner on the
+        support with its ``x = 1`` edges shrunk: exact, see
+        :func:`~maneuver.problems.itinerary.solvers.closure_cuts.shrunk_cuts`), else
+        blossom rows on a symmetric model: how many were added."""
+        weights = support_weights(self.tour, values)
+        node_sets = components(weights) or shrunk_cuts(weights, 2.0, self.deadline)
+        added = _add_cuts(self.model, self.tour, node_sets, self.fixed_zero)
+        if added == 0 and self.tour.symmetric:
+            rows = blossom_rows(self.tour, values, self.fixed_zero)
+            if rows is not None:
+                upper, starts, indices = rows
+                self.model.add_rows(-np.inf, upper, starts, indices, np.ones(indices.size))
+                added = int(upper.size)
+                self.stats["blossoms"] = self.stats.get("blossoms", 0) + added
+        self.stats["cuts"] += added
+        return added
+
+    def _time(self, key: str, begun: float) -> None:
+        self.stats[key] = self.stats.get(key, 0.0) + time.perf_counter() - begun
 
     def _stalled(self, history: list[float]) -> bool:
         """The bound rose by less than a tenth of a cost step (or 1e-6 relative) over
@@ -344,7 +359,9 @@ class _ClosureSolver:
         # every edge not proven useless takes part in the integer solve
         self.unpark(np.flatnonzero(self.parked))
         self.stats["rounds"] += 1
+        begun = time.perf_counter()
         solution = self.model.solve(self.deadline, cutoff=self._cutoff(), gap=self._gap())
+        self._time("mip_seconds", begun)
         self.stats["mip_solves"] += 1
         if solution.status in (MilpStatus.INFEASIBLE, MilpStatus.OBJECTIVE_BOUND):
             # fixings only exclude solutions that are no better than the incumbent.
