@@ -45,7 +45,12 @@ class TreeSearchOptions:
     first check strong controllability exactly (one fixed schedule for every
     realization) and answer with that schedule when it exists; ``widen``: when no
     strategy of the wait rules exists, search again with waits of one time unit;
-    ``validation_samples``:
+    ``coverage_check``: close as false every node where a constraint fails the
+    coverage test (no strategy at all satisfies it for every occurrence of its
+    uncontrollables, :mod:`~maneuver.problems.dtnu.solvers.coverage`);
+    ``rule_search_share``: with a time limit, the share of it the search of the wait
+    rules gets before the unit-wait search takes the rest (1: the whole limit, no
+    unit-wait search but the widening); ``validation_samples``:
     random realizations the validator replays on top of the extreme and boundary ones.
 
     With a time limit, validation gets what is left of the budget but at least
@@ -57,11 +62,13 @@ class TreeSearchOptions:
     and does not count towards ``minimum_realizations``, so more samples could
     outlast a time limit), ``minimum_realizations`` at most
     :data:`MAX_VALIDATION_SAMPLES` too, ``validation_grace`` finite, in ``(0, 3600]``
-    seconds."""
+    seconds; ``rule_search_share`` in ``(0, 1]``."""
 
     memoize: bool = True
     strong_check: bool = True
     widen: bool = True
+    coverage_check: bool = True
+    rule_search_share: float = 0.5
     validation_samples: int = 200
     minimum_realizations: int = 64
     validation_grace: float = 0.25
@@ -77,6 +84,10 @@ class TreeSearchOptions:
         if not 1 <= self.minimum_realizations <= MAX_VALIDATION_SAMPLES:
             raise ValueError(f"minimum_realizations must be in 1..{MAX_VALIDATION_SAMPLES}, "
                              f"got {self.minimum_realizations}")
+        share = self.rule_search_share
+        if isinstance(share, bool) or not isinstance(share, int | float) \
+                or not (math.isfinite(share) and 0 < share <= 1):
+            raise ValueError(f"rule_search_share must be a number in (0, 1], got {share!r}")
         grace = self.validation_grace
         if isinstance(grace, bool) or not isinstance(grace, int | float) \
                 or not (math.isfinite(grace) and 0 < grace <= MAX_VALIDATION_GRACE):
@@ -123,7 +134,9 @@ class TreeSearchSolver:
         outcome = solve_rtdc(dtnu, context.deadline, leaf_solver=self.backend.solve,
                              child_order=self.child_order, memoize=self.config.memoize,
                              strong_check=self.config.strong_check,
-                             widen=self.config.widen)
+                             widen=self.config.widen,
+                             coverage_check=self.config.coverage_check,
+                             rule_search_share=float(self.config.rule_search_share))
         stats = dict(outcome.stats)
         stats["leaf_backend"] = self.backend.name
         status = DtnuStatus(outcome.status)

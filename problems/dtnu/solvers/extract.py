@@ -23,53 +23,62 @@ def extract_strategy(root: Record, compiled: CompiledDtnu) -> StrategyNode:
     Outcomes that reach the same settled search state (a transposition) share one
     sub-strategy object, so the strategy is a DAG as small as the proof: expanding
     it into a tree can be exponential (the perroquet maneuver with 20 pairs has
-    millions of root-to-leaf paths but a few hundred distinct nodes).
+    millions of root-to-leaf paths but a few hundred distinct nodes).  The proof is
+    walked with a work list, not recursion: a strategy of unit waits is hundreds of
+    waits deep.
     """
     if root.resolved().truth is not Truth.TRUE:
         raise ValueError("no strategy: the root is not true")
-    return _from_dtnu(root, [], compiled, {})
+    shared: dict[tuple[int, tuple[int, ...]], StrategyNode] = {}
+    pending: list[tuple[StrategyNode, Record]] = []
+    first = _node_for(root, [], compiled, shared, pending)
+    while pending:
+        node, and_node = pending.pop()
+        for child in and_node.witnesses:
+            assert child.node.occurred is not None
+            key = frozenset(compiled.names[u] for u in child.node.occurred)
+            node.children[key] = _node_for(child, [], compiled, shared, pending)
+    return first
 
 
-def _from_dtnu(record: Record, schedule: list[int], compiled: CompiledDtnu,
-               shared: dict[tuple[int, tuple[int, ...]], StrategyNode]) -> StrategyNode:
-    proof = record.resolved()
-    key = (id(proof), tuple(schedule))
-    found = shared.get(key)
-    if found is None:
-        found = shared[key] = _build(proof, schedule, compiled, shared)
-    return found
-
-
-def _build(proof: Record, schedule: list[int], compiled: CompiledDtnu,
-           shared: dict[tuple[int, tuple[int, ...]], StrategyNode]) -> StrategyNode:
+def _node_for(record: Record, schedule: list[int], compiled: CompiledDtnu,
+              shared: dict[tuple[int, tuple[int, ...]], StrategyNode],
+              pending: list[tuple[StrategyNode, Record]]) -> StrategyNode:
+    """The strategy node of a DTNU record reached after ``schedule`` at its time: the
+    run of d-OR choices that schedule controllables is followed to the leaf or the
+    chosen wait; a wait's node is returned with its children to fill (``pending``)."""
     names, to_time = compiled.names, compiled.to_time
-    state = proof.node.state
-    if proof.kind is Kind.LEAF:
-        payload = proof.payload
-        assert isinstance(payload, LeafPayload)
-        return _leaf(state, schedule, payload, compiled)
-    d_or = proof.witnesses[0].resolved()
-    chosen = d_or.witnesses[0]
-    if chosen.node.label == DTNU_NODE:
+    keys: list[tuple[int, tuple[int, ...]]] = []  # every step of the run shares the node
+    while True:
+        proof = record.resolved()
+        key = (id(proof), tuple(schedule))
+        found = shared.get(key)
+        if found is not None:
+            break
+        keys.append(key)
+        state = proof.node.state
+        if proof.kind is Kind.LEAF:
+            payload = proof.payload
+            assert isinstance(payload, LeafPayload)
+            found = _leaf(state, schedule, payload, compiled)
+            break
+        chosen = proof.witnesses[0].resolved().witnesses[0]
+        if chosen.node.label != DTNU_NODE:
+            and_node = chosen.resolved().witnesses[0].resolved().witnesses[0].resolved()
+            found = StrategyNode(
+                start=to_time(state.time),
+                schedule=tuple(names[a] for a in schedule),
+                end=to_time(state.time + and_node.node.duration),
+                reactions={names[u]: tuple(names[a] for a in phis)
+                           for u, phis in and_node.node.reactions.items() if phis},
+            )
+            pending.append((found, and_node))
+            break
         assert chosen.node.scheduled is not None
-        return _from_dtnu(chosen, [*schedule, chosen.node.scheduled], compiled, shared)
-    wait = chosen.resolved()
-    w_or = wait.witnesses[0].resolved()
-    and_node = w_or.witnesses[0].resolved()
-    node = and_node.node
-    children: dict[frozenset[str], StrategyNode] = {}
-    for child in and_node.witnesses:
-        assert child.node.occurred is not None
-        key = frozenset(names[u] for u in child.node.occurred)
-        children[key] = _from_dtnu(child, [], compiled, shared)
-    return StrategyNode(
-        start=to_time(state.time),
-        schedule=tuple(names[a] for a in schedule),
-        end=to_time(state.time + node.duration),
-        reactions={names[u]: tuple(names[a] for a in phis)
-                   for u, phis in node.reactions.items() if phis},
-        children=children,
-    )
+        record, schedule = chosen, [*schedule, chosen.node.scheduled]
+    for key in keys:
+        shared[key] = found
+    return found
 
 
 def _leaf(state: DtnuState, schedule: list[int], payload: LeafPayload,

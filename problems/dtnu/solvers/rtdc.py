@@ -54,12 +54,56 @@ def _strong_stats(outcome: StrongOutcome, seconds: float) -> dict[str, Any]:
             **({"strong_check_note": outcome.reason} if outcome.reason else {})}
 
 
-def _run_search(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
-                node_order: NodeOrder, enumeration_limit: int, memoize: bool,
+@dataclass(frozen=True)
+class SearchSettings:
+    """What every tree search of one solve shares (see :func:`solve_rtdc`)."""
+
+    leaf_solver: LeafSolver
+    node_order: NodeOrder
+    enumeration_limit: int = 64
+    memoize: bool = True
+    coverage_check: bool = True
+
+
+def _run_search(compiled: CompiledDtnu, settings: SearchSettings, deadline: Deadline,
                 longest_wait: int | None) -> tuple[AndOrOutcome[RtdcNode], RtdcTreeProblem]:
-    problem = RtdcTreeProblem(compiled, leaf_solver, deadline, node_order, enumeration_limit,
-                              longest_wait=longest_wait)
-    return AndOrSearch(problem, memoize=memoize).run(deadline), problem
+    problem = RtdcTreeProblem(compiled, settings.leaf_solver, deadline, settings.node_order,
+                              settings.enumeration_limit, longest_wait=longest_wait,
+                              coverage_check=settings.coverage_check)
+    return AndOrSearch(problem, memoize=settings.memoize).run(deadline), problem
+
+
+def _shared_search(compiled: CompiledDtnu, settings: SearchSettings, deadline: Deadline,
+                   rule_search_share: float
+                   ) -> tuple[AndOrOutcome[RtdcNode], RtdcTreeProblem, dict[str, Any], str]:
+    """The search of the wait rules, within ``rule_search_share`` of the time limit
+    when it is below 1; when that search is cut short undecided, the unit-wait
+    search (waits of at most one time unit, the class of the widening) runs in what
+    is left.  Returns the outcome and tree problem the status rests on, the
+    ``unit_wait_search`` stats and the waits the proof speaks of.
+
+    Why: on the thesis' benchmarks the rule waits are often too long to observe an
+    uncontrollable as precisely as a constraint needs (a wait of 10 units when
+    ``a - u ∈ [6, 9]`` asks for 3), so the rule search explores its whole class in
+    vain, while the unit-wait search finds a strategy within a second; the rule
+    search decides the others within its share (most within 1 s)."""
+    limit = deadline.budget.time_limit
+    if rule_search_share >= 1 or limit is None:
+        outcome, problem = _run_search(compiled, settings, deadline, longest_wait=None)
+        return outcome, problem, {}, RULE_WAITS
+    share = Budget(time_limit=max(deadline.remaining() * rule_search_share, 1e-3),
+                   node_limit=deadline.budget.node_limit).start()
+    outcome, problem = _run_search(compiled, settings, share, longest_wait=None)
+    if outcome.proven or deadline.expired():
+        return outcome, problem, {}, RULE_WAITS
+    wide, wide_problem = _run_search(compiled, settings, deadline, longest_wait=1)
+    unit = time_to_json(compiled.to_time(1))
+    stats = {"unit_wait_search": {"unit": unit, "nodes": wide.nodes,
+                                  "complete": wide.complete, "truth": wide.truth.name.lower(),
+                                  "rule_search_nodes": outcome.nodes}}
+    if wide.proven:
+        return wide, wide_problem, stats, UNIT_WAITS.format(unit=unit)
+    return outcome, problem, stats, RULE_WAITS
 
 
 def _strong_check(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
@@ -84,24 +128,24 @@ def _strong_check(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Dea
     return strong, strong_stats, None
 
 
-def _widened_search(compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
-                    node_order: NodeOrder, enumeration_limit: int, memoize: bool, widen: bool,
-                    outcome: AndOrOutcome[RtdcNode], problem: RtdcTreeProblem
+def _widened_search(compiled: CompiledDtnu, settings: SearchSettings, deadline: Deadline,
+                    widen: bool, outcome: AndOrOutcome[RtdcNode], problem: RtdcTreeProblem,
+                    waits: str
                     ) -> tuple[AndOrOutcome[RtdcNode], RtdcTreeProblem, dict[str, Any], str]:
     """After a search that proved no strategy of the wait rules exists: the unit-wait
     search (``widen``, see :func:`solve_rtdc`) when time is left.  The outcome and tree
     problem that the status rests on, the ``widened_search`` stats, and the waits the
     proof speaks of."""
     widened: dict[str, Any] = {}
-    waits = RULE_WAITS
+    if waits != RULE_WAITS:  # already the unit-wait search's proof
+        return outcome, problem, widened, waits
     remaining = None if deadline.budget.time_limit is None else deadline.remaining()
     disproven = outcome.truth is Truth.FALSE and outcome.proven
     if disproven and widen and (remaining is None or remaining > 0):
         unit = compiled.to_time(1)
         nodes = min(WIDENED_NODE_LIMIT, deadline.budget.node_limit or WIDENED_NODE_LIMIT)
         budget = Budget(time_limit=remaining, node_limit=nodes).start()
-        wide, wide_problem = _run_search(compiled, leaf_solver, budget, node_order,
-                                         enumeration_limit, memoize, longest_wait=1)
+        wide, wide_problem = _run_search(compiled, settings, budget, longest_wait=1)
         widened = {"widened_search": {"unit": time_to_json(unit), "nodes": wide.nodes,
                                       "complete": wide.complete,
                                       "truth": wide.truth.name.lower()}}
@@ -132,7 +176,8 @@ def _verdict(outcome: AndOrOutcome[RtdcNode], compiled: CompiledDtnu,
 def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
                child_order: ChildOrder | None = None, start_time: Time = Fraction(0),
                memoize: bool = True, enumeration_limit: int = 64,
-               strong_check: bool = True, widen: bool = True) -> RtdcOutcome:
+               strong_check: bool = True, widen: bool = True, coverage_check: bool = True,
+               rule_search_share: float = 0.5) -> RtdcOutcome:
     """Search an R-TDC strategy for ``dtnu`` (thesis Algorithm 4).
 
     ``leaf_solver(dtn, deadline)`` solves the DTN leaves that are neither STNs nor
@@ -152,6 +197,12 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
     :data:`WIDENED_NODE_LIMIT` nodes; a strategy found there is reported, a complete
     failure there is the stronger proof (it also contains every fixed schedule on
     the time grid).
+
+    ``coverage_check`` closes as false every node where a constraint fails the
+    coverage test (:mod:`~maneuver.problems.dtnu.solvers.coverage`: no strategy at
+    all satisfies it).  ``rule_search_share`` below 1 (with a time limit) gives the
+    search of the wait rules that share of the time and, when it is cut short
+    undecided, the unit-wait search the rest (:func:`_shared_search`).
     """
     compiled = compile_dtnu(dtnu, start_time)
     strong_stats: dict[str, Any] = {}
@@ -162,18 +213,18 @@ def solve_rtdc(dtnu: DTNU, deadline: Deadline, *, leaf_solver: LeafSolver,
         if settled is not None:
             return settled
     order = child_order if child_order is not None else ProgressFirstOrder()
-    node_order = order.prepare(compiled)
-    outcome, problem = _run_search(compiled, leaf_solver, deadline, node_order,
-                                   enumeration_limit, memoize, longest_wait=None)
+    settings = SearchSettings(leaf_solver, order.prepare(compiled), enumeration_limit,
+                              memoize, coverage_check)
+    outcome, problem, shared, waits = _shared_search(compiled, settings, deadline,
+                                                     rule_search_share)
     outcome, problem, widened, waits = _widened_search(
-        compiled, leaf_solver, deadline, node_order, enumeration_limit, memoize, widen,
-        outcome, problem)
+        compiled, settings, deadline, widen, outcome, problem, waits)
     status, strategy, proof = _verdict(outcome, compiled, strong, waits)
     stats = {**_search_stats(outcome, problem, deadline, compiled), **strong_stats,
-             **widened, "proof": proof}
+             **shared, **widened, "proof": proof}
     if strategy is not None:
         stats["strategy_nodes"] = strategy.count()
-    order_stats = getattr(node_order, "stats", None)
+    order_stats = getattr(settings.node_order, "stats", None)
     if callable(order_stats):  # a child order's own counters (e.g. MPNN inference time)
         stats["child_order"] = dict(order_stats())
     return RtdcOutcome(status, strategy, stats)
@@ -191,6 +242,7 @@ def _search_stats(outcome: AndOrOutcome[RtdcNode], problem: RtdcTreeProblem,
         "undecided_leaves": outcome.undecided_leaves,
         "transposition_hits": outcome.transposition_hits,
         "truth_check_cuts": outcome.truth_check_cuts,
+        "coverage_cuts": problem.coverage_cuts,
         "complete": outcome.complete,
         "seconds": deadline.elapsed(),
         "time_scale": compiled.scale,

@@ -8,7 +8,9 @@ child per outcome ``Λ = H ∪ Y`` of the wait (§6.2.3.1).  DTNU and WAIT nodes
 their only child's truth (PASS nodes of the generic engine).
 
 Leaves (§6.2.2.1, ``isLeaf`` of Algorithm 4): a DTNU node whose ``C'`` holds a
-violated constraint is false (constraint check, §6.2.3.6); one whose ``C'`` is
+violated constraint is false (constraint check, §6.2.3.6), and so is one failing
+the coverage test when it is on (:mod:`~maneuver.problems.dtnu.solvers.coverage`:
+no strategy at all satisfies a constraint there); one whose ``C'`` is
 empty is true (every constraint is satisfied whatever happens next); one where every
 uncontrollable has occurred is a DTN solved by :mod:`~maneuver.problems.dtnu.solvers.leaf`.
 
@@ -27,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from maneuver.budget import Deadline
+from maneuver.problems.dtnu.solvers.coverage import coverage_violated
 from maneuver.problems.dtnu.solvers.leaf import TIME_LIMIT, LeafSolver, leaf_problem, solve_leaf
 from maneuver.problems.dtnu.solvers.ordering import (
     Action,
@@ -84,7 +87,7 @@ class RtdcTreeProblem:
 
     def __init__(self, compiled: CompiledDtnu, leaf_solver: LeafSolver, deadline: Deadline,
                  node_order: NodeOrder | None = None, enumeration_limit: int = 64,
-                 longest_wait: int | None = None) -> None:
+                 longest_wait: int | None = None, coverage_check: bool = False) -> None:
         self.compiled = compiled
         self.propagator = Propagator(compiled)
         self.leaf_solver = leaf_solver
@@ -96,6 +99,10 @@ class RtdcTreeProblem:
         #: Waits no longer than this many internal units (the unit grid of the
         #: widened search); ``None``: the period of the wait rules.
         self.longest_wait = longest_wait
+        #: Close a node whose ``C'`` fails the coverage test
+        #: (:mod:`~maneuver.problems.dtnu.solvers.coverage`) as false.
+        self.coverage_check = coverage_check
+        self.coverage_cuts = 0
         self.leaf_methods: dict[str, int] = {}
 
     def root(self) -> RtdcNode:
@@ -146,6 +153,9 @@ class RtdcTreeProblem:
             self._count(answer.method)
             payload = LeafPayload(answer.schedule, "dtn") if answer.value else None
             return Expansion(Kind.LEAF, DTNU_NODE, value=answer.value, payload=payload)
+        if self.coverage_check and coverage_violated(self.compiled, state):
+            self.coverage_cuts += 1
+            return Expansion(Kind.LEAF, DTNU_NODE, value=False)
         return Expansion(Kind.PASS, DTNU_NODE, iter((RtdcNode(D_OR, state),)))
 
     # -- d-OR: schedule one controllable, or wait ----------------------------------
