@@ -14,7 +14,12 @@ are found by :mod:`.benchmark_data` (``--data``, ``$MANEUVER_DATA``, else
 ``../shared/benchmarks/dtnu-thesis`` relative to the repository root); without
 them, ``--generate`` runs the same protocol on DTNUs of the thesis' generator
 (§6.2.5) with the B1-B3 sizes, named ``B1-generated``...
-(:mod:`maneuver.problems.dtnu.experiments.generated_benchmarks`).
+(:mod:`maneuver.problems.dtnu.experiments.generated_benchmarks`), and
+``--dynamic-only`` on those of them proven not strongly controllable, named
+``B1-dynamic``... (:mod:`maneuver.problems.dtnu.experiments.dynamic_benchmarks`).
+Every row says which part of the solve answered and with which proof, and the
+report gives each benchmark's "hard core", the instances the strong check did not
+settle (:mod:`maneuver.problems.dtnu.experiments.hard_core`).
 
 Before the benchmarks, the worked example of Cimatti et al. (thesis Figure 6.2) is
 solved with the first stack and its strategy printed.
@@ -64,6 +69,7 @@ from maneuver.problems.dtnu.experiments.benchmark_data import (
 from maneuver.problems.dtnu.experiments.generated_benchmarks import (
     DISJUNCTS,
     check_seed,
+    is_dynamic,
     is_generated,
     thesis_name,
 )
@@ -71,6 +77,11 @@ from maneuver.problems.dtnu.experiments.guided_bench import run_guided
 from maneuver.problems.dtnu.experiments.guided_plan import (
     add_guided_arguments,
     check_guided_arguments,
+)
+from maneuver.problems.dtnu.experiments.hard_core import (
+    HARD_CORE_FIELDS,
+    hard_core_cells,
+    hard_core_lines,
 )
 from maneuver.problems.dtnu.experiments.thesis_figures import (
     BENCHMARKS,
@@ -85,7 +96,8 @@ from maneuver.problems.dtnu.status import DECIDED, DtnuStatus
 
 CIMATTI_EXAMPLE = EXAMPLES / "cimatti-figure-6-2.json"
 CSV_FIELDS = ("benchmark", "file", "instance", "name", "controllables", "uncontrollables",
-              "stack", "time_limit", "seed", "status", "seconds", "nodes", "message")
+              "stack", "time_limit", "seed", "status", "seconds", "nodes", "message",
+              *HARD_CORE_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -110,14 +122,15 @@ def run_job(job: Job) -> dict[str, Any]:
 
     started = time.perf_counter()
     status, nodes, message, seconds = "error", "", "", None
+    stats: dict[str, Any] = {}
     try:
         stack = _stack_cache.get(job.stack)
         if stack is None:
             stack = _stack_cache[job.stack] = maneuver.stack.load_stack(job.stack)
         result = stack.solve(job.dtnu, Budget(time_limit=job.time_limit))
-        status = str(result.status)
-        nodes = result.stats.get("nodes", "")
-        seconds = result.stats.get("total_seconds")
+        status, stats = str(result.status), result.stats
+        nodes = stats.get("nodes", "")
+        seconds = stats.get("total_seconds")
         message = result.message or ""
     except Exception as error:  # one bad instance must not end a long run
         message = f"{type(error).__name__}: {error}"
@@ -129,6 +142,7 @@ def run_job(job: Job) -> dict[str, Any]:
         "uncontrollables": len(job.dtnu.uncontrollables), "stack": job.stack,
         "time_limit": job.time_limit, "seed": job.seed, "status": status,
         "seconds": float(seconds), "nodes": nodes, "message": message.replace("\n", " "),
+        **hard_core_cells(status, stats),
     }
 
 
@@ -154,6 +168,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="instead of the thesis' files, DTNUs of its generator (§6.2.5) "
                              "with the B1/B2/B3 sizes, seeded by --seed, named "
                              "B1-generated...: other instances than the thesis'")
+    parser.add_argument("--dynamic-only", action="store_true",
+                        help="like --generate, keeping only DTNUs the exact "
+                             "strong-controllability check proves not strongly "
+                             "controllable (no fixed schedule solves them), named "
+                             "B1-dynamic...; the same DTNUs as 'maneuver generate dtnu "
+                             "--size B2 --not-strong --seed S'")
     add_batch_arguments(parser, out=Path("bench-out/dtnu"),
                         out_help="folder for dtnu.csv (--guided: dtnu-guided.csv), the text "
                                   "report and the PNG plots")
@@ -172,12 +192,28 @@ def check_arguments(args: argparse.Namespace, host: Any) -> None:
                               field="--benchmarks", value=name)
     check_positive(args.sample, "--sample", integer=True)
     check_positive(args.time_limit, "--time-limit")
-    if getattr(args, "generate", False):
+    check_sources(args)
+    if getattr(args, "generate", False) or getattr(args, "dynamic_only", False):
         check_seed(args.seed)
     check_stacks(stacks, "dtnu", host)
     check_batch_arguments(args)
     # MPNN-TS-X: its plan (guided_plan.py); a guided-only option without --guided: refused
     args.guided_plan = check_guided_arguments(args, host)
+
+
+def check_sources(args: argparse.Namespace) -> None:
+    """``--dynamic-only`` draws its own DTNUs: with ``--data`` (the thesis' files) or
+    ``--generate`` (all the generator's DTNUs) the options contradict each other."""
+    if not getattr(args, "dynamic_only", False):
+        return
+    if getattr(args, "data", None) is not None:
+        raise ConfigError("--dynamic-only draws DTNUs of the thesis' generator and reads "
+                          "no file: give --data or --dynamic-only, not both",
+                          field="--data", value=str(args.data))
+    if getattr(args, "generate", False):
+        raise ConfigError("--generate keeps every DTNU drawn, --dynamic-only only those "
+                          "proven not strongly controllable: give one of them",
+                          field="--generate", value=True)
 
 
 def make_jobs(args: argparse.Namespace) -> list[Job]:
@@ -211,29 +247,17 @@ def _cells(values: Iterable[object], width: int = 7) -> str:
 
 def benchmark_report(name: str, rows: list[dict[str, Any]], stacks: list[str],
                      timeout: float) -> list[str]:
-    """The report of one benchmark: outcome counts, curves, thesis values, target.
+    """The report of one benchmark: outcome counts, curves, thesis values, target,
+    and the hard core (:func:`~.hard_core.hard_core_lines`).
 
-    ``name`` is ``B1``... or a generated stand-in ``B1-generated``...: then the head
-    says so, and the thesis' figures (of B1's files) are marked as for scale only.
+    ``name`` is ``B1``... or a drawn stand-in ``B1-generated``, ``B1-dynamic``...:
+    then the head says so, and the thesis' figures (of B1's files) are marked as for
+    scale only, or as not comparable.
     """
     generated = is_generated(name)
     thesis = BENCHMARKS[thesis_name(name)]
     total = len({int(r["instance"]) for r in rows})
-    sizes = (f"{thesis.controllables[0]}-{thesis.controllables[1]} controllables, "
-             f"{thesis.uncontrollables[0]}-{thesis.uncontrollables[1]} uncontrollables")
-    if generated:
-        seeds = sorted({str(r["seed"]) for r in rows})
-        head = [f"\n{name} (thesis 6.2.5 generator, seed {', '.join(seeds) or '-'}: {sizes}, "
-                f"{DISJUNCTS[0]}-{DISJUNCTS[1]} disjuncts per constraint), {total} instances, "
-                f"time-out {timeout:g} s (stand-in for {thesis.name}, thesis {thesis.figure}: "
-                f"{thesis.instances} instances, {thesis.timeout:g} s)",
-                f"  note: generated DTNUs, not the thesis' {thesis.name} ({thesis.file}); the "
-                f"thesis figures below are of {thesis.file}, for scale only"]
-    else:
-        head = [f"\n{name} ({thesis.file}: {sizes}), {total} instances, time-out "
-                f"{timeout:g} s (thesis {thesis.figure}: {thesis.instances} instances, "
-                f"{thesis.timeout:g} s)"]
-    lines = [*head,
+    lines = [*report_head(name, rows, timeout, total),
              f"{'stack':<40}{'strategy':>10}{'not R-TDC':>11}{'time-out':>10}{'error':>7}"
              f"{'late':>6}"]
     by_stack = {s: [r for r in rows if r["stack"] == s] for s in stacks}
@@ -274,7 +298,39 @@ def benchmark_report(name: str, rows: list[dict[str, Any]], stacks: list[str],
         lines.append(f"  target: set on the thesis' {thesis.name} files, not computed on "
                      "generated DTNUs")
     lines.extend(target_lines(name, by_stack, timeout, total))
+    lines.extend(hard_core_lines(name, by_stack))
     return lines
+
+
+def report_head(name: str, rows: list[dict[str, Any]], timeout: float,
+                total: int) -> list[str]:
+    """The head of a benchmark's report: where its DTNUs come from (the thesis' file,
+    the §6.2.5 generator, or its DTNUs proven not strongly controllable)."""
+    thesis = BENCHMARKS[thesis_name(name)]
+    sizes = (f"{thesis.controllables[0]}-{thesis.controllables[1]} controllables, "
+             f"{thesis.uncontrollables[0]}-{thesis.uncontrollables[1]} uncontrollables")
+    scale = f"thesis {thesis.figure}: {thesis.instances} instances, {thesis.timeout:g} s"
+    if not is_generated(name):
+        return [f"\n{name} ({thesis.file}: {sizes}), {total} instances, time-out "
+                f"{timeout:g} s ({scale})"]
+    seeds = sorted({str(r["seed"]) for r in rows})
+    source = (f"thesis 6.2.5 generator, seed {', '.join(seeds) or '-'}: {sizes}, "
+              f"{DISJUNCTS[0]}-{DISJUNCTS[1]} disjuncts per constraint")
+    if not is_dynamic(name):
+        return [f"\n{name} ({source}), {total} instances, time-out {timeout:g} s "
+                f"(stand-in for {thesis.name}, {scale})",
+                f"  note: generated DTNUs, not the thesis' {thesis.name} ({thesis.file}); the "
+                f"thesis figures below are of {thesis.file}, for scale only"]
+    from maneuver.problems.dtnu.experiments.dynamic_benchmarks import draw_counts
+
+    counts = draw_counts(name, int(seeds[0])) if len(seeds) == 1 else None
+    drawn = f"; {counts.line()}" if counts is not None else ""
+    return [f"\n{name} ({source}; kept only when proven not strongly controllable"
+            f"{drawn}), {total} instances, time-out {timeout:g} s ({thesis.name}'s sizes; "
+            f"{scale})",
+            f"  note: DTNUs no fixed schedule solves, not the thesis' {thesis.name} "
+            f"({thesis.file}, mostly strongly controllable); the thesis figures below are "
+            f"of {thesis.file}, not comparable with these"]
 
 
 def target_lines(name: str, by_stack: dict[str, list[dict[str, Any]]], timeout: float,
@@ -324,7 +380,8 @@ def plot(name: str, rows: list[dict[str, Any]], stacks: list[str], timeout: floa
     axes.set_ylim(bottom=0)
     axes.set_xlabel("allocated time per instance (s)")
     axes.set_ylabel("instances decided within allocated time")
-    source = "thesis 6.2.5 generator" if generated else thesis.file
+    source = ("thesis 6.2.5 generator, not strongly controllable" if is_dynamic(name)
+              else "thesis 6.2.5 generator" if generated else thesis.file)
     axes.set_title(f"{name} ({source}), thesis {thesis.figure} layout")
     finish_axes(axes)
     save_figure(plt, figure, path, dpi=120)
@@ -358,7 +415,8 @@ def run(args: argparse.Namespace, host: Any) -> int:
     names = labels_of(args)
     jobs = make_jobs(args)
     csv_path = args.out / "dtnu.csv"
-    previous = read_rows(csv_path, CSV_FIELDS, key=_key) if args.resume else []
+    previous = read_rows(csv_path, CSV_FIELDS, optional=HARD_CORE_FIELDS,
+                         key=_key) if args.resume else []
     args.out.mkdir(parents=True, exist_ok=True)
     report_path = args.out / "dtnu.txt"
     with report_path.open("w") as report:

@@ -4,7 +4,9 @@ of them (thesis §6.2.6), shared by the R-TDC run and its ``--guided`` run.
 The files 10-20.txt, 20-25.txt and 25-30.txt are found by :func:`benchmark_directory`
 (``--data``, ``$MANEUVER_DATA``, else ``../shared/benchmarks/dtnu-thesis`` relative
 to the repository root); ``--generate`` stands the §6.2.5 generator's DTNUs in for
-them (:mod:`maneuver.problems.dtnu.experiments.generated_benchmarks`).  The curves
+them (:mod:`maneuver.problems.dtnu.experiments.generated_benchmarks`), and
+``--dynamic-only`` those of its DTNUs proven not strongly controllable
+(:mod:`maneuver.problems.dtnu.experiments.dynamic_benchmarks`).  The curves
 of Figures 6.6-6.9 (instances decided within an allocated time) and the outcome
 counts are computed here for both reports.
 """
@@ -19,6 +21,7 @@ from typing import Any
 
 from maneuver.errors import ConfigError, InputError
 from maneuver.problems.dtnu.experiments.generated_benchmarks import (
+    dynamic_name,
     generate_benchmarks,
     generated_name,
     source_label,
@@ -181,7 +184,8 @@ def selected(args: argparse.Namespace) -> tuple[list[str], list[str]]:
 def time_limit_of(name: str, args: argparse.Namespace) -> float:
     """``--time-limit`` if given, else the thesis' time-out of the benchmark.
 
-    ``name`` is ``B1``... or a generated stand-in's ``B1-generated``... (same time-out).
+    ``name`` is ``B1``... or a drawn stand-in's ``B1-generated``, ``B1-dynamic``...
+    (same time-out).
     """
     if args.time_limit is not None:
         return float(args.time_limit)
@@ -194,9 +198,21 @@ def benchmark_instances(args: argparse.Namespace) -> list[tuple[str, str, list[D
     The thesis' files (found by :func:`benchmark_directory`), their first ``--sample``
     DTNUs; or with ``--generate`` the stand-ins ``B1-generated``... of
     :mod:`~maneuver.problems.dtnu.experiments.generated_benchmarks`, ``--sample`` of
-    each (500 by default, the thesis' count).
+    each (500 by default, the thesis' count); with ``--dynamic-only`` the first
+    ``--sample`` DTNUs of :mod:`~maneuver.problems.dtnu.experiments.dynamic_benchmarks`
+    (proven not strongly controllable), ``B1-dynamic``...
     """
     names, _ = selected(args)
+    if getattr(args, "dynamic_only", False):
+        from maneuver.problems.dtnu.experiments.dynamic_benchmarks import (
+            draw_dynamic_benchmarks,
+            dynamic_source_label,
+        )
+
+        count = args.sample if args.sample is not None else BENCHMARKS[names[0]].instances
+        drawn = draw_dynamic_benchmarks(names, count, args.seed)
+        return [(label, dynamic_source_label(args.seed), dtnus)
+                for label, dtnus in drawn.items()]
     if getattr(args, "generate", False):
         count = args.sample if args.sample is not None else BENCHMARKS[names[0]].instances
         made = generate_benchmarks(names, count, args.seed, label="bench dtnu: generating")
@@ -213,8 +229,11 @@ def benchmark_instances(args: argparse.Namespace) -> list[tuple[str, str, list[D
 
 
 def labels_of(args: argparse.Namespace) -> list[str]:
-    """The ``benchmark`` column of the rows asked for: ``B1`` or ``B1-generated``..."""
+    """The ``benchmark`` column of the rows asked for: ``B1``, ``B1-generated`` or
+    ``B1-dynamic``..."""
     names, _ = selected(args)
+    if getattr(args, "dynamic_only", False):
+        return [dynamic_name(n) for n in names]
     return [generated_name(n) for n in names] if getattr(args, "generate", False) else names
 
 

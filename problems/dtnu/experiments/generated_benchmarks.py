@@ -34,12 +34,15 @@ from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnu
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.progress import Progress
 
-__all__ = ["DISJUNCTS", "GENERATED_SUFFIX", "LINK_INTERVALS", "generate_benchmark",
-           "generate_benchmarks", "generated_name", "generator_config", "is_generated",
-           "source_label", "thesis_name"]
+__all__ = ["DISJUNCTS", "DYNAMIC_SUFFIX", "GENERATED_SUFFIX", "LINK_INTERVALS",
+           "dynamic_name", "generate_benchmark", "generate_benchmarks", "generated_name",
+           "generator_config", "is_dynamic", "is_generated", "source_label", "thesis_name"]
 
 #: Appended to B1/B2/B3 in the ``benchmark`` column, the report and the plots.
 GENERATED_SUFFIX = "-generated"
+#: The same for ``--dynamic-only``: drawn DTNUs proven not strongly controllable
+#: (:mod:`maneuver.problems.dtnu.experiments.dynamic_benchmarks`).
+DYNAMIC_SUFFIX = "-dynamic"
 #: Conjuncts per disjunction: the published files hold 2 or 3 (thesis text: "up to 5").
 DISJUNCTS = (2, 3)
 #: Intervals of a contingency link: the published files hold 1 to 5.
@@ -53,14 +56,31 @@ def generated_name(name: str) -> str:
     return f"{name}{GENERATED_SUFFIX}"
 
 
+def dynamic_name(name: str) -> str:
+    """``B2`` -> ``B2-dynamic``: the label of ``--dynamic-only``'s DTNUs of ``name``'s sizes."""
+    return f"{name}{DYNAMIC_SUFFIX}"
+
+
+def is_dynamic(label: str) -> bool:
+    """Whether ``label`` names DTNUs of ``--dynamic-only`` (proven not strongly
+    controllable)."""
+    return label.endswith(DYNAMIC_SUFFIX)
+
+
 def is_generated(label: str) -> bool:
-    """Whether ``label`` names a generated stand-in rather than a thesis benchmark."""
-    return label.endswith(GENERATED_SUFFIX)
+    """Whether ``label`` names DTNUs drawn from the generator (``--generate`` or
+    ``--dynamic-only``: seeded, so the seed identifies them) rather than a thesis
+    benchmark."""
+    return label.endswith(GENERATED_SUFFIX) or is_dynamic(label)
 
 
 def thesis_name(label: str) -> str:
-    """``B1-generated`` -> ``B1``; a thesis benchmark's name is returned as it is."""
-    return label[:-len(GENERATED_SUFFIX)] if is_generated(label) else label
+    """``B1-generated``, ``B1-dynamic`` -> ``B1``; a thesis benchmark's name is returned
+    as it is."""
+    for suffix in (GENERATED_SUFFIX, DYNAMIC_SUFFIX):
+        if label.endswith(suffix):
+            return label[:-len(suffix)]
+    return label
 
 
 def source_label(seed: int) -> str:

@@ -34,6 +34,11 @@ measured; ``--resume`` skips the rows already there):
    (the tree search alone: with the §6.3 values these DTNUs are strongly
    controllable, so the full stacks answer before any guidance runs).
 
+With ``--generate`` or ``--dynamic-only`` the benchmarks are drawn DTNUs
+(``B2-generated``, ``B2-dynamic``: :mod:`.benchmark_data`); every row says which
+part of the solve answered (``answered_by``, ``proof``: :mod:`.hard_core`) and each
+benchmark's report ends with its hard core.
+
 Every option is checked before any work by :mod:`.guided_plan` (one line, exit 2),
 the model included: a missing checkpoint is one line.  The report and the PNGs are
 made by :mod:`.guided_report`.
@@ -68,6 +73,7 @@ from maneuver.problems.dtnu.experiments.guided_plan import (
     mpnn_label,
     variant_config,
 )
+from maneuver.problems.dtnu.experiments.hard_core import HARD_CORE_FIELDS, hard_core_cells
 from maneuver.problems.dtnu.experiments.thesis_figures import BENCHMARKS
 from maneuver.problems.dtnu.model import DTNU
 from maneuver.problems.dtnu.status import DtnuStatus
@@ -77,7 +83,8 @@ __all__ = ["CSV_FIELDS", "GuidedJob", "run_guided", "run_job"]
 CSV_FIELDS = ("section", "benchmark", "file", "instance", "name", "controllables",
               "uncontrollables", "stack", "depth", "model", "time_limit", "seed", "status",
               "seconds", "nodes", "d_or_nodes", "guided_nodes", "forward_passes",
-              "cache_hits", "encoding_seconds", "inference_seconds", "message")
+              "cache_hits", "encoding_seconds", "inference_seconds", "message",
+              *HARD_CORE_FIELDS)
 #: Architecture-training options (the same for every architecture compared).
 TRAINING = {"optimizer": "adam", "lr": 1e-3, "batch_size": 32, "max_epochs": 200,
             "patience": 10}
@@ -154,7 +161,7 @@ def run_job(job: GuidedJob) -> dict[str, Any]:
         "cache_hits": order.get("mpnn_cache_hits", ""),
         "encoding_seconds": order.get("mpnn_encoding_seconds", ""),
         "inference_seconds": order.get("mpnn_inference_seconds", ""),
-        "message": message.replace("\n", " "),
+        "message": message.replace("\n", " "), **hard_core_cells(status, stats),
     }
 
 
@@ -314,7 +321,8 @@ def measure(args: argparse.Namespace, plan: GuidedPlan, executor: Any, host: Any
     """Solve every job whose row is not in the CSV yet (``--resume``), the
     architectures trained first; the rows of this run's jobs, and those networks."""
     out: Path = args.out
-    previous = read_rows(csv_path, CSV_FIELDS, key=row_key) if args.resume else []
+    previous = read_rows(csv_path, CSV_FIELDS, optional=HARD_CORE_FIELDS,
+                         key=row_key) if args.resume else []
     out.mkdir(parents=True, exist_ok=True)
     done = {row_key(row) for row in previous}
 

@@ -55,9 +55,9 @@ SEARCH_ONLY = " search only"
 
 def add_guided_arguments(parser: argparse.ArgumentParser) -> None:
     """The options only ``--guided`` reads (``--benchmarks``, ``--sample``,
-    ``--time-limit``, ``--data``, ``--generate``, ``--seed``, ``--out``, ``--resume``
-    and the executor's are the bench's own; ``--sample`` defaults to 100 and
-    ``--time-limit`` to 10 s with ``--guided``)."""
+    ``--time-limit``, ``--data``, ``--generate``, ``--dynamic-only``, ``--seed``,
+    ``--out``, ``--resume`` and the executor's are the bench's own; ``--sample``
+    defaults to 100 and ``--time-limit`` to 10 s with ``--guided``)."""
     group = parser.add_argument_group("learned guidance (--guided: MPNN-TS-X, thesis "
                                       "§6.2.6, Figure 6.10, §6.3)")
     group.add_argument("--guided", action="store_true",
