@@ -85,7 +85,7 @@ def proof_label(proof: str) -> str:
     if not proof:
         return "no proof text"
     unit = re.search(r"at most one time unit \(([^)]*)\)", proof)
-    label = (f"no R-TDC strategy with waits <= 1 time unit ({unit[1]})" if unit
+    label = (f"no R-TDC strategy with waits of at most one time unit (= {unit[1]})" if unit
              else "no R-TDC strategy with the rule waits" if "no R-TDC strategy" in proof
              else proof[:60])
     if "not strongly controllable either" in proof:

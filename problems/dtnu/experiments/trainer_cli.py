@@ -84,6 +84,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="controllable timepoints of the generated DTNUs")
     data.add_argument("--uncontrollables", default="1-3", metavar="K or LOW-HIGH",
                       help="uncontrollable timepoints of the generated DTNUs")
+    data.add_argument("--dynamic-only", action="store_true",
+                      help="simulate only DTNUs that the exact strong-controllability "
+                           "check proves not strongly controllable (no fixed schedule "
+                           "works): the search nodes where guidance is needed")
     add_training_options(data, {"seed": 0}, helps={
         "seed": "seed of the DTNUs, of the split and of the initial weights"})
     add_executor_arguments(data)
@@ -123,6 +127,9 @@ def _validate(args: argparse.Namespace) -> dict[str, Any]:
     check_threads(args.threads)
     check_positive(args.tau, "--tau")
     check_positive(args.guide_depth, "--guide-depth", integer=True)
+    if args.dynamic_only and args.generate is None:
+        raise ConfigError("--dynamic-only chooses the DTNUs simulated: give --generate N too",
+                          field="--dynamic-only", value=True)
     if args.guide is not None:
         if args.generate is None:
             raise ConfigError("--guide orders the data generation: give --generate N too",
@@ -203,7 +210,8 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
                                   seed=args.seed, sizes=parsed["sizes"], nu=args.nu,
                                   tau=args.tau, first_exploration=args.first_exploration,
                                   guide=None if args.guide is None else str(args.guide),
-                                  guide_depth=args.guide_depth, progress=True)
+                                  guide_depth=args.guide_depth,
+                                  dynamic_only=args.dynamic_only, progress=True)
         generation_seconds = stats.seconds
         print(f"simulations: {stats.line()}", file=sys.stderr)
     dataset = read_dataset(args.dataset)
@@ -219,6 +227,7 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
     summary = {"dataset_examples": len(dataset.examples), "nu": parameters.get("nu"),
                "tau": parameters.get("tau"), "generation_seed": parameters.get("seed"),
                "sizes": parameters.get("sizes"),
+               "dynamic_only": bool(parameters.get("dynamic_only", False)),
                "generation_seconds": round(generation_seconds, 3)}
     report = train_model(encoded, hyperparameters=hyper, optimizer=args.optimizer,
                          lr=args.lr, batch_size=args.batch_size, max_epochs=args.max_epochs,

@@ -64,6 +64,7 @@ from maneuver.problems.dtnu.solvers.ordering import (
     order_progress_first,
 )
 from maneuver.problems.dtnu.solvers.state import CompiledDtnu, compile_dtnu
+from maneuver.problems.dtnu.solvers.strong import check_strong
 from maneuver.problems.dtnu.solvers.tree_search import D_OR, RtdcNode, RtdcTreeProblem
 from maneuver.problems.dtnu.strategies.tree import StrategyNode
 from maneuver.progress import Progress
@@ -261,21 +262,47 @@ def _settle_child(dtnu: DTNU, compiled: CompiledDtnu, leaf_solver: LeafSolver,
 # -- many DTNUs into a dataset ---------------------------------------------------------
 
 
-def dtnu_for_index(seed: int, index: int, sizes: GeneratorConfig | None = None) -> DTNU:
-    """DTNU ``index`` of the run seeded ``seed``: always the same, whatever else ran."""
-    rng = np.random.default_rng([seed, index])
-    return generate_dtnu(rng, sizes, name=f"sim-{seed}-{index}")
+#: Draws a dynamic-only index tries before it gives up (about 1 in 20 generated
+#: DTNUs of the B2 sizes is not strongly controllable).
+DYNAMIC_DRAWS = 2000
+#: Seconds of the strong-controllability check per draw of a dynamic-only index.
+DYNAMIC_STRONG_SECONDS = 10.0
+
+
+def dtnu_for_index(seed: int, index: int, sizes: GeneratorConfig | None = None,
+                   dynamic_only: bool = False) -> DTNU:
+    """DTNU ``index`` of the run seeded ``seed``: always the same, whatever else ran.
+
+    ``dynamic_only``: the first of the draws ``default_rng([seed, index, attempt])``
+    that the exact strong-controllability check proves not strongly controllable
+    (thesis §2.6): the DTNUs no fixed schedule solves, where the tree search, and so
+    its guidance, is needed (§6.2.4).  A draw the check leaves undecided within
+    :data:`DYNAMIC_STRONG_SECONDS` is skipped like a strong one."""
+    if not dynamic_only:
+        rng = np.random.default_rng([seed, index])
+        return generate_dtnu(rng, sizes, name=f"sim-{seed}-{index}")
+    for attempt in range(DYNAMIC_DRAWS):
+        dtnu = generate_dtnu(np.random.default_rng([seed, index, attempt]), sizes,
+                             name=f"sim-{seed}-{index}-{attempt}")
+        outcome = check_strong(compile_dtnu(dtnu), _auto_leaf,
+                               Budget(time_limit=DYNAMIC_STRONG_SECONDS).start())
+        if outcome.status == "not_strong":
+            return dtnu
+    raise RuntimeError(f"no DTNU proven not strongly controllable in {DYNAMIC_DRAWS} draws "
+                       f"of index {index} (sizes {sizes})")
 
 
 def generation_parameters(*, seed: int, sizes: GeneratorConfig | None, nu: int,
                           tau: float, first_exploration: str = "random",
                           guide: str | None = None, guide_depth: int = GUIDE_DEPTH,
-                          ) -> dict[str, Any]:
+                          dynamic_only: bool = False) -> dict[str, Any]:
     """What the dataset's header records: a resume must use the same (a guide by its
     file's SHA-256, so that another model under the same name is refused)."""
     config = dataclasses.asdict(sizes or GeneratorConfig())
     parameters: dict[str, Any] = {"seed": seed, "sizes": config, "nu": nu, "tau": float(tau),
                                   "first_exploration": first_exploration}
+    if dynamic_only:  # recorded only when set: headers of other runs stay as they were
+        parameters["dynamic_only"] = True
     if guide is not None:
         digest = hashlib.sha256(Path(guide).read_bytes()).hexdigest()
         parameters["guide"] = {"checkpoint": str(guide), "sha256": digest,
@@ -307,11 +334,12 @@ class SimulationJob:
     first_exploration: str = "random"
     guide: str | None = None
     guide_depth: int = GUIDE_DEPTH
+    dynamic_only: bool = False
 
 
 def run_job(job: SimulationJob) -> Example:
     """The example of one job (a module function: executors pickle it)."""
-    dtnu = dtnu_for_index(job.seed, job.index, job.sizes)
+    dtnu = dtnu_for_index(job.seed, job.index, job.sizes, job.dynamic_only)
     guide = guide_order(job.guide, job.guide_depth) if job.guide is not None else None
     return simulate_dtnu(dtnu, nu=job.nu, tau=job.tau, seed=_stream(job.seed, job.index, 1),
                          index=job.index, validate=job.validate,
@@ -354,12 +382,14 @@ def generate_examples(count: int, *, out_path: str | Path, executor: Executor, s
                       sizes: GeneratorConfig | None = None, nu: int = DEFAULT_NU,
                       tau: float = DEFAULT_TAU, validate: bool = True,
                       first_exploration: str = "random", guide: str | None = None,
-                      guide_depth: int = GUIDE_DEPTH,
+                      guide_depth: int = GUIDE_DEPTH, dynamic_only: bool = False,
                       progress: bool | TextIO = True) -> GenerationStats:
     """Make the dataset ``out_path`` hold the examples of DTNU indices ``0 .. count-1``.
 
-    Indices already in the file are skipped (the file must have been generated with
-    the same ``seed``, ``sizes``, ``nu``, ``tau`` and ``first_exploration`` (see
+    ``dynamic_only``: each index simulates a DTNU proven not strongly controllable
+    (:func:`dtnu_for_index`).  Indices already in the file are skipped (the file must
+    have been generated with the same ``seed``, ``sizes``, ``nu``, ``tau``,
+    ``first_exploration`` and ``dynamic_only`` (see
     :func:`simulate_dtnu`); see
     :func:`~maneuver.problems.dtnu.learning.dataset.open_for_append`); the others run
     as :class:`SimulationJob` s on ``executor`` and each example is appended, flushed
@@ -388,11 +418,11 @@ def generate_examples(count: int, *, out_path: str | Path, executor: Executor, s
     parameters = generation_parameters(seed=seed, sizes=config, nu=nu, tau=tau,
                                        first_exploration=first_exploration,
                                        guide=None if guide is None else str(guide),
-                                       guide_depth=guide_depth)
+                                       guide_depth=guide_depth, dynamic_only=dynamic_only)
     existing, writer = open_for_append(out_path, parameters)
     done = existing.indices()
     jobs = [SimulationJob(i, seed, config, nu, float(tau), validate, first_exploration,
-                          None if guide is None else str(guide), guide_depth)
+                          None if guide is None else str(guide), guide_depth, dynamic_only)
             for i in range(count) if i not in done]
     stats = GenerationStats(skipped=count - len(jobs), total=len(existing.examples))
     stream = progress if not isinstance(progress, bool) else sys.stderr

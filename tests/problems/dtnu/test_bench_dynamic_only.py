@@ -214,7 +214,7 @@ def test_the_hard_core_leaves_out_what_the_strong_check_settled(tmp_path, fake_s
     block = hard_core(report, "B1-generated")
     assert block["dtnu/ts"][0] == [3, 1, 1, 1, 0]
     assert block["dtnu/ts"][1] == {
-        "no R-TDC strategy with waits <= 1 time unit (1)": 1}
+        "no R-TDC strategy with waits of at most one time unit (= 1)": 1}
     check_block_adds_up(block)
 
 

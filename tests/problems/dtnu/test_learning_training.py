@@ -375,3 +375,33 @@ def test_incremental_training_guides_the_generation_of_larger_dtnus(host, encode
     with pytest.raises(ManeuverError, match="--guide"):
         command(host, "--dataset", str(tmp_path / "x.jsonl"), "--first-exploration",
                 "guided", "--out", str(tmp_path / "x.pt"), *common)
+
+
+def test_dynamic_only_indices_are_proven_not_strongly_controllable() -> None:
+    """The training data of the searches no fixed schedule spares: each index is the
+    first of its draws the exact strong check proves not strongly controllable, the
+    same on every call, and the dataset's header says so."""
+    from maneuver.budget import Budget
+    from maneuver.plugins.backends.temporal.dispatch import solve_dtn
+    from maneuver.problems.dtnu.learning.simulations import generation_parameters
+    from maneuver.problems.dtnu.solvers.state import compile_dtnu
+    from maneuver.problems.dtnu.solvers.strong import check_strong
+
+    for index in range(3):
+        dtnu = dtnu_for_index(SEED, index, SIZES, dynamic_only=True)
+        again = dtnu_for_index(SEED, index, SIZES, dynamic_only=True)
+        assert dtnu.name == again.name and dtnu.name.startswith(f"sim-{SEED}-{index}-")
+        # on the MILP backend, not the backend that drew it
+        outcome = check_strong(compile_dtnu(dtnu), lambda dtn, deadline=None:
+                               solve_dtn(dtn, deadline, "milp"),
+                               Budget(time_limit=30).start())
+        assert outcome.status == "not_strong"
+    header = generation_parameters(seed=SEED, sizes=SIZES, nu=NU, tau=TAU, dynamic_only=True)
+    assert header["dynamic_only"] is True
+    assert "dynamic_only" not in generation_parameters(seed=SEED, sizes=SIZES, nu=NU, tau=TAU)
+
+
+def test_dynamic_only_needs_a_generation(host, tmp_path):
+    with pytest.raises(ManeuverError, match="--dynamic-only"):
+        command(host, "--dataset", str(tmp_path / "x.jsonl"), "--dynamic-only",
+                "--out", str(tmp_path / "x.pt"))
