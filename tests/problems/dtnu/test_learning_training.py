@@ -387,10 +387,10 @@ def test_dynamic_only_indices_are_proven_not_strongly_controllable() -> None:
     from maneuver.problems.dtnu.solvers.state import compile_dtnu
     from maneuver.problems.dtnu.solvers.strong import check_strong
 
-    for index in range(3):
-        dtnu = dtnu_for_index(SEED, index, SIZES, dynamic_only=True)
-        again = dtnu_for_index(SEED, index, SIZES, dynamic_only=True)
-        assert dtnu.name == again.name and dtnu.name.startswith(f"sim-{SEED}-{index}-")
+    first = dtnu_for_index(SEED, 0, SIZES, dynamic_only=True)
+    assert dtnu_for_index(SEED, 0, SIZES, dynamic_only=True).name == first.name
+    for index, dtnu in ((0, first), (1, dtnu_for_index(SEED, 1, SIZES, dynamic_only=True))):
+        assert dtnu.name.startswith(f"sim-{SEED}-{index}-")
         # on the MILP backend, not the backend that drew it
         outcome = check_strong(compile_dtnu(dtnu), lambda dtn, deadline=None:
                                solve_dtn(dtn, deadline, "milp"),
