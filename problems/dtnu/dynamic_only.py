@@ -182,14 +182,18 @@ def proof_class(result: Result) -> str:
     ``not_controllable`` (no strategy of that class exists); ``budget``,
     ``validator_rejected`` or ``undecided_leaf`` for ``unknown``."""
     stats = result.stats
-    widened = stats.get("widened_search") or {}
+    # the unit-wait search runs after a failed rule search (widened_search) or in the
+    # rest of the limit of one cut short (unit_wait_search): either may hold the answer
+    unit_searches = [stats.get(key) or {} for key in ("widened_search", "unit_wait_search")]
     status = str(result.status)
     if status == "controllable":
         if stats.get("strong_controllability") == "strong" and not stats.get("nodes"):
             return "strong_schedule"
-        return "rtdc_strategy_unit_waits" if widened.get("truth") == "true" else "rtdc_strategy"
+        found = any(search.get("truth") == "true" for search in unit_searches)
+        return "rtdc_strategy_unit_waits" if found else "rtdc_strategy"
     if status == "not_controllable":
-        unit = widened.get("truth") == "false" and widened.get("complete")
+        unit = any(search.get("truth") == "false" and search.get("complete")
+                   for search in unit_searches)
         return "no_rtdc_unit_waits" if unit else "no_rtdc_rule_waits"
     if (result.message or "").startswith("strategy rejected"):
         return "validator_rejected"

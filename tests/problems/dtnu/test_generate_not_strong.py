@@ -227,3 +227,23 @@ def test_a_folder_of_other_options_is_refused(tmp_path: Path, one_line_error,
     capsys.readouterr()
     assert generate(*SMALL, "--count", "2", "--seed", "2", "-o", f"{folder}/") == 2
     one_line_error("other options", "seed 1 there, 2 here")
+
+
+def test_proof_class_reads_both_unit_wait_searches() -> None:
+    """A strategy or a proof of the unit-wait search is named so whether it ran after
+    a failed rule search or in the rest of the limit of one cut short."""
+    from maneuver.problems.dtnu.dynamic_only import proof_class
+    from maneuver.result import Result
+
+    def result(status: str, **stats: object) -> Result:
+        return Result(status=status, objective=None, bound=None, solution=None,
+                      stats=dict(stats), solver="rtdc")
+
+    for key in ("widened_search", "unit_wait_search"):
+        assert proof_class(result("controllable", nodes=5, **{key: {"truth": "true"}})) \
+            == "rtdc_strategy_unit_waits"
+        assert proof_class(result("not_controllable", nodes=5,
+                                  **{key: {"truth": "false", "complete": True}})) \
+            == "no_rtdc_unit_waits"
+    assert proof_class(result("controllable", nodes=5)) == "rtdc_strategy"
+    assert proof_class(result("not_controllable", nodes=1)) == "no_rtdc_rule_waits"
