@@ -27,7 +27,7 @@ from __future__ import annotations
 import json
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,13 +40,16 @@ from maneuver.errors import ConfigError, InputError
 from maneuver.json_data import no_duplicate_keys
 from maneuver.problems.dtnu.generators import GeneratorConfig, generate_dtnu
 from maneuver.problems.dtnu.model import DTNU
+from maneuver.problems.dtnu.solvers.rtdc import UNIT_WAITS
 from maneuver.problems.dtnu.solvers.state import compile_dtnu
 from maneuver.problems.dtnu.solvers.strong import check_strong
+from maneuver.problems.dtnu.status import DtnuStatus
 from maneuver.progress import Progress
 from maneuver.result import Result
 
-__all__ = ["LABEL_FIELDS", "DrawCounts", "draw_not_strong", "label", "label_summary",
-           "leaf_solver_of", "proof_class", "read_manifest", "write_manifest"]
+__all__ = ["ANSWERED_BY", "LABEL_FIELDS", "DrawCounts", "answered_by", "draw_not_strong",
+           "label", "label_summary", "leaf_solver_of", "proof_class", "read_manifest",
+           "write_manifest"]
 
 #: The files of an output folder.
 DTNUS_JSON, DTNUS_TEXT, MANIFEST = "dtnus.json", "dtnus.txt", "generation.json"
@@ -175,29 +178,56 @@ def read_manifest(folder: Path, options: dict[str, Any]) -> dict[str, Any] | Non
 # -- labels --------------------------------------------------------------------------
 
 
+#: What answered a solve (:func:`answered_by`).
+ANSWERED_BY = ("strong_check", "rule_wait_search", "unit_wait_search", "none")
+#: What ``stats.proof`` says when the unit-wait search's class is the one proven empty.
+_UNIT_WAIT_PROOF = UNIT_WAITS.split(" (", 1)[0]
+
+
+def _search_truth(stats: Mapping[str, Any], key: str) -> str:
+    found = stats.get(key)
+    return str(found.get("truth", "")) if isinstance(found, Mapping) else ""
+
+
+def answered_by(status: str, stats: Mapping[str, Any]) -> str:
+    """Which part of the solve gave ``status`` (one of :data:`ANSWERED_BY`).
+
+    A strategy with ``strong_controllability == "strong"`` and no search node is
+    the strong check's fixed schedule; one found while the unit-wait search (after a
+    failed rule search, ``widened_search``, or in the rest of the limit of one cut
+    short, ``unit_wait_search``) ended true is that search's; any other strategy is
+    the rule-wait search's.  A ``not_controllable`` proof names its class in
+    ``stats.proof``.
+    """
+    if status == DtnuStatus.CONTROLLABLE.value:
+        if stats.get("strong_controllability") == "strong" and not stats.get("nodes"):
+            return "strong_check"
+        if "true" in (_search_truth(stats, "unit_wait_search"),
+                      _search_truth(stats, "widened_search")):
+            return "unit_wait_search"
+        return "rule_wait_search"
+    if status == DtnuStatus.NOT_CONTROLLABLE.value:
+        proof = str(stats.get("proof", ""))
+        return "unit_wait_search" if _UNIT_WAIT_PROOF in proof else "rule_wait_search"
+    return "none"
+
+
 def proof_class(result: Result) -> str:
     """What the verdict rests on, in one word group (docs/problems/dtnu.md):
     ``strong_schedule``, ``rtdc_strategy`` or ``rtdc_strategy_unit_waits`` for
     ``controllable``; ``no_rtdc_rule_waits`` or ``no_rtdc_unit_waits`` for
     ``not_controllable`` (no strategy of that class exists); ``budget``,
     ``validator_rejected`` or ``undecided_leaf`` for ``unknown``."""
-    stats = result.stats
-    # the unit-wait search runs after a failed rule search (widened_search) or in the
-    # rest of the limit of one cut short (unit_wait_search): either may hold the answer
-    unit_searches = [stats.get(key) or {} for key in ("widened_search", "unit_wait_search")]
     status = str(result.status)
-    if status == "controllable":
-        if stats.get("strong_controllability") == "strong" and not stats.get("nodes"):
-            return "strong_schedule"
-        found = any(search.get("truth") == "true" for search in unit_searches)
-        return "rtdc_strategy_unit_waits" if found else "rtdc_strategy"
-    if status == "not_controllable":
-        unit = any(search.get("truth") == "false" and search.get("complete")
-                   for search in unit_searches)
-        return "no_rtdc_unit_waits" if unit else "no_rtdc_rule_waits"
+    answered = answered_by(status, result.stats)
+    if status == DtnuStatus.CONTROLLABLE.value:
+        return {"strong_check": "strong_schedule",
+                "unit_wait_search": "rtdc_strategy_unit_waits"}.get(answered, "rtdc_strategy")
+    if status == DtnuStatus.NOT_CONTROLLABLE.value:
+        return "no_rtdc_unit_waits" if answered == "unit_wait_search" else "no_rtdc_rule_waits"
     if (result.message or "").startswith("strategy rejected"):
         return "validator_rejected"
-    return "undecided_leaf" if stats.get("complete") else "budget"
+    return "undecided_leaf" if result.stats.get("complete") else "budget"
 
 
 def _row(index: int, dtnu: DTNU, result: Result, stack: str, time_limit: float

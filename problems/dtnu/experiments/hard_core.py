@@ -11,7 +11,9 @@ count over all of them mostly measures the strong check; the columns
 ``answered_by`` and ``proof`` of every row, and the block of
 :func:`hard_core_lines`, say what the searches did on the others.
 
-``answered_by`` is read from the Result's stats (:func:`answered_by`):
+``answered_by`` is read from the Result's stats
+(:func:`~maneuver.problems.dtnu.dynamic_only.answered_by`, which also names the
+labels of ``maneuver generate dtnu --label``):
 
 - ``strong_check``: a strategy that is one fixed schedule, found before any node;
 - ``rule_wait_search`` / ``unit_wait_search``: the search whose outcome the status
@@ -30,47 +32,17 @@ from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from maneuver.problems.dtnu.dynamic_only import ANSWERED_BY, answered_by
 from maneuver.problems.dtnu.experiments.generated_benchmarks import is_dynamic
-from maneuver.problems.dtnu.solvers.rtdc import UNIT_WAITS
 from maneuver.problems.dtnu.status import DtnuStatus
 
 __all__ = ["ANSWERED_BY", "HARD_CORE_FIELDS", "answered_by", "hard_core_cells",
            "hard_core_lines", "proof_label"]
 
-#: The values of the ``answered_by`` column.
-ANSWERED_BY = ("strong_check", "rule_wait_search", "unit_wait_search", "none")
 #: The columns every row of ``dtnu.csv`` and ``dtnu-guided.csv`` ends with (a CSV
 #: without them is still read by ``--resume``: its rows hold them empty).
 HARD_CORE_FIELDS = ("answered_by", "proof")
-#: What ``stats.proof`` says when the unit-wait search's class is the one proven empty.
-_UNIT_WAIT_PROOF = UNIT_WAITS.split(" (", 1)[0]
 _WIDTH = 40
-
-
-def _search_truth(stats: Mapping[str, Any], key: str) -> str:
-    found = stats.get(key)
-    return str(found.get("truth", "")) if isinstance(found, Mapping) else ""
-
-
-def answered_by(status: str, stats: Mapping[str, Any]) -> str:
-    """Which part of the solve gave ``status`` (one of :data:`ANSWERED_BY`).
-
-    A strategy with ``strong_controllability == "strong"`` and no search node is
-    the strong check's fixed schedule; one found while the unit-wait search (either
-    kind) ended true is that search's; any other strategy is the rule-wait search's.
-    A ``not_controllable`` proof names its class in ``stats.proof``.
-    """
-    if status == DtnuStatus.CONTROLLABLE.value:
-        if stats.get("strong_controllability") == "strong" and not stats.get("nodes"):
-            return "strong_check"
-        if "true" in (_search_truth(stats, "unit_wait_search"),
-                      _search_truth(stats, "widened_search")):
-            return "unit_wait_search"
-        return "rule_wait_search"
-    if status == DtnuStatus.NOT_CONTROLLABLE.value:
-        proof = str(stats.get("proof", ""))
-        return "unit_wait_search" if _UNIT_WAIT_PROOF in proof else "rule_wait_search"
-    return "none"
 
 
 def hard_core_cells(status: str, stats: Mapping[str, Any]) -> dict[str, str]:

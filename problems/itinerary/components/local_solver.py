@@ -108,11 +108,14 @@ def certified_order(prepared: PreparedMission, best: OrderSolution,
     (:mod:`~maneuver.problems.itinerary.solvers.path_lagrangian`) gives the bound,
     and the closure MILP follows only with ``prove``."""
     started = time.perf_counter()
-    bound = instant_lower_bound(prepared.costs)
-    if prepared.k >= LAGRANGIAN_FROM and not context.deadline.expired():
-        bound = max(bound, _lagrangian_bound(prepared, best, context, stats, prove))
-    if context.deadline.expired() or bound >= best.cost or (
-            prepared.k >= LAGRANGIAN_FROM and not prove):
+    large = prepared.k >= LAGRANGIAN_FROM
+    bound = -math.inf
+    if large and not context.deadline.expired():
+        bound = _lagrangian_bound(prepared, best, context, stats, prove)
+    if context.deadline.expired() or (large and not prove) or \
+            bound >= best.cost - 1e-9 * max(1.0, abs(best.cost)):
+        # the closure MILP starts from the instant bound itself: only here is it needed
+        bound = max(bound, instant_lower_bound(prepared.costs))
         stats["bound_seconds"] = time.perf_counter() - started
         return _bounded(best, bound)
     certified = solve_closure_milp(prepared.costs, context.deadline, backend,

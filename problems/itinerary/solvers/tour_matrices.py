@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from maneuver.problems.itinerary.paths.terminals import order_cost
 from maneuver.problems.itinerary.solvers.closure_milp import cost_granularity
 
 __all__ = [
@@ -90,7 +91,8 @@ def tour_to_path(tour: list[int], dest: int) -> list[int]:
 
 
 def cycle_to_path(tour: list[int], dest: int, costs: np.ndarray) -> list[int]:
-    """The cyclic ``tour`` as a start-to-``dest`` path: opened at the free edge when
+    """The cyclic ``tour`` as a start-to-``dest`` path (``dest``: the last terminal of
+    ``costs``): opened at the free edge when
     the tour uses it, else by the construction of :func:`bounded_tour_matrix` (drop
     an edge at the start, reverse the part after ``dest``), the cheaper of the two
     orientations in ``costs``.  Always a path through every node once."""
@@ -105,14 +107,10 @@ def cycle_to_path(tour: list[int], dest: int, costs: np.ndarray) -> list[int]:
     for oriented in (cycle, [0, *cycle[1:][::-1]]):
         where = oriented.index(dest)
         path = [*oriented[:where], *oriented[where + 1:][::-1], dest]
-        if best is None or _path_cost(costs, path) < _path_cost(costs, best):
+        if best is None or order_cost(costs, path[1:-1]) < order_cost(costs, best[1:-1]):
             best = path
     assert best is not None
     return best
-
-
-def _path_cost(costs: np.ndarray, path: list[int]) -> float:
-    return float(costs[path[:-1], path[1:]].sum())
 
 
 @dataclass(frozen=True)

@@ -231,9 +231,14 @@ def test_a_folder_of_other_options_is_refused(tmp_path: Path, one_line_error,
 
 def test_proof_class_reads_both_unit_wait_searches() -> None:
     """A strategy or a proof of the unit-wait search is named so whether it ran after
-    a failed rule search or in the rest of the limit of one cut short."""
+    a failed rule search or in the rest of the limit of one cut short (the same
+    reading as the bench's ``answered_by``)."""
     from maneuver.problems.dtnu.dynamic_only import proof_class
+    from maneuver.problems.dtnu.solvers.rtdc import NOT_RTDC_PROOF, RULE_WAITS, UNIT_WAITS
     from maneuver.result import Result
+
+    unit_proof = NOT_RTDC_PROOF.format(waits=UNIT_WAITS.format(unit=1))
+    rule_proof = NOT_RTDC_PROOF.format(waits=RULE_WAITS)
 
     def result(status: str, **stats: object) -> Result:
         return Result(status=status, objective=None, bound=None, solution=None,
@@ -242,8 +247,9 @@ def test_proof_class_reads_both_unit_wait_searches() -> None:
     for key in ("widened_search", "unit_wait_search"):
         assert proof_class(result("controllable", nodes=5, **{key: {"truth": "true"}})) \
             == "rtdc_strategy_unit_waits"
-        assert proof_class(result("not_controllable", nodes=5,
+        assert proof_class(result("not_controllable", nodes=5, proof=unit_proof,
                                   **{key: {"truth": "false", "complete": True}})) \
             == "no_rtdc_unit_waits"
     assert proof_class(result("controllable", nodes=5)) == "rtdc_strategy"
-    assert proof_class(result("not_controllable", nodes=1)) == "no_rtdc_rule_waits"
+    assert proof_class(result("not_controllable", nodes=1, proof=rule_proof)) \
+        == "no_rtdc_rule_waits"

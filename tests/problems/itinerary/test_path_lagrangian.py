@@ -12,7 +12,10 @@ from maneuver.budget import Budget
 from maneuver.problems.itinerary.components import local_solver
 from maneuver.problems.itinerary.paths.prepared import PreparedMission
 from maneuver.problems.itinerary.paths.terminals import OrderSolution, order_cost
-from maneuver.problems.itinerary.solvers.bounds import instant_lower_bound
+from maneuver.problems.itinerary.solvers.bounds import (
+    instant_lower_bound,
+    minimum_spanning_tree_weight,
+)
 from maneuver.problems.itinerary.solvers.path_lagrangian import (
     path_held_karp_bound,
     penalised_tree,
@@ -63,10 +66,12 @@ def test_penalised_tree_matches_the_spanning_tree_weight() -> None:
     np.fill_diagonal(weights, 0.0)
     penalties = rng.uniform(-2, 2, 12)
     total, degrees = penalised_tree(weights, penalties)
-    plain, plain_degrees = penalised_tree(weights + penalties[:, None] + penalties[None, :],
-                                          np.zeros(12))
+    penalised = weights + penalties[:, None] + penalties[None, :]
+    plain, plain_degrees = penalised_tree(penalised, np.zeros(12))
     assert total == pytest.approx(plain)
     assert degrees.sum() == 2 * 11 and np.array_equal(degrees, plain_degrees)
+    # against the spanning-tree bound's own Prim (bounds.py), written apart
+    assert total == pytest.approx(minimum_spanning_tree_weight(penalised))
 
 
 def test_an_infinite_entry_gives_no_bound() -> None:
