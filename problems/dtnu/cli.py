@@ -31,6 +31,8 @@ def recognizes(*paths: Path) -> bool:
             return False
         if looks_like_thesis_format(text) or looks_like_cimatti_format(text):
             continue
+        if '"dtnus"' not in text and '"controllables"' not in text:
+            return False  # no key a DTNU file needs: a large graph is not parsed here
         try:
             data = json.loads(text)
         except (ValueError, RecursionError, MemoryError):

@@ -22,6 +22,8 @@ no unary conjunct ``v in [x, y]``.  Errors give the line number.
 
 from __future__ import annotations
 
+import io
+
 from maneuver.errors import InputError
 from maneuver.plugins.backends.temporal.time_values import Time, to_time
 from maneuver.problems.dtnu.instance_checks import (
@@ -52,12 +54,13 @@ def _is_count(token: str) -> bool:
 
 
 def looks_like_cimatti_format(text: str) -> bool:
-    """True when the first significant line is two non-negative integers ``N M``."""
-    lines = _significant_lines(text)
-    if not lines:
-        return False
-    tokens = lines[0][1]
-    return len(tokens) == 2 and all(t.isascii() and t.isdigit() for t in tokens)
+    """True when the first significant line is two non-negative integers ``N M`` (lines
+    read lazily: a large file of another kind is not split whole)."""
+    for line in io.StringIO(text):
+        tokens = line.split("#", 1)[0].split()
+        if tokens:
+            return len(tokens) == 2 and all(t.isascii() and t.isdigit() for t in tokens)
+    return False
 
 
 class _Parser:

@@ -27,6 +27,7 @@ by the thesis' own code too: timepoints are numbered in their fixed order
 from __future__ import annotations
 
 import ast
+import io
 import warnings
 from collections.abc import Sequence
 from fractions import Fraction
@@ -54,8 +55,9 @@ class _TimeLiteral:
 
 
 def looks_like_thesis_format(text: str) -> bool:
-    """True when the first non-blank line starts with ``Set of controllables``."""
-    for line in text.splitlines():
+    """True when the first non-blank line starts with ``Set of controllables`` (lines
+    read lazily: a large file of another kind is not split whole)."""
+    for line in io.StringIO(text):
         if line.strip():
             return line.lstrip().startswith(HEADERS[0])
     return False

@@ -50,18 +50,39 @@ def read_json_file(path: Path) -> Any:
     return parse_json(read_text_file(path), str(path))
 
 
+def _item_encoder() -> Any:
+    """``json.dumps(item, separators=(", ", ": "))`` for one item of a long list, with
+    the C encoder built once: ``json.dumps`` builds it on every call, which is most of
+    the time of writing a graph of half a million edges one per line.  Where the
+    private C encoder is missing or differs, ``JSONEncoder.encode`` is used."""
+    encoder = json.JSONEncoder(separators=(", ", ": "))
+    make = getattr(json.encoder, "c_make_encoder", None)
+    if make is None:
+        return encoder.encode
+    try:
+        fast = make({}, encoder.default, json.encoder.encode_basestring_ascii, None,
+                    ": ", ", ", False, False, True)
+        probe = {"id": "a\u00e9", "pos": [1, 2.5], "x": None, "y": True}
+        if "".join(fast(probe, 0)) != encoder.encode(probe):
+            return encoder.encode
+    except TypeError:
+        return encoder.encode
+    return lambda item: "".join(fast(item, 0))
+
+
 def format_json(data: Any) -> str:
     """JSON text with one node or edge per line: readable and diff-friendly when large."""
-    return _format(data, 0) + "\n"
+    return _format(data, 0, _item_encoder()) + "\n"
 
 
-def _format(value: Any, depth: int) -> str:
+def _format(value: Any, depth: int, encode: Any) -> str:
     pad = "  " * (depth + 1)
     if isinstance(value, dict) and value:
-        items = [f"{pad}{json.dumps(k)}: {_format(v, depth + 1)}" for k, v in value.items()]
+        items = [f"{pad}{json.dumps(k)}: {_format(v, depth + 1, encode)}"
+                 for k, v in value.items()]
         return "{\n" + ",\n".join(items) + "\n" + "  " * depth + "}"
     if isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
-        items = [pad + json.dumps(v, separators=(", ", ": ")) for v in value]
+        items = [pad + encode(v) for v in value]
         return "[\n" + ",\n".join(items) + "\n" + "  " * depth + "]"
     return json.dumps(value, separators=(", ", ": "))
 

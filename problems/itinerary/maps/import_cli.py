@@ -32,21 +32,32 @@ from maneuver.problems.itinerary.maps.loading import (
     read_map,
 )
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph
+from maneuver.problems.itinerary.terrain.cli_options import (
+    META_TERRAIN,
+    add_terrain_arguments,
+    terrain_facts,
+    terrain_node_link,
+    terrain_options,
+)
 
-HELP = "convert a road map (OSMnx GraphML, OSM XML, TNTP) into maneuver's graph file"
+HELP = ("convert a road map (OSMnx GraphML, OSM XML, TNTP) or an elevation model "
+        "(GeoTIFF) into maneuver's graph file")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``maneuver import``."""
     parser.add_argument("src", type=Path,
-                        help="map file: .graphml, .osm, .osm.bz2, .xml, *_net.tntp (or any "
-                             "graph file maneuver reads)")
+                        help="map file: .graphml, .osm, .osm.bz2, .xml, *_net.tntp, a "
+                             "GeoTIFF elevation model .tif (or any graph file maneuver "
+                             "reads)")
     parser.add_argument("out", type=Path,
                         help="graph file to write: .json (node-link, keeps the map's facts), "
                              ".graphml, .edgelist, .txt or .csv")
     parser.add_argument("--weight", metavar="ATTR", default=None,
                         help="edge attribute (TNTP: column) that is the cost; default "
                              "'weight', else 'length' for OSMnx and TNTP files")
+    add_terrain_arguments(parser.add_argument_group(
+        "elevation models (.tif; docs/file-formats.md, 'Elevation models')"))
     direction = parser.add_mutually_exclusive_group()
     direction.add_argument("--directed", dest="directed", action="store_true", default=None,
                            help="read the map as directed (the default for road maps)")
@@ -56,20 +67,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def map_to_node_link(road: MapGraph, src: Path) -> dict[str, Any]:
-    """Node-link data of the map's graph, the map's facts under ``"graph"``."""
+    """Node-link data of the map's graph, the map's facts under ``"graph"`` (and a
+    terrain's elevations and slopes on its nodes and edges)."""
+    meta = {META_WEIGHT: road.weight, META_GEOGRAPHIC: road.geographic,
+            META_NO_THROUGH: list(road.no_through), META_SOURCE: src.name}
+    if META_TERRAIN in road.stats or road.node_data or road.edge_data:
+        meta[META_TERRAIN] = terrain_facts(road)
+        header = {"directed": road.graph.directed, "multigraph": False, "graph": meta}
+        return terrain_node_link(road, header)
     data = graph_to_node_link(road.graph)
-    data["graph"] = {META_WEIGHT: road.weight, META_GEOGRAPHIC: road.geographic,
-                     META_NO_THROUGH: list(road.no_through), META_SOURCE: src.name}
+    data["graph"] = meta
     return data
 
 
 def import_map(src: Path, out: Path, weight: str | None = None,
-               directed: bool | None = None) -> MapGraph:
-    """Read ``src`` and write it to ``out``; returns what was read."""
+               directed: bool | None = None, **terrain: Any) -> MapGraph:
+    """Read ``src`` and write it to ``out``; returns what was read (``terrain``: the
+    options of an elevation model, :func:`add_terrain_arguments`)."""
     if src.resolve() == out.resolve():
         raise InputError("the output would overwrite the map being imported",
                          source=str(out), field="out", value=str(out))
-    road = read_map(src, weight=weight, directed=directed)
+    road = read_map(src, weight=weight, directed=directed, **terrain)
     if out.name.lower().endswith(JSON_SUFFIXES):
         write_text_file(out, format_json(map_to_node_link(road, src)))
     else:
@@ -88,6 +106,9 @@ def summary(road: MapGraph, src: Path, out: Path) -> str:
         parts.append(f"{stats['opposite_arcs_merged']} opposite arcs merged")
     if road.no_through:
         parts.append(f"{len(road.no_through)} no-through zone centroids")
+    if "cost" in stats:
+        parts.append(f"{stats.get('edges_too_steep', 0)} edges too steep, "
+                     f"{stats.get('edges_over_holes', 0)} over nodata")
     parts.append("lon/lat positions" if road.geographic else
                  "planar positions" if road.graph.positions is not None else "no positions")
     return ", ".join(parts)
@@ -96,7 +117,8 @@ def summary(road: MapGraph, src: Path, out: Path) -> str:
 def run(args: argparse.Namespace, host: Any = None) -> int:
     """Import the map; print one line (errors propagate as InputError, exit 2)."""
     src, out = Path(args.src), Path(args.out)
-    road = import_map(src, out, weight=args.weight, directed=args.directed)
+    road = import_map(src, out, weight=args.weight, directed=args.directed,
+                      **terrain_options(args, src))
     print(summary(road, src, out))
     lost = not out.name.lower().endswith(JSON_SUFFIXES)
     if lost and road.no_through:

@@ -10,6 +10,8 @@ The format follows the name, then the content where the name leaves it open:
 ``*.json``                  node-link JSON (maneuver's own; ``maneuver import`` writes
                             it with the map's facts under ``"graph"``)
 ``*.edgelist|.txt|.csv``    edge lists (:mod:`..graph_formats`)
+``*.tif``, ``*.tiff``       a GeoTIFF elevation model: a lattice or sampled terrain
+                            graph (:mod:`..terrain`, the ``terrain`` extra)
 ==========================  =========================================================
 """
 
@@ -33,7 +35,9 @@ META_GEOGRAPHIC = "geographic"
 META_NO_THROUGH = "no_through"
 META_SOURCE = "imported_from"
 
-MAP_SUFFIXES = (".graphml", ".osm", ".osm.bz2", ".xml", "_net.tntp")
+META_TERRAIN = "terrain"
+
+MAP_SUFFIXES = (".graphml", ".osm", ".osm.bz2", ".xml", "_net.tntp", ".tif", ".tiff")
 
 
 def map_format(path: Path) -> str:
@@ -53,6 +57,8 @@ def map_format(path: Path) -> str:
             raise InputError(f"cannot read file: {error.strerror or error}",
                              source=str(path)) from None
         return "graphml" if b"<graphml" in head else "osm"
+    if name.endswith((".tif", ".tiff", ".geotiff")):
+        return "dem"
     if is_tntp_network(path):
         return "tntp"
     if name.endswith(".tntp"):
@@ -102,8 +108,15 @@ def _node_link_map(path: Path, weight: str | None, directed: bool | None) -> Map
              "directed": graph.directed, "weight": name}
     if isinstance(meta.get(META_SOURCE), str):
         stats[META_SOURCE] = meta[META_SOURCE]
+    node_data: dict[str, Any] = {}
+    edge_data: dict[str, Any] = {}
+    if isinstance(meta.get(META_TERRAIN), dict) and isinstance(data, dict):
+        from maneuver.problems.itinerary.terrain.dem_map import terrain_data_from_node_link
+
+        node_data, edge_data = terrain_data_from_node_link(data, graph, source)
+        stats[META_TERRAIN] = meta[META_TERRAIN]
     return MapGraph(graph=graph, weight=name, stats=stats, geographic=geographic,
-                    no_through=tuple(no_through))
+                    no_through=tuple(no_through), node_data=node_data, edge_data=edge_data)
 
 
 def _weight_from(data: dict[str, Any], weight: str, source: str) -> dict[str, Any]:
@@ -124,16 +137,27 @@ def _weight_from(data: dict[str, Any], weight: str, source: str) -> dict[str, An
 
 
 def read_map(path: str | Path, weight: str | None = None,
-             directed: bool | None = None) -> MapGraph:
+             directed: bool | None = None, **terrain: Any) -> MapGraph:
     """Read any graph file maneuver knows as a :class:`MapGraph`.
 
     ``weight`` names the edge attribute (GraphML, OSM, node-link JSON) or the TNTP
     column that is the cost; ``None`` takes each format's default (``weight``;
     ``length`` for OSMnx graphs and TNTP).  ``directed=None`` keeps the file's own
-    direction.
+    direction.  An elevation model's ``weight`` is its cost model (``length``,
+    ``time``, ``energy``) and ``terrain`` takes the options of
+    :func:`~maneuver.problems.itinerary.terrain.read_dem_map` (``step``, ``nodes``,
+    ``seed``, ``max_slope``, ``bbox``, ``vehicle``).
     """
     path = Path(path)
     kind = map_format(path)
+    if kind == "dem":
+        from maneuver.problems.itinerary.terrain.dem_map import read_dem_map
+
+        return read_dem_map(path, weight, directed, **terrain)
+    if terrain:
+        raise InputError(f"{', '.join(sorted(terrain))}: options of an elevation model "
+                         "(.tif), not of this map", source=str(path),
+                         field=sorted(terrain)[0])
     if kind == "graphml":
         return read_graphml_map(path, weight, directed)
     if kind == "osm":

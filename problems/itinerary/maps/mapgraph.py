@@ -33,6 +33,11 @@ class MapGraph:
     positions are ``(lon, lat)`` degrees.  ``no_through`` lists nodes a path must not
     pass through unless it starts or ends there (TNTP zones below
     ``<FIRST THRU NODE>``).
+
+    ``node_data`` and ``edge_data`` hold per-node and per-edge arrays a terrain
+    gives beside the cost (``elevation``; ``length``, ``gain``, ``loss``,
+    ``max_slope``, OSM tags...), edge arrays in the graph's canonical edge order
+    (``graph.edge_tails[k]``-``graph.edge_heads[k]``, arcs on a directed graph).
     """
 
     graph: Graph
@@ -40,6 +45,8 @@ class MapGraph:
     stats: dict[str, Any] = field(default_factory=dict, compare=False)
     geographic: bool = False
     no_through: tuple[NodeId, ...] = ()
+    node_data: dict[str, np.ndarray] = field(default_factory=dict, compare=False)
+    edge_data: dict[str, np.ndarray] = field(default_factory=dict, compare=False)
 
 
 def number_value(value: Any, *, parse_strings: bool) -> float | None:

@@ -1,0 +1,74 @@
+"""Elevation profiles of straight edges over an elevation model.
+
+An edge between two points of the raster is sampled at one point per cell it
+crosses (``k`` segments for an edge ``k`` cells long, at least one), heights read
+bilinearly (:meth:`~.elevation.ElevationModel.sample_cells`).  From the profile
+come the facts the thesis' planner reads of an edge (§5.2.1: its distance and its
+maximum slope) and those a vehicle model needs:
+
+- ``length_2d``: the geodesic ground length, metres; ``length``: the 3-D length;
+- ``gain`` / ``loss``: metres climbed / descended from tail to head;
+- ``max_slope``: the steepest segment, degrees (``grade`` is the same in percent);
+- ``time`` and ``energy`` (:mod:`.costs`).
+
+An edge any of whose samples falls in a hole (nodata) or off the raster has no
+profile: it is left out of the graph, so no path ever crosses a hole.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from maneuver.problems.itinerary.terrain.costs import Vehicle, segment_costs
+from maneuver.problems.itinerary.terrain.elevation import ElevationModel, geodesic_m
+
+PROFILE_KEYS = ("length_2d", "length", "gain", "loss", "max_slope", "grade", "time",
+                "energy", "energy_reverse")
+
+
+def segment_counts(rows_a: np.ndarray, cols_a: np.ndarray, rows_b: np.ndarray,
+                   cols_b: np.ndarray) -> np.ndarray:
+    """Segments per edge: the cells it spans along its longer axis (>= 1)."""
+    span = np.maximum(np.abs(rows_b - rows_a), np.abs(cols_b - cols_a))
+    return np.maximum(1, np.ceil(span - 1e-9)).astype(np.int64)
+
+
+def edge_profiles(model: ElevationModel, rows_a: np.ndarray, cols_a: np.ndarray,
+                  rows_b: np.ndarray, cols_b: np.ndarray, vehicle: Vehicle,
+                  ground: np.ndarray | None = None) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The profile facts of edges from fractional cells ``a`` to ``b``, and the mask of
+    edges that have a profile (no sample in a hole).  ``ground``: the edges' ground
+    lengths when the caller knows them (else geodesic between the cell centres)."""
+    rows_a, cols_a, rows_b, cols_b = (np.asarray(v, dtype=np.float64)
+                                      for v in (rows_a, cols_a, rows_b, cols_b))
+    count = len(rows_a)
+    if ground is None:
+        x_a, y_a = model.cell_xy(rows_a, cols_a)
+        x_b, y_b = model.cell_xy(rows_b, cols_b)
+        lon_a, lat_a = model.lonlat(x_a, y_a)
+        lon_b, lat_b = model.lonlat(x_b, y_b)
+        ground = geodesic_m(lon_a, lat_a, lon_b, lat_b)
+    facts = {key: np.zeros(count) for key in PROFILE_KEYS}
+    valid = np.zeros(count, dtype=bool)
+    segments = segment_counts(rows_a, cols_a, rows_b, cols_b)
+    for k in np.unique(segments).tolist():
+        group = np.flatnonzero(segments == k)
+        t = np.linspace(0.0, 1.0, k + 1)
+        rows = rows_a[group, None] + (rows_b - rows_a)[group, None] * t
+        cols = cols_a[group, None] + (cols_b - cols_a)[group, None] * t
+        heights = model.sample_cells(rows, cols)
+        ok = ~np.isnan(heights).any(axis=1)
+        group, heights = group[ok], heights[ok]
+        valid[group] = True
+        rise = np.diff(heights, axis=1)
+        step = (ground[group] / k)[:, None]
+        costs = segment_costs(step, rise, vehicle)
+        facts["length_2d"][group] = ground[group]
+        for key in ("length", "time", "energy", "energy_reverse"):
+            facts[key][group] = costs[key]
+        facts["gain"][group] = np.maximum(rise, 0.0).sum(axis=1)
+        facts["loss"][group] = np.maximum(-rise, 0.0).sum(axis=1)
+        steepest = np.abs(rise).max(axis=1) / np.maximum(step[:, 0], 1e-12)
+        facts["max_slope"][group] = np.degrees(np.arctan(steepest))
+        facts["grade"][group] = 100.0 * steepest
+    return facts, valid
