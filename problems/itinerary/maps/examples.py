@@ -1,11 +1,13 @@
-"""The real road maps shipped inside the package (OpenStreetMap extracts).
+"""The real maps shipped inside the package (OpenStreetMap extracts, an elevation model).
 
 A user's wheel has no repository around it, so the maps a tour, a test or ``maneuver
 examples`` points at are found where the package is installed, through
 :mod:`importlib.resources`.  They are small OpenStreetMap extracts (West Oakland,
-California; a corner of Bavaria) as OSM XML and as the GraphML OSMnx writes of them;
-``ATTRIBUTION.md`` beside them gives their source and licence (ODbL, (c)
-OpenStreetMap contributors), and travels with every copy.
+California; a corner of Bavaria) as OSM XML and as the GraphML OSMnx writes of them,
+and a HydroSHEDS elevation model west of Fort Worth, Texas (GeoTIFF, 3 arc-seconds);
+``ATTRIBUTION.md`` beside them gives their sources and terms (ODbL, (c)
+OpenStreetMap contributors; HydroSHEDS, free use with attribution), and travels with
+every copy.
 """
 
 from __future__ import annotations
@@ -20,8 +22,8 @@ EXAMPLES_PACKAGE = "maneuver.problems.itinerary"
 EXAMPLE_MAPS_FOLDER = ("examples", "maps")
 
 #: The shipped maps, by file name.
-EXAMPLE_MAPS = ("bavaria-extract.graphml", "bavaria-extract.osm", "west-oakland.graphml",
-                "west-oakland.osm.bz2")
+EXAMPLE_MAPS = ("bavaria-extract.graphml", "bavaria-extract.osm", "fort-worth-dem.tif",
+                "west-oakland.graphml", "west-oakland.osm.bz2")
 
 #: The note on their source and licence, beside them.
 ATTRIBUTION = "ATTRIBUTION.md"
