@@ -127,7 +127,8 @@ def format_result(mission: Mission, result: Result) -> str:
 
 def _origin_lines(origin: dict[str, Any] | None) -> list[str]:
     """``snapped: start [lon, lat] -> node 42 (12.3 m away)`` for each point of the
-    mission given by coordinates, and a ``map:`` line saying what the reader did."""
+    mission given by coordinates, a ``map:`` line saying what the reader did and an
+    ``area:`` line counting what an excluded area excluded."""
     if not origin:
         return []
     lines = []
@@ -150,6 +151,10 @@ def _origin_lines(origin: dict[str, Any] | None) -> list[str]:
                     "traffic)")
     if said:
         lines.append("map:     " + ", ".join(said))
+    area = origin.get("excluded_area")
+    if area:
+        lines.append(f"area:    excluded_area excluded {area['nodes']} node(s) in it and "
+                     f"{area['edges']} edge(s) across it")
     return lines
 
 

@@ -300,8 +300,11 @@ def routing_view(graph: Any, constraints: RouteConstraints) -> RoutingView:
 
 # -- JSON ---------------------------------------------------------------------------------
 
-#: The keys of a mission or instance file that hold route constraints.
-CONSTRAINT_KEYS = ("excluded_nodes", "excluded_edges", "max_crossings", "edge_max_crossings")
+#: The keys of a mission or instance file that hold route constraints
+#: (``excluded_area`` resolves to excluded nodes and edges against the graph:
+#: :mod:`maneuver.problems.itinerary.areas`).
+CONSTRAINT_KEYS = ("excluded_nodes", "excluded_edges", "max_crossings", "edge_max_crossings",
+                   "excluded_area")
 
 
 def constraints_from_dict(data: dict[str, Any], source: str | None) -> RouteConstraints:

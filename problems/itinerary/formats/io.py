@@ -6,7 +6,9 @@ also holds the graph: ``{"graph": <node-link>, "start", "dest", "mandatory"}``. 
 may carry route constraints (thesis §7.2, future work 1): ``"excluded_nodes"``,
 ``"excluded_edges"`` (``[u, v]`` pairs), ``"max_crossings"`` (every edge) and
 ``"edge_max_crossings"`` (``[u, v, limit]`` triples); see
-:mod:`maneuver.problems.itinerary.constraints`.
+:mod:`maneuver.problems.itinerary.constraints`.  ``"excluded_area"`` (a GeoJSON
+polygon, :mod:`maneuver.problems.itinerary.areas`) adds the nodes and edges in it to
+the exclusions, and its counts to the mission's ``origin``.
 Graph files are read by :mod:`maneuver.problems.itinerary.formats.graph_formats`; every
 problem in a file raises :class:`~maneuver.errors.InputError` naming the file, the
 field and the value.
@@ -20,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.areas import AREA_KEY, area_constraints
 from maneuver.problems.itinerary.constraints import (
     CONSTRAINT_KEYS,
     constraints_from_dict,
@@ -63,15 +66,18 @@ def _check_keys(data: Any, allowed: Iterable[str], required: Iterable[str],
     return data
 
 
-def instance_from_dict(data: Any, graph: Graph, source: str | None = None) -> Mission:
-    """A mission on ``graph`` from ``{"start", "dest", "mandatory", "name"?}``."""
+def instance_from_dict(data: Any, graph: Graph, source: str | None = None,
+                       geographic: bool = False) -> Mission:
+    """A mission on ``graph`` from ``{"start", "dest", "mandatory", "name"?}``;
+    ``geographic``: the positions are lon/lat (an ``excluded_area`` is then checked
+    as degrees)."""
     data = _check_keys(data, (*INSTANCE_KEYS, *OPTIONAL_KEYS), INSTANCE_KEYS, source,
                        "instance")
-    return _mission(graph, data, source)
+    return _mission(graph, data, source, geographic=geographic)
 
 
 def _mission(graph: Graph, data: dict[str, Any], source: str | None,
-             origin: dict[str, Any] | None = None) -> Mission:
+             origin: dict[str, Any] | None = None, geographic: bool = False) -> Mission:
     for key in ("start", "dest"):
         parse_node_id(data[key], source, key)
     mandatory = data["mandatory"]
@@ -91,6 +97,11 @@ def _mission(graph: Graph, data: dict[str, Any], source: str | None,
         for item in items:
             for node in item[:2]:
                 parse_node_id(node, source, key)
+    if AREA_KEY in data:
+        constraints, excluded = area_constraints(
+            graph, data[AREA_KEY], constraints, (data["start"], data["dest"], *mandatory),
+            geographic, source)
+        origin = {**(origin or {}), AREA_KEY: excluded}
     return Mission.create(graph, data["start"], data["dest"], mandatory, source=source,
                           name=name, constraints=constraints, origin=origin)
 
@@ -121,32 +132,42 @@ def mission_from_dict(data: Any, source: str | None = None) -> Mission:
     Unknown top-level keys are errors so that a typo (``"mandatroy"``) cannot pass
     silently.
     """
+    from maneuver.problems.itinerary.maps.snapping import is_point
+
     data = _check_keys(data, ("graph", *INSTANCE_KEYS, *OPTIONAL_KEYS),
                        ("graph", *INSTANCE_KEYS), source, "mission")
     graph = graph_from_node_link(data["graph"], source, prefix="graph.")
-    data, report = _snap_points(data, graph, source)
-    return _mission(graph, data, source, {"snapped": report} if report else None)
-
-
-def _snap_points(data: dict[str, Any], graph: Graph,
-                 source: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``[x, y]`` points of a self-contained mission snapped to their nearest nodes, as
-    for a mission on a separate graph file (:mod:`..map_missions`): the graph is the
-    same node-link object either way, lon/lat when its ``"graph"`` metadata says
-    ``"geographic": true``."""
-    from maneuver.problems.itinerary.maps.loading import META_GEOGRAPHIC, check_geographic
-    from maneuver.problems.itinerary.maps.snapping import Snapper, is_point, resolve_points
-
     mandatory = data.get("mandatory")
     entries = [data.get("start"), data.get("dest"),
                *(mandatory if isinstance(mandatory, list) else [])]
-    if not any(is_point(entry) for entry in entries):
-        return data, {}
+    points = any(is_point(entry) for entry in entries)
+    geographic = _geographic(data, graph, source) if points or AREA_KEY in data else False
+    data, report = _snap_points(data, graph, geographic, source) if points else (data, {})
+    return _mission(graph, data, source, {"snapped": report} if report else None,
+                    geographic)
+
+
+def _geographic(data: dict[str, Any], graph: Graph, source: str | None) -> bool:
+    """Whether a self-contained mission's graph is lon/lat: its ``"graph"`` metadata
+    says ``"geographic": true`` (checked to hold degrees), as for a separate graph
+    file."""
+    from maneuver.problems.itinerary.maps.loading import META_GEOGRAPHIC, check_geographic
+
     meta = data["graph"].get("graph") if isinstance(data["graph"], dict) else None
     geographic = (isinstance(meta, dict) and meta.get(META_GEOGRAPHIC) is True
                   and graph.positions is not None)
     if geographic:
         check_geographic(graph, source, prefix="graph.")
+    return geographic
+
+
+def _snap_points(data: dict[str, Any], graph: Graph, geographic: bool,
+                 source: str | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``[x, y]`` points of a self-contained mission snapped to their nearest nodes, as
+    for a mission on a separate graph file (:mod:`..map_missions`): the graph is the
+    same node-link object either way."""
+    from maneuver.problems.itinerary.maps.snapping import Snapper, resolve_points
+
     snapper = Snapper(graph, geographic, source) if graph.positions is not None else None
     return resolve_points(data, graph, snapper, source)
 

@@ -49,7 +49,7 @@ def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
         snapper = Snapper(graph, mapped.geographic, source)
     resolved, report = resolve_points(data, graph, snapper, source,
                                       no_positions=mapped.stats.get("positions_missing"))
-    mission = instance_from_dict(resolved, graph, source)
+    mission = instance_from_dict(resolved, graph, source, geographic=mapped.geographic)
     constraints, added = with_no_through(mission.constraints, mapped.no_through,
                                          (mission.start, mission.dest, *mission.mandatory))
     facts = {key: mapped.stats[key] for key in MAP_FACTS if key in mapped.stats}
@@ -58,6 +58,7 @@ def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
     origin: dict[str, Any] = {"map": facts}
     if report:
         origin["snapped"] = report
+    origin.update(mission.origin or {})  # what an excluded_area excluded
     return Mission.create(graph, mission.start, mission.dest, mission.mandatory,
                           source=source, name=mission.name, constraints=constraints,
                           origin=origin)

@@ -16,6 +16,7 @@ from typing import Any, NamedTuple
 from maneuver.budget import TIME_LIMIT_RULE, is_time_limit
 from maneuver.errors import InputError
 from maneuver.json_data import no_duplicate_keys
+from maneuver.problems.itinerary.areas import AREA_KEY, area_constraints
 from maneuver.problems.itinerary.constraints import (
     CONSTRAINT_KEYS,
     NO_CONSTRAINTS,
@@ -173,6 +174,9 @@ def _constraints(data: dict[str, Any], served: ServedGraph,
     no-through nodes (TNTP zone centroids) other than the mission's terminals."""
     try:
         given = constraints_from_dict(data, None)
+        if AREA_KEY in data:  # resolved here: the worker gets the nodes and edges in it
+            given = area_constraints(served.graph, data[AREA_KEY], given, terminals,
+                                     served.geographic, None)[0]
     except InputError as exc:
         text = str(exc)  # its value already shortened (maneuver.errors.value_text)
         raise RequestError(400, text.split(": ", 1)[-1] if exc.field else text,

@@ -25,9 +25,11 @@ import numpy as np
 from maneuver.errors import InputError, MissingDependencyError
 
 DEM_SUFFIXES = (".tif", ".tiff", ".geotiff")
-#: Fractional cell coordinates this close to an integer are that integer (a sample at
-#: a cell centre reads that cell alone, even when a neighbour is a hole).
-SNAP_TO_CELL = 1e-9
+#: Fractional cell coordinates this close to an integer are that integer: a sample at
+#: a cell centre reads that cell alone, even when a neighbour is a hole, and a node on
+#: the raster's last row is on it (positions are kept to 1e-7 degree, about 1e-4 of a
+#: 3-arc-second cell).
+SNAP_TO_CELL = 1e-3
 
 
 def optional_module(name: str, component: str) -> Any:
@@ -239,7 +241,7 @@ def _window(dataset: Any, bbox: tuple[float, float, float, float], crs: str,
         transformer = _transformer("EPSG:4326", crs)
         xs, ys = (np.asarray(v) for v in transformer.transform(xs, ys))
     inverse = ~dataset.transform
-    cols, rows = zip(*(inverse * (float(x), float(y)) for x, y in zip(xs, ys, strict=True)),
+    cols, rows = zip(*(inverse @ (float(x), float(y)) for x, y in zip(xs, ys, strict=True)),
                      strict=True)
     c0 = max(0, math.floor(min(cols)))
     c1 = min(dataset.width, math.ceil(max(cols)))

@@ -1,8 +1,11 @@
 """Elevation profiles of straight edges over an elevation model.
 
-An edge between two points of the raster is sampled at one point per cell it
-crosses (``k`` segments for an edge ``k`` cells long, at least one), heights read
-bilinearly (:meth:`~.elevation.ElevationModel.sample_cells`).  From the profile
+An edge between two points of the raster is sampled every half cell along its
+longer axis (``2k`` segments for an edge ``k`` cells long), heights read bilinearly
+(:meth:`~.elevation.ElevationModel.sample_cells`).  Half a cell, because a bilinear
+sample is missing wherever one of its four cells is a hole: a segment through any
+part of a hole cell stays about a cell within that missing zone, so a sample every
+half cell cannot step over it (one per cell could, at a corner).  From the profile
 come the facts the thesis' planner reads of an edge (§5.2.1: its distance and its
 maximum slope) and those a vehicle model needs:
 
@@ -28,9 +31,9 @@ PROFILE_KEYS = ("length_2d", "length", "gain", "loss", "max_slope", "grade", "ti
 
 def segment_counts(rows_a: np.ndarray, cols_a: np.ndarray, rows_b: np.ndarray,
                    cols_b: np.ndarray) -> np.ndarray:
-    """Segments per edge: the cells it spans along its longer axis (>= 1)."""
+    """Segments per edge: two per cell it spans along its longer axis (>= 2)."""
     span = np.maximum(np.abs(rows_b - rows_a), np.abs(cols_b - cols_a))
-    return np.maximum(1, np.ceil(span - 1e-9)).astype(np.int64)
+    return np.maximum(2, np.ceil(2 * span - 1e-9)).astype(np.int64)
 
 
 def edge_profiles(model: ElevationModel, rows_a: np.ndarray, cols_a: np.ndarray,
