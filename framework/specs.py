@@ -188,7 +188,10 @@ class ProblemSpec(ComponentSpec):
       takes: ``"weight"`` (``--weight ATTR``: the edge attribute that is the cost,
       passed as ``load_instance(*paths, weight=ATTR)``), ``"plot"`` and ``"geojson"``
       (``--plot FILE`` / ``--geojson FILE``: ``check_output(kind, path)`` before the
-      solve, ``write_output(kind, instance, result, path)`` after it).  An option given
+      solve, ``write_output(kind, instance, result, path, options=..., files=...)``
+      after it, with every problem option given and the files solved), ``"dem"``
+      (``--dem FILE``: an elevation model for the pictures, checked by
+      ``check_output("dem", path)``).  An option given
       for a problem that does not take it is refused in one line before any work.
     - ``examples_package`` / ``examples_folder``: where the problem's example files
       lie inside the package (``maneuver examples``, ``maneuver solve --example``).

@@ -16,6 +16,7 @@ from typing import Any, NoReturn
 
 from maneuver.budget import Budget, check_time_limit
 from maneuver.cli import examples as examples_cli
+from maneuver.cli.problem_options import problem_options, write_outputs
 from maneuver.errors import BudgetError, ManeuverError, PluginError
 from maneuver.examples import find_example
 from maneuver.plugin_host import PluginHost, build_plugin_host
@@ -163,35 +164,6 @@ def _default_stack(paths: list[Path], host: PluginHost) -> str:
                         f"({', '.join(s.name for s in claimed)}); choose one with --stack")
 
 
-#: ``maneuver solve``'s problem options (``ProblemSpec.solve_options``): flag -> key.
-PROBLEM_SOLVE_OPTIONS = {"--weight": "weight", "--plot": "plot", "--geojson": "geojson"}
-
-
-def _problem_options(args: argparse.Namespace, stack: Stack) -> dict[str, Any]:
-    """The problem options given on the command line, refused in one line when the
-    stack's problem does not take them (before any work)."""
-    given = {key: getattr(args, key) for key in PROBLEM_SOLVE_OPTIONS.values()
-             if getattr(args, key, None) is not None}
-    for flag, key in PROBLEM_SOLVE_OPTIONS.items():
-        if key in given and key not in stack.problem.solve_options:
-            raise ManeuverError(f"{flag}: problem {stack.problem.name!r} does not take this "
-                                "option")
-    check = stack.problem.check_output
-    for kind in ("plot", "geojson"):
-        if kind in given and check is not None:
-            check(kind, Path(given[kind]))  # a bad file name is refused before the solve
-    return given
-
-
-def _write_outputs(stack: Stack, instance: Any, result: Result,
-                   options: dict[str, Any]) -> None:
-    """``--plot`` / ``--geojson``: the problem's pictures of the answer."""
-    writer = stack.problem.write_output
-    for kind in ("plot", "geojson"):
-        if kind in options and writer is not None:
-            writer(kind, instance, result, Path(options[kind]))
-
-
 def _solve_paths(args: argparse.Namespace, host: PluginHost) -> list[Path]:
     """The files to solve: the named examples, then FILES; a missing file is said
     first, before any problem is asked to read it."""
@@ -233,7 +205,7 @@ def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
     config = resolve_stack(args.stack or _default_stack(paths, host), host)
     stack = Stack(config, host)
     budget = Budget(time_limit=args.time_limit, node_limit=args.node_limit)
-    options = _problem_options(args, stack)
+    options = problem_options(args, stack)
     loading = {"weight": options["weight"]} if "weight" in options else {}
     if stack.problem.load_instances is not None and ("plot" in options
                                                      or "geojson" in options):
@@ -260,7 +232,7 @@ def _cmd_solve(args: argparse.Namespace, host: PluginHost) -> int:
         print(result.to_json(indent=2 if args.pretty else None))
     else:
         print(stack.problem.format_result(instance, result))
-    _write_outputs(stack, instance, result, options)
+    write_outputs(stack, instance, result, options, paths)
     return 0
 
 
@@ -383,6 +355,9 @@ def _add_solve(commands: argparse._SubParsersAction) -> None:
                        help="draw the answer to FILE (.png or .svg; extra 'plot')")
     solve.add_argument("--geojson", default=None, metavar="FILE",
                        help="write the answer as GeoJSON (graphs with positions)")
+    solve.add_argument("--dem", default=None, metavar="DEM.tif",
+                       help="an elevation model whose relief --plot draws under a lon/lat "
+                            "map (default: the map's own, when it has one)")
     solve.set_defaults(handler=_cmd_solve)
 
 

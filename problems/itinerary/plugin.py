@@ -74,7 +74,7 @@ def maneuver_register_problems() -> Iterable[ProblemSpec]:
         generate=_cli("generate"),
         demo=_cli("demo"),
         instance_features=_ref("constraints:mission_features"),
-        solve_options=("weight", "plot", "geojson"),
+        solve_options=("weight", "plot", "geojson", "dem"),
         write_output=_ref("pictures.outputs:write_output"),
         check_output=_ref("pictures.outputs:check_output"),
     )]

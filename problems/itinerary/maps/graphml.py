@@ -24,6 +24,7 @@ from xml.etree import ElementTree
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph
 from maneuver.problems.itinerary.maps.networkx_maps import map_from_networkx
+from maneuver.problems.itinerary.maps.osm_tags import osm_map
 from maneuver.problems.itinerary.model import NodeId
 
 if TYPE_CHECKING:  # imported where a GraphML file is read, so that a solve on
@@ -119,8 +120,11 @@ def typed_ids(raw: nx.Graph, osmnx: bool, source: str) -> dict[Any, NodeId]:
 
 
 def read_graphml_map(path: str | Path, weight: str | None = None,
-                     directed: bool | None = None) -> MapGraph:
-    """Read a GraphML file (OSMnx's or maneuver's own) as a :class:`MapGraph`."""
+                     directed: bool | None = None, *, network: str | None = None,
+                     dem: str | Path | None = None) -> MapGraph:
+    """Read a GraphML file (OSMnx's or maneuver's own) as a :class:`MapGraph`; an
+    OSMnx file's edges keep their OSM tags (``network``, ``dem``:
+    :func:`.osm_tags.osm_map`)."""
     path = Path(path)
     source = str(path)
     raw = load_graphml(path)
@@ -129,10 +133,18 @@ def read_graphml_map(path: str | Path, weight: str | None = None,
     geographic = osmnx and any(crs.startswith(name) for name in GEOGRAPHIC_CRS)
     stats: dict[str, Any] = {"format": "graphml (OSMnx)" if osmnx else "graphml",
                              "multigraph": raw.is_multigraph()}
+    reading = {"weight": weight, "directed": directed, "osmnx": osmnx,
+               "parse_strings": osmnx, "geographic": geographic}
     if osmnx:
         stats["created_with"] = raw.graph.get("created_with")
         stats["crs"] = raw.graph.get("crs")
-    return map_from_networkx(
-        raw, typed_ids(raw, osmnx, source), source=source, weight=weight, directed=directed,
-        osmnx=osmnx, parse_strings=osmnx, geographic=geographic, stats=stats,
-        string_hint="" if osmnx else " (declare the key attr.type='double')")
+        return osm_map(raw, typed_ids(raw, osmnx, source), network=network, dem=dem,
+                       source=source, stats=stats, **reading)
+    for name, value in (("network", network), ("dem", dem)):
+        if value is not None:
+            raise InputError(f"{name} applies to OSM maps (OSM XML, OSMnx GraphML); "
+                             "this GraphML file was not written by OSMnx", source=source,
+                             field=name, value=str(value))
+    return map_from_networkx(raw, typed_ids(raw, osmnx, source), source=source,
+                             stats=stats, string_hint=" (declare the key attr.type='double')",
+                             **reading)

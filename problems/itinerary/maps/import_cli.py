@@ -40,8 +40,8 @@ from maneuver.problems.itinerary.terrain.cli_options import (
     terrain_options,
 )
 
-HELP = ("convert a road map (OSMnx GraphML, OSM XML, TNTP) or an elevation model "
-        "(GeoTIFF) into maneuver's graph file")
+HELP = ("convert a road map (OSMnx GraphML, OSM XML, TNTP; an OSM map with the slopes "
+        "of a DEM beside it) or an elevation model (GeoTIFF) into maneuver's graph file")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,6 +56,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--weight", metavar="ATTR", default=None,
                         help="edge attribute (TNTP: column) that is the cost; default "
                              "'weight', else 'length' for OSMnx and TNTP files")
+    osm = parser.add_argument_group("OSM maps (OSM XML, OSMnx GraphML; docs/file-formats.md, "
+                                    "'Road maps')")
+    osm.add_argument("--network", metavar="NAME", default=None,
+                     help="'all' (default): every way; 'off-road': only tracks, paths, "
+                          "unclassified and service ways")
+    osm.add_argument("--dem", metavar="DEM.tif", type=Path, default=None,
+                     help="an elevation model under the map: every edge gets its 3-D "
+                          "length, gain, loss and maximum slope")
     add_terrain_arguments(parser.add_argument_group(
         "elevation models (.tif; docs/file-formats.md, 'Elevation models')"))
     direction = parser.add_mutually_exclusive_group()
@@ -83,7 +91,8 @@ def map_to_node_link(road: MapGraph, src: Path) -> dict[str, Any]:
 def import_map(src: Path, out: Path, weight: str | None = None,
                directed: bool | None = None, **terrain: Any) -> MapGraph:
     """Read ``src`` and write it to ``out``; returns what was read (``terrain``: the
-    options of an elevation model, :func:`add_terrain_arguments`)."""
+    options of an elevation model, :func:`add_terrain_arguments`, and of an OSM map,
+    ``network`` and ``dem``)."""
     if src.resolve() == out.resolve():
         raise InputError("the output would overwrite the map being imported",
                          source=str(out), field="out", value=str(out))
@@ -106,6 +115,12 @@ def summary(road: MapGraph, src: Path, out: Path) -> str:
         parts.append(f"{stats['opposite_arcs_merged']} opposite arcs merged")
     if road.no_through:
         parts.append(f"{len(road.no_through)} no-through zone centroids")
+    if stats.get("network", "all") != "all":
+        parts.append(f"network {stats['network']!r}")
+    if "dem" in stats:
+        parts.append(f"slopes from {Path(stats['dem']).name}, "
+                     f"{stats['edges_without_profile']} edges without profile "
+                     "(nodata or off the raster)")
     if "cost" in stats:
         parts.append(f"{stats.get('edges_too_steep', 0)} edges too steep, "
                      f"{stats.get('edges_over_holes', 0)} over nodata")
@@ -117,8 +132,11 @@ def summary(road: MapGraph, src: Path, out: Path) -> str:
 def run(args: argparse.Namespace, host: Any = None) -> int:
     """Import the map; print one line (errors propagate as InputError, exit 2)."""
     src, out = Path(args.src), Path(args.out)
-    road = import_map(src, out, weight=args.weight, directed=args.directed,
-                      **terrain_options(args, src))
+    options = terrain_options(args, src)  # sets args.weight from --cost: read it after
+    for key in ("network", "dem"):
+        if getattr(args, key, None) is not None:
+            options[key] = getattr(args, key)
+    road = import_map(src, out, weight=args.weight, directed=args.directed, **options)
     print(summary(road, src, out))
     lost = not out.name.lower().endswith(JSON_SUFFIXES)
     if lost and road.no_through:

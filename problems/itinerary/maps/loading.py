@@ -137,19 +137,31 @@ def _weight_from(data: dict[str, Any], weight: str, source: str) -> dict[str, An
 
 
 def read_map(path: str | Path, weight: str | None = None,
-             directed: bool | None = None, **terrain: Any) -> MapGraph:
+             directed: bool | None = None, *, network: str | None = None,
+             dem: str | Path | None = None, **terrain: Any) -> MapGraph:
     """Read any graph file maneuver knows as a :class:`MapGraph`.
 
     ``weight`` names the edge attribute (GraphML, OSM, node-link JSON) or the TNTP
     column that is the cost; ``None`` takes each format's default (``weight``;
     ``length`` for OSMnx graphs and TNTP).  ``directed=None`` keeps the file's own
-    direction.  An elevation model's ``weight`` is its cost model (``length``,
-    ``time``, ``energy``) and ``terrain`` takes the options of
+    direction.  An OSM map (OSM XML, OSMnx GraphML) keeps its ways' tags
+    (:mod:`.osm_tags`); ``network="off-road"`` keeps only its tracks, paths,
+    unclassified and service ways, and ``dem`` (a GeoTIFF's path) gives every edge its
+    slope (:mod:`~maneuver.problems.itinerary.terrain.osm_profiles`).  An elevation
+    model's ``weight`` is its cost model (``length``, ``time``, ``energy``) and
+    ``terrain`` takes the options of
     :func:`~maneuver.problems.itinerary.terrain.read_dem_map` (``step``, ``nodes``,
     ``seed``, ``max_slope``, ``bbox``, ``vehicle``).
     """
     path = Path(path)
     kind = map_format(path)
+    osm_options = {key: value for key, value in (("network", network), ("dem", dem))
+                   if value is not None}
+    if osm_options and kind not in ("graphml", "osm"):
+        name = sorted(osm_options)[0]
+        raise InputError(f"{name}: an option of OSM maps (OSM XML, OSMnx GraphML), not "
+                         "of this map", source=str(path), field=name,
+                         value=str(osm_options[name]))
     if kind == "dem":
         from maneuver.problems.itinerary.terrain.dem_map import read_dem_map
 
@@ -159,9 +171,9 @@ def read_map(path: str | Path, weight: str | None = None,
                          "(.tif), not of this map", source=str(path),
                          field=sorted(terrain)[0])
     if kind == "graphml":
-        return read_graphml_map(path, weight, directed)
+        return read_graphml_map(path, weight, directed, network=network, dem=dem)
     if kind == "osm":
-        return read_osm_map(path, weight, directed)
+        return read_osm_map(path, weight, directed, network=network, dem=dem)
     if kind == "tntp":
         return read_tntp_map(path, weight, directed)
     if kind == "json":

@@ -18,6 +18,13 @@ excluded node (``role`` ``excluded``) and one ``LineString`` per excluded edge
 (``role`` ``excluded_edge``, ``node_ids`` its two ends), so that a viewer shows where
 the vehicle may not go.
 
+On a terrain map (nodes with an ``elevation``), every position of the itinerary is
+``[longitude, latitude, elevation]`` (RFC 7946 §3.1.1 allows the height as a third
+element), and the itinerary's properties add the walk's ``gain`` and ``loss``
+(metres, in the walk's direction) and ``max_slope`` (degrees, its steepest edge): the
+two facts the thesis' planner reads per edge are distance and maximum slope (§5.2.1).
+A node without a height keeps two coordinates.
+
 A graph without positions is refused: GeoJSON is coordinates, and a made-up layout
 would put the itinerary somewhere on Earth it is not.
 """
@@ -48,10 +55,20 @@ def _number(value: Any) -> float | None:
     return None
 
 
-def _itinerary_feature(mission: Any, result: Result, walk: Walk) -> dict[str, Any]:
+def _itinerary_feature(mission: Any, result: Result, walk: Walk,
+                       terrain: Any = None) -> dict[str, Any]:
     graph = mission.graph
     ids = graph.node_ids
     coordinates = [_position(graph.positions, i) for i in walk.path]
+    along = None
+    if terrain is not None:
+        from maneuver.problems.itinerary.pictures.terrain import walk_terrain
+
+        along = walk_terrain(graph, walk, terrain)
+    if along is not None:
+        for position, height in zip(coordinates, along.elevation.tolist(), strict=True):
+            if math.isfinite(height):
+                position.append(round(height, 3))
     geometry = ({"type": "LineString", "coordinates": coordinates} if len(coordinates) >= 2
                 else {"type": "Point", "coordinates": coordinates[0]})
     properties: dict[str, Any] = {
@@ -62,6 +79,8 @@ def _itinerary_feature(mission: Any, result: Result, walk: Walk) -> dict[str, An
         "status": str(result.status),
         "order": list(walk.order),
     }
+    if along is not None:
+        properties.update(along.summary())
     if mission.name:
         properties["name"] = mission.name
     if result.objectives:
@@ -76,12 +95,15 @@ def _terminal(mission: Any, index: int, role: str, visit: int | None) -> dict[st
             "properties": {"role": role, "node_id": graph.node_ids[index], "visit": visit}}
 
 
-def itinerary_geojson(mission: Any, result: Result, *, source: str | None = None) -> dict[str, Any]:
+def itinerary_geojson(mission: Any, result: Result, *, source: str | None = None,
+                      terrain: Any = None) -> dict[str, Any]:
     """The GeoJSON ``FeatureCollection`` of ``result`` on ``mission`` (module docstring).
 
     ``mission`` is an itinerary mission or an instance wrapping one as ``.mission``;
-    ``source`` names the result's file in errors.  A graph without positions, or a path
-    that is not a walk of the graph, is an :class:`InputError`.
+    ``source`` names the result's file in errors; ``terrain`` (a
+    :class:`~.terrain.MapTerrain`) gives the heights and slopes of a terrain map.  A
+    graph without positions, or a path that is not a walk of the graph, is an
+    :class:`InputError`.
     """
     mission = as_mission(mission)
     graph = mission.graph
@@ -92,7 +114,7 @@ def itinerary_geojson(mission: Any, result: Result, *, source: str | None = None
     walk = result_walk(mission, result, source=source)
     features: list[dict[str, Any]] = []
     if walk is not None:
-        features.append(_itinerary_feature(mission, result, walk))
+        features.append(_itinerary_feature(mission, result, walk, terrain))
     index = graph.index
     rank = {} if walk is None else {index[node]: i for i, node in
                                     enumerate(walk.order, start=1)}
@@ -128,7 +150,7 @@ def _exclusions(mission: Any) -> list[dict[str, Any]]:
 
 
 def write_geojson(mission: Any, result: Result, path: str | Path, *,
-                  source: str | None = None) -> None:
+                  source: str | None = None, terrain: Any = None) -> None:
     """Write :func:`itinerary_geojson` to ``path`` (UTF-8 JSON, strict: no NaN)."""
-    data = itinerary_geojson(mission, result, source=source)
+    data = itinerary_geojson(mission, result, source=source, terrain=terrain)
     write_text_file(Path(path), json.dumps(data, indent=1, allow_nan=False) + "\n")

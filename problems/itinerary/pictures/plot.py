@@ -69,6 +69,8 @@ class Drawing:
     front_axis: Any
     note: str | None
     walk: Walk | None
+    profile_axis: Any = None
+    colour_axis: Any = None
 
 
 def _matplotlib() -> Any:
@@ -111,13 +113,17 @@ def as_mission(mission: Any) -> Mission:
                      value=type(mission).__name__)
 
 
-def _draw_graph(axis: Any, mission: Mission, positions: np.ndarray, svg: bool) -> None:
+def _draw_graph(axis: Any, mission: Mission, positions: np.ndarray, svg: bool,
+                faint: bool = False) -> None:
+    """Every edge, thin grey; ``faint`` (over a relief): half transparent, so that the
+    hills show through a dense lattice."""
     from matplotlib.collections import LineCollection
 
     graph = mission.graph
     segments = positions[np.stack([graph.edge_tails, graph.edge_heads], axis=1)]
     width = 0.7 if graph.m <= 5000 else 0.35
-    edges = LineCollection(segments, colors=EDGE_COLOUR, linewidths=width, zorder=1)
+    edges = LineCollection(segments, colors=EDGE_COLOUR, linewidths=width, zorder=1,
+                           alpha=0.45 if faint else None)
     edges.set_gid("graph-edges")
     if svg and graph.m > MAX_VECTOR_EDGES:
         edges.set_rasterized(True)
@@ -189,11 +195,15 @@ def _draw_repeats(axis: Any, walk: Walk, positions: np.ndarray) -> None:
                       fontsize=7, color=ITINERARY_COLOUR, zorder=6)
 
 
-def _draw_walk(axis: Any, walk: Walk, positions: np.ndarray) -> None:
+def _draw_walk(axis: Any, walk: Walk, positions: np.ndarray, outline: bool = False) -> None:
+    """One polyline per leg with an arrowhead at its middle; ``outline``: the legs drawn
+    black and wider, as the border of the slope colours drawn over them."""
     points = positions[list(walk.path)]
+    colour = "black" if outline else ITINERARY_COLOUR
     for number, (first, last) in enumerate(walk.legs, start=1):
         leg = points[first:last + 1]
-        axis.plot(leg[:, 0], leg[:, 1], color=ITINERARY_COLOUR, linewidth=LEG_WIDTH,
+        axis.plot(leg[:, 0], leg[:, 1], color=colour,
+                  linewidth=LEG_WIDTH + 2.0 if outline else LEG_WIDTH,
                   solid_capstyle="round", solid_joinstyle="round", zorder=3,
                   gid=f"leg-{number}", label="itinerary" if number == 1 else None)
         step = first + (last - first - 1) // 2
@@ -202,7 +212,7 @@ def _draw_walk(axis: Any, walk: Walk, positions: np.ndarray) -> None:
             continue
         middle = (tail + head) / 2
         axis.annotate("", xy=middle + (head - tail) * 0.01, xytext=middle - (head - tail) * 0.01,
-                      arrowprops={"arrowstyle": "-|>", "color": ITINERARY_COLOUR,
+                      arrowprops={"arrowstyle": "-|>", "color": colour,
                                   "lw": 1.0, "mutation_scale": 16,
                                   "shrinkA": 0, "shrinkB": 0}, zorder=4)
 
@@ -235,59 +245,123 @@ def _legend_rank(item: tuple[str, Any]) -> int:
     return next((i for i, word in enumerate(order) if item[0].startswith(word)), len(order))
 
 
+def _panels(width: int, has_front: bool, has_profile: bool) -> tuple[int, float, float]:
+    """The figure's width in pixels and the shares of it the map panel and the front
+    panel take (the profile panel, when drawn, takes the rest)."""
+    front = round(width * 0.6) if has_front else 0
+    profile = round(width * 0.6) if has_profile else 0
+    total = width + front + profile
+    return total, width / total, front / total
+
+
+def _draw_map_layers(axis: Any, mission: Mission, walk: Walk | None, positions: np.ndarray,
+                     svg: bool, terrain: Any, along: Any, colour_axis: Any,
+                     contours: bool) -> None:
+    """The map panel bottom to top: relief, graph, constraints, repeats, walk, terminals."""
+    relief = getattr(terrain, "relief", None)
+    if relief is not None:
+        from maneuver.problems.itinerary.pictures.relief_plot import draw_relief
+
+        draw_relief(axis, relief, contours)
+        axis.ignore_existing_data_limits = True  # the view is the graph's, not the raster's
+    _draw_graph(axis, mission, positions, svg, faint=relief is not None)
+    _draw_constraints(axis, mission, positions)
+    if walk is not None:
+        _draw_repeats(axis, walk, positions)
+        _draw_walk(axis, walk, positions, outline=along is not None)
+        if along is not None:
+            from maneuver.problems.itinerary.pictures.relief_plot import draw_slope_walk
+
+            draw_slope_walk(axis, colour_axis, walk, along, positions, LEG_WIDTH)
+    _draw_terminals(axis, mission, walk, positions)
+
+
+def _finish_map(axis: Any, mission: Mission, result: Result, walk: Walk | None,
+                title: str | None, note: str | None) -> None:
+    """The title, the layout note and the legend below the map."""
+    from matplotlib.lines import Line2D
+
+    name = title or mission.name or "itinerary"
+    axis.set_title(f"{name}\n{headline(result, walk)}", fontsize=10)
+    if note:
+        axis.set_xticks([])  # made-up coordinates: their values mean nothing
+        axis.set_yticks([])
+        axis.text(0.01, 0.01, note, transform=axis.transAxes, fontsize=8,
+                  style="italic", zorder=8, gid="layout-note",
+                  bbox={"fc": "white", "ec": "none", "alpha": 0.8})
+    drawn = dict(zip(*reversed(axis.get_legend_handles_labels()), strict=True))
+    handles = [Line2D([], [], color=EDGE_COLOUR, linewidth=1.0, label="graph edges"),
+               *[handle for label, handle in sorted(drawn.items(), key=_legend_rank)]]
+    axis.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.04),
+                ncol=min(len(handles), 5), fontsize=8, frameon=False)
+
+
 def draw_itinerary(mission: Any, result: Result, *, title: str | None = None,
                    size: tuple[int, int] = DEFAULT_SIZE, svg: bool = False,
-                   source: str | None = None, graph_name: str | None = None) -> Drawing:
+                   source: str | None = None, graph_name: str | None = None,
+                   terrain: Any = None, contours: bool = False) -> Drawing:
     """Draw ``result`` on ``mission``'s graph and return the figure, not yet saved
     (:func:`plot_itinerary` saves it; tests read the axes transform from it).
 
     ``size`` is the map panel in pixels; ``source`` / ``graph_name`` name the result
     file and the graph in the error raised when the result's path is not a walk of this
-    graph.
+    graph.  ``terrain`` (a :class:`~.terrain.MapTerrain`) adds the relief under the
+    graph (``contours``: with contour lines), and, when the nodes carry heights, the
+    walk coloured by slope and its elevation profile in a panel on the right.
     """
     mpl = _matplotlib()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
+
+    from maneuver.problems.itinerary.pictures.terrain import walk_terrain
 
     mission = as_mission(mission)
     width, height = _check_size(size)
     walk = result_walk(mission, result, source=source, graph_name=graph_name)
     positions, note = node_positions(mission.graph)
+    along = (walk_terrain(mission.graph, walk, terrain)
+             if terrain is not None and walk is not None and note is None else None)
     has_front = front_points(result) is not None and len(result.pareto or []) > 1
-    total = width + (round(width * 0.6) if has_front else 0)
+    total, share, front_share = _panels(width, has_front, along is not None)
     with mpl.rc_context({"path.simplify": False}):
         figure = Figure(figsize=(total / DPI, height / DPI), dpi=DPI)
         FigureCanvasAgg(figure)
-        share = width / total
-        axis = figure.add_axes((0.06 * share, 0.11, 0.9 * share, 0.8))
-        axis.set_aspect("equal", adjustable="datalim")
+        map_width = (0.8 if along is not None else 0.9) * share
+        axis = figure.add_axes((0.06 * share, 0.11, map_width, 0.8))
+        axis.set_aspect(_aspect(positions, terrain, note), adjustable="datalim")
         axis.tick_params(labelsize=7)
-        _draw_graph(axis, mission, positions, svg)
-        _draw_constraints(axis, mission, positions)
-        if walk is not None:
-            _draw_repeats(axis, walk, positions)
-            _draw_walk(axis, walk, positions)
-        _draw_terminals(axis, mission, walk, positions)
-        name = title or mission.name or "itinerary"
-        axis.set_title(f"{name}\n{headline(result, walk)}", fontsize=10)
-        if note:
-            axis.set_xticks([])  # made-up coordinates: their values mean nothing
-            axis.set_yticks([])
-            axis.text(0.01, 0.01, note, transform=axis.transAxes, fontsize=8,
-                      style="italic", zorder=8, gid="layout-note",
-                      bbox={"fc": "white", "ec": "none", "alpha": 0.8})
-        drawn = dict(zip(*reversed(axis.get_legend_handles_labels()), strict=True))
-        handles = [Line2D([], [], color=EDGE_COLOUR, linewidth=1.0, label="graph edges"),
-                   *[handle for label, handle in sorted(drawn.items(), key=_legend_rank)]]
-        axis.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.04),
-                    ncol=min(len(handles), 5), fontsize=8, frameon=False)
-        front_axis = None
+        colour_axis = (figure.add_axes((0.9 * share, 0.25, 0.02 * share, 0.5))
+                       if along is not None else None)
+        _draw_map_layers(axis, mission, walk, positions, svg,
+                         terrain if note is None else None, along, colour_axis, contours)
+        _finish_map(axis, mission, result, walk, title, note)
+        front_axis = profile_axis = None
         if has_front:
-            front_axis = figure.add_axes((share + 0.12 * (1 - share), 0.15,
-                                          0.8 * (1 - share), 0.7))
+            front_axis = figure.add_axes((share + 0.12 * front_share, 0.15,
+                                          0.8 * front_share, 0.7))
             draw_front(front_axis, result)
-    return Drawing(figure, axis, front_axis, note, walk)
+        if along is not None and walk is not None:
+            from maneuver.problems.itinerary.pictures.relief_plot import draw_profile
+
+            left = share + front_share
+            rest = 1 - left
+            profile_axis = figure.add_axes((left + 0.16 * rest, 0.2, 0.78 * rest, 0.6))
+            draw_profile(profile_axis, mission, walk, along,
+                         {"mandatory": MANDATORY_COLOUR, "start": START_COLOUR,
+                          "dest": DEST_COLOUR})
+    return Drawing(figure, axis, front_axis, note, walk, profile_axis, colour_axis)
+
+
+def _aspect(positions: np.ndarray, terrain: Any, note: str | None) -> float:
+    """``equal`` units, but on a relief a degree of longitude is drawn ``cos(latitude)``
+    of a degree of latitude, so that the hills keep their shape."""
+    if terrain is None or getattr(terrain, "relief", None) is None or note is not None \
+            or not len(positions):
+        return 1.0
+    latitude = float(np.mean(positions[:, 1]))
+    if abs(latitude) > 85:
+        return 1.0
+    return 1.0 / max(np.cos(np.radians(latitude)), 0.05)
 
 
 def save_drawing(drawing: Drawing, path: str | Path) -> None:
@@ -307,16 +381,18 @@ def save_drawing(drawing: Drawing, path: str | Path) -> None:
 
 def plot_itinerary(mission: Any, result: Result, path: str | Path, *,
                    title: str | None = None, size: tuple[int, int] = DEFAULT_SIZE,
-                   source: str | None = None) -> None:
+                   source: str | None = None, terrain: Any = None,
+                   contours: bool = False) -> None:
     """Draw ``result`` on ``mission``'s graph into ``path`` (``.png`` or ``.svg``).
 
     ``mission`` is an itinerary :class:`~maneuver.problems.itinerary.model.Mission` (or
     an instance wrapping one as ``.mission``, a multi-criteria mission); ``size`` the map
     panel in pixels (a Pareto panel widens the figure by 60%); ``source`` names the
     result's file in errors.  A result without a path (infeasible, unknown) still gives
-    a picture of the mission, its status in the title.
+    a picture of the mission, its status in the title.  ``terrain`` and ``contours``:
+    as for :func:`draw_itinerary`.
     """
     kind = picture_format(path)
     drawing = draw_itinerary(mission, result, title=title, size=size, svg=kind == "svg",
-                             source=source)
+                             source=source, terrain=terrain, contours=contours)
     save_drawing(drawing, path)

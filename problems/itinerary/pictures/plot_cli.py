@@ -21,7 +21,7 @@ from maneuver.errors import InputError
 from maneuver.problems.itinerary.formats.graph_formats import JSON_SUFFIXES
 from maneuver.problems.itinerary.formats.io import mission_from_dict, read_instance
 from maneuver.problems.itinerary.formats.json_files import read_json_file, read_text_file
-from maneuver.problems.itinerary.maps.loading import read_graph
+from maneuver.problems.itinerary.maps.loading import META_TERRAIN, read_graph, read_map
 from maneuver.problems.itinerary.model import Graph, Mission
 from maneuver.problems.itinerary.pictures.geojson import write_geojson
 from maneuver.problems.itinerary.pictures.plot import (
@@ -30,7 +30,9 @@ from maneuver.problems.itinerary.pictures.plot import (
     picture_format,
     save_drawing,
 )
+from maneuver.problems.itinerary.pictures.terrain import map_terrain
 from maneuver.problems.itinerary.pictures.walk import find_node, path_indices
+from maneuver.problems.itinerary.terrain.elevation import is_dem_file
 from maneuver.result import Result
 
 
@@ -54,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "(default: the mission's name)")
     parser.add_argument("--size", default=f"{DEFAULT_SIZE[0]}x{DEFAULT_SIZE[1]}",
                         help="the map panel in pixels, WIDTHxHEIGHT")
+    parser.add_argument("--dem", type=Path, default=None, metavar="DEM.tif",
+                        help="an elevation model whose relief is drawn under a lon/lat map "
+                             "(default: the map's own, or its nodes' elevations)")
+    parser.add_argument("--contours", action="store_true",
+                        help="draw contour lines over the relief (terrain maps)")
+    parser.add_argument("--no-relief", dest="relief", action="store_false",
+                        help="draw no relief under a terrain map")
 
 
 def read_result(path: Path) -> Result:
@@ -76,12 +85,28 @@ def read_graph_or_mission(path: Path, weight: str | None = None
                           ) -> tuple[Graph, Mission | None]:
     """A graph file, or a mission file (its graph and its mission); ``weight`` names
     the edge attribute that is the cost (graph files only)."""
+    graph, mission, _ = read_graph_map_or_mission(path, weight)
+    return graph, mission
+
+
+def read_graph_map_or_mission(path: Path, weight: str | None = None
+                              ) -> tuple[Graph, Mission | None, Any]:
+    """:func:`read_graph_or_mission`, with the
+    :class:`~maneuver.problems.itinerary.maps.MapGraph` of a terrain map (an elevation
+    model, a node-link JSON with a ``"terrain"`` under ``"graph"``; ``None`` otherwise),
+    whose heights and slopes the picture draws."""
+    terrain_json = False
     if path.suffix.lower() in JSON_SUFFIXES:
         data = read_json_file(path)
         if isinstance(data, dict) and "graph" in data and "nodes" not in data:
             mission = mission_from_dict(data, str(path))
-            return mission.graph, mission
-    return (read_graph(path) if weight is None else read_graph(path, weight=weight)), None
+            return mission.graph, mission, None
+        meta = data.get("graph") if isinstance(data, dict) else None
+        terrain_json = isinstance(meta, dict) and META_TERRAIN in meta
+    if is_dem_file(path) or terrain_json:
+        mapped = read_map(path, weight=weight)
+        return mapped.graph, None, mapped
+    return (read_graph(path) if weight is None else read_graph(path, weight=weight)), None, None
 
 
 def mission_from_result(graph: Graph, result: Result, source: str,
@@ -158,8 +183,14 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
     size = _size(args.size)
     source = str(args.result)
     result = read_result(args.result)
-    graph, mission = read_graph_or_mission(args.graph, getattr(args, "weight", None))
-    if args.instance is not None:
+    graph, mission, mapped = read_graph_map_or_mission(args.graph,
+                                                       getattr(args, "weight", None))
+    if args.instance is not None and mapped is not None:  # points snapped as solve does
+        from maneuver.problems.itinerary.maps.missions import mission_on_map
+
+        mission = mission_on_map(mapped, read_json_file(args.instance), str(args.instance))
+        _check_ends(mission, result, source, str(args.instance), str(args.graph))
+    elif args.instance is not None:
         mission = read_instance(args.instance, graph)
         _check_ends(mission, result, source, str(args.instance), str(args.graph))
     elif mission is not None:
@@ -170,13 +201,19 @@ def run(args: argparse.Namespace, host: Any = None) -> int:
     if args.geojson is not None and graph.positions is None:
         raise InputError("the graph has no node positions and GeoJSON needs coordinates",
                          source=str(args.graph), field="positions")
+    dem = getattr(args, "dem", None)
+    terrain = None
+    if graph.positions is not None and (mapped is not None or dem is not None):
+        terrain = map_terrain(mapped, graph, map_path=args.graph, dem=dem,
+                              relief=getattr(args, "relief", True) and args.out is not None)
     if args.out is not None:
         drawing = draw_itinerary(mission, result, title=args.title, size=size,
                                  svg=picture_format(args.out) == "svg", source=source,
-                                 graph_name=str(args.graph))
+                                 graph_name=str(args.graph), terrain=terrain,
+                                 contours=getattr(args, "contours", False))
         save_drawing(drawing, args.out)
         print(f"wrote {args.out}" + (f" ({drawing.note})" if drawing.note else ""))
     if args.geojson is not None:
-        write_geojson(mission, result, args.geojson, source=source)
+        write_geojson(mission, result, args.geojson, source=source, terrain=terrain)
         print(f"wrote {args.geojson}")
     return 0

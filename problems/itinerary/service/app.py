@@ -24,7 +24,7 @@ from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import HTMLResponse, JSONResponse
+from fastapi.responses import HTMLResponse, JSONResponse, Response
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from maneuver.problems.itinerary.service import osrm, worker
@@ -249,8 +249,28 @@ def _add_listing_routes(app: FastAPI, service: Service) -> None:
                                name)
         served = graphs[name]
         drawing = served.drawing()
-        return {**served.summary(), "nodes": drawing["nodes_list"],
-                "edges": drawing["edges_list"]}
+        detail = {**served.summary(), "nodes": drawing["nodes_list"],
+                  "edges": drawing["edges_list"]}
+        if "terrain_data" in drawing:
+            detail["terrain_data"] = drawing["terrain_data"]
+        return detail
+
+    @app.get("/v1/graphs/{name}/relief.png", summary="a terrain graph's hillshade (PNG; "
+             "its lon/lat bounds in the graph's terrain_data and the X-Relief-Bounds header)",
+             response_class=Response)
+    async def graph_relief(name: str) -> Response:
+        if name not in graphs:
+            raise RequestError(404, f"unknown graph; loaded: {', '.join(graphs)}", "name",
+                               name)
+        served = graphs[name]
+        png = served.relief_png
+        if png is None:
+            raise RequestError(404, "the graph has no elevations: no relief to draw",
+                               "name", name)
+        bounds = ",".join(f"{v:.7f}" for v in served.relief.bounds)
+        return Response(png, media_type="image/png",
+                        headers={"X-Relief-Bounds": bounds,
+                                 "Cache-Control": "max-age=3600"})
 
     @app.get("/v1/stacks", summary="the stacks a request may name (the first is the default)")
     async def list_stacks() -> list[dict[str, Any]]:

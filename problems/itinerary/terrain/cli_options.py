@@ -19,7 +19,8 @@ __all__ = ["META_TERRAIN", "add_terrain_arguments", "terrain_facts", "terrain_no
 #: The stats of a terrain map an imported file keeps under ``graph.terrain``.
 RECORDED = ("crs", "raster", "cell_size_m", "kind", "step", "nodes", "seed", "cells",
             "nodata_cells", "cost", "max_slope", "edges_too_steep", "edges_over_holes",
-            "network", "dem")
+            "network", "dem", "dem_crs", "dem_cell_size_m", "edges_without_profile",
+            "nodes_without_elevation", "edge_tags", "road_components")
 #: The command-line defaults, which mean "not given" (an option given to a map that is
 #: no elevation model is refused rather than ignored).
 DEFAULTS = {"step": None, "nodes": None, "seed": None, "max_slope": None, "bbox": None,

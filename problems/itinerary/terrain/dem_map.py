@@ -12,6 +12,7 @@ and reading it gives back (:func:`terrain_data_from_node_link`).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,8 @@ NODE_FACTS = {"elevation": 3}
 #: (1e-7 degree: about a centimetre).
 COST_DECIMALS = 3
 POSITION_DECIMALS = 7
+#: The one OSM tag kept as a number (metres; NaN where the way does not say).
+WIDTH_TAG = "width"
 #: The key of a node-link file's ``"graph"`` object that describes the terrain.
 META_TERRAIN = "terrain"
 
@@ -121,43 +124,73 @@ def terrain_map(edges: TerrainEdges, cost: str, max_slope: float | None, source:
 def terrain_node_link(road: MapGraph, data: dict[str, Any]) -> dict[str, Any]:
     """``data`` (the node-link header of ``road``) with its nodes and edges written in one
     pass each, the terrain facts beside the weight (a lattice has half a million edges:
-    the one pass is most of an import's time saved)."""
+    the one pass is most of an import's time saved).
+
+    A fact an item lacks is left out of it rather than written as a placeholder: an
+    OSM tag that is ``""`` (the way has none), a number that is NaN (a width not
+    given, the slope of an edge without an elevation profile).  Reading the file back
+    (:func:`terrain_data_from_node_link`) gives them back as ``""`` and NaN.
+    """
     graph = road.graph
     ids = graph.node_ids
-    node_columns = [road.node_data[key].tolist() for key in NODE_FACTS
-                    if key in road.node_data]
-    node_keys = [key for key in NODE_FACTS if key in road.node_data]
     positions = graph.positions.tolist() if graph.positions is not None else None
-    nodes = []
-    for i, node in enumerate(ids):
-        item: dict[str, Any] = {"id": node}
-        if positions is not None:
-            item["pos"] = positions[i]
-        for key, column in zip(node_keys, node_columns, strict=True):
-            item[key] = column[i]
-        nodes.append(item)
-    edge_keys = [key for key in EDGE_FACTS if key in road.edge_data]
-    columns = [road.edge_data[key].tolist() for key in edge_keys]
-    names = ("source", "target", "weight", *edge_keys)
+    nodes: list[dict[str, Any]] = [{"id": node} for node in ids]
+    if positions is not None:
+        for item, pos in zip(nodes, positions, strict=True):
+            item["pos"] = pos
+    _put_columns(nodes, {key: road.node_data[key] for key in NODE_FACTS
+                         if key in road.node_data})
+    dense = {key: road.edge_data[key] for key in EDGE_FACTS if key in road.edge_data
+             and np.isfinite(road.edge_data[key]).all()}
+    columns = [column.tolist() for column in dense.values()]
+    names = ("source", "target", "weight", *dense)
     tails = [ids[t] for t in graph.edge_tails.tolist()]
     heads = [ids[h] for h in graph.edge_heads.tolist()]
     edges = [dict(zip(names, row, strict=True))
              for row in zip(tails, heads, graph.edge_weights.tolist(), *columns, strict=True)]
+    _put_columns(edges, {key: value for key, value in road.edge_data.items()
+                         if key not in dense})
     return {**data, "nodes": nodes, "edges": edges}
+
+
+def _put_columns(items: list[dict[str, Any]], columns: dict[str, np.ndarray]) -> None:
+    """Each column's value on its item, where the value is present (a non-empty string,
+    a finite number)."""
+    for key, column in columns.items():
+        if column.dtype == object:
+            for item, value in zip(items, column.tolist(), strict=True):
+                if isinstance(value, str) and value:
+                    item[key] = value
+        else:
+            for item, value in zip(items, column.tolist(), strict=True):
+                if math.isfinite(value):
+                    item[key] = value
 
 
 def terrain_data_from_node_link(data: dict[str, Any], graph: Graph,
                                 source: str) -> tuple[dict[str, np.ndarray],
                                                       dict[str, np.ndarray]]:
-    """The terrain facts of a node-link file ``maneuver import`` wrote from an
-    elevation model, in ``graph``'s node and canonical edge order."""
+    """The terrain facts of a node-link file ``maneuver import`` wrote, in ``graph``'s
+    node and canonical edge order.
+
+    An elevation model's file gives every fact on every item.  An OSM map's (its
+    ``graph.terrain`` lists ``edge_tags``) gives each tag where the way has it (``""``
+    or NaN elsewhere) and, with a DEM beside it (``graph.terrain.dem``), the profile
+    facts where the edge has a profile (NaN elsewhere: docs/file-formats.md).
+    """
+    meta = data.get("graph") if isinstance(data.get("graph"), dict) else {}
+    terrain = meta.get(META_TERRAIN) if isinstance(meta.get(META_TERRAIN), dict) else {}
+    tags = terrain.get("edge_tags")
+    osm = isinstance(tags, list)
+    profiled = not osm or "dem" in terrain
     node_data: dict[str, np.ndarray] = {}
     edge_data: dict[str, np.ndarray] = {}
     nodes = data.get("nodes", [])
     key_name = "links" if "links" in data else "edges"
     edges = data.get(key_name, [])
-    for key in NODE_FACTS:
-        node_data[key] = _column(nodes, key, source, "nodes")
+    if profiled:
+        for key in NODE_FACTS:
+            node_data[key] = _fact_column(nodes, key, source, "nodes", osm)
     n = graph.n
     index = graph.index
     tails = np.fromiter((index[item["source"]] for item in edges), np.int64, len(edges))
@@ -171,13 +204,49 @@ def terrain_data_from_node_link(data: dict[str, Any], graph: Graph,
     if len(order) != graph.m:
         raise InputError("a terrain file holds one edge per pair of nodes", source=source,
                          field=key_name)
-    for key in EDGE_FACTS:
-        edge_data[key] = _column(edges, key, source, key_name)[order]
-    gain, loss = edge_data["gain"], edge_data["loss"]
-    flipped = swap[order]
-    edge_data["gain"] = np.where(flipped, loss, gain)
-    edge_data["loss"] = np.where(flipped, gain, loss)
+    if profiled:
+        for key in EDGE_FACTS:
+            edge_data[key] = _fact_column(edges, key, source, key_name, osm)[order]
+        gain, loss = edge_data["gain"], edge_data["loss"]
+        flipped = swap[order]
+        edge_data["gain"] = np.where(flipped, loss, gain)
+        edge_data["loss"] = np.where(flipped, gain, loss)
+    for key in tags if osm else []:
+        edge_data[str(key)] = _tag_column(edges, str(key), source, key_name)[order]
     return node_data, edge_data
+
+
+def _fact_column(items: list[Any], key: str, source: str, field: str,
+                 optional: bool) -> np.ndarray:
+    """:func:`_column`; with ``optional``, an item without the number (or with
+    ``null``) gives NaN."""
+    if not optional:
+        return _column(items, key, source, field)
+    values = np.full(len(items), np.nan)
+    for i, item in enumerate(items):
+        value = item.get(key) if isinstance(item, dict) else None
+        if value is None:
+            continue
+        if type(value) not in (int, float) or not np.isfinite(value):
+            raise InputError("expected a finite number (or no value)", source=source,
+                             field=f"{field}[{i}].{key}", value=value)
+        values[i] = value
+    return values
+
+
+def _tag_column(items: list[Any], key: str, source: str, field: str) -> np.ndarray:
+    """An OSM tag of every edge: a string (``""`` where absent), or the width in metres
+    (NaN where absent); another value is an InputError naming the edge."""
+    if key == WIDTH_TAG:
+        return _fact_column(items, key, source, field, True)
+    column = np.empty(len(items), dtype=object)
+    for i, item in enumerate(items):
+        value = item.get(key, "") if isinstance(item, dict) else ""
+        if not isinstance(value, str):
+            raise InputError("an OSM tag is a string", source=source,
+                             field=f"{field}[{i}].{key}", value=value)
+        column[i] = value
+    return column
 
 
 def _column(items: list[Any], key: str, source: str, field: str) -> np.ndarray:

@@ -22,7 +22,11 @@ import numpy as np
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.terrain.costs import Vehicle
 from maneuver.problems.itinerary.terrain.elevation import ElevationModel, geodesic_m
-from maneuver.problems.itinerary.terrain.profiles import PROFILE_KEYS, edge_profiles
+from maneuver.problems.itinerary.terrain.profiles import (
+    PROFILE_KEYS,
+    edge_profiles,
+    profile_facts,
+)
 from maneuver.progress import Progress
 
 #: Lattice neighbours of a node as (row, col) offsets, each edge found once from its
@@ -95,11 +99,10 @@ def lattice_edges(model: ElevationModel, step: int = 1, vehicle: Vehicle | None 
             heads = grid[r2[inside], c2[inside]]
             land = heads >= 0
             tails, heads = tails[land], heads[land]
-            ground = geodesic_m(lonlat[tails, 0], lonlat[tails, 1], lonlat[heads, 0],
-                                lonlat[heads, 1])
-            facts, ok = edge_profiles(model, lattice_rows[tails] * step,
-                                      lattice_cols[tails] * step, lattice_rows[heads] * step,
-                                      lattice_cols[heads] * step, vehicle, ground)
+            ground = _ground(model, lonlat, lattice_rows, tails, heads, step)
+            heights = _lattice_samples(model.heights, lattice_rows[tails] * step,
+                                       lattice_cols[tails] * step, dr, dc, step)
+            facts, ok = profile_facts(heights, ground, vehicle)
             holes += int((~ok).sum())
             tails_all.append(tails[ok])
             heads_all.append(heads[ok])
@@ -112,6 +115,38 @@ def lattice_edges(model: ElevationModel, step: int = 1, vehicle: Vehicle | None 
                         {key: np.concatenate([f[key] for f in facts_all])
                          for key in PROFILE_KEYS},
                         {"edges_over_holes": holes}, layout)
+
+
+def _lattice_samples(heights: np.ndarray, rows: np.ndarray, cols: np.ndarray, dr: int,
+                     dc: int, step: int) -> np.ndarray:
+    """The half-cell samples of lattice edges from cells ``(rows, cols)`` by ``(dr, dc)``
+    lattice steps: exactly :meth:`~.elevation.ElevationModel.sample_cells` at those
+    points (a half-cell point is the mean of its two or four cells, NaN when one is a
+    hole), by indexing instead of interpolating: a million-cell raster in a second."""
+    samples = np.empty((len(rows), 2 * step + 1))
+    for j in range(2 * step + 1):
+        half_rows, half_cols = 2 * rows + dr * j, 2 * cols + dc * j
+        r0, c0 = half_rows // 2, half_cols // 2
+        r1, c1 = r0 + half_rows % 2, c0 + half_cols % 2
+        samples[:, j] = (heights[r0, c0] + heights[r1, c0] + heights[r0, c1]
+                         + heights[r1, c1]) / 4.0
+    return samples
+
+
+def _ground(model: ElevationModel, lonlat: np.ndarray, lattice_rows: np.ndarray,
+            tails: np.ndarray, heads: np.ndarray, step: int) -> np.ndarray:
+    """Geodesic ground lengths of lattice edges; on a north-up lon/lat raster an edge's
+    length depends only on its row and direction, so one geodesic per row serves."""
+    rotation = model.transform[1], model.transform[3]
+    if not model.geographic or rotation != (0.0, 0.0):
+        return geodesic_m(lonlat[tails, 0], lonlat[tails, 1], lonlat[heads, 0],
+                          lonlat[heads, 1])
+    rows = lattice_rows[tails]
+    first = np.unique(rows, return_index=True)
+    pick = tails[first[1]], heads[first[1]]
+    per_row = geodesic_m(lonlat[pick[0], 0], lonlat[pick[0], 1], lonlat[pick[1], 0],
+                         lonlat[pick[1], 1])
+    return per_row[np.searchsorted(first[0], rows)]
 
 
 def _land_points(model: ElevationModel, count: int,

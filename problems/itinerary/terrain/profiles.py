@@ -59,19 +59,28 @@ def edge_profiles(model: ElevationModel, rows_a: np.ndarray, cols_a: np.ndarray,
         t = np.linspace(0.0, 1.0, k + 1)
         rows = rows_a[group, None] + (rows_b - rows_a)[group, None] * t
         cols = cols_a[group, None] + (cols_b - cols_a)[group, None] * t
-        heights = model.sample_cells(rows, cols)
-        ok = ~np.isnan(heights).any(axis=1)
-        group, heights = group[ok], heights[ok]
-        valid[group] = True
-        rise = np.diff(heights, axis=1)
-        step = (ground[group] / k)[:, None]
-        costs = segment_costs(step, rise, vehicle)
-        facts["length_2d"][group] = ground[group]
-        for key in ("length", "time", "energy", "energy_reverse"):
-            facts[key][group] = costs[key]
-        facts["gain"][group] = np.maximum(rise, 0.0).sum(axis=1)
-        facts["loss"][group] = np.maximum(-rise, 0.0).sum(axis=1)
-        steepest = np.abs(rise).max(axis=1) / np.maximum(step[:, 0], 1e-12)
-        facts["max_slope"][group] = np.degrees(np.arctan(steepest))
-        facts["grade"][group] = 100.0 * steepest
+        group_facts, ok = profile_facts(model.sample_cells(rows, cols), ground[group],
+                                        vehicle)
+        valid[group] = ok
+        for key, value in group_facts.items():
+            facts[key][group] = value
     return facts, valid
+
+
+def profile_facts(heights: np.ndarray, ground: np.ndarray,
+                  vehicle: Vehicle) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The facts of edges whose ``k + 1`` evenly spaced samples are the rows of
+    ``heights`` (``edges x (k + 1)``, NaN: a hole) over ``ground`` metres, and the mask of
+    edges without a hole (their facts are 0 elsewhere)."""
+    ok = ~np.isnan(heights).any(axis=1)
+    rise = np.diff(np.where(ok[:, None], heights, 0.0), axis=1)
+    step = (ground / rise.shape[1])[:, None]
+    costs = segment_costs(step, rise, vehicle)
+    steepest = np.abs(rise).max(axis=1) / np.maximum(step[:, 0], 1e-12)
+    facts = {"length_2d": np.where(ok, ground, 0.0),
+             "gain": np.maximum(rise, 0.0).sum(axis=1),
+             "loss": np.maximum(-rise, 0.0).sum(axis=1),
+             "max_slope": np.degrees(np.arctan(steepest)), "grade": 100.0 * steepest}
+    for key in ("length", "time", "energy", "energy_reverse"):
+        facts[key] = np.where(ok, costs[key], 0.0)
+    return facts, ok

@@ -17,13 +17,20 @@ PAIRS = [("west-oakland.osm.bz2", "west-oakland.graphml"),
 @pytest.mark.parametrize(("osm", "graphml"), PAIRS, ids=["west-oakland", "bavaria"])
 def test_osm_xml_gives_the_graph_of_the_shipped_graphml(osm, graphml):
     osmnx = pytest.importorskip("osmnx", reason="OSM XML needs osmnx (the 'osm' extra)")
+    import networkx as nx
+
     from_xml = read_map(example_map(osm))
     from_graphml = read_map(example_map(graphml))
-    # The same node set (OSM ids as ints) always: OSMnx keeps intersections and dead
-    # ends whatever its version.
-    assert set(from_xml.graph.node_ids) == set(from_graphml.graph.node_ids)
+    # The GraphML holds OSMnx's largest component; the XML reading keeps every road
+    # component (a track cut off by the extract's clipping): the GraphML's nodes are the
+    # XML graph's largest component (OSM ids as ints) whatever OSMnx's version.
+    ids = from_xml.graph.node_ids
+    edges = [(ids[t], ids[h]) for t, h in zip(from_xml.graph.edge_tails.tolist(),
+                                              from_xml.graph.edge_heads.tolist(), strict=True)]
+    largest = max(nx.weakly_connected_components(nx.DiGraph(edges)), key=len)
+    assert largest == set(from_graphml.graph.node_ids)
     assert from_xml.geographic and from_xml.weight == "length"
-    assert from_xml.stats["edges_in_file"] == from_graphml.stats["edges_in_file"]
+    assert from_xml.stats["road_components"] >= 1
     # The GraphML was written by OSMnx 2.1.2 from these extracts: with the same OSMnx
     # the edges and lengths agree too (the GraphML stores each length as the repr of
     # its float).  Another OSMnx version may simplify or measure differently, so the
@@ -32,13 +39,16 @@ def test_osm_xml_gives_the_graph_of_the_shipped_graphml(osm, graphml):
         return
     a, b = from_xml.graph, from_graphml.graph
     edges_a = {(a.node_ids[t], a.node_ids[h]): w for t, h, w in zip(
-        a.edge_tails.tolist(), a.edge_heads.tolist(), a.edge_weights.tolist(), strict=True)}
+        a.edge_tails.tolist(), a.edge_heads.tolist(), a.edge_weights.tolist(), strict=True)
+        if a.node_ids[t] in largest}
     edges_b = {(b.node_ids[t], b.node_ids[h]): w for t, h, w in zip(
         b.edge_tails.tolist(), b.edge_heads.tolist(), b.edge_weights.tolist(), strict=True)}
     assert edges_a.keys() == edges_b.keys()
     assert edges_a == pytest.approx(edges_b, rel=1e-9)
     index = {v: i for i, v in enumerate(b.node_ids)}
     for i, node in enumerate(a.node_ids):
+        if node not in largest:
+            continue
         assert tuple(a.positions[i]) == pytest.approx(tuple(b.positions[index[node]]))
 
 

@@ -7,6 +7,7 @@ presses Solve, and must draw the itinerary the API answers for the same mission.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import socket
@@ -48,10 +49,10 @@ def _browser_paths() -> tuple[str, str]:
     return chromium, driver
 
 
-@pytest.fixture(scope="module")
-def server(graph_file: Path) -> Iterator[str]:
-    """uvicorn in a thread on a free port; the base URL."""
-    app = create_app(Settings(graphs=(graph_file,), pool="thread", workers=1))
+@contextlib.contextmanager
+def _serving(path: Path) -> Iterator[str]:
+    """uvicorn in a thread on a free port, serving ``path``; the base URL."""
+    app = create_app(Settings(graphs=(path,), pool="thread", workers=1))
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
@@ -68,6 +69,15 @@ def server(graph_file: Path) -> Iterator[str]:
     yield f"http://127.0.0.1:{port}"
     instance.should_exit = True
     thread.join(WAIT_SECONDS)
+
+
+
+
+@pytest.fixture(scope="module")
+def server(graph_file: Path) -> Iterator[str]:
+    """The 40-node graph served; the base URL."""
+    with _serving(graph_file) as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
@@ -153,3 +163,36 @@ def test_a_node_excluded_by_click_is_avoided(server: str, browser: webdriver.Chr
         lambda b: b.find_element(By.ID, "itinerary")
         if b.find_element(By.ID, "itinerary").get_attribute("data-path") else False)
     assert json.loads(line.get_attribute("data-path")) == expected["solution"]["path"]
+
+
+DEM = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps" / "fort-worth-dem.tif"
+
+
+@pytest.mark.skipif(not DEM.is_file(), reason=f"{DEM} is absent (the shared maps)")
+def test_a_terrain_graph_shows_its_relief_and_the_walks_slopes(
+        browser: webdriver.Chrome, tmp_path: Path) -> None:
+    pytest.importorskip("rasterio", reason="elevation models need the terrain extra")
+    from maneuver.cli.main import main
+
+    graph = tmp_path / "hills.json"
+    assert main(["import", str(DEM), str(graph), "--step", "30"]) == 0
+    with _serving(graph) as url:
+        nodes = httpx.get(f"{url}/v1/graphs/hills", timeout=WAIT_SECONDS).json()["nodes"]
+        start, dest = nodes[0]["id"], nodes[-1]["id"]
+        expected = httpx.post(f"{url}/v1/itinerary", timeout=WAIT_SECONDS,
+                              json={"start": start, "dest": dest}).json()
+        browser.get(url + "/")
+        WebDriverWait(browser, WAIT_SECONDS).until(
+            lambda b: b.find_element(By.TAG_NAME, "body").get_attribute("data-ready") == "true")
+        image = browser.find_element(By.CSS_SELECTOR, "#relief image")
+        assert image.get_attribute("href").endswith("/v1/graphs/hills/relief.png")
+        assert float(image.get_attribute("width")) > 0
+        for node in (start, dest):
+            _click_node(browser, node)
+        browser.find_element(By.ID, "solve").click()
+        WebDriverWait(browser, WAIT_SECONDS).until(
+            lambda b: b.find_element(By.ID, "slope").text.startswith("max"))
+        steps = browser.find_elements(By.CSS_SELECTOR, "#slopes line")
+        assert len(steps) == len(expected["solution"]["path"]) - 1
+        assert all(step.get_attribute("data-slope") for step in steps)
+        assert "gain" in browser.find_element(By.ID, "slope").text

@@ -3,6 +3,7 @@ synthetic rasters whose slopes are known by hand."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -127,7 +128,7 @@ def test_nodata_cells_are_holes_never_in_a_path(tmp_path):
         result = load_stack("itinerary").solve(mission)
         walk = result.solution["path"]
         lonlat = mapped.graph.positions[[mapped.graph.index[v] for v in walk]]
-        for (lon1, lat1), (lon2, lat2) in zip(lonlat[:-1], lonlat[1:], strict=True):
+        for (lon1, lat1), (lon2, lat2) in itertools.pairwise(lonlat):
             t = np.linspace(0, 1, 50)
             samples = holed.sample_lonlat(lon1 + (lon2 - lon1) * t, lat1 + (lat2 - lat1) * t)
             assert not np.isnan(samples).any(), "a walk crosses the nodata block"
