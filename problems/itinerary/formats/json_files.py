@@ -70,6 +70,12 @@ def _item_encoder() -> Any:
     return lambda item: "".join(fast(item, 0))
 
 
+class EncodedItems(list):
+    """A list whose items are already JSON text, one item per line: :func:`format_json`
+    writes them as they are (a terrain of half a million edges encodes its plain
+    numeric rows with one ``%`` template, in half the time of the encoder)."""
+
+
 def format_json(data: Any) -> str:
     """JSON text with one node or edge per line: readable and diff-friendly when large."""
     return _format(data, 0, _item_encoder()) + "\n"
@@ -81,6 +87,8 @@ def _format(value: Any, depth: int, encode: Any) -> str:
         items = [f"{pad}{json.dumps(k)}: {_format(v, depth + 1, encode)}"
                  for k, v in value.items()]
         return "{\n" + ",\n".join(items) + "\n" + "  " * depth + "}"
+    if isinstance(value, EncodedItems) and value:
+        return "[\n" + ",\n".join(pad + item for item in value) + "\n" + "  " * depth + "]"
     if isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
         items = [pad + encode(v) for v in value]
         return "[\n" + ",\n".join(items) + "\n" + "  " * depth + "]"

@@ -79,7 +79,8 @@ def check_geographic(graph: Graph, source: str | None, prefix: str = "") -> None
     check_lonlat_positions(graph.node_ids, graph.positions, source, f"{prefix}nodes")
 
 
-def _node_link_map(path: Path, weight: str | None, directed: bool | None) -> MapGraph:
+def _node_link_map(path: Path, weight: str | None, directed: bool | None,
+                   facts: bool = True) -> MapGraph:
     source = str(path)
     data = read_json_file(path)
     meta: dict[str, Any] = {}
@@ -111,10 +112,13 @@ def _node_link_map(path: Path, weight: str | None, directed: bool | None) -> Map
     node_data: dict[str, Any] = {}
     edge_data: dict[str, Any] = {}
     if isinstance(meta.get(META_TERRAIN), dict) and isinstance(data, dict):
-        from maneuver.problems.itinerary.terrain.dem_map import terrain_data_from_node_link
-
-        node_data, edge_data = terrain_data_from_node_link(data, graph, source)
         stats[META_TERRAIN] = meta[META_TERRAIN]
+        if facts:
+            from maneuver.problems.itinerary.terrain.dem_map import (
+                terrain_data_from_node_link,
+            )
+
+            node_data, edge_data = terrain_data_from_node_link(data, graph, source)
     return MapGraph(graph=graph, weight=name, stats=stats, geographic=geographic,
                     no_through=tuple(no_through), node_data=node_data, edge_data=edge_data)
 
@@ -138,7 +142,8 @@ def _weight_from(data: dict[str, Any], weight: str, source: str) -> dict[str, An
 
 def read_map(path: str | Path, weight: str | None = None,
              directed: bool | None = None, *, network: str | None = None,
-             dem: str | Path | None = None, **terrain: Any) -> MapGraph:
+             dem: str | Path | None = None, facts: bool = True,
+             **terrain: Any) -> MapGraph:
     """Read any graph file maneuver knows as a :class:`MapGraph`.
 
     ``weight`` names the edge attribute (GraphML, OSM, node-link JSON) or the TNTP
@@ -151,7 +156,9 @@ def read_map(path: str | Path, weight: str | None = None,
     model's ``weight`` is its cost model (``length``, ``time``, ``energy``) and
     ``terrain`` takes the options of
     :func:`~maneuver.problems.itinerary.terrain.read_dem_map` (``step``, ``nodes``,
-    ``seed``, ``max_slope``, ``bbox``, ``vehicle``).
+    ``seed``, ``max_slope``, ``bbox``, ``vehicle``).  ``facts=False`` skips reading a
+    node-link terrain file's elevations and slopes (a solve needs only the graph: on a
+    131k-cell lattice that is a second saved; the pictures read them again).
     """
     path = Path(path)
     kind = map_format(path)
@@ -177,7 +184,7 @@ def read_map(path: str | Path, weight: str | None = None,
     if kind == "tntp":
         return read_tntp_map(path, weight, directed)
     if kind == "json":
-        return _node_link_map(path, weight, directed)
+        return _node_link_map(path, weight, directed, facts)
     if weight not in (None, "weight"):
         raise InputError("an edge list has one cost column: --weight applies to GraphML, "
                          "OSM, TNTP and node-link JSON files", source=str(path),

@@ -67,5 +67,5 @@ def mission_on_map(mapped: MapGraph, data: Any, source: str | None = None,
 def read_map_mission(graph_path: Path, instance_path: Path,
                      weight: str | None = None) -> Mission:
     """``maneuver solve GRAPH INSTANCE [--weight ATTR]``."""
-    mapped = read_map(graph_path, weight=weight)
+    mapped = read_map(graph_path, weight=weight, facts=False)  # the solve needs no slopes
     return mission_on_map(mapped, read_json_file(instance_path), str(instance_path))

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.formats.json_files import EncodedItems
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph
 from maneuver.problems.itinerary.model import Graph
 from maneuver.problems.itinerary.terrain.costs import Vehicle, check_cost
@@ -132,6 +133,10 @@ def terrain_node_link(road: MapGraph, data: dict[str, Any]) -> dict[str, Any]:
     (:func:`terrain_data_from_node_link`) gives them back as ``""`` and NaN.
     """
     graph = road.graph
+    plain = _plain_rows(road)
+    if plain is not None:
+        return {**data, "nodes": plain[0], "edges": plain[1]}
+    graph = road.graph
     ids = graph.node_ids
     positions = graph.positions.tolist() if graph.positions is not None else None
     nodes: list[dict[str, Any]] = [{"id": node} for node in ids]
@@ -151,6 +156,35 @@ def terrain_node_link(road: MapGraph, data: dict[str, Any]) -> dict[str, Any]:
     _put_columns(edges, {key: value for key, value in road.edge_data.items()
                          if key not in dense})
     return {**data, "nodes": nodes, "edges": edges}
+
+
+def _plain_rows(road: MapGraph) -> tuple[EncodedItems, EncodedItems] | None:
+    """The node and edge lines of a terrain whose ids are ints and whose facts are all
+    finite numbers (an elevation model's lattice or sampled graph), by one ``%``
+    template each (``%r`` of a float is the JSON number ``json`` writes); ``None``
+    when an item needs the encoder (string ids, OSM tags, missing facts)."""
+    graph = road.graph
+    ids = graph.node_ids
+    node_keys = [key for key in NODE_FACTS if key in road.node_data]
+    edge_keys = [key for key in EDGE_FACTS if key in road.edge_data]
+    if graph.positions is None or set(road.edge_data) - set(edge_keys) \
+            or set(map(type, ids)) != {int} \
+            or not all(np.isfinite(road.node_data[key]).all() for key in node_keys) \
+            or not all(np.isfinite(road.edge_data[key]).all() for key in edge_keys):
+        return None
+    node_template = '{"id": %d, "pos": [%r, %r]' + "".join(
+        f', "{key}": %r' for key in node_keys) + "}"
+    columns = [road.node_data[key].tolist() for key in node_keys]
+    lon, lat = graph.positions[:, 0].tolist(), graph.positions[:, 1].tolist()
+    nodes = EncodedItems(map(node_template.__mod__, zip(ids, lon, lat, *columns, strict=True)))
+    edge_template = '{"source": %d, "target": %d, "weight": %r' + "".join(
+        f', "{key}": %r' for key in edge_keys) + "}"
+    tails = [ids[t] for t in graph.edge_tails.tolist()]
+    heads = [ids[h] for h in graph.edge_heads.tolist()]
+    columns = [road.edge_data[key].tolist() for key in edge_keys]
+    edges = EncodedItems(map(edge_template.__mod__, zip(
+        tails, heads, graph.edge_weights.tolist(), *columns, strict=True)))
+    return nodes, edges
 
 
 def _put_columns(items: list[dict[str, Any]], columns: dict[str, np.ndarray]) -> None:
