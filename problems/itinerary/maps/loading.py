@@ -79,17 +79,49 @@ def check_geographic(graph: Graph, source: str | None, prefix: str = "") -> None
     check_lonlat_positions(graph.node_ids, graph.positions, source, f"{prefix}nodes")
 
 
+#: The last terrain file read without its facts: ``(file identity, weight, directed,
+#: data, graph)``.  ``maneuver solve`` reads the map for the solve (no slopes needed)
+#: and again for its pictures (slopes needed): the second reading takes the parsed
+#: file from here instead of parsing 70 MB of JSON twice.  One slot, taken once.
+_DEFERRED: list[tuple[Any, ...]] = []
+
+
+def _identity(path: Path) -> tuple[str, int, int] | None:
+    try:
+        status = path.stat()
+    except OSError:
+        return None
+    return str(path.resolve()), status.st_mtime_ns, status.st_size
+
+
+def _parsed(path: Path, weight: str | None, directed: bool | None,
+            source: str) -> tuple[Any, Graph]:
+    """The file's data (cost attribute applied) and graph, from :data:`_DEFERRED` when
+    the same file was just read for its graph alone."""
+    key = (_identity(path), weight, directed)
+    if _DEFERRED and _DEFERRED[0][:3] == key and key[0] is not None:
+        data, graph = _DEFERRED.pop()[3:]
+        return data, graph
+    data = read_json_file(path)
+    meta = data.get("graph") if isinstance(data, dict) else None
+    if weight is not None and weight != "weight" and isinstance(data, dict):
+        data = _weight_from(data, weight, source)
+    graph = graph_formats.graph_from_node_link(data, source, directed)
+    if isinstance(meta, dict) and isinstance(meta.get(META_TERRAIN), dict):
+        _DEFERRED[:] = [(*key, data, graph)]
+    return data, graph
+
+
 def _node_link_map(path: Path, weight: str | None, directed: bool | None,
                    facts: bool = True) -> MapGraph:
     source = str(path)
-    data = read_json_file(path)
+    data, graph = _parsed(path, weight, directed, source)
+    if facts:
+        _DEFERRED.clear()
     meta: dict[str, Any] = {}
     if isinstance(data, dict) and isinstance(data.get("graph"), dict):
         meta = data["graph"]
     stated = meta.get(META_WEIGHT)
-    if weight is not None and weight != "weight" and isinstance(data, dict):
-        data = _weight_from(data, weight, source)
-    graph = graph_formats.graph_from_node_link(data, source, directed)
     name = weight or (stated if isinstance(stated, str) else "weight")
     geographic = meta.get(META_GEOGRAPHIC) is True and graph.positions is not None
     if geographic:

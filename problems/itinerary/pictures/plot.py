@@ -55,6 +55,10 @@ MAX_DOTTED_NODES = 2000
 #: Above this many edges an SVG embeds the graph's edges as a bitmap (a 10^5-path SVG
 #: is tens of megabytes and slow in every viewer); the itinerary stays vector.
 MAX_VECTOR_EDGES = 20000
+#: Over a relief, a graph with more edges than this is not drawn edge by edge: a
+#: lattice of half a million edges is a grey carpet that hides the hills and takes
+#: matplotlib seconds; the walk, the terminals and the relief say what matters.
+MAX_EDGES_OVER_RELIEF = 60000
 LEG_WIDTH = 2.5
 
 
@@ -116,10 +120,14 @@ def as_mission(mission: Any) -> Mission:
 def _draw_graph(axis: Any, mission: Mission, positions: np.ndarray, svg: bool,
                 faint: bool = False) -> None:
     """Every edge, thin grey; ``faint`` (over a relief): half transparent, so that the
-    hills show through a dense lattice."""
+    hills show through a dense lattice, and none past :data:`MAX_EDGES_OVER_RELIEF`."""
     from matplotlib.collections import LineCollection
 
     graph = mission.graph
+    if faint and graph.m > MAX_EDGES_OVER_RELIEF:
+        axis.update_datalim(positions)
+        axis.autoscale_view()
+        return
     segments = positions[np.stack([graph.edge_tails, graph.edge_heads], axis=1)]
     width = 0.7 if graph.m <= 5000 else 0.35
     edges = LineCollection(segments, colors=EDGE_COLOUR, linewidths=width, zorder=1,

@@ -40,6 +40,10 @@ ALTITUDE = 45.0
 #: The longest side of a relief grid, cells: finer than a picture's pixels shows nothing
 #: more, and a 10^4 x 10^4 DEM would take seconds to shade.
 MAX_CELLS = 800
+#: The most nodes a relief from node heights triangulates: a lattice of 131k cells
+#: would take Qhull seconds for a picture whose grid has at most MAX_CELLS / 2 cells a
+#: side; a fixed seeded sample keeps the picture reproducible.
+MAX_RELIEF_NODES = 20_000
 #: The least span of shades a picture stretches to its grey range (:func:`display_range`).
 MIN_CONTRAST = 0.15
 
@@ -175,7 +179,8 @@ def scattered_relief(positions: np.ndarray, elevations: np.ndarray, geographic: 
     """The hillshade of the nodes' elevations, linearly interpolated onto a grid.
 
     For a graph file that kept its nodes' heights but not the raster.  The grid covers
-    the nodes' bounding box with ``max_cells`` on its longer side in metres; Delaunay
+    the nodes' bounding box with ``max_cells`` on its longer side in metres (at most
+    :data:`MAX_RELIEF_NODES` nodes, a seeded sample, are triangulated); Delaunay
     triangles (built in local metres, so that a degree of longitude is not taken for
     a degree of latitude) give each cell its height, NaN outside the convex hull.
     ``None`` when fewer than three nodes have a height or they all lie on a line.
@@ -189,6 +194,9 @@ def scattered_relief(positions: np.ndarray, elevations: np.ndarray, geographic: 
     points, z = positions[known], elevations[known]
     if len(points) < 3:
         return None
+    if len(points) > MAX_RELIEF_NODES:
+        keep = np.random.default_rng(0).choice(len(points), MAX_RELIEF_NODES, replace=False)
+        points, z = points[np.sort(keep)], z[np.sort(keep)]
     west, south = points.min(axis=0)
     east, north = points.max(axis=0)
     per_x, per_y = (metres_per_degree((south + north) / 2) if geographic
