@@ -69,10 +69,16 @@ def terrain_options(args: argparse.Namespace, src: Path) -> dict[str, Any]:
                              "(.tif)", source=str(src), field=name.replace("_", "-"))
         return {}
     vehicle = {}
-    if "speed" in given:
-        vehicle["speed"] = given.pop("speed") / 3.6
-    if "mass" in given:
-        vehicle["mass"] = given.pop("mass")
+    for flag, key, scale in (("speed", "speed", 1 / 3.6), ("mass", "mass", 1.0)):
+        if key in given:
+            value = given.pop(key)
+            try:
+                Vehicle(**{key: value * scale})
+            except InputError:  # said in the command line's own unit
+                raise InputError("expected a positive number (km/h for --speed, kg for "
+                                 "--mass)", source=str(src), field=f"--{flag}",
+                                 value=value) from None
+            vehicle[key] = value * scale
     if vehicle:
         given["vehicle"] = Vehicle(**vehicle)
     if "bbox" in given:

@@ -105,6 +105,8 @@ def test_import_then_solve_gives_the_optimum_of_the_raster(tmp_path, capsys):
     (["--max-slope", "95"], ("max_slope", "95")),
     (["--bbox", "0", "0", "1", "1"], ("bbox",)),
     (["--cost", "energy", "--undirected"], ("directed",)),
+    (["--speed", "-3", "--cost", "time"], ("--speed", "-3")),
+    (["--nodes", "2"], ("nodes", "2")),
 ])
 def test_bad_import_options_are_one_line(tmp_path, argv, fragments, one_line_error):
     assert main(["import", str(DEM), str(tmp_path / "t.json"), *argv]) == 2
