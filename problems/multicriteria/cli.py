@@ -3,8 +3,10 @@
 
 The benchmark's missions, as files a user can edit and solve: Algorithm 1 (or
 uniform) missions on a generated terrain (``--nodes``/``--side``/``--seed``, written as
-``{"generate": ...}`` so each file rebuilds its terrain alone) or on a terrain file
-(``--terrain``, referred to by a path relative to the output folder), each under a
+``{"generate": ...}`` so each file rebuilds its terrain alone), on a terrain file
+(``--terrain``, referred to by a path relative to the output folder) or on an
+elevation model (``--terrain DEM.tif`` with ``--step`` or ``--nodes``: the sampled
+terrain is written once as ``terrain.json`` beside the missions), each under a
 weather of the class ``--weather`` (``fine``, ``moderate``, ``difficult``; ``random``:
 the three in turn), with the itinerary's route constraints when asked (§7.2:
 ``--exclude-nodes``, ``--exclude-edges``, ``--max-crossings``).  Seeded: the same
@@ -53,9 +55,13 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
 
     parser.add_argument("--terrain", type=Path, default=None, metavar="FILE",
                         help="a node-link JSON terrain with the edge attributes of "
-                             "docs/file-formats.md (default: a generated one)")
-    parser.add_argument("--nodes", type=int, default=60,
-                        help="generated terrain: nodes")
+                             "docs/file-formats.md, or an elevation model (.tif, with "
+                             "--step or --nodes) (default: a generated one)")
+    parser.add_argument("--nodes", type=int, default=None,
+                        help="generated terrain: nodes (default 60); with --terrain "
+                             "DEM.tif: a sampled graph of that many points")
+    parser.add_argument("--step", type=int, default=None,
+                        help="with --terrain DEM.tif: a lattice over every K-th cell")
     parser.add_argument("--side", type=float, default=DEFAULT_SIDE,
                         help="generated terrain: side of its square, metres")
     parser.add_argument("--seed", type=int, default=0,
@@ -86,7 +92,8 @@ def _check(args: argparse.Namespace) -> None:
     """Every option before any work: one line naming the flag."""
     from maneuver.problems.multicriteria.terrain import side_problem
 
-    for flag, value, least in (("--nodes", args.nodes, 3), ("--count", args.count, 1),
+    for flag, value, least in (("--nodes", args.nodes, 3), ("--step", args.step, 1),
+                               ("--count", args.count, 1),
                                ("--mandatory", args.mandatory, 0), ("--seed", args.seed, 0),
                                ("--exclude-nodes", args.excluded_nodes, 0),
                                ("--exclude-edges", args.excluded_edges, 0),
@@ -98,6 +105,13 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(problem, field="--side", value=args.side)
     if args.terrain is not None and not args.terrain.is_file():
         raise InputError("no such terrain file", field="--terrain", value=str(args.terrain))
+    if args.terrain is None and args.step is not None:
+        raise InputError("--step samples an elevation model: give --terrain DEM.tif",
+                         field="--step", value=args.step)
+    if (args.terrain is not None and args.terrain.suffix.lower() in (".tif", ".tiff")
+            and args.step is None and args.nodes is None):
+        raise InputError("an elevation model needs --step K or --nodes N",
+                         field="--terrain", value=str(args.terrain))
     check_output_folder(args.output, field="--output")
 
 
@@ -109,17 +123,10 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
     from maneuver.problems.itinerary.constraints import constraints_to_dict
     from maneuver.problems.itinerary.formats.io import format_json
     from maneuver.problems.itinerary.formats.json_files import write_text_file
-    from maneuver.problems.multicriteria.terrain import generate_terrain, read_terrain
     from maneuver.problems.multicriteria.weather import sample_weather
 
     _check(args)
-    if args.terrain is not None:
-        terrain = read_terrain(args.terrain, args.seed)
-        folder = args.output.resolve()
-        spec: Any = os.path.relpath(args.terrain.resolve(), folder)
-    else:
-        terrain = generate_terrain(args.nodes, args.seed, side=float(args.side))
-        spec = {"generate": {"nodes": args.nodes, "seed": args.seed, "side": args.side}}
+    terrain, spec = _terrain_and_spec(args)
     graph = terrain.graph
     if args.mandatory > graph.n - 2:
         raise InputError(f"a terrain of {graph.n} nodes holds at most {graph.n - 2} "
@@ -154,6 +161,38 @@ def generate(args: argparse.Namespace, host: Any = None) -> int:
           + (f" (Algorithm 1 gave {len(missions)} on this terrain)"
              if written < args.count else ""))
     return 0
+
+
+#: The terrain file written beside missions generated on a map (a .tif is sampled once).
+MAP_TERRAIN_FILE = "terrain.json"
+
+
+def _terrain_and_spec(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The terrain and how the mission files name it: a terrain JSON by its path
+    relative to the output folder; a map (an elevation model) through a terrain JSON
+    written into the output folder, every trait included, so that the files solve
+    without the map or its sampling options; a generated one by its parameters."""
+    from maneuver.problems.itinerary.formats.io import format_json
+    from maneuver.problems.itinerary.formats.json_files import write_text_file
+    from maneuver.problems.multicriteria.map_terrain import load_terrain
+    from maneuver.problems.multicriteria.terrain import generate_terrain, terrain_to_node_link
+
+    if args.terrain is None:
+        nodes = 60 if args.nodes is None else args.nodes
+        spec = {"generate": {"nodes": nodes, "seed": args.seed, "side": args.side}}
+        return generate_terrain(nodes, args.seed, side=float(args.side)), spec
+    if args.terrain.suffix.lower() == ".json":
+        if args.step is not None or args.nodes is not None:
+            raise InputError("--step and --nodes sample an elevation model (.tif), not a "
+                             "terrain JSON", field="--step" if args.step else "--nodes")
+        folder = args.output.resolve()
+        return (load_terrain(args.terrain, args.seed),
+                os.path.relpath(args.terrain.resolve(), folder))
+    terrain = load_terrain(args.terrain, args.seed, step=args.step, nodes=args.nodes)
+    args.output.mkdir(parents=True, exist_ok=True)
+    write_text_file(args.output / MAP_TERRAIN_FILE,
+                    format_json(terrain_to_node_link(terrain)))
+    return terrain, MAP_TERRAIN_FILE
 
 
 def example_mission_path() -> Path:

@@ -22,6 +22,7 @@ reproducible from its file (or generator parameters) and its seed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -158,9 +159,11 @@ def terrain_from_node_link(data: Any, seed: int, source: str | None = None) -> T
     optionally ``surface``, ``cover``, ``roughness``; missing hidden traits are drawn
     from ``seed`` (per edge, in the canonical edge order)."""
     if isinstance(data, dict) and data.get("directed", False) is True:
-        raise InputError("a terrain graph must be undirected", source=source,
-                         field="directed", value=True)
+        raise InputError("a terrain graph must be undirected (an elevation model "
+                         "imported with cost energy is directed: import it with cost "
+                         "length or time)", source=source, field="directed", value=True)
     graph = graph_from_node_link(data, source=source, directed=False)
+    lengths = _lengths_wanted(data, graph.m)
     key = "links" if "links" in data else "edges"
     drawn = draw_traits(graph.m, trait_rng(seed))
     found: dict[str, np.ndarray] = {name: drawn[name].copy() for name in drawn}
@@ -185,6 +188,8 @@ def terrain_from_node_link(data: Any, seed: int, source: str | None = None) -> T
             raise InputError(f"expected a number of degrees from 0 to {MAX_SLOPE:g}",
                              source=source, field=f"{field}.max_slope", value=slope)
         found["max_slope"][k] = float(slope)
+        if lengths is not None:
+            lengths[k] = _length_of(item, field, source)
         for name, names in (("surface", SURFACES), ("cover", COVERS)):
             if name in item:
                 if item[name] not in names:
@@ -196,7 +201,30 @@ def terrain_from_node_link(data: Any, seed: int, source: str | None = None) -> T
                 raise InputError("expected a number from 0 to 1", source=source,
                                  field=f"{field}.roughness", value=item["roughness"])
             found["roughness"][k] = float(item["roughness"])
+    if lengths is not None:
+        graph = Graph(graph.node_ids, graph.edge_tails, graph.edge_heads, lengths,
+                      positions=graph.positions, source=source)
     return Terrain(graph, **found)
+
+
+def _lengths_wanted(data: dict[str, Any], m: int) -> np.ndarray | None:
+    """Room for the edges' ``length`` when the file's weight is another cost: a graph
+    ``maneuver import`` priced by time keeps the metres in ``length``, and the
+    distance the planner reads (§5.2.1) is metres."""
+    header = data.get("graph")
+    attribute = header.get("weight_attribute") if isinstance(header, dict) else None
+    if attribute in (None, "weight", "length"):
+        return None
+    return np.zeros(m, dtype=np.float64)
+
+
+def _length_of(item: dict[str, Any], field: str, source: str | None) -> float:
+    value = item.get("length")
+    if not _number(value, 0.0, math.inf) or not math.isfinite(float(value)):
+        raise InputError("expected the edge's length in metres (the file's weight is "
+                         "not a distance)", source=source, field=f"{field}.length",
+                         value=value)
+    return float(value)
 
 
 def _edge_of(graph: Graph, u: int, v: int) -> int:

@@ -20,6 +20,10 @@ import numpy as np
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.model import Graph, NodeId
 
+#: The one OSM way tag a map keeps as a number (metres; NaN where the way does not
+#: say); the others are strings (:mod:`.osm_tags`).
+WIDTH_TAG = "width"
+
 
 @dataclass(frozen=True)
 class MapGraph:

@@ -42,10 +42,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from maneuver.errors import InputError
-from maneuver.problems.itinerary.maps.mapgraph import MapGraph, number_value
+from maneuver.problems.itinerary.maps.mapgraph import WIDTH_TAG, MapGraph, number_value
 from maneuver.problems.itinerary.maps.networkx_maps import map_from_networkx
 from maneuver.problems.itinerary.model import Graph, NodeId
-from maneuver.problems.itinerary.terrain.dem_map import WIDTH_TAG
 
 if TYPE_CHECKING:
     import networkx as nx

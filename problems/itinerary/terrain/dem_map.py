@@ -20,7 +20,7 @@ import numpy as np
 
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.formats.json_files import EncodedItems
-from maneuver.problems.itinerary.maps.mapgraph import MapGraph
+from maneuver.problems.itinerary.maps.mapgraph import WIDTH_TAG, MapGraph
 from maneuver.problems.itinerary.model import Graph
 from maneuver.problems.itinerary.terrain.costs import Vehicle, check_cost
 from maneuver.problems.itinerary.terrain.elevation import read_elevation
@@ -38,8 +38,6 @@ NODE_FACTS = {"elevation": 3}
 #: (1e-7 degree: about a centimetre).
 COST_DECIMALS = 3
 POSITION_DECIMALS = 7
-#: The one OSM tag kept as a number (metres; NaN where the way does not say).
-WIDTH_TAG = "width"
 #: The key of a node-link file's ``"graph"`` object that describes the terrain.
 META_TERRAIN = "terrain"
 

@@ -1,9 +1,12 @@
 """``maneuver bench multicriteria``: PCO vs MLP + PCMCO, thesis Tables 5.1-5.2 layout
 (§5.2.4).
 
-A terrain (``--nodes``/``--seed`` through :func:`~.terrain.generate_terrain`, or
-``--graph FILE``); ``--instances`` Algorithm 1 missions on it (thesis: 200;
-``--mandatory`` nodes each, longest pairs first), of which ``--per-class`` are drawn
+A terrain (``--nodes``/``--seed`` through :func:`~.terrain.generate_terrain`,
+``--graph FILE``, or ``--terrain MAP``: an elevation model sampled by ``--step`` or
+``--nodes``, through :func:`~.map_terrain.load_terrain`, whose edges carry the
+measured distance and maximum slope the planner reads, §5.2.1); ``--instances``
+Algorithm 1 missions on it (thesis: 200; ``--mandatory`` nodes each, longest pairs
+first), of which ``--per-class`` are drawn
 at random for each weather class of :mod:`.weather` (thesis: 50, "for each weather
 type, we randomly select 50 instances"), each under a weather drawn uniformly within
 its class.
@@ -69,7 +72,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``maneuver bench multicriteria``."""
     parser.add_argument("--graph", type=Path, default=None, metavar="FILE",
                         help="a node-link JSON terrain (default: a generated one)")
-    parser.add_argument("--nodes", type=int, default=60, help="generated terrain: nodes")
+    parser.add_argument("--terrain", type=Path, default=None, metavar="MAP",
+                        help="a terrain map: an elevation model (.tif, with --step or "
+                             "--nodes), a terrain JSON of 'maneuver import', or a map "
+                             "whose edges carry max_slope")
+    parser.add_argument("--nodes", type=int, default=None,
+                        help="generated terrain: nodes (default 60); with --terrain "
+                             "DEM.tif: a sampled graph of that many points")
+    parser.add_argument("--step", type=int, default=None,
+                        help="with --terrain DEM.tif: a lattice over every K-th cell")
     parser.add_argument("--seed", type=int, default=0,
                         help="seeds the terrain, the missions, weathers and drives")
     parser.add_argument("--instances", type=int, default=200,
@@ -124,14 +135,7 @@ def check_arguments(args: argparse.Namespace) -> Plan:
     if args.model is not None and not args.model.is_file():
         raise ConfigError("no such checkpoint file", field="--model", value=str(args.model))
     check_batch_arguments(args)
-    if args.graph is not None:
-        terrain, name = read_terrain(args.graph, args.seed), args.graph.stem
-        flag, value = "--graph", str(args.graph)
-    else:
-        if isinstance(args.nodes, bool) or args.nodes < 4:
-            raise ConfigError("expected at least 4 nodes", field="--nodes", value=args.nodes)
-        terrain = generate_terrain(args.nodes, args.seed)
-        name, flag, value = f"terrain-{args.nodes}-seed{args.seed}", "--nodes", args.nodes
+    terrain, name, flag, value = _terrain_of(args)
     if terrain.graph.n > ALL_PAIRS_MAX_NODES:
         raise ConfigError(f"Algorithm 1 needs all-pairs shortest paths: at most "
                           f"{ALL_PAIRS_MAX_NODES} nodes, this terrain has {terrain.graph.n}",
@@ -141,6 +145,47 @@ def check_arguments(args: argparse.Namespace) -> Plan:
                           f"{terrain.graph.n - 2} mandatory nodes", field="--mandatory",
                           value=args.mandatory)
     return Plan(terrain, name)
+
+
+def _terrain_of(args: argparse.Namespace) -> tuple[Terrain, str, str, Any]:
+    """The bench's terrain, its name, and the flag (and value) that chose it."""
+    for flag, count in (("--nodes", args.nodes), ("--step", args.step)):
+        if count is not None and (isinstance(count, bool) or count < 1):
+            raise ConfigError("expected a positive integer", field=flag, value=count)
+    if args.graph is not None and args.terrain is not None:
+        raise ConfigError("give --graph or --terrain, not both", field="--terrain",
+                          value=str(args.terrain))
+    if args.graph is not None:
+        return read_terrain(args.graph, args.seed), args.graph.stem, "--graph", str(args.graph)
+    if args.terrain is not None:
+        return _map_terrain(args)
+    if args.step is not None:
+        raise ConfigError("--step samples an elevation model: give --terrain DEM.tif",
+                          field="--step", value=args.step)
+    nodes = 60 if args.nodes is None else args.nodes
+    if nodes < 4:
+        raise ConfigError("expected at least 4 nodes", field="--nodes", value=nodes)
+    return (generate_terrain(nodes, args.seed), f"terrain-{nodes}-seed{args.seed}",
+            "--nodes", nodes)
+
+
+def _map_terrain(args: argparse.Namespace) -> tuple[Terrain, str, str, Any]:
+    """``--terrain MAP``: an elevation model sampled by ``--step``/``--nodes`` (one of
+    them: the whole raster is far past the all-pairs paths' limit), or a terrain file."""
+    from maneuver.problems.multicriteria import map_terrain
+
+    path = args.terrain
+    if not path.is_file():
+        raise ConfigError("no such terrain map", field="--terrain", value=str(path))
+    is_dem = path.suffix.lower() in (".tif", ".tiff")
+    if is_dem and args.step is None and args.nodes is None:
+        raise ConfigError(f"an elevation model needs --step K or --nodes N (Algorithm 1 "
+                          f"takes at most {ALL_PAIRS_MAX_NODES} nodes)", field="--terrain",
+                          value=str(path))
+    options = {"step": args.step, "nodes": args.nodes}
+    terrain = map_terrain.load_terrain(path, args.seed, **options)
+    return (terrain, map_terrain.terrain_name(path, args.seed, **options), "--terrain",
+            str(path))
 
 
 # -- the model --------------------------------------------------------------------------
