@@ -15,6 +15,12 @@ docs/benchmarks.md, "Itinerary" and "hundreds of mandatory nodes"):
   order as incumbent and cutoff) until it proves the optimum or the budget ends.
   The bound is anytime: the LP rounds that finished give it, and before the first
   the instant ``zeta`` / spanning-tree bound does.
+- **a terminal matrix past the budget** (from ``candidates_from`` mandatory nodes,
+  where the matrix's rows would take more than ``matrix_share`` of the time left,
+  :func:`~maneuver.problems.itinerary.components.large_missions.wants_candidate_legs`):
+  the order searched on exact candidate legs, the walk priced exactly and the bound
+  from the graph's regions
+  (:mod:`~maneuver.problems.itinerary.components.large_missions`);
 - **crossing limits** (``max_crossings``, ``edge_max_crossings``): the closure
   optimum first, which no walk within the limits can beat; when its walk already
   respects the limits it is the answer, proven.  Otherwise the best-first branching
@@ -35,6 +41,10 @@ from typing import Any
 
 from maneuver.budget import Budget, Deadline
 from maneuver.problems.itinerary.components.heuristics import share_of
+from maneuver.problems.itinerary.components.large_missions import (
+    solve_on_candidates,
+    wants_candidate_legs,
+)
 from maneuver.problems.itinerary.components.limit_branching import solve_within_limits
 from maneuver.problems.itinerary.components.limit_repair import repaired_walk
 from maneuver.problems.itinerary.components.local_solver import (
@@ -43,10 +53,17 @@ from maneuver.problems.itinerary.components.local_solver import (
 )
 from maneuver.problems.itinerary.components.milp_solvers import MilpSolver, crossing_limits
 from maneuver.problems.itinerary.components.solvers import timed
+from maneuver.problems.itinerary.model import Mission
+from maneuver.problems.itinerary.paths.path_table import OutOfTime
 from maneuver.problems.itinerary.paths.prepared import PreparedMission
 from maneuver.problems.itinerary.paths.reduction import expand_order
 from maneuver.problems.itinerary.paths.terminals import OrderSolution
-from maneuver.problems.itinerary.results import infeasible_result, path_result, unknown_result
+from maneuver.problems.itinerary.results import (
+    infeasible_result,
+    out_of_time_result,
+    path_result,
+    unknown_result,
+)
 from maneuver.problems.itinerary.solvers.closure_milp import solve_closure_milp
 from maneuver.problems.itinerary.solvers.flow import solve_flow_model
 from maneuver.problems.itinerary.solvers.held_karp import held_karp
@@ -68,12 +85,17 @@ class AutomaticOptions:
     ``improve_from``: from this many mandatory nodes on, the stack's improvers run
     before the closure MILP; ``improve_share``: most of the remaining budget they
     get; ``improve_seconds_per_node``: their seconds per mandatory node (the whole
-    allowance when the solve has no time limit)."""
+    allowance when the solve has no time limit); ``candidates_from``: from this many
+    mandatory nodes on, a terminal matrix whose rows would take more than
+    ``matrix_share`` of the remaining budget is replaced by candidate legs (module
+    docstring)."""
 
     dp_up_to: int = 12
     improve_from: int = 150
     improve_share: float = 0.5
     improve_seconds_per_node: float = 0.003
+    candidates_from: int = 1000
+    matrix_share: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0 <= self.dp_up_to <= 25:
@@ -84,6 +106,12 @@ class AutomaticOptions:
                              f"got {self.improve_from!r}")
         if not 0 < self.improve_share < 1:
             raise ValueError(f"improve_share must be in (0, 1), got {self.improve_share}")
+        if isinstance(self.candidates_from, bool) or not isinstance(self.candidates_from, int) \
+                or self.candidates_from < 2:
+            raise ValueError(f"candidates_from must be an integer >= 2, "
+                             f"got {self.candidates_from!r}")
+        if not 0 < self.matrix_share <= 1:
+            raise ValueError(f"matrix_share must be in (0, 1], got {self.matrix_share}")
         if not (math.isfinite(self.improve_seconds_per_node)
                 and self.improve_seconds_per_node > 0):
             raise ValueError(f"improve_seconds_per_node must be positive, "
@@ -92,6 +120,22 @@ class AutomaticOptions:
 
 class AutomaticSolver(MilpSolver):
     """Picks the best shipped method for the instance (see the module docstring)."""
+
+    def _solve(self, mission: Mission, context: SolveContextLike) -> Result:
+        """Candidate legs where the terminal matrix would not fit the budget and a
+        stack heuristic orders tour matrices (``tour_of_matrix``: ``fast_tsp``); the
+        matrix's path otherwise."""
+        orderer = next((h for h in self.components.heuristics
+                        if callable(getattr(h, "tour_of_matrix", None))), None)
+        if orderer is not None and crossing_limits(mission) is None:
+            options = self.config
+            try:
+                if wants_candidate_legs(mission, context.deadline, options.candidates_from,
+                                        options.matrix_share):
+                    return solve_on_candidates(mission, context, orderer)
+            except OutOfTime as stop:
+                return out_of_time_result(stop)
+        return super()._solve(mission, context)
 
     def search(self, prepared: PreparedMission, context: SolveContextLike) -> Result:
         if crossing_limits(prepared.mission) is not None:

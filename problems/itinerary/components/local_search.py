@@ -232,6 +232,16 @@ class FastTsp(_OrderImprover):
     def prepare(self, prepared: PreparedMission) -> _PreparedFastTsp:
         return _PreparedFastTsp(self, prepared)
 
+    def tour_of_matrix(self, matrix: np.ndarray, seconds: float) -> list[int]:
+        """fast-tsp's tour of a closed-tour matrix of 16-bit entries within ``seconds``,
+        on this component's threads: the order search of a mission solved on
+        candidate legs, which has no terminal matrix to ``prepare`` on
+        (:mod:`~maneuver.problems.itinerary.components.large_missions`)."""
+        import fast_tsp
+
+        tour = fast_tsp.find_tour(matrix, seconds, max_threads=self.options.threads)
+        return [int(t) for t in tour]
+
 
 class _PreparedFastTsp(_PreparedImprover):
 

@@ -28,6 +28,11 @@ graph less the arcs that lie on no shortest path
 makes the estimate of 4. that of the rows to come.  The costs are the same either
 way, bit for bit; among equal-cost shortest paths the walk may differ.
 
+Before the terminals' rows are committed to, :func:`matrix_seconds` says what they will
+cost (a few of them timed, the rest estimated from those): where the whole matrix
+would not fit the budget, the default solver orders the terminals on a sparse set of
+exact legs instead (:mod:`~maneuver.problems.itinerary.paths.candidate_legs`).
+
 A mission with exclusions routes on a graph of its own (its routing graph, see
 :mod:`~maneuver.problems.itinerary.constraints`), which few other missions share: for
 it only the terminals' rows are computed (unless that graph's all-pairs matrices are
@@ -47,6 +52,10 @@ from maneuver.problems.itinerary.paths.path_table import OutOfTime, PathTable
 from maneuver.problems.itinerary.paths.pruning import PRUNE_SOURCES, worth_pruning
 from maneuver.problems.itinerary.paths.reduction import terminal_nodes
 from maneuver.problems.itinerary.paths.terminal_paths import TerminalPaths
+
+#: Terminal rows :func:`matrix_seconds` runs and times (kept in the row memo, so a
+#: solve on the full matrix reuses them).
+ESTIMATE_ROWS = 3
 
 #: Share of the remaining budget the rest of the all-pairs rows may take on a small graph
 #: (they serve later missions; this one's search needs the budget more).
@@ -88,6 +97,22 @@ def mission_paths(mission: Mission, deadline: Deadline | None = None,
         return _complete(table, cache_dir, Budget(time_limit=left).start())
     except OutOfTime:
         return table  # the estimate was off: most of the budget is left for the search
+
+
+def matrix_seconds(mission: Mission, deadline: Deadline | None = None) -> float:
+    """Seconds the terminal matrix of ``mission`` would take to prepare: 0 when the
+    graph's all-pairs matrices are in memory; else :data:`ESTIMATE_ROWS` terminal
+    rows run now and the rest priced at their measured time (0 when they were
+    memoized: an earlier solve on the graph ran them, and likely the others)."""
+    graph = mission.routing_graph
+    if all_pairs.cached_shortest_paths(graph) is not None:
+        return 0.0
+    terminals = terminal_nodes(mission)
+    table = TerminalPaths(graph)
+    table.compute(terminals[:ESTIMATE_ROWS].tolist(), deadline)
+    if table.row_seconds is None:
+        return 0.0
+    return table.row_seconds * max(0, terminals.size - ESTIMATE_ROWS)
 
 
 def _complete(table: TerminalPaths, cache_dir: Path | str | None,

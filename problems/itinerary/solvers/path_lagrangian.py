@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,15 +97,38 @@ def path_held_karp_bound(costs: np.ndarray, upper: float, deadline: Deadline,
     target[0] = target[-1] = 1
     if size == 2:
         return LagrangianBound(float(weights[0, 1]), proven=True, stats={"steps": 0})
-    penalties = np.zeros(size)
+    return subgradient_ascent(lambda penalties: penalised_tree(weights, penalties), size,
+                              upper, deadline, max_steps, proven_on_path=symmetric)
+
+
+def subgradient_ascent(tree: Callable[[np.ndarray], tuple[float, np.ndarray]], count: int,
+                       upper: float, deadline: Deadline, max_steps: int, *,
+                       shift: bool = False, proven_on_path: bool = False) -> LagrangianBound:
+    """The ascent of ``L(π) = tree(π) - Σ b_i π_i`` over the penalised spanning trees
+    ``tree(π)`` (weight, degrees; ``b`` is 1 at the ends, 2 elsewhere): Polyak steps
+    ``λ (upper - L) / |g|²`` along ``g = degrees - b``, ``λ`` halved after
+    :data:`STALL_STEPS` steps without progress.  ``shift``: ``π`` moved to a minimum of
+    0 before each tree, for trees that need ``π >= 0``; ``L`` does not change when
+    every ``π_i`` moves by one constant ``c`` (the ``n - 1`` tree edges gain ``2c``
+    each, and ``Σ b_i = 2n - 2``).
+    ``proven_on_path``: a tree whose degrees are ``b`` (a Hamiltonian path) proves its
+    ``L`` optimal (symmetric costs).  Every value reported is an ``L(π)`` computed
+    exactly, so it is a bound whenever ``tree`` is exact."""
+    target = np.full(count, 2, dtype=np.int64)
+    target[0] = target[-1] = 1
+    penalties = np.zeros(count)
     best = LagrangianBound(-math.inf)
     factor, stalled, steps = FIRST_STEP_FACTOR, 0, 0
     started = time.perf_counter()
     while steps < max_steps and factor > LAST_STEP_FACTOR:
         if steps and deadline.expired():
             break
-        tree, degrees = penalised_tree(weights, penalties)
-        value = tree - float(target @ penalties)
+        if shift:
+            penalties = penalties - penalties.min()
+        weight, degrees = tree(penalties)
+        if not math.isfinite(weight):
+            break
+        value = weight - float(target @ penalties)
         steps += 1
         gradient = degrees - target
         if value > best.bound:
@@ -115,8 +139,9 @@ def path_held_karp_bound(costs: np.ndarray, upper: float, deadline: Deadline,
             if stalled >= STALL_STEPS:
                 factor, stalled = factor / 2.0, 0
         norm = float(gradient @ gradient)
-        if norm == 0:  # the tree is a Hamiltonian path: on symmetric costs, optimal
-            best = LagrangianBound(value, proven=symmetric, penalties=penalties.copy())
+        if norm == 0:  # the tree is a path: no penalty moves any more
+            if proven_on_path:
+                best = LagrangianBound(value, proven=True, penalties=penalties.copy())
             break
         gap = max(upper - value, 1e-9 * max(1.0, abs(upper))) if math.isfinite(upper) \
             else max(1.0, abs(value)) * 0.01
