@@ -8,6 +8,7 @@ naming the file, the line and the column.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -70,29 +71,71 @@ def _item_encoder() -> Any:
     return lambda item: "".join(fast(item, 0))
 
 
-class EncodedItems(list):
-    """A list whose items are already JSON text, one item per line: :func:`format_json`
-    writes them as they are (a terrain of half a million edges encodes its plain
-    numeric rows with one ``%`` template, in half the time of the encoder)."""
+class EncodedItems:
+    """The items of a list as JSON texts, one item per line, made on demand: a terrain
+    of millions of edges encodes its plain numeric rows with one ``%`` template, a
+    chunk of rows at a time (:func:`write_json_file` then never holds the whole text).
+    ``lines`` is read once."""
+
+    def __init__(self, lines: Iterable[str], count: int) -> None:
+        self._lines = lines
+        self._count = count
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._lines)
 
 
 def format_json(data: Any) -> str:
     """JSON text with one node or edge per line: readable and diff-friendly when large."""
-    return _format(data, 0, _item_encoder()) + "\n"
+    return "".join(_pieces(data, 0, _item_encoder())) + "\n"
 
 
-def _format(value: Any, depth: int, encode: Any) -> str:
+def write_json_file(path: Path, data: Any) -> None:
+    """:func:`format_json` of ``data`` written to ``path`` as it is made, in blocks
+    (a million-cell terrain is 600 MB of text: never held whole)."""
+    try:
+        with path.open("w", encoding="utf-8") as handle:
+            block: list[str] = []
+            for piece in _pieces(data, 0, _item_encoder()):
+                block.append(piece)
+                if len(block) >= WRITE_BLOCK:
+                    handle.write("".join(block))
+                    block.clear()
+            handle.write("".join(block) + "\n")
+    except OSError as error:
+        raise InputError(f"cannot write file: {error.strerror or error}",
+                         source=str(path)) from None
+
+
+#: Pieces of text joined per write of :func:`write_json_file`.
+WRITE_BLOCK = 20_000
+
+
+def _pieces(value: Any, depth: int, encode: Any) -> Iterator[str]:
+    """The text of ``value`` in pieces: objects one key per line, lists of objects
+    one item per line, anything else on one line."""
     pad = "  " * (depth + 1)
+    close = "\n" + "  " * depth
     if isinstance(value, dict) and value:
-        items = [f"{pad}{json.dumps(k)}: {_format(v, depth + 1, encode)}"
-                 for k, v in value.items()]
-        return "{\n" + ",\n".join(items) + "\n" + "  " * depth + "}"
-    if isinstance(value, EncodedItems) and value:
-        return "[\n" + ",\n".join(pad + item for item in value) + "\n" + "  " * depth + "]"
-    if isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
-        items = [pad + encode(v) for v in value]
-        return "[\n" + ",\n".join(items) + "\n" + "  " * depth + "]"
-    return json.dumps(value, separators=(", ", ": "))
+        for position, (key, item) in enumerate(value.items()):
+            yield ("{\n" if position == 0 else ",\n") + f"{pad}{json.dumps(key)}: "
+            yield from _pieces(item, depth + 1, encode)
+        yield close + "}"
+        return
+    lines: Iterable[str] | None = None
+    if isinstance(value, EncodedItems) and len(value):
+        lines = iter(value)
+    elif isinstance(value, list) and value and any(isinstance(v, dict) for v in value):
+        lines = map(encode, value)
+    if lines is None:
+        yield json.dumps(value, separators=(", ", ": "))
+        return
+    for position, line in enumerate(lines):
+        yield ("[\n" if position == 0 else ",\n") + pad + line
+    yield close + "]"
 
 
 def write_text_file(path: Path, text: str) -> None:

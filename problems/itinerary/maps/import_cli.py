@@ -23,7 +23,7 @@ from maneuver.problems.itinerary.formats.graph_formats import (
     graph_to_node_link,
     write_graph,
 )
-from maneuver.problems.itinerary.formats.json_files import format_json, write_text_file
+from maneuver.problems.itinerary.formats.json_files import write_json_file
 from maneuver.problems.itinerary.maps.loading import (
     META_GEOGRAPHIC,
     META_NO_THROUGH,
@@ -98,7 +98,7 @@ def import_map(src: Path, out: Path, weight: str | None = None,
                          source=str(out), field="out", value=str(out))
     road = read_map(src, weight=weight, directed=directed, **terrain)
     if out.name.lower().endswith(JSON_SUFFIXES):
-        write_text_file(out, format_json(map_to_node_link(road, src)))
+        write_json_file(out, map_to_node_link(road, src))
     else:
         write_graph(road.graph, out)
     return road

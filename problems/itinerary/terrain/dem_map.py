@@ -13,6 +13,7 @@ and reading it gives back (:func:`terrain_data_from_node_link`).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -172,17 +173,30 @@ def _plain_rows(road: MapGraph) -> tuple[EncodedItems, EncodedItems] | None:
         return None
     node_template = '{"id": %d, "pos": [%r, %r]' + "".join(
         f', "{key}": %r' for key in node_keys) + "}"
-    columns = [road.node_data[key].tolist() for key in node_keys]
-    lon, lat = graph.positions[:, 0].tolist(), graph.positions[:, 1].tolist()
-    nodes = EncodedItems(map(node_template.__mod__, zip(ids, lon, lat, *columns, strict=True)))
+    id_array = np.asarray(ids, dtype=np.int64)
+    nodes = EncodedItems(_lines(node_template, [
+        id_array, graph.positions[:, 0], graph.positions[:, 1],
+        *(road.node_data[key] for key in node_keys)]), graph.n)
     edge_template = '{"source": %d, "target": %d, "weight": %r' + "".join(
         f', "{key}": %r' for key in edge_keys) + "}"
-    tails = [ids[t] for t in graph.edge_tails.tolist()]
-    heads = [ids[h] for h in graph.edge_heads.tolist()]
-    columns = [road.edge_data[key].tolist() for key in edge_keys]
-    edges = EncodedItems(map(edge_template.__mod__, zip(
-        tails, heads, graph.edge_weights.tolist(), *columns, strict=True)))
+    edges = EncodedItems(_lines(edge_template, [
+        id_array[graph.edge_tails], id_array[graph.edge_heads], graph.edge_weights,
+        *(road.edge_data[key] for key in edge_keys)]), graph.m)
     return nodes, edges
+
+
+#: Rows encoded per chunk by :func:`_lines`.
+LINE_CHUNK = 65_536
+
+
+def _lines(template: str, columns: list[np.ndarray]) -> Iterator[str]:
+    """``template % row`` for the rows of ``columns``, a chunk at a time (Python ints and
+    floats of a chunk only, never of the whole terrain)."""
+    count = len(columns[0])
+    for low in range(0, count, LINE_CHUNK):
+        rows = zip(*(column[low:low + LINE_CHUNK].tolist() for column in columns),
+                   strict=True)
+        yield from map(template.__mod__, rows)
 
 
 def _put_columns(items: list[dict[str, Any]], columns: dict[str, np.ndarray]) -> None:
