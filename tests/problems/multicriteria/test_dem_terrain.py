@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import csv
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from maneuver.errors import InputError
+from maneuver.problems.itinerary.maps.examples import example_map
 from maneuver.problems.itinerary.maps.loading import read_map
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph
 from maneuver.problems.itinerary.model import Graph
@@ -37,10 +37,8 @@ from maneuver.problems.multicriteria.terrain import (
 from maneuver.problems.multicriteria.weather import Weather
 from maneuver.stack import load_stack
 
-MAPS = Path(__file__).resolve().parents[3].parent / "shared" / "maps"
-DEM = MAPS / "fort-worth-dem.tif"
+DEM = example_map("fort-worth-dem.tif")  # shipped with the package
 
-pytestmark = pytest.mark.skipif(not DEM.is_file(), reason=f"needs {DEM}")
 
 
 @pytest.fixture(scope="module")

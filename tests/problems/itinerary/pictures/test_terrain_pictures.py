@@ -1,4 +1,4 @@
-"""Pictures of a walk on a real elevation model (../shared/maps/fort-worth-dem.tif): the
+"""Pictures of a walk on a real elevation model (the shipped fort-worth-dem.tif): the
 relief under the graph, the slope colours and their colour bar, the elevation profile,
 and GeoJSON positions with their heights."""
 
@@ -18,19 +18,17 @@ from matplotlib.image import imread
 from maneuver.budget import Budget
 from maneuver.cli.main import main
 from maneuver.problems.itinerary.maps import read_map
+from maneuver.problems.itinerary.maps.examples import example_map
 from maneuver.problems.itinerary.maps.missions import mission_on_map
 from maneuver.problems.itinerary.pictures.geojson import itinerary_geojson
 from maneuver.problems.itinerary.pictures.plot import draw_itinerary, save_drawing
 from maneuver.problems.itinerary.pictures.terrain import map_terrain, walk_terrain
 from maneuver.stack import load_stack
 
-MAPS = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps"
-DEM = MAPS / "fort-worth-dem.tif"
+DEM = example_map("fort-worth-dem.tif")  # shipped with the package
 POINTS = {"start": [-97.47, 32.53], "dest": [-97.19, 32.81],
           "mandatory": [[-97.40, 32.60], [-97.30, 32.70]]}
 
-pytestmark = pytest.mark.skipif(not DEM.is_file(), reason=f"{DEM} is absent (the shared "
-                                                          "maps come with the project)")
 
 
 @pytest.fixture(scope="module")

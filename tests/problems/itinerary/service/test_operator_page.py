@@ -33,6 +33,7 @@ from selenium.webdriver.common.action_chains import ActionChains
 from selenium.webdriver.common.by import By
 from selenium.webdriver.support.ui import WebDriverWait
 
+from maneuver.problems.itinerary.maps.examples import example_map
 from maneuver.problems.itinerary.service.app import create_app
 from maneuver.problems.itinerary.service.settings import Settings
 
@@ -165,10 +166,9 @@ def test_a_node_excluded_by_click_is_avoided(server: str, browser: webdriver.Chr
     assert json.loads(line.get_attribute("data-path")) == expected["solution"]["path"]
 
 
-DEM = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps" / "fort-worth-dem.tif"
+DEM = example_map("fort-worth-dem.tif")  # shipped with the package
 
 
-@pytest.mark.skipif(not DEM.is_file(), reason=f"{DEM} is absent (the shared maps)")
 def test_a_terrain_graph_shows_its_relief_and_the_walks_slopes(
         browser: webdriver.Chrome, tmp_path: Path) -> None:
     pytest.importorskip("rasterio", reason="elevation models need the terrain extra")

@@ -15,14 +15,13 @@ pytest.importorskip("rasterio", reason="elevation models need the terrain extra"
 from fastapi.testclient import TestClient
 
 from maneuver.cli.main import main
+from maneuver.problems.itinerary.maps.examples import example_map
 from maneuver.problems.itinerary.service.app import create_app
 from maneuver.problems.itinerary.service.graphs import read_served_graph
 from maneuver.problems.itinerary.service.settings import Settings
 
-DEM = Path(__file__).resolve().parents[4] / ".." / "shared" / "maps" / "fort-worth-dem.tif"
+DEM = example_map("fort-worth-dem.tif")  # shipped with the package
 
-pytestmark = pytest.mark.skipif(not DEM.is_file(), reason=f"{DEM} is absent (the shared "
-                                                          "maps come with the project)")
 
 
 @pytest.fixture(scope="module")
