@@ -51,17 +51,14 @@ def weather_classes() -> tuple[str, ...]:
 
 def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``maneuver generate multicriteria``."""
+    from maneuver.problems.multicriteria.map_terrain import add_sampling_arguments
     from maneuver.problems.multicriteria.terrain import DEFAULT_SIDE
 
     parser.add_argument("--terrain", type=Path, default=None, metavar="FILE",
                         help="a node-link JSON terrain with the edge attributes of "
                              "docs/file-formats.md, or an elevation model (.tif, with "
                              "--step or --nodes) (default: a generated one)")
-    parser.add_argument("--nodes", type=int, default=None,
-                        help="generated terrain: nodes (default 60); with --terrain "
-                             "DEM.tif: a sampled graph of that many points")
-    parser.add_argument("--step", type=int, default=None,
-                        help="with --terrain DEM.tif: a lattice over every K-th cell")
+    add_sampling_arguments(parser)
     parser.add_argument("--side", type=float, default=DEFAULT_SIDE,
                         help="generated terrain: side of its square, metres")
     parser.add_argument("--seed", type=int, default=0,
@@ -90,6 +87,7 @@ def add_generate_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _check(args: argparse.Namespace) -> None:
     """Every option before any work: one line naming the flag."""
+    from maneuver.problems.multicriteria.map_terrain import check_sampling
     from maneuver.problems.multicriteria.terrain import side_problem
 
     for flag, value, least in (("--nodes", args.nodes, 3), ("--step", args.step, 1),
@@ -105,13 +103,7 @@ def _check(args: argparse.Namespace) -> None:
         raise InputError(problem, field="--side", value=args.side)
     if args.terrain is not None and not args.terrain.is_file():
         raise InputError("no such terrain file", field="--terrain", value=str(args.terrain))
-    if args.terrain is None and args.step is not None:
-        raise InputError("--step samples an elevation model: give --terrain DEM.tif",
-                         field="--step", value=args.step)
-    if (args.terrain is not None and args.terrain.suffix.lower() in (".tif", ".tiff")
-            and args.step is None and args.nodes is None):
-        raise InputError("an elevation model needs --step K or --nodes N",
-                         field="--terrain", value=str(args.terrain))
+    check_sampling(args.terrain, args.step, args.nodes)
     check_output_folder(args.output, field="--output")
 
 
@@ -182,12 +174,8 @@ def _terrain_and_spec(args: argparse.Namespace) -> tuple[Any, Any]:
         spec = {"generate": {"nodes": nodes, "seed": args.seed, "side": args.side}}
         return generate_terrain(nodes, args.seed, side=float(args.side)), spec
     if args.terrain.suffix.lower() == ".json":
-        if args.step is not None or args.nodes is not None:
-            raise InputError("--step and --nodes sample an elevation model (.tif), not a "
-                             "terrain JSON", field="--step" if args.step else "--nodes")
-        folder = args.output.resolve()
-        return (load_terrain(args.terrain, args.seed),
-                os.path.relpath(args.terrain.resolve(), folder))
+        terrain = load_terrain(args.terrain, args.seed, step=args.step, nodes=args.nodes)
+        return terrain, os.path.relpath(args.terrain.resolve(), args.output.resolve())
     terrain = load_terrain(args.terrain, args.seed, step=args.step, nodes=args.nodes)
     args.output.mkdir(parents=True, exist_ok=True)
     write_text_file(args.output / MAP_TERRAIN_FILE,

@@ -30,6 +30,7 @@ import numpy as np
 from maneuver.errors import InputError
 from maneuver.problems.itinerary.maps.mapgraph import MapGraph
 from maneuver.problems.itinerary.model import Graph
+from maneuver.problems.itinerary.terrain.elevation import is_dem_file
 from maneuver.problems.multicriteria.terrain import (
     MAX_SLOPE,
     SURFACES,
@@ -140,6 +141,28 @@ def terrain_from_map(graph_map: MapGraph, seed: int, source: str | None = None) 
     return Terrain(graph, **traits)
 
 
+def add_sampling_arguments(parser: Any) -> None:
+    """``--nodes`` and ``--step`` of the commands that take ``--terrain MAP``
+    (``maneuver generate multicriteria``, ``maneuver bench multicriteria``)."""
+    parser.add_argument("--nodes", type=int, default=None,
+                        help="generated terrain: nodes (default 60); with --terrain "
+                             "DEM.tif: a sampled graph of that many points")
+    parser.add_argument("--step", type=int, default=None,
+                        help="with --terrain DEM.tif: a lattice over every K-th cell")
+
+
+def check_sampling(terrain: Path | None, step: int | None, nodes: int | None) -> None:
+    """``--step`` needs an elevation model, and an elevation model needs ``--step`` or
+    ``--nodes`` (its whole lattice is far past what Algorithm 1's all-pairs paths
+    take); one line naming the flag."""
+    if terrain is None and step is not None:
+        raise InputError("--step samples an elevation model: give --terrain DEM.tif",
+                         field="--step", value=step)
+    if terrain is not None and is_dem_file(terrain) and step is None and nodes is None:
+        raise InputError("an elevation model needs --step K or --nodes N",
+                         field="--terrain", value=str(terrain))
+
+
 def read_map_terrain(path: str | Path, seed: int, *, step: int | None = None,
                      nodes: int | None = None) -> Terrain:
     """A terrain of a map file: an elevation model (``step``: every ``step``-th cell;
@@ -151,7 +174,7 @@ def read_map_terrain(path: str | Path, seed: int, *, step: int | None = None,
     if step is not None and nodes is not None:
         raise InputError("give --step or --nodes, not both", source=str(file),
                          field="--nodes", value=nodes)
-    if file.suffix.lower() in (".tif", ".tiff"):
+    if is_dem_file(file):
         options: dict[str, Any] = {"seed": seed}
         if nodes is not None:
             options["nodes"] = nodes

@@ -50,6 +50,7 @@ from maneuver.errors import ConfigError, ManeuverError
 from maneuver.executors import executor_from_args
 from maneuver.problems.itinerary import generators
 from maneuver.problems.itinerary.paths.shortest_paths import ALL_PAIRS_MAX_NODES, shortest_paths
+from maneuver.problems.multicriteria.map_terrain import add_sampling_arguments, check_sampling
 from maneuver.problems.multicriteria.model import MulticriteriaMission
 from maneuver.problems.multicriteria.terrain import Terrain, generate_terrain, read_terrain
 from maneuver.problems.multicriteria.weather import CLASSES as CLASS_RANGES
@@ -76,11 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a terrain map: an elevation model (.tif, with --step or "
                              "--nodes), a terrain JSON of 'maneuver import', or a map "
                              "whose edges carry max_slope")
-    parser.add_argument("--nodes", type=int, default=None,
-                        help="generated terrain: nodes (default 60); with --terrain "
-                             "DEM.tif: a sampled graph of that many points")
-    parser.add_argument("--step", type=int, default=None,
-                        help="with --terrain DEM.tif: a lattice over every K-th cell")
+    add_sampling_arguments(parser)
     parser.add_argument("--seed", type=int, default=0,
                         help="seeds the terrain, the missions, weathers and drives")
     parser.add_argument("--instances", type=int, default=200,
@@ -157,11 +154,11 @@ def _terrain_of(args: argparse.Namespace) -> tuple[Terrain, str, str, Any]:
                           value=str(args.terrain))
     if args.graph is not None:
         return read_terrain(args.graph, args.seed), args.graph.stem, "--graph", str(args.graph)
+    if args.terrain is not None and not args.terrain.is_file():
+        raise ConfigError("no such terrain map", field="--terrain", value=str(args.terrain))
+    check_sampling(args.terrain, args.step, args.nodes)
     if args.terrain is not None:
         return _map_terrain(args)
-    if args.step is not None:
-        raise ConfigError("--step samples an elevation model: give --terrain DEM.tif",
-                          field="--step", value=args.step)
     nodes = 60 if args.nodes is None else args.nodes
     if nodes < 4:
         raise ConfigError("expected at least 4 nodes", field="--nodes", value=nodes)
@@ -170,18 +167,11 @@ def _terrain_of(args: argparse.Namespace) -> tuple[Terrain, str, str, Any]:
 
 
 def _map_terrain(args: argparse.Namespace) -> tuple[Terrain, str, str, Any]:
-    """``--terrain MAP``: an elevation model sampled by ``--step``/``--nodes`` (one of
-    them: the whole raster is far past the all-pairs paths' limit), or a terrain file."""
+    """``--terrain MAP``: an elevation model sampled by ``--step``/``--nodes``
+    (:func:`~.map_terrain.check_sampling`), or a terrain file."""
     from maneuver.problems.multicriteria import map_terrain
 
     path = args.terrain
-    if not path.is_file():
-        raise ConfigError("no such terrain map", field="--terrain", value=str(path))
-    is_dem = path.suffix.lower() in (".tif", ".tiff")
-    if is_dem and args.step is None and args.nodes is None:
-        raise ConfigError(f"an elevation model needs --step K or --nodes N (Algorithm 1 "
-                          f"takes at most {ALL_PAIRS_MAX_NODES} nodes)", field="--terrain",
-                          value=str(path))
     options = {"step": args.step, "nodes": args.nodes}
     terrain = map_terrain.load_terrain(path, args.seed, **options)
     return (terrain, map_terrain.terrain_name(path, args.seed, **options), "--terrain",
