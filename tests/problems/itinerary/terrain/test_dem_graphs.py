@@ -201,3 +201,28 @@ def test_a_file_that_is_no_raster_is_one_clear_error(tmp_path):
     bad.write_text("not a GeoTIFF")
     with pytest.raises(InputError, match="cannot read the elevation model"):
         read_map(bad)
+
+
+@pytest.mark.parametrize("step", [1, 3])
+def test_lattice_samples_by_indexing_equal_the_bilinear_samples(tmp_path, step):
+    """The lattice reads its half-cell samples by indexing; they must be the bilinear
+    samples of ``ElevationModel.sample_cells`` at the same points, holes included."""
+    from maneuver.problems.itinerary.terrain.graphs import NEIGHBOUR_OFFSETS, _lattice_samples
+
+    model = read_elevation(DEM, bbox=WINDOW)
+    heights = model.heights.copy()
+    heights[5:8, 6:9] = np.nan  # a hole: NaN samples must agree too
+    holed = type(model)(heights, model.transform, model.crs, model.geographic, model.source)
+    rows_count, cols_count = heights.shape
+    rng = np.random.default_rng(step)
+    holes_met = 0
+    for dr, dc in NEIGHBOUR_OFFSETS:
+        rows = rng.integers(0, (rows_count - 1) // step - dr, 200) * step
+        cols = (rng.integers(1, (cols_count - 1) // step - 1, 200)) * step
+        fast = _lattice_samples(holed.heights, rows, cols, dr, dc, step)
+        t = np.linspace(0.0, 1.0, 2 * step + 1)
+        slow = holed.sample_cells(rows[:, None] + dr * step * t, cols[:, None] + dc * step * t)
+        assert np.array_equal(np.isnan(fast), np.isnan(slow))
+        holes_met += int(np.isnan(fast).any(axis=1).sum())
+        assert np.allclose(np.nan_to_num(fast), np.nan_to_num(slow), rtol=0, atol=1e-9)
+    assert holes_met > 0  # the hole was sampled
