@@ -94,20 +94,21 @@ def _identity(path: Path) -> tuple[str, int, int] | None:
     return str(path.resolve()), status.st_mtime_ns, status.st_size
 
 
-def _parsed(path: Path, weight: str | None, directed: bool | None,
-            source: str) -> tuple[Any, Graph]:
+def _parsed(path: Path, weight: str | None, directed: bool | None, source: str,
+            facts: bool) -> tuple[Any, Graph]:
     """The file's data (cost attribute applied) and graph, from :data:`_DEFERRED` when
-    the same file was just read for its graph alone."""
+    the same file was just read for its graph alone; kept there when this reading is
+    for the graph alone (``facts=False``) and the file is a terrain's."""
     key = (_identity(path), weight, directed)
-    if _DEFERRED and _DEFERRED[0][:3] == key and key[0] is not None:
-        data, graph = _DEFERRED.pop()[3:]
-        return data, graph
+    deferred, _DEFERRED[:] = list(_DEFERRED), []
+    if deferred and deferred[0][:3] == key and key[0] is not None:
+        return deferred[0][3], deferred[0][4]
     data = read_json_file(path)
     meta = data.get("graph") if isinstance(data, dict) else None
     if weight is not None and weight != "weight" and isinstance(data, dict):
         data = _weight_from(data, weight, source)
     graph = graph_formats.graph_from_node_link(data, source, directed)
-    if isinstance(meta, dict) and isinstance(meta.get(META_TERRAIN), dict):
+    if not facts and isinstance(meta, dict) and isinstance(meta.get(META_TERRAIN), dict):
         _DEFERRED[:] = [(*key, data, graph)]
     return data, graph
 
@@ -115,9 +116,7 @@ def _parsed(path: Path, weight: str | None, directed: bool | None,
 def _node_link_map(path: Path, weight: str | None, directed: bool | None,
                    facts: bool = True) -> MapGraph:
     source = str(path)
-    data, graph = _parsed(path, weight, directed, source)
-    if facts:
-        _DEFERRED.clear()
+    data, graph = _parsed(path, weight, directed, source, facts)
     meta: dict[str, Any] = {}
     if isinstance(data, dict) and isinstance(data.get("graph"), dict):
         meta = data["graph"]

@@ -21,10 +21,9 @@ RECORDED = ("crs", "raster", "cell_size_m", "kind", "step", "nodes", "seed", "ce
             "nodata_cells", "cost", "max_slope", "edges_too_steep", "edges_over_holes",
             "network", "dem", "dem_crs", "dem_cell_size_m", "edges_without_profile",
             "nodes_without_elevation", "edge_tags", "road_components")
-#: The command-line defaults, which mean "not given" (an option given to a map that is
-#: no elevation model is refused rather than ignored).
-DEFAULTS = {"step": None, "nodes": None, "seed": None, "max_slope": None, "bbox": None,
-            "speed": None, "mass": None}
+#: The options of an elevation model; ``None`` means not given (one given to a map that
+#: is no elevation model is refused rather than ignored).
+TERRAIN_OPTIONS = ("step", "nodes", "seed", "max_slope", "bbox", "speed", "mass")
 
 
 def add_terrain_arguments(group: Any) -> None:
@@ -54,7 +53,7 @@ def add_terrain_arguments(group: Any) -> None:
 def terrain_options(args: argparse.Namespace, src: Path) -> dict[str, Any]:
     """The keyword options of ``read_map`` the command line gives for ``src``
     (``weight`` set from ``--cost``)."""
-    given = {key: getattr(args, key, None) for key in DEFAULTS}
+    given = {key: getattr(args, key, None) for key in TERRAIN_OPTIONS}
     given = {key: value for key, value in given.items() if value is not None}
     cost = getattr(args, "cost", None)
     if cost is not None:

@@ -64,16 +64,18 @@ def _lattice_nodes(model: ElevationModel, step: int) -> tuple[np.ndarray, np.nda
     return grid, np.argwhere(land)
 
 
-def _nodes(model: ElevationModel, rows: np.ndarray,
-           cols: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:
-    """Ids (the cell's row-major number in the full raster), lon/lat, elevation."""
+def _cell_ids(model: ElevationModel, rows: np.ndarray, cols: np.ndarray) -> list[int]:
+    """Lattice node ids: each cell's row-major number in the full raster."""
     full_cols = model.full_shape[1] or model.shape[1]
-    whole_rows = np.floor(rows).astype(np.int64) + model.row_offset
-    whole_cols = np.floor(cols).astype(np.int64) + model.col_offset
-    ids = (whole_rows * full_cols + whole_cols).tolist()
+    return ((rows + model.row_offset) * full_cols + cols + model.col_offset).tolist()
+
+
+def _nodes(model: ElevationModel, rows: np.ndarray,
+           cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lon/lat and elevation of fractional cell positions."""
     x, y = model.cell_xy(rows, cols)
     lon, lat = model.lonlat(x, y)
-    return ids, np.column_stack([lon, lat]), model.sample_cells(rows, cols)
+    return np.column_stack([lon, lat]), model.sample_cells(rows, cols)
 
 
 def lattice_edges(model: ElevationModel, step: int = 1, vehicle: Vehicle | None = None,
@@ -88,7 +90,8 @@ def lattice_edges(model: ElevationModel, step: int = 1, vehicle: Vehicle | None 
         raise InputError("fewer than 2 cells with data at this step", source=model.source,
                          field="step", value=step)
     lattice_rows, lattice_cols = cells[:, 0], cells[:, 1]
-    ids, lonlat, elevation = _nodes(model, lattice_rows * step, lattice_cols * step)
+    ids = _cell_ids(model, lattice_rows * step, lattice_cols * step)
+    lonlat, elevation = _nodes(model, lattice_rows * step, lattice_cols * step)
     tails_all, heads_all, facts_all = [], [], []
     holes = 0
     with Progress(len(NEIGHBOUR_OFFSETS), "lattice edges", enabled=show_progress) as bar:
@@ -183,7 +186,7 @@ def sampled_edges(model: ElevationModel, nodes: int, seed: int = 0,
 
     vehicle = vehicle or Vehicle()
     rows, cols = _land_points(model, nodes, np.random.default_rng([int(seed), 24]))
-    ids, lonlat, elevation = _nodes(model, rows, cols)
+    lonlat, elevation = _nodes(model, rows, cols)
     ids = list(range(nodes))
     planar = np.column_stack([lonlat[:, 0] * np.cos(np.radians(lonlat[:, 1].mean())),
                               lonlat[:, 1]])
