@@ -39,7 +39,8 @@ def _cli(name: str) -> Lazy:
 
 #: What a problem building on this one may import (docs/architecture.md, "Problems that
 #: build on problems"): the graph and mission model, the route constraints, their files,
-#: the per-graph shortest paths, the per-mission preparation, and the solver cores.
+#: the per-graph shortest paths, the per-mission preparation, the solver cores, and the
+#: maps and elevation models (a terrain's slopes feed the multi-criteria problem).
 PUBLIC_MODULES = (
     "model",
     "constraints",
@@ -52,6 +53,7 @@ PUBLIC_MODULES = (
     "components",
     "learning",
     "maps",
+    "terrain",
     "pictures",
 )
 
